@@ -1,0 +1,1 @@
+"""Scale-out layer (Ray actors, shards, training, tracking) built on :mod:`rex`."""

@@ -1,0 +1,78 @@
+"""PCTSP: visit a subset of customers, trading route length against skipped penalties."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rex.problems.base import RouteStates, RoutingInstance, Violation, check_customers, make_rng
+from rex.problems.prizes import draw_prizes, prize_objective, prize_states, validate_prize_fields
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class PCTSPInstance(RoutingInstance):
+    """A prize-collecting TSP.
+
+    Parameters
+    ----------
+    coords : array_like of shape (n, 2)
+        Node coordinates (or give ``travel_time``).
+    prizes, penalties : array_like of shape (n,)
+        Non-negative; the depot's entries are ignored.
+    min_prize : float
+        Prize the route must collect at least.
+    max_length : float, optional
+        The reference's length budget. Stored for fidelity, **not enforced**
+        (the reference never enforces it either, facts §1.2).
+    """
+
+    problem: ClassVar[str] = "pctsp"
+    visits_all: ClassVar[bool] = False
+    node_fields: ClassVar[tuple[str, ...]] = ("prizes", "penalties")
+
+    prizes: np.ndarray
+    penalties: np.ndarray
+    min_prize: float
+    max_length: float | None = None
+
+    def _validate(self, n: int) -> None:
+        validate_prize_fields(self, n)
+        if self.max_length is not None:
+            self._set("max_length", float(self.max_length))
+
+    @classmethod
+    def generate(cls, customers: int, seed: int, *, penalty_factor: float = 3.0) -> PCTSPInstance:
+        """Draw an instance of the reference distribution (facts §1.2)."""
+        customers = check_customers(customers)
+        rng = make_rng(seed)
+        coords = rng.uniform(size=(customers + 1, 2))
+        prizes, penalties, min_prize, max_length = draw_prizes(
+            rng, customers, penalty_factor=penalty_factor
+        )
+        return cls(
+            coords=coords, prizes=prizes, penalties=penalties, min_prize=min_prize,
+            max_length=max_length,
+        )
+
+    def walk(self, route: Sequence[int]) -> tuple[RouteStates, Violation | None]:
+        """Length, collected prize and remaining penalty along ``route``."""
+        base, _ = super().walk(route)
+        prize, penalty = prize_states(base.route, self.prizes, self.penalties)
+        return RouteStates(route=base.route, length=base.length, prize=prize, penalty=penalty), None
+
+    def _objective(self, routes, length, unvisited):
+        return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)
+
+    def node_features(self) -> np.ndarray:
+        """``[x, y, ρ, β]`` per node, unscaled."""
+        return np.column_stack([self._coords_for_features(), self.prizes, self.penalties]).astype(
+            np.float32
+        )
+
+    def state_features(self, route: Sequence[int]) -> np.ndarray:
+        """``[P_t, B_t]`` per edge: prize collected and penalty still open at the edge's tail."""
+        states, _ = self.walk(route)
+        return np.column_stack([states.prize[:-1], states.penalty[:-1]]).astype(np.float32)

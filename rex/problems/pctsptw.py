@@ -1,0 +1,117 @@
+"""PCTSPTW: prize-collecting TSP whose visited customers must be reached in their windows."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rex.problems.base import (
+    RouteStates,
+    RoutingInstance,
+    Violation,
+    as_array,
+    check_customers,
+    euclidean_matrix,
+    interpolate_table,
+    make_rng,
+)
+from rex.problems.prizes import draw_prizes, prize_objective, prize_states, validate_prize_fields
+from rex.problems.timing import check_windows, walk_times, window_feature_scale
+from rex.problems.tsptw import depot_close_time, random_tour_windows
+
+# t_max per size (facts §1.3: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
+MAX_WINDOW_BY_SIZE = {20: 10.0, 50: 50.0, 100: 100.0}
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class PCTSPTWInstance(RoutingInstance):
+    """A prize-collecting TSP with time windows on the customers it visits.
+
+    Parameters
+    ----------
+    coords, travel_time
+        As for :class:`~rex.problems.tsptw.TSPTWInstance`.
+    prizes, penalties, min_prize
+        As for :class:`~rex.problems.pctsp.PCTSPInstance`.
+    windows : array_like of shape (n, 2)
+        ``[open, close]``; a visited customer must be reached by its close.
+    service_time : array_like of shape (n,), optional
+        Time spent at each node (zeros by default).
+    """
+
+    problem: ClassVar[str] = "pctsptw"
+    visits_all: ClassVar[bool] = False
+    node_fields: ClassVar[tuple[str, ...]] = ("prizes", "penalties", "windows", "service_time")
+
+    prizes: np.ndarray
+    penalties: np.ndarray
+    min_prize: float
+    windows: np.ndarray
+    service_time: np.ndarray | None = None
+
+    def _validate(self, n: int) -> None:
+        validate_prize_fields(self, n)
+        self._set("windows", as_array("windows", self.windows, shape=(n, 2)))
+        check_windows("", self.windows, n)
+        service = np.zeros(n) if self.service_time is None else self.service_time
+        self._set("service_time", as_array("service_time", service, shape=(n,), minimum=0.0))
+
+    @classmethod
+    def generate(
+        cls, customers: int, seed: int, *, penalty_factor: float = 3.0,
+        max_window: float | None = None, depot_close: float = 1000.0,
+    ) -> PCTSPTWInstance:
+        """Draw an instance of the reference distribution (facts §1.3).
+
+        Windows follow the da Silva rule around a random tour of *all*
+        customers, with ``t_max`` 10 / 50 / 100 for N = 20 / 50 / 100.
+        """
+        customers = check_customers(customers)
+        rng = make_rng(seed)
+        coords = rng.uniform(size=(customers + 1, 2))
+        prizes, penalties, min_prize, _ = draw_prizes(rng, customers, penalty_factor=penalty_factor)
+        if max_window is None:
+            max_window = interpolate_table(MAX_WINDOW_BY_SIZE, customers)
+        distances = euclidean_matrix(coords)
+        windows, tour = random_tour_windows(
+            rng, distances, distribution="da_silva", max_window=max_window
+        )
+        windows[0] = (0.0, depot_close_time(windows, distances, tour, depot_close))
+        return cls(
+            coords=coords, prizes=prizes, penalties=penalties, min_prize=min_prize, windows=windows
+        )
+
+    def walk(self, route: Sequence[int]) -> tuple[RouteStates, Violation | None]:
+        """Length, times, prize and penalty along ``route``; the first late arrival."""
+        base, _ = super().walk(route)
+        arrival, start, violation = walk_times(
+            base.route, self.distances, self.windows, self.service_time
+        )
+        prize, penalty = prize_states(base.route, self.prizes, self.penalties)
+        states = RouteStates(
+            route=base.route, length=base.length, arrival=arrival, time=start, prize=prize,
+            penalty=penalty,
+        )
+        return states, violation
+
+    def _objective(self, routes, length, unvisited):
+        return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)
+
+    def node_features(self) -> np.ndarray:
+        """``[x, y, ρ, β, e', l']``: prizes raw, windows as for TSPTW."""
+        low, high = window_feature_scale(self.windows)
+        scaled = (np.clip(self.windows, 0.0, None) - low) / (high - low)
+        return np.column_stack(
+            [self._coords_for_features(), self.prizes, self.penalties, scaled]
+        ).astype(np.float32)
+
+    def state_features(self, route: Sequence[int]) -> np.ndarray:
+        """``[P_t, B_t, τ']`` per edge."""
+        low, high = window_feature_scale(self.windows)
+        states, _ = self.walk(route)
+        return np.column_stack(
+            [states.prize[:-1], states.penalty[:-1], (states.time[:-1] - low) / (high - low)]
+        ).astype(np.float32)

@@ -1,0 +1,94 @@
+"""Prize and penalty logic shared by PCTSP and PCTSPTW.
+
+The vehicle collects the prize of every customer it visits and pays the
+penalty of every customer it skips; the collected prize must reach
+``min_prize``. The depot's own prize and penalty are ignored (it is always
+visited).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from rex.errors import InstanceError
+from rex.problems.base import FEASIBILITY_TOLERANCE, Violation, as_array, interpolate_table
+
+# Reference tables (facts §1.2, §1.3), interpolated for other N.
+MAX_LENGTH_BY_SIZE = {20: 2.0, 50: 3.0, 100: 4.0}
+PENALTY_FACTOR = 3.0
+
+
+def max_length_for(customers: int) -> float:
+    """The reference's tour-length budget ``K`` (2, 3, 4 for N = 20, 50, 100)."""
+    return interpolate_table(MAX_LENGTH_BY_SIZE, customers)
+
+
+def draw_prizes(
+    rng: np.random.Generator, customers: int, *, penalty_factor: float = PENALTY_FACTOR
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Penalties ``U(0, 3K/N)`` and prizes ``U(0, 4/N)`` (depot 0), and ``min_prize``.
+
+    Returns
+    -------
+    prizes, penalties, min_prize, max_length
+    """
+    n = customers + 1
+    max_length = max_length_for(customers)
+    penalties = rng.uniform(size=n) * max_length * penalty_factor / customers
+    prizes = rng.uniform(size=n) * 4.0 / customers
+    prizes[0] = penalties[0] = 0.0
+    min_prize = min(float(prizes.sum()), 1.0)
+    return prizes, penalties, min_prize, max_length
+
+
+def validate_prize_fields(instance, n: int) -> None:
+    """Check prizes, penalties and min_prize of a PC instance (sets normalised values)."""
+    instance._set("prizes", as_array("prizes", instance.prizes, shape=(n,), minimum=0.0))
+    instance._set("penalties", as_array("penalties", instance.penalties, shape=(n,), minimum=0.0))
+    min_prize = as_array("min_prize", instance.min_prize, shape=(), minimum=0.0)
+    total = float(instance.prizes[1:].sum())
+    if float(min_prize) > total + FEASIBILITY_TOLERANCE:
+        raise InstanceError(
+            f"min_prize {float(min_prize):.6g} exceeds the total customer prize {total:.6g}; "
+            "no route can collect it"
+        )
+    instance._set("min_prize", float(min_prize))
+
+
+def customer_values(values: np.ndarray) -> np.ndarray:
+    """``values`` with the depot's entry zeroed."""
+    out = np.array(values, dtype=np.float64)
+    out[0] = 0.0
+    return out
+
+
+def prize_states(
+    route: Sequence[int], prizes: np.ndarray, penalties: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collected prize and remaining penalty after each position of ``route``."""
+    route = np.asarray(route, dtype=np.int64)
+    prizes, penalties = customer_values(prizes), customer_values(penalties)
+    collected = np.cumsum(prizes[route])
+    # a node revisited (only the closing depot) must not be subtracted twice
+    first_visit = np.ones(len(route), dtype=bool)
+    first_visit[-1] = len(route) == 1 or route[-1] not in route[:-1]
+    remaining = penalties.sum() - np.cumsum(np.where(first_visit, penalties[route], 0.0))
+    return collected, remaining
+
+
+def prize_objective(
+    length: float, unvisited: tuple[int, ...], prizes: np.ndarray, penalties: np.ndarray,
+    min_prize: float,
+) -> tuple[float, dict[str, float], Violation | None]:
+    """Objective (length + unvisited penalties), extras and the min-prize violation."""
+    penalty = float(customer_values(penalties)[list(unvisited)].sum()) if unvisited else 0.0
+    visited = np.setdiff1d(np.arange(1, len(prizes)), np.asarray(unvisited, dtype=np.int64))
+    prize = float(prizes[visited].sum())
+    violation = None
+    if prize < min_prize - FEASIBILITY_TOLERANCE:
+        violation = Violation(
+            "min_prize", f"collected prize {prize:.6g} is below min_prize {min_prize:.6g}"
+        )
+    return length + penalty, {"prize": prize, "penalty": penalty}, violation

@@ -1,0 +1,84 @@
+"""Time along a route with windows, waiting and service times (TSPTW, PCTSPTW).
+
+The vehicle leaves the depot when its window opens. At every node it arrives
+after the previous node's service time plus the travel time, waits until the
+window opens, and must *arrive* no later than the window closes (service may
+run past the close, as in the paper's Kyoto table). The return to the depot
+must arrive before the depot closes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from rex.problems.base import FEASIBILITY_TOLERANCE, Violation
+
+
+def walk_times(
+    route: Sequence[int],
+    distances: np.ndarray,
+    windows: np.ndarray,
+    service_time: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, Violation | None]:
+    """Arrival and service-start times along ``route`` and its first late arrival.
+
+    Returns
+    -------
+    arrival, start : numpy.ndarray
+        Arrival and service-start time at each position (start = max(arrival, open)).
+    violation : Violation or None
+        The first node reached after its window closed.
+    """
+    count = len(route)
+    arrival = np.empty(count)
+    start = np.empty(count)
+    arrival[0] = start[0] = windows[route[0], 0]
+    violation = None
+    for i in range(1, count):
+        prev, node = route[i - 1], route[i]
+        arrival[i] = start[i - 1] + service_time[prev] + distances[prev, node]
+        start[i] = max(arrival[i], windows[node, 0])
+        if violation is None and arrival[i] > windows[node, 1] + FEASIBILITY_TOLERANCE:
+            violation = Violation(
+                "time_window",
+                f"node {node} is reached at {arrival[i]:.6g}, after its window "
+                f"[{windows[node, 0]:.6g}, {windows[node, 1]:.6g}] closed",
+                position=i,
+                node=int(node),
+            )
+    return arrival, start, violation
+
+
+def reachable(
+    current: int,
+    time: float,
+    candidates: np.ndarray,
+    distances: np.ndarray,
+    windows: np.ndarray,
+    service_time: np.ndarray,
+) -> np.ndarray:
+    """Boolean mask: which ``candidates`` can still be reached in their window from ``current``."""
+    arrival = time + service_time[current] + distances[current, candidates]
+    return arrival <= windows[candidates, 1] + FEASIBILITY_TOLERANCE
+
+
+def check_windows(name_prefix: str, windows: np.ndarray, n: int) -> None:
+    """Raise when a window closes before it opens."""
+    from rex.errors import InstanceError
+
+    bad = np.flatnonzero(windows[:, 0] > windows[:, 1])
+    if bad.size:
+        i = int(bad[0])
+        raise InstanceError(
+            f"{name_prefix}windows[{i}] = [{windows[i, 0]:.6g}, {windows[i, 1]:.6g}] "
+            "opens after it closes (expected open <= close)"
+        )
+
+
+def window_feature_scale(windows: np.ndarray) -> tuple[float, float]:
+    """Min and max over all customer window values, clamped at 0 (facts §1.7)."""
+    customer = np.clip(windows[1:], 0.0, None)
+    low, high = float(customer.min()), float(customer.max())
+    return low, (high if high > low else low + 1.0)
