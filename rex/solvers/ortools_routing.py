@@ -1,0 +1,366 @@
+"""OR-Tools routing adapter for every problem, with the prefix locked or solved as a residual.
+
+Two ways to honour a prefix, which must agree on quality:
+
+- ``locks`` (default): the whole instance is modelled and the prefix chain is
+  locked onto the first vehicle(s) (``ApplyLocksToAllVehicles``), as the
+  paper's code does;
+- ``residual``: only the rest is modelled: the vehicle starts at the prefix's
+  last node, at the prefix's time, with the prefix's collected prize and
+  remaining capacity, and the prefix's customers are gone.
+
+A problem that must visit every node is modelled without disjunctions, so a
+node can never be dropped silently. When the first-solution heuristic finds
+nothing (it happens on tight TSPTW windows), the adapter retries with
+disjunctions of a prohibitive penalty, so the search can start from a partial
+route, and fails with :class:`~rex.errors.SolveError` if a node is still
+dropped at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+from rex.errors import SolveError, UnsupportedError
+from rex.problems.base import RoutingInstance, split_flat_route
+from rex.solvers.base import RawResult, Solver, free_nodes
+from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
+
+FIRST_SOLUTION_STRATEGIES = tuple(
+    name
+    for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys()  # noqa: SIM118
+    if name not in ("UNSET",)
+)
+METAHEURISTICS = tuple(
+    name
+    for name in routing_enums_pb2.LocalSearchMetaheuristic.Value.keys()  # noqa: SIM118
+    if name not in ("UNSET",)
+)
+PREFIX_MODES = ("locks", "residual")
+
+
+@dataclass(frozen=True)
+class OrToolsOptions:
+    """Search settings of the OR-Tools adapter.
+
+    Parameters
+    ----------
+    first_solution_strategy : str
+        A ``FirstSolutionStrategy`` name; the paper used ``PATH_CHEAPEST_ARC``.
+    metaheuristic : str
+        A ``LocalSearchMetaheuristic`` name; the paper used ``GUIDED_LOCAL_SEARCH``.
+    time_limit : float or None
+        Seconds per solve (the paper: 5). Wall-clock limits make results
+        depend on machine load; datasets should bound by ``solution_limit``.
+    solution_limit : int or None
+        Stop after this many improving solutions (deterministic).
+    prefix_mode : {"locks", "residual"}
+        How the prefix is imposed (module docstring).
+    vehicles : int or None
+        CVRP fleet size; by default enough for a first-fit packing of the
+        remaining demand, ``ceil(2 * demand / capacity) + 1``.
+    scale : int
+        Integer scaling of distances, times and prizes.
+    """
+
+    first_solution_strategy: str = "PATH_CHEAPEST_ARC"
+    metaheuristic: str = "GUIDED_LOCAL_SEARCH"
+    time_limit: float | None = 5.0
+    solution_limit: int | None = None
+    prefix_mode: str = "locks"
+    vehicles: int | None = None
+    scale: int = DEFAULT_SCALE
+
+    def __post_init__(self) -> None:
+        if self.first_solution_strategy not in FIRST_SOLUTION_STRATEGIES:
+            raise UnsupportedError(
+                f"unknown first_solution_strategy {self.first_solution_strategy!r}; "
+                f"expected one of {list(FIRST_SOLUTION_STRATEGIES)}"
+            )
+        if self.metaheuristic not in METAHEURISTICS:
+            raise UnsupportedError(
+                f"unknown metaheuristic {self.metaheuristic!r}; expected one of {list(METAHEURISTICS)}"
+            )
+        if self.prefix_mode not in PREFIX_MODES:
+            raise UnsupportedError(f"unknown prefix_mode {self.prefix_mode!r}; expected one of {PREFIX_MODES}")
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise UnsupportedError(f"time_limit must be positive seconds or None, got {self.time_limit!r}")
+        if self.solution_limit is not None and (
+            not isinstance(self.solution_limit, int) or self.solution_limit < 1
+        ):
+            raise UnsupportedError(f"solution_limit must be a positive integer or None, got {self.solution_limit!r}")
+        if self.time_limit is None and self.solution_limit is None and self.metaheuristic not in (
+            "GREEDY_DESCENT", "AUTOMATIC"
+        ):
+            raise UnsupportedError(
+                f"{self.metaheuristic} never stops on its own: set time_limit or solution_limit"
+            )
+        if self.vehicles is not None and (not isinstance(self.vehicles, int) or self.vehicles < 1):
+            raise UnsupportedError(f"vehicles must be a positive integer or None, got {self.vehicles!r}")
+
+    def search_parameters(self):
+        """The ``RoutingSearchParameters`` these options stand for."""
+        params = pywrapcp.DefaultRoutingSearchParameters()
+        params.first_solution_strategy = getattr(
+            routing_enums_pb2.FirstSolutionStrategy, self.first_solution_strategy
+        )
+        params.local_search_metaheuristic = getattr(
+            routing_enums_pb2.LocalSearchMetaheuristic, self.metaheuristic
+        )
+        if self.time_limit is not None:
+            params.time_limit.FromMilliseconds(max(1, round(self.time_limit * 1000)))
+        if self.solution_limit is not None:
+            params.solution_limit = self.solution_limit
+        return params
+
+
+@dataclass
+class _Model:
+    """What is handed to the routing model: local nodes and per-vehicle start state."""
+
+    nodes: np.ndarray  # local id -> original id; local 0 is the depot
+    starts: list[int]
+    ends: list[int]
+    locks: list[list[int]]  # local ids locked after each vehicle's start
+    closed: list[bool]  # the locked chain is the vehicle's whole route
+    start_times: list[int] | None = None  # fixed service start at each vehicle's start
+    capacities: list[int] | None = None
+    start_demand_free: set[int] = field(default_factory=set)  # local starts already served
+    prize_target: int | None = None
+    heads: list[tuple[int, ...]] = field(default_factory=list)  # original-id routes kept as they are
+    open_head: tuple[int, ...] = ()  # original-id prefix the first vehicle continues
+
+
+class OrToolsSolver(Solver):
+    """OR-Tools routing for TSP, TSPTW, PCTSP, PCTSPTW and CVRP.
+
+    Parameters
+    ----------
+    options : OrToolsOptions, optional
+        Search settings; keyword arguments override single fields.
+
+    Examples
+    --------
+    >>> from rex.problems import TSPTWInstance
+    >>> inst = TSPTWInstance.generate(10, seed=1)
+    >>> sol = OrToolsSolver(time_limit=None, solution_limit=50).solve(inst, prefix=(0,))
+    >>> sol.route[0], sol.route[-1]
+    (0, 0)
+    """
+
+    name: ClassVar[str] = "ortools"
+    problems: ClassVar[frozenset[str]] = frozenset({"tsp", "tsptw", "pctsp", "pctsptw", "cvrp"})
+
+    def __init__(self, options: OrToolsOptions | None = None, **overrides) -> None:
+        options = options or OrToolsOptions()
+        if overrides:
+            options = OrToolsOptions(**{**options.__dict__, **overrides})
+        self.options = options
+
+    # ---- model specs
+
+    def _vehicles_for(self, instance: RoutingInstance, free: np.ndarray, fixed: int) -> int:
+        if self.options.vehicles is not None:
+            if self.options.vehicles < fixed:
+                raise UnsupportedError(
+                    f"vehicles={self.options.vehicles} is fewer than the {fixed} vehicle routes in the prefix"
+                )
+            return self.options.vehicles
+        demand = int(instance.demands[free].sum())
+        extra = -(-2 * demand // instance.capacity) + 1
+        return fixed + min(extra, max(int(free.size), 1))
+
+    def _locks_model(self, instance: RoutingInstance, prefix: tuple[int, ...], data: IntegerData) -> _Model:
+        nodes = np.arange(instance.num_nodes)
+        if not instance.multi_vehicle:
+            return _Model(
+                nodes=nodes, starts=[0], ends=[0], locks=[list(prefix[1:])], closed=[False],
+                start_times=[0] if hasattr(instance, "windows") else None,
+                prize_target=data.min_prize if hasattr(instance, "prizes") else None,
+            )
+        segments = _segments(prefix)
+        locks = [[v for v in seg if v != 0] for seg in segments]
+        closed = [seg[-1] == 0 and len(seg) > 1 for seg in segments]
+        vehicles = self._vehicles_for(instance, free_nodes(instance, prefix), len(segments))
+        locks += [[] for _ in range(vehicles - len(locks))]
+        closed += [False] * (vehicles - len(closed))
+        return _Model(
+            nodes=nodes, starts=[0] * vehicles, ends=[0] * vehicles, locks=locks, closed=closed,
+            capacities=[instance.capacity] * vehicles,
+        )
+
+    def _residual_model(
+        self, instance: RoutingInstance, prefix: tuple[int, ...], data: IntegerData
+    ) -> _Model:
+        free = free_nodes(instance, prefix)
+        if not instance.multi_vehicle:
+            current = prefix[-1]
+            nodes = np.array([0, current, *free.tolist()]) if current != 0 else np.array([0, *free])
+            start = 1 if current != 0 else 0
+            state = instance.prefix_state(prefix)
+            model = _Model(
+                nodes=nodes, starts=[start], ends=[0], locks=[[]], closed=[False], open_head=prefix,
+            )
+            if hasattr(instance, "windows"):
+                model.start_times = [data.time(float(state.time[-1]))]
+            if hasattr(instance, "prizes"):
+                collected = int(data.prizes[list(prefix)].sum())
+                model.prize_target = max(0, data.min_prize - collected)
+            return model
+        segments = _segments(prefix)
+        open_segment = segments[-1] if segments[-1][-1] != 0 or len(segments[-1]) == 1 else None
+        heads = [seg for seg in segments if seg is not open_segment and len(seg) > 1]
+        has_open = open_segment is not None and len(open_segment) > 1
+        current = open_segment[-1] if has_open else None
+        nodes = np.array([0, *([current] if has_open else []), *free.tolist()])
+        vehicles = self._vehicles_for(instance, free, len(heads) + int(has_open)) - len(heads)
+        starts = [1 if has_open else 0] + [0] * (vehicles - 1)
+        capacities = [instance.capacity] * vehicles
+        if has_open:
+            capacities[0] = int(instance.capacity - instance.demands[list(open_segment)].sum())
+        return _Model(
+            nodes=nodes, starts=starts, ends=[0] * vehicles, locks=[[] for _ in range(vehicles)],
+            closed=[False] * vehicles, capacities=capacities,
+            start_demand_free={1} if has_open else set(), heads=heads,
+            open_head=open_segment if has_open else (0,),
+        )
+
+    # ---- solving
+
+    def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
+        data = IntegerData(instance, self.options.scale)
+        if self.options.prefix_mode == "residual" and len(prefix) > 1:
+            model = self._residual_model(instance, prefix, data)
+        else:
+            model = self._locks_model(instance, prefix, data)
+        # With windows, first-solution heuristics often find no complete route and,
+        # without a time limit, search for one forever: start soft right away.
+        soft_first = instance.visits_all and hasattr(instance, "windows")
+        routes = self._run(instance, data, model, soft=soft_first)
+        if routes is None and instance.visits_all and not soft_first:
+            routes = self._run(instance, data, model, soft=True)
+        if routes is None:
+            raise SolveError(
+                f"OR-Tools found no feasible completion of prefix {list(prefix)} "
+                f"({self.options.first_solution_strategy} + {self.options.metaheuristic}, "
+                f"time_limit={self.options.time_limit}, solution_limit={self.options.solution_limit})"
+            )
+        return RawResult(routes, scaled_objective=data.objective(routes))
+
+    def _run(self, instance, data: IntegerData, model: _Model, *, soft: bool):
+        nodes = model.nodes
+        local = np.ix_(nodes, nodes)
+        vehicles = len(model.starts)
+        manager = pywrapcp.RoutingIndexManager(len(nodes), vehicles, model.starts, model.ends)
+        routing = pywrapcp.RoutingModel(manager)
+        cost = routing.RegisterTransitMatrix(data.cost[local].tolist())
+        routing.SetArcCostEvaluatorOfAllVehicles(cost)
+        is_start = set(model.starts)
+
+        def customer_indices():
+            for i in range(1, len(nodes)):
+                if i not in is_start:
+                    yield i, manager.NodeToIndex(i)
+
+        if hasattr(instance, "windows"):
+            self._add_time(routing, manager, data, model, customer_indices())
+        if hasattr(instance, "prizes"):
+            self._add_prizes(routing, manager, data, model, customer_indices())
+        if model.capacities is not None:
+            demands = instance.demands[nodes].astype(np.int64)
+            for i in model.start_demand_free:
+                demands[i] = 0
+            demand = routing.RegisterUnaryTransitVector(demands.tolist())
+            routing.AddDimensionWithVehicleCapacity(demand, 0, model.capacities, True, "load")
+        if soft:
+            big = int(data.cost.max(initial=1)) * len(nodes) * 100 + 1
+            for _, index in customer_indices():
+                routing.AddDisjunction([index], big)
+
+        params = self.options.search_parameters()
+        routing.CloseModelWithParameters(params)
+        locks = [[manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock] for lock in model.locks]
+        if any(locks):
+            if not routing.ApplyLocksToAllVehicles(locks, False):
+                raise SolveError(f"OR-Tools rejected the prefix locks {model.locks}")
+            for v, (lock, closed) in enumerate(zip(locks, model.closed, strict=True)):
+                if closed and lock:
+                    routing.solver().Add(routing.NextVar(lock[-1]) == routing.End(v))
+        assignment = routing.SolveWithParameters(params)
+        if assignment is None:
+            return None
+        routes = []
+        for v in range(vehicles):
+            index, route = routing.Start(v), []
+            while True:
+                route.append(int(nodes[manager.IndexToNode(index)]))
+                if routing.IsEnd(index):
+                    break
+                index = assignment.Value(routing.NextVar(index))
+            routes.append(route)
+        if instance.visits_all and sum(len(r) - 2 for r in routes) + _head_count(model) < instance.customers:
+            return None  # the soft model still drops a node: no complete route was found
+        return _assemble(instance, model, routes)
+
+    @staticmethod
+    def _add_time(routing, manager, data: IntegerData, model: _Model, customers) -> None:
+        windows = data.windows
+        horizon = int(windows[0, 1])
+        start_times = model.start_times or [0] * len(model.starts)
+        capacity = max(horizon, *start_times)
+        transit = routing.RegisterTransitMatrix(data.travel[np.ix_(model.nodes, model.nodes)].tolist())
+        routing.AddDimension(transit, capacity, capacity, False, "time")
+        time = routing.GetDimensionOrDie("time")
+        for i, index in customers:
+            low, high = windows[model.nodes[i]]
+            time.CumulVar(index).SetRange(int(low), int(high))
+        for v, start_time in enumerate(start_times):
+            time.CumulVar(routing.Start(v)).SetValue(int(start_time))
+            time.CumulVar(routing.End(v)).SetMax(horizon)
+
+    @staticmethod
+    def _add_prizes(routing, manager, data: IntegerData, model: _Model, customers) -> None:
+        prizes = data.prizes[model.nodes].copy()
+        for start in model.starts:
+            prizes[start] = 0  # the start node's prize is already in the prefix
+        total = int(prizes.sum())
+        prize = routing.RegisterUnaryTransitVector(prizes.tolist())
+        routing.AddDimension(prize, 0, max(total, 1), True, "prize")
+        routing.GetDimensionOrDie("prize").CumulVar(routing.End(0)).SetMin(int(model.prize_target or 0))
+        for i, index in customers:
+            routing.AddDisjunction([index], int(data.penalties[model.nodes[i]]))
+
+
+def _segments(prefix: tuple[int, ...]) -> list[tuple[int, ...]]:
+    """Vehicle pieces of a flat prefix: closed routes, then the open (or empty) last one."""
+    segments, current = [], [0]
+    for node in prefix[1:]:
+        current.append(node)
+        if node == 0:
+            segments.append(tuple(current))
+            current = [0]
+    if len(current) > 1:
+        segments.append(tuple(current))
+    return segments or [(0,)]
+
+
+def _head_count(model: _Model) -> int:
+    """Customers served by prefix routes that were not modelled (residual mode)."""
+    heads = sum(len(h) - 2 for h in model.heads)
+    if model.open_head and model.starts and model.starts[0] != 0:
+        heads += len(model.open_head) - 1  # the open head's customers (its last is the start)
+    return heads
+
+
+def _assemble(instance: RoutingInstance, model: _Model, routes: list[list[int]]):
+    """Original-id routes: fixed heads first, then the modelled vehicles, empty ones dropped."""
+    if model.starts[0] != 0:  # residual: the first vehicle continues the open head
+        routes[0] = [*model.open_head, *routes[0][1:]]
+    full = [list(h) for h in model.heads] + [r for r in routes if len(r) > 2]
+    if not instance.multi_vehicle:
+        return [full[0] if full else [0, 0]]
+    return list(split_flat_route([0, *[v for r in full for v in r[1:]]])) if full else [[0, 0]]
