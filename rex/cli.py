@@ -1,0 +1,163 @@
+"""The ``rex`` command line: ``rex solve``, ``rex evaluate``, ``rex generate``, ``rex solvers``.
+
+Bad input ends with exit status 2 and one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from rex.errors import RexError
+from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
+from rex.problems.base import RoutingInstance
+from rex.problems.io import load_instance, save_instance
+from rex.solvers import CAPABILITIES, SOLVERS, make_solver
+
+# CLI flag -> (solver names it applies to, option name)
+SOLVER_FLAGS = {
+    "time_limit": ({"ortools", "exact"}, "time_limit"),
+    "solution_limit": ({"ortools"}, "solution_limit"),
+    "first_solution": ({"ortools"}, "first_solution_strategy"),
+    "metaheuristic": ({"ortools"}, "metaheuristic"),
+    "prefix_mode": ({"ortools"}, "prefix_mode"),
+    "max_trials": ({"lkh"}, "max_trials"),
+    "runs": ({"lkh"}, "runs"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error in one line with exit status 2."""
+
+    def error(self, message: str) -> None:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _instance_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--problem", choices=sorted(PROBLEMS), help="problem to generate")
+    parser.add_argument("--customers", type=int, default=20, help="customers N (depot extra)")
+    parser.add_argument("--seed", type=int, default=0, help="instance seed")
+    parser.add_argument("--instance", help="read the instance from a .json/.npz file instead")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``rex`` command."""
+    parser = _Parser(prog="rex", description="Explain vehicle routes.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    solve = sub.add_parser("solve", help="solve an instance, optionally after a fixed prefix")
+    _instance_args(solve)
+    solve.add_argument("--solver", default="ortools", choices=sorted(SOLVERS))
+    solve.add_argument("--prefix", default="0", help="fixed route start, e.g. 0,5,3")
+    solve.add_argument("--time-limit", type=float, help="seconds (ortools, exact)")
+    solve.add_argument("--solution-limit", type=int, help="improving solutions (ortools)")
+    solve.add_argument("--first-solution", help="OR-Tools first solution strategy")
+    solve.add_argument("--metaheuristic", help="OR-Tools local search metaheuristic")
+    solve.add_argument("--prefix-mode", choices=("locks", "residual"), help="ortools prefix mode")
+    solve.add_argument("--max-trials", type=int, help="LKH MAX_TRIALS")
+    solve.add_argument("--runs", type=int, help="LKH RUNS")
+
+    evaluate = sub.add_parser("evaluate", help="evaluate a given route")
+    _instance_args(evaluate)
+    evaluate.add_argument("--route", required=True, help="flat route, e.g. 0,4,2,0,5,1,0 for CVRP")
+
+    gen = sub.add_parser("generate", help="write a generated instance to a file")
+    _instance_args(gen)
+    gen.add_argument("--out", required=True, help="output file (.json or .npz)")
+
+    sub.add_parser("solvers", help="print which solver serves which problem")
+    return parser
+
+
+def _load(args) -> RoutingInstance:
+    if args.instance:
+        return load_instance(args.instance)
+    if not args.problem:
+        raise RexError("give --problem (with --customers and --seed) or --instance FILE")
+    return generate(args.problem, args.customers, args.seed)
+
+
+def _solver_options(args) -> dict:
+    options = {}
+    for flag, (solvers, option) in SOLVER_FLAGS.items():
+        value = getattr(args, flag)
+        if value is None:
+            continue
+        if args.solver not in solvers:
+            raise RexError(f"--{flag.replace('_', '-')} does not apply to solver {args.solver!r}")
+        options[option] = value
+    if args.solver == "ortools" and args.solution_limit is not None and args.time_limit is None:
+        options["time_limit"] = None  # a solution limit alone makes the run deterministic
+    return options
+
+
+def describe(instance: RoutingInstance, routes, extra: dict | None = None) -> dict:
+    """JSON-ready report of a solution: routes, objective, feasibility, per-step states."""
+    evaluation = instance.evaluate(routes)
+    report = {
+        "problem": instance.problem,
+        "customers": instance.customers,
+        **(extra or {}),
+        "routes": [list(s.route) for s in evaluation.states],
+        "objective": evaluation.objective,
+        "length": evaluation.length,
+        "feasible": evaluation.feasible,
+        "violation": evaluation.violation.message if evaluation.violation else None,
+        "unvisited": list(evaluation.unvisited),
+        **evaluation.extras,
+        "states": [[s.at(i) for i in range(len(s.route))] for s in evaluation.states],
+    }
+    return report
+
+
+def _solve(args) -> dict:
+    instance = _load(args)
+    solver = make_solver(args.solver, **_solver_options(args))
+    prefix = parse_route_text(args.prefix)
+    solution = solver.solve(instance, prefix)
+    extra = {"seed": None if args.instance else args.seed, "solver": solution.solver,
+             "prefix": list(prefix)}
+    report = describe(instance, solution.routes, extra)
+    report.update(
+        seconds=solution.seconds,
+        scaled_objective=solution.scaled_objective,
+        proven_optimal=solution.proven_optimal,
+    )
+    return report
+
+
+def _evaluate(args) -> dict:
+    instance = _load(args)
+    flat = parse_route_text(args.route)
+    routes = split_flat_route(flat) if instance.multi_vehicle else [flat]
+    return describe(instance, routes, {"seed": None if args.instance else args.seed})
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rex`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "solve":
+            report = _solve(args)
+        elif args.command == "evaluate":
+            report = _evaluate(args)
+        elif args.command == "generate":
+            path = save_instance(_load(args), args.out)
+            report = {"written": str(path)}
+        else:
+            report = {name: sorted(problems) for name, problems in CAPABILITIES.items()}
+    except (RexError, ValueError, OSError) as exc:
+        print(f"rex: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        sys.stdout.write(json.dumps(report) + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. piped into `head`: not an error of ours
+        sys.stderr.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

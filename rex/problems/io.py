@@ -1,0 +1,65 @@
+"""Instance files: JSON (human-editable) and NPZ (compact), both lossless.
+
+JSON format: one object with ``"problem"`` (``tsp``, ``tsptw``, ``pctsp``,
+``pctsptw`` or ``cvrp``) and the instance fields as nested lists or numbers,
+e.g. ``{"problem": "cvrp", "coords": [[0.5, 0.5], ...], "demands": [0, 3, ...],
+"capacity": 30}``. Floats are written with Python's shortest round-trip
+representation, so reading a file back gives the same bits. NPZ format: one
+array per field plus a string array ``problem``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from rex.errors import InstanceError
+from rex.problems import instance_from_dict
+from rex.problems.base import RoutingInstance
+
+
+def save_instance(instance: RoutingInstance, path: str | os.PathLike) -> Path:
+    """Write ``instance`` to ``path`` (``.json`` or ``.npz``) atomically."""
+    path = Path(path)
+    data = instance.to_dict()
+    tmp = path.with_name(f".{path.name}.tmp")
+    if path.suffix == ".json":
+        payload = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in data.items()}
+        tmp.write_text(json.dumps(payload, indent=1) + "\n")
+    elif path.suffix == ".npz":
+        with open(tmp, "wb") as f:
+            np.savez(f, **{k: np.asarray(v) for k, v in data.items()})
+    else:
+        raise InstanceError(f"instance file {str(path)!r} must end in .json or .npz")
+    os.replace(tmp, path)
+    return path
+
+
+def load_instance(path: str | os.PathLike) -> RoutingInstance:
+    """Read an instance written by :func:`save_instance` (or by hand, see the module docstring)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InstanceError(f"instance file {str(path)!r} does not exist")
+    try:
+        if path.suffix == ".json":
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise InstanceError(f"{path}: expected a JSON object, got {type(data).__name__}")
+            data = {
+                k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()
+            }
+        elif path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as archive:
+                data = {k: archive[k] for k in archive.files}
+            data["problem"] = str(data.get("problem", ""))
+        else:
+            raise InstanceError(f"instance file {str(path)!r} must end in .json or .npz")
+    except (json.JSONDecodeError, zipfile.BadZipFile, ValueError, OSError) as exc:
+        if isinstance(exc, InstanceError):
+            raise
+        raise InstanceError(f"cannot read instance file {str(path)!r}: {exc}") from None
+    return instance_from_dict(data)

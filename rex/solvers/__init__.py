@@ -1,0 +1,67 @@
+"""Solvers that finish a route from a fixed prefix: ``solve(instance, prefix) -> Solution``.
+
+:data:`CAPABILITIES` says which solver serves which problem; :func:`make_solver`
+builds one by name with its options.
+"""
+
+from __future__ import annotations
+
+from rex.errors import UnsupportedError
+from rex.solvers.base import RawResult, Solution, Solver
+from rex.solvers.concorde import ConcordeSolver, concorde_available
+from rex.solvers.exact import ExactOptions, ExactSolver
+from rex.solvers.lkh import LkhOptions, LkhSolver
+from rex.solvers.ortools_routing import OrToolsOptions, OrToolsSolver
+
+SOLVERS: dict[str, type[Solver]] = {
+    "ortools": OrToolsSolver,
+    "lkh": LkhSolver,
+    "exact": ExactSolver,
+    "concorde": ConcordeSolver,
+}
+
+#: solver name -> problems it serves (LKH and Concorde: symmetric distances only;
+#: LKH CVRP: empty prefix only)
+CAPABILITIES: dict[str, frozenset[str]] = {name: cls.problems for name, cls in SOLVERS.items()}
+
+
+def make_solver(name: str, **options) -> Solver:
+    """Build solver ``name`` (``ortools``, ``lkh``, ``exact``, ``concorde``) with ``options``.
+
+    Raises
+    ------
+    UnsupportedError
+        For an unknown name, an unknown option, or Concorde without pyconcorde.
+    """
+    try:
+        cls = SOLVERS[name]
+    except KeyError:
+        raise UnsupportedError(f"unknown solver {name!r}; expected one of {sorted(SOLVERS)}") from None
+    try:
+        return cls(**options)
+    except TypeError as exc:
+        raise UnsupportedError(f"bad option for solver {name!r}: {exc}") from None
+
+
+def solvers_for(problem: str) -> list[str]:
+    """Names of the solvers that serve ``problem``."""
+    return sorted(name for name, problems in CAPABILITIES.items() if problem in problems)
+
+
+__all__ = [
+    "CAPABILITIES",
+    "SOLVERS",
+    "ConcordeSolver",
+    "ExactOptions",
+    "ExactSolver",
+    "LkhOptions",
+    "LkhSolver",
+    "OrToolsOptions",
+    "OrToolsSolver",
+    "RawResult",
+    "Solution",
+    "Solver",
+    "concorde_available",
+    "make_solver",
+    "solvers_for",
+]

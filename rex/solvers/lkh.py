@@ -1,0 +1,195 @@
+"""LKH-3 adapter through the ``LKHpy`` wheel: TSP with a fixed prefix, and CVRP.
+
+LKH runs in-process (no subprocess per solve); its problem and parameter
+files live in one temporary directory per process, reused by every call.
+Two facts of LKHpy shape this module (STACK-NOTES):
+
+- any input error makes LKH end the *whole process* silently, so every input
+  is validated here before the call, and pipelines call it inside worker
+  processes, where a crash costs a retry;
+- without ``GAIN23 = NO`` the second solve in a process segfaults.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import tempfile
+import threading
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rex.errors import SolveError, UnsupportedError
+from rex.problems.base import RoutingInstance, split_flat_route
+from rex.solvers.base import RawResult, Solver
+from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
+
+# LKH multiplies costs by PRECISION (100) in an int: keep cost * 100 below 2**31.
+_LKH_MAX_COST = (2**31 - 1) // 100
+
+_workdir_lock = threading.Lock()
+_run_lock = threading.Lock()  # one LKH run at a time per process (it holds the GIL anyway)
+_workdirs: dict[int, str] = {}
+
+
+def _workdir() -> str:
+    """This process's LKH directory (created once; removed at exit)."""
+    pid = os.getpid()
+    with _workdir_lock:
+        if pid not in _workdirs:
+            path = tempfile.mkdtemp(prefix=f"rex-lkh-{pid}-")
+            _workdirs[pid] = path
+            atexit.register(shutil.rmtree, path, True)
+        return _workdirs[pid]
+
+
+@dataclass(frozen=True)
+class LkhOptions:
+    """LKH parameters; the defaults are the paper's (RUNS 1, MAX_TRIALS 10, PATCHING 2/3, seed 1234).
+
+    Parameters
+    ----------
+    runs, max_trials, patching_a, patching_c, move_type, seed : int
+        The LKH parameters of the same names.
+    cvrp_patching : bool
+        Apply ``patching_a`` / ``patching_c`` to CVRP too. Off by default: with
+        them a CVRP-20 solve takes 14 s instead of 0.2 s (STACK-NOTES).
+    vehicles : int or None
+        CVRP fleet size (default: ``ceil(2 * demand / capacity) + 1``).
+    scale : int
+        Integer scaling of distances.
+    """
+
+    runs: int = 1
+    max_trials: int = 10
+    patching_a: int = 2
+    patching_c: int = 3
+    move_type: int = 5
+    seed: int = 1234
+    cvrp_patching: bool = False
+    vehicles: int | None = None
+    scale: int = DEFAULT_SCALE
+
+    def __post_init__(self) -> None:
+        for name in ("runs", "max_trials", "move_type"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise UnsupportedError(f"LKH {name} must be a positive integer, got {value!r}")
+        for name in ("patching_a", "patching_c", "seed"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise UnsupportedError(f"LKH {name} must be a non-negative integer, got {value!r}")
+
+
+class LkhSolver(Solver):
+    """LKH-3 for the TSP (prefix as fixed edges) and the CVRP (empty prefix only).
+
+    Parameters
+    ----------
+    options : LkhOptions, optional
+        LKH parameters; keyword arguments override single fields.
+    """
+
+    name: ClassVar[str] = "lkh"
+    problems: ClassVar[frozenset[str]] = frozenset({"tsp", "cvrp"})
+
+    def __init__(self, options: LkhOptions | None = None, **overrides) -> None:
+        options = options or LkhOptions()
+        if overrides:
+            options = LkhOptions(**{**options.__dict__, **overrides})
+        self.options = options
+
+    def supports(self, instance: RoutingInstance) -> bool:
+        """TSP and CVRP with symmetric distances (LKHpy cannot run ATSP)."""
+        return super().supports(instance) and instance.symmetric
+
+    def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
+        data = IntegerData(instance, self.options.scale)
+        cost = data.cost
+        if cost.max() > _LKH_MAX_COST:
+            raise UnsupportedError(
+                f"LKH costs must stay below {_LKH_MAX_COST}; the largest is {int(cost.max())}: "
+                "pass a smaller scale"
+            )
+        if instance.problem == "cvrp":
+            if len(prefix) > 1:
+                raise UnsupportedError(
+                    f"LKH cannot fix a CVRP prefix ({list(prefix)}); use the ortools solver"
+                )
+            tour = self._run(self._cvrp_problem(instance, cost), cvrp=True)
+            tour = np.where(tour >= instance.num_nodes, 0, tour)
+            routes = split_flat_route(_rotate_to_depot(tour.tolist()))
+        else:
+            tour = self._run(self._tsp_problem(cost, prefix), cvrp=False)
+            route = _rotate_to_depot(tour.tolist())
+            if len(prefix) > 1 and route[1] != prefix[1]:
+                route = route[::-1]
+            routes = (tuple(route),)
+        return RawResult(routes, scaled_objective=data.objective(routes))
+
+    # ---- files
+
+    @staticmethod
+    def _matrix_section(cost: np.ndarray) -> str:
+        rows = "\n".join(" ".join(map(str, row)) for row in cost.tolist())
+        return f"EDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\nEDGE_WEIGHT_SECTION\n{rows}\n"
+
+    def _tsp_problem(self, cost: np.ndarray, prefix: tuple[int, ...]) -> str:
+        text = f"NAME: rex\nTYPE: TSP\nDIMENSION: {cost.shape[0]}\n" + self._matrix_section(cost)
+        if len(prefix) > 1:
+            edges = "\n".join(f"{a + 1} {b + 1}" for a, b in zip(prefix[:-1], prefix[1:], strict=True))
+            text += f"FIXED_EDGES_SECTION\n{edges}\n-1\n"
+        return text + "EOF\n"
+
+    def _cvrp_problem(self, instance: RoutingInstance, cost: np.ndarray) -> str:
+        vehicles = self.options.vehicles
+        if vehicles is None:
+            vehicles = -(-2 * int(instance.demands.sum()) // instance.capacity) + 1
+        demands = "\n".join(f"{i + 1} {int(q)}" for i, q in enumerate(instance.demands))
+        return (
+            f"NAME: rex\nTYPE: CVRP\nDIMENSION: {instance.num_nodes}\nVEHICLES: {vehicles}\n"
+            f"CAPACITY: {instance.capacity}\n"
+            + self._matrix_section(cost)
+            + f"DEMAND_SECTION\n{demands}\nDEPOT_SECTION\n1\n-1\nEOF\n"
+        )
+
+    def _run(self, problem_text: str, *, cvrp: bool) -> np.ndarray:
+        import LKHpy
+
+        o = self.options
+        directory = _workdir()
+        problem_path = os.path.join(directory, "problem.txt")
+        par_path = os.path.join(directory, "params.par")
+        lines = [
+            f"PROBLEM_FILE = {problem_path}",
+            f"RUNS = {o.runs}",
+            f"MAX_TRIALS = {o.max_trials}",
+            f"MOVE_TYPE = {o.move_type}",
+            f"SEED = {o.seed}",
+            "GAIN23 = NO",
+            "TRACE_LEVEL = 0",
+        ]
+        if not cvrp or o.cvrp_patching:
+            lines += [f"PATCHING_A = {o.patching_a}", f"PATCHING_C = {o.patching_c}"]
+        if cvrp:
+            lines.append("MTSP_MIN_SIZE = 0")
+        with _run_lock:
+            with open(problem_path, "w") as f:
+                f.write(problem_text)
+            with open(par_path, "w") as f:
+                f.write("\n".join(lines) + "\n")
+            tour = np.asarray(LKHpy.par_file(par_path), dtype=np.int64)
+        if tour.size < 3:
+            raise SolveError(f"LKH returned no tour (got {tour.tolist()})")
+        return tour
+
+
+def _rotate_to_depot(tour: list[int]) -> list[int]:
+    """A closed tour ``[a, ..., a]`` rotated to start and end at node 0."""
+    cycle = tour[:-1] if tour[0] == tour[-1] else tour
+    start = cycle.index(0)
+    cycle = cycle[start:] + cycle[:start]
+    return [*cycle, 0]
