@@ -30,7 +30,11 @@ def main(argv=None) -> int:
     parser.add_argument("--solution-limit", type=int, default=100)
     args = parser.parse_args(argv)
     try:
-        options = {"time_limit": None, "solution_limit": args.solution_limit} if args.solver == "ortools" else {}
+        options = (
+            {"time_limit": None, "solution_limit": args.solution_limit}
+            if args.solver == "ortools"
+            else {}
+        )
         solver = make_solver(args.solver, **options)
         started = time.perf_counter()
         for i in range(args.instances):
@@ -38,14 +42,25 @@ def main(argv=None) -> int:
             instance = generate(args.problem, args.customers, seed)
             solution = solver.solve(instance)
             evaluation = instance.evaluate(solution.routes)
-            print(json.dumps({
-                "problem": args.problem, "customers": args.customers, "seed": seed,
-                "solver": solution.solver, "routes": [list(r) for r in solution.routes],
-                "objective": round(evaluation.objective, 6), "feasible": evaluation.feasible,
-                "seconds": round(solution.seconds, 4),
-            }))
-        print(f"solved {args.instances} {args.problem}-{args.customers} instances with "
-              f"{args.solver} in {time.perf_counter() - started:.2f} s", file=sys.stderr)
+            print(
+                json.dumps(
+                    {
+                        "problem": args.problem,
+                        "customers": args.customers,
+                        "seed": seed,
+                        "solver": solution.solver,
+                        "routes": [list(r) for r in solution.routes],
+                        "objective": round(evaluation.objective, 6),
+                        "feasible": evaluation.feasible,
+                        "seconds": round(solution.seconds, 4),
+                    }
+                )
+            )
+        print(
+            f"solved {args.instances} {args.problem}-{args.customers} instances with "
+            f"{args.solver} in {time.perf_counter() - started:.2f} s",
+            file=sys.stderr,
+        )
     except RexError as exc:
         print(f"annotate: error: {exc}", file=sys.stderr)
         return 2

@@ -117,8 +117,11 @@ def _solve(args) -> dict:
     solver = make_solver(args.solver, **_solver_options(args))
     prefix = parse_route_text(args.prefix)
     solution = solver.solve(instance, prefix)
-    extra = {"seed": None if args.instance else args.seed, "solver": solution.solver,
-             "prefix": list(prefix)}
+    extra = {
+        "seed": None if args.instance else args.seed,
+        "solver": solution.solver,
+        "prefix": list(prefix),
+    }
     report = describe(instance, solution.routes, extra)
     report.update(
         seconds=solution.seconds,

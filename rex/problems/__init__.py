@@ -35,7 +35,9 @@ def get_problem(name: str) -> type[RoutingInstance]:
     try:
         return PROBLEMS[str(name).lower()]
     except KeyError:
-        raise InstanceError(f"unknown problem {name!r}; expected one of {sorted(PROBLEMS)}") from None
+        raise InstanceError(
+            f"unknown problem {name!r}; expected one of {sorted(PROBLEMS)}"
+        ) from None
 
 
 def generate(problem: str, customers: int, seed: int, **options) -> RoutingInstance:

@@ -361,7 +361,8 @@ class RoutingInstance:
         if mine.keys() != theirs.keys():
             return False
         return all(
-            k == "problem" or (mine[k].dtype == theirs[k].dtype and np.array_equal(mine[k], theirs[k]))
+            k == "problem"
+            or (mine[k].dtype == theirs[k].dtype and np.array_equal(mine[k], theirs[k]))
             for k in mine
         )
 
@@ -373,8 +374,14 @@ class RoutingInstance:
         nodes = np.asarray(nodes, dtype=np.int64)
         if nodes.size == 0 or nodes[0] != 0:
             raise RouteError(f"a subset must start with the depot 0, got {nodes.tolist()}")
-        if len(set(nodes.tolist())) != nodes.size or nodes.max() >= self.num_nodes or nodes.min() < 0:
-            raise RouteError(f"subset nodes must be distinct ids in [0, {self.num_nodes}), got {nodes.tolist()}")
+        if (
+            len(set(nodes.tolist())) != nodes.size
+            or nodes.max() >= self.num_nodes
+            or nodes.min() < 0
+        ):
+            raise RouteError(
+                f"subset nodes must be distinct ids in [0, {self.num_nodes}), got {nodes.tolist()}"
+            )
         data = self.to_dict()
         data.pop("problem")
         for name in ("coords", *self.node_fields):
@@ -456,13 +463,15 @@ class RoutingInstance:
                         f"{self.problem} has one vehicle"
                     )
                 if prefix[position - 1] == 0:
-                    raise RouteError(f"prefix {list(prefix)} has an empty vehicle route at position {position}")
+                    raise RouteError(
+                        f"prefix {list(prefix)} has an empty vehicle route at position {position}"
+                    )
                 continue
             if node in seen:
                 raise RouteError(f"prefix {list(prefix)} visits node {node} twice")
             seen.add(node)
         for route in self._prefix_segments(prefix):
-            states, violation = self.walk(route)
+            _, violation = self.walk(route)
             if violation is not None:
                 raise RouteError(f"prefix {list(prefix)} is infeasible: {violation.message}")
         return prefix

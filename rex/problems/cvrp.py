@@ -48,7 +48,9 @@ class CVRPInstance(RoutingInstance):
     capacity: int
 
     def _validate(self, n: int) -> None:
-        self._set("demands", as_array("demands", self.demands, shape=(n,), dtype=np.int64, minimum=0))
+        self._set(
+            "demands", as_array("demands", self.demands, shape=(n,), dtype=np.int64, minimum=0)
+        )
         if self.demands[0] != 0:
             raise InstanceError(f"the depot's demand must be 0, got {int(self.demands[0])}")
         capacity = as_array("capacity", self.capacity, shape=(), dtype=np.int64, minimum=1)
@@ -99,9 +101,9 @@ class CVRPInstance(RoutingInstance):
 
     def node_features(self) -> np.ndarray:
         """``[x, y, q / Q]`` per node."""
-        return np.column_stack(
-            [self._coords_for_features(), self.demands / self.capacity]
-        ).astype(np.float32)
+        return np.column_stack([self._coords_for_features(), self.demands / self.capacity]).astype(
+            np.float32
+        )
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:
         """``[R_t]`` per edge: remaining capacity share after serving the edge's tail."""

@@ -49,9 +49,7 @@ def load_instance(path: str | os.PathLike) -> RoutingInstance:
             data = json.loads(path.read_text())
             if not isinstance(data, dict):
                 raise InstanceError(f"{path}: expected a JSON object, got {type(data).__name__}")
-            data = {
-                k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()
-            }
+            data = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()}
         elif path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as archive:
                 data = {k: archive[k] for k in archive.files}

@@ -53,7 +53,10 @@ class PCTSPInstance(RoutingInstance):
             rng, customers, penalty_factor=penalty_factor
         )
         return cls(
-            coords=coords, prizes=prizes, penalties=penalties, min_prize=min_prize,
+            coords=coords,
+            prizes=prizes,
+            penalties=penalties,
+            min_prize=min_prize,
             max_length=max_length,
         )
 

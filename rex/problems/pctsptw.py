@@ -61,8 +61,13 @@ class PCTSPTWInstance(RoutingInstance):
 
     @classmethod
     def generate(
-        cls, customers: int, seed: int, *, penalty_factor: float = 3.0,
-        max_window: float | None = None, depot_close: float = 1000.0,
+        cls,
+        customers: int,
+        seed: int,
+        *,
+        penalty_factor: float = 3.0,
+        max_window: float | None = None,
+        depot_close: float = 1000.0,
     ) -> PCTSPTWInstance:
         """Draw an instance of the reference distribution (facts §1.3).
 
@@ -92,7 +97,11 @@ class PCTSPTWInstance(RoutingInstance):
         )
         prize, penalty = prize_states(base.route, self.prizes, self.penalties)
         states = RouteStates(
-            route=base.route, length=base.length, arrival=arrival, time=start, prize=prize,
+            route=base.route,
+            length=base.length,
+            arrival=arrival,
+            time=start,
+            prize=prize,
             penalty=penalty,
         )
         return states, violation

@@ -79,7 +79,10 @@ def prize_states(
 
 
 def prize_objective(
-    length: float, unvisited: tuple[int, ...], prizes: np.ndarray, penalties: np.ndarray,
+    length: float,
+    unvisited: tuple[int, ...],
+    prizes: np.ndarray,
+    penalties: np.ndarray,
     min_prize: float,
 ) -> tuple[float, dict[str, float], Violation | None]:
     """Objective (length + unvisited penalties), extras and the min-prize violation."""

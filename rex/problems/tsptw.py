@@ -62,11 +62,15 @@ def random_tour_windows(
             windows[node, 1] = rng.uniform(windows[node, 0], windows[node, 0] + 1.0)
             previous, previous_open = node, windows[node, 0]
     else:
-        raise InstanceError(f"unknown TSPTW distribution {distribution!r}; expected one of {DISTRIBUTIONS}")
+        raise InstanceError(
+            f"unknown TSPTW distribution {distribution!r}; expected one of {DISTRIBUTIONS}"
+        )
     return windows, tour
 
 
-def depot_close_time(windows: np.ndarray, distances: np.ndarray, tour: np.ndarray, floor: float) -> float:
+def depot_close_time(
+    windows: np.ndarray, distances: np.ndarray, tour: np.ndarray, floor: float
+) -> float:
     """The depot's close time: ``floor`` unless the random tour needs longer.
 
     The reference fixes it at 100 (TSPTW) or 1000 (PCTSPTW), which a random
@@ -146,7 +150,9 @@ class TSPTWInstance(RoutingInstance):
         arrival, start, violation = walk_times(
             base.route, self.distances, self.windows, self.service_time
         )
-        return RouteStates(route=base.route, length=base.length, arrival=arrival, time=start), violation
+        return RouteStates(
+            route=base.route, length=base.length, arrival=arrival, time=start
+        ), violation
 
     def node_features(self) -> np.ndarray:
         """``[x, y, e', l']`` with windows clamped at 0 and min-max scaled over customers."""

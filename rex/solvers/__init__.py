@@ -36,7 +36,9 @@ def make_solver(name: str, **options) -> Solver:
     try:
         cls = SOLVERS[name]
     except KeyError:
-        raise UnsupportedError(f"unknown solver {name!r}; expected one of {sorted(SOLVERS)}") from None
+        raise UnsupportedError(
+            f"unknown solver {name!r}; expected one of {sorted(SOLVERS)}"
+        ) from None
     try:
         return cls(**options)
     except TypeError as exc:

@@ -163,7 +163,11 @@ class Solver(abc.ABC):
         free = free_nodes(instance, prefix)
         states = instance.prefix_state(prefix)
         ok = reachable(
-            prefix[-1], float(states.time[-1]), free, instance.distances, instance.windows,
+            prefix[-1],
+            float(states.time[-1]),
+            free,
+            instance.distances,
+            instance.windows,
             instance.service_time,
         )
         if not ok.all():

@@ -58,7 +58,9 @@ class ExactOptions:
         if not 0 <= self.brute_force_max <= 9:
             raise UnsupportedError(f"brute_force_max must be in 0..9, got {self.brute_force_max!r}")
         if not 0 <= self.dp_max <= 20:
-            raise UnsupportedError(f"dp_max must be in 0..20 (memory grows as 2**k), got {self.dp_max!r}")
+            raise UnsupportedError(
+                f"dp_max must be in 0..20 (memory grows as 2**k), got {self.dp_max!r}"
+            )
         if not self.time_limit > 0:
             raise UnsupportedError(f"time_limit must be positive seconds, got {self.time_limit!r}")
 
@@ -129,7 +131,7 @@ def cp_sat_path(
     arcs, terms = [], []
     for a in nodes:
         for b in nodes:
-            if a == b or b == start and start != end or a == end and start != end:
+            if a == b or (b == start and start != end) or (a == end and start != end):
                 continue  # into start and out of end only via the contracted prefix arc
             literal = model.NewBoolVar(f"x{a}_{b}")
             arcs.append((index[a], index[b], literal))
@@ -157,7 +159,7 @@ def cp_sat_path(
         if node == end:
             break
         order.append(node)
-    return PathResult(tuple(order), int(round(solver.ObjectiveValue())), "cp_sat")
+    return PathResult(tuple(order), round(solver.ObjectiveValue()), "cp_sat")
 
 
 class ExactSolver(Solver):

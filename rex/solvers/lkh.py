@@ -13,6 +13,7 @@ Two facts of LKHpy shape this module (STACK-NOTES):
 from __future__ import annotations
 
 import atexit
+import itertools
 import os
 import shutil
 import tempfile
@@ -140,7 +141,7 @@ class LkhSolver(Solver):
     def _tsp_problem(self, cost: np.ndarray, prefix: tuple[int, ...]) -> str:
         text = f"NAME: rex\nTYPE: TSP\nDIMENSION: {cost.shape[0]}\n" + self._matrix_section(cost)
         if len(prefix) > 1:
-            edges = "\n".join(f"{a + 1} {b + 1}" for a, b in zip(prefix[:-1], prefix[1:], strict=True))
+            edges = "\n".join(f"{a + 1} {b + 1}" for a, b in itertools.pairwise(prefix))
             text += f"FIXED_EDGES_SECTION\n{edges}\n-1\n"
         return text + "EOF\n"
 

@@ -32,12 +32,12 @@ from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 FIRST_SOLUTION_STRATEGIES = tuple(
     name
-    for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys()  # noqa: SIM118
+    for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys()
     if name not in ("UNSET",)
 )
 METAHEURISTICS = tuple(
     name
-    for name in routing_enums_pb2.LocalSearchMetaheuristic.Value.keys()  # noqa: SIM118
+    for name in routing_enums_pb2.LocalSearchMetaheuristic.Value.keys()
     if name not in ("UNSET",)
 )
 PREFIX_MODES = ("locks", "residual")
@@ -86,21 +86,31 @@ class OrToolsOptions:
                 f"unknown metaheuristic {self.metaheuristic!r}; expected one of {list(METAHEURISTICS)}"
             )
         if self.prefix_mode not in PREFIX_MODES:
-            raise UnsupportedError(f"unknown prefix_mode {self.prefix_mode!r}; expected one of {PREFIX_MODES}")
+            raise UnsupportedError(
+                f"unknown prefix_mode {self.prefix_mode!r}; expected one of {PREFIX_MODES}"
+            )
         if self.time_limit is not None and not self.time_limit > 0:
-            raise UnsupportedError(f"time_limit must be positive seconds or None, got {self.time_limit!r}")
+            raise UnsupportedError(
+                f"time_limit must be positive seconds or None, got {self.time_limit!r}"
+            )
         if self.solution_limit is not None and (
             not isinstance(self.solution_limit, int) or self.solution_limit < 1
         ):
-            raise UnsupportedError(f"solution_limit must be a positive integer or None, got {self.solution_limit!r}")
-        if self.time_limit is None and self.solution_limit is None and self.metaheuristic not in (
-            "GREEDY_DESCENT", "AUTOMATIC"
+            raise UnsupportedError(
+                f"solution_limit must be a positive integer or None, got {self.solution_limit!r}"
+            )
+        if (
+            self.time_limit is None
+            and self.solution_limit is None
+            and self.metaheuristic not in ("GREEDY_DESCENT", "AUTOMATIC")
         ):
             raise UnsupportedError(
                 f"{self.metaheuristic} never stops on its own: set time_limit or solution_limit"
             )
         if self.vehicles is not None and (not isinstance(self.vehicles, int) or self.vehicles < 1):
-            raise UnsupportedError(f"vehicles must be a positive integer or None, got {self.vehicles!r}")
+            raise UnsupportedError(
+                f"vehicles must be a positive integer or None, got {self.vehicles!r}"
+            )
 
     def search_parameters(self):
         """The ``RoutingSearchParameters`` these options stand for."""
@@ -131,7 +141,9 @@ class _Model:
     capacities: list[int] | None = None
     start_demand_free: set[int] = field(default_factory=set)  # local starts already served
     prize_target: int | None = None
-    heads: list[tuple[int, ...]] = field(default_factory=list)  # original-id routes kept as they are
+    heads: list[tuple[int, ...]] = field(
+        default_factory=list
+    )  # original-id routes kept as they are
     open_head: tuple[int, ...] = ()  # original-id prefix the first vehicle continues
 
 
@@ -174,11 +186,17 @@ class OrToolsSolver(Solver):
         extra = -(-2 * demand // instance.capacity) + 1
         return fixed + min(extra, max(int(free.size), 1))
 
-    def _locks_model(self, instance: RoutingInstance, prefix: tuple[int, ...], data: IntegerData) -> _Model:
+    def _locks_model(
+        self, instance: RoutingInstance, prefix: tuple[int, ...], data: IntegerData
+    ) -> _Model:
         nodes = np.arange(instance.num_nodes)
         if not instance.multi_vehicle:
             return _Model(
-                nodes=nodes, starts=[0], ends=[0], locks=[list(prefix[1:])], closed=[False],
+                nodes=nodes,
+                starts=[0],
+                ends=[0],
+                locks=[list(prefix[1:])],
+                closed=[False],
                 start_times=[0] if hasattr(instance, "windows") else None,
                 prize_target=data.min_prize if hasattr(instance, "prizes") else None,
             )
@@ -189,7 +207,11 @@ class OrToolsSolver(Solver):
         locks += [[] for _ in range(vehicles - len(locks))]
         closed += [False] * (vehicles - len(closed))
         return _Model(
-            nodes=nodes, starts=[0] * vehicles, ends=[0] * vehicles, locks=locks, closed=closed,
+            nodes=nodes,
+            starts=[0] * vehicles,
+            ends=[0] * vehicles,
+            locks=locks,
+            closed=closed,
             capacities=[instance.capacity] * vehicles,
         )
 
@@ -203,7 +225,12 @@ class OrToolsSolver(Solver):
             start = 1 if current != 0 else 0
             state = instance.prefix_state(prefix)
             model = _Model(
-                nodes=nodes, starts=[start], ends=[0], locks=[[]], closed=[False], open_head=prefix,
+                nodes=nodes,
+                starts=[start],
+                ends=[0],
+                locks=[[]],
+                closed=[False],
+                open_head=prefix,
             )
             if hasattr(instance, "windows"):
                 model.start_times = [data.time(float(state.time[-1]))]
@@ -223,9 +250,14 @@ class OrToolsSolver(Solver):
         if has_open:
             capacities[0] = int(instance.capacity - instance.demands[list(open_segment)].sum())
         return _Model(
-            nodes=nodes, starts=starts, ends=[0] * vehicles, locks=[[] for _ in range(vehicles)],
-            closed=[False] * vehicles, capacities=capacities,
-            start_demand_free={1} if has_open else set(), heads=heads,
+            nodes=nodes,
+            starts=starts,
+            ends=[0] * vehicles,
+            locks=[[] for _ in range(vehicles)],
+            closed=[False] * vehicles,
+            capacities=capacities,
+            start_demand_free={1} if has_open else set(),
+            heads=heads,
             open_head=open_segment if has_open else (0,),
         )
 
@@ -283,7 +315,10 @@ class OrToolsSolver(Solver):
 
         params = self.options.search_parameters()
         routing.CloseModelWithParameters(params)
-        locks = [[manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock] for lock in model.locks]
+        locks = [
+            [manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock]
+            for lock in model.locks
+        ]
         if any(locks):
             if not routing.ApplyLocksToAllVehicles(locks, False):
                 raise SolveError(f"OR-Tools rejected the prefix locks {model.locks}")
@@ -302,7 +337,10 @@ class OrToolsSolver(Solver):
                     break
                 index = assignment.Value(routing.NextVar(index))
             routes.append(route)
-        if instance.visits_all and sum(len(r) - 2 for r in routes) + _head_count(model) < instance.customers:
+        if (
+            instance.visits_all
+            and sum(len(r) - 2 for r in routes) + _head_count(model) < instance.customers
+        ):
             return None  # the soft model still drops a node: no complete route was found
         return _assemble(instance, model, routes)
 
@@ -312,7 +350,9 @@ class OrToolsSolver(Solver):
         horizon = int(windows[0, 1])
         start_times = model.start_times or [0] * len(model.starts)
         capacity = max(horizon, *start_times)
-        transit = routing.RegisterTransitMatrix(data.travel[np.ix_(model.nodes, model.nodes)].tolist())
+        transit = routing.RegisterTransitMatrix(
+            data.travel[np.ix_(model.nodes, model.nodes)].tolist()
+        )
         routing.AddDimension(transit, capacity, capacity, False, "time")
         time = routing.GetDimensionOrDie("time")
         for i, index in customers:
@@ -330,7 +370,9 @@ class OrToolsSolver(Solver):
         total = int(prizes.sum())
         prize = routing.RegisterUnaryTransitVector(prizes.tolist())
         routing.AddDimension(prize, 0, max(total, 1), True, "prize")
-        routing.GetDimensionOrDie("prize").CumulVar(routing.End(0)).SetMin(int(model.prize_target or 0))
+        routing.GetDimensionOrDie("prize").CumulVar(routing.End(0)).SetMin(
+            int(model.prize_target or 0)
+        )
         for i, index in customers:
             routing.AddDisjunction([index], int(data.penalties[model.nodes[i]]))
 

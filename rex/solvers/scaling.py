@@ -97,7 +97,11 @@ class IntegerData:
         total = sum(self.route_cost(route) for route in routes)
         if hasattr(self.instance, "penalties"):
             visited = {int(v) for route in routes for v in route}
-            total += int(sum(self.penalties[j] for j in range(1, self.instance.num_nodes) if j not in visited))
+            total += int(
+                sum(
+                    self.penalties[j] for j in range(1, self.instance.num_nodes) if j not in visited
+                )
+            )
         return int(total)
 
     def route_cost(self, route) -> int:
