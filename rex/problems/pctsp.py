@@ -9,7 +9,7 @@ from typing import ClassVar
 import numpy as np
 
 from rex.problems.base import RouteStates, RoutingInstance, Violation, check_customers, make_rng
-from rex.problems.prizes import draw_prizes, prize_objective, prize_states, validate_prize_fields
+from rex.problems.prizes import cap_min_prize, draw_prizes, prize_objective, prize_states, validate_prize_fields
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -65,6 +65,10 @@ class PCTSPInstance(RoutingInstance):
         base, _ = super().walk(route)
         prize, penalty = prize_states(base.route, self.prizes, self.penalties)
         return RouteStates(route=base.route, length=base.length, prize=prize, penalty=penalty), None
+
+    def _rebuild_subset(self, data):
+        # a subset may offer less prize than min_prize: ask for at most what it offers
+        return type(self)(**cap_min_prize(data))
 
     def _objective(self, routes, length, unvisited):
         return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)

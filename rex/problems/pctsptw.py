@@ -18,7 +18,7 @@ from rex.problems.base import (
     interpolate_table,
     make_rng,
 )
-from rex.problems.prizes import draw_prizes, prize_objective, prize_states, validate_prize_fields
+from rex.problems.prizes import cap_min_prize, draw_prizes, prize_objective, prize_states, validate_prize_fields
 from rex.problems.timing import check_windows, walk_times, window_feature_scale
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 
@@ -68,11 +68,13 @@ class PCTSPTWInstance(RoutingInstance):
         penalty_factor: float = 3.0,
         max_window: float | None = None,
         depot_close: float = 1000.0,
-    ) -> PCTSPTWInstance:
+        with_tour: bool = False,
+    ):
         """Draw an instance of the reference distribution (facts §1.3).
 
         Windows follow the da Silva rule around a random tour of *all*
-        customers, with ``t_max`` 10 / 50 / 100 for N = 20 / 50 / 100.
+        customers, with ``t_max`` 10 / 50 / 100 for N = 20 / 50 / 100; that
+        tour is feasible (``with_tour=True`` also returns it).
         """
         customers = check_customers(customers)
         rng = make_rng(seed)
@@ -85,9 +87,12 @@ class PCTSPTWInstance(RoutingInstance):
             rng, distances, distribution="da_silva", max_window=max_window
         )
         windows[0] = (0.0, depot_close_time(windows, distances, tour, depot_close))
-        return cls(
+        instance = cls(
             coords=coords, prizes=prizes, penalties=penalties, min_prize=min_prize, windows=windows
         )
+        if with_tour:
+            return instance, (0, *tour.tolist(), 0)
+        return instance
 
     def walk(self, route: Sequence[int]) -> tuple[RouteStates, Violation | None]:
         """Length, times, prize and penalty along ``route``; the first late arrival."""
@@ -105,6 +110,10 @@ class PCTSPTWInstance(RoutingInstance):
             penalty=penalty,
         )
         return states, violation
+
+    def _rebuild_subset(self, data):
+        # a subset may offer less prize than min_prize: ask for at most what it offers
+        return type(self)(**cap_min_prize(data))
 
     def _objective(self, routes, length, unvisited):
         return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)

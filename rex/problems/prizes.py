@@ -95,3 +95,9 @@ def prize_objective(
             "min_prize", f"collected prize {prize:.6g} is below min_prize {min_prize:.6g}"
         )
     return length + penalty, {"prize": prize, "penalty": penalty}, violation
+
+
+def cap_min_prize(data: dict) -> dict:
+    """Subset data with ``min_prize`` capped at what the subset's customers still offer."""
+    data["min_prize"] = min(float(data["min_prize"]), float(np.asarray(data["prizes"])[1:].sum()))
+    return data

@@ -1,0 +1,51 @@
+"""Shared helpers: instances with feasible, completable prefixes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rex.problems import generate
+from rex.problems.base import RoutingInstance
+
+PROBLEM_NAMES = ("tsp", "tsptw", "pctsp", "pctsptw", "cvrp")
+
+
+def feasible_route(instance: RoutingInstance, rng: np.random.Generator, seed: int) -> tuple:
+    """A feasible flat route of ``instance`` that does not come from a solver.
+
+    TSPTW/PCTSPTW: the generator's random tour (feasible by construction);
+    CVRP: a random order cut whenever the next demand does not fit;
+    TSP/PCTSP: a random order of all customers.
+    """
+    if instance.problem in ("tsptw", "pctsptw"):
+        _, tour = type(instance).generate(instance.customers, seed, with_tour=True)
+        return tour
+    order = rng.permutation(np.arange(1, instance.num_nodes)).tolist()
+    if instance.problem != "cvrp":
+        return (0, *order, 0)
+    flat, load = [0], 0
+    for node in order:
+        if load + instance.demands[node] > instance.capacity:
+            flat.append(0)
+            load = 0
+        flat.append(node)
+        load += int(instance.demands[node])
+    return (*flat, 0)
+
+
+def completable_prefix(instance: RoutingInstance, rng: np.random.Generator, seed: int) -> tuple:
+    """A random-length prefix of a feasible route (so a feasible completion exists)."""
+    route = feasible_route(instance, rng, seed)
+    cut = int(rng.integers(1, len(route) - 1))
+    return tuple(route[:cut])
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+def instances(problem: str, customers: int, seeds) -> list[RoutingInstance]:
+    """Generated instances of one problem."""
+    return [generate(problem, customers, seed) for seed in seeds]
