@@ -10,6 +10,7 @@ from rex.errors import UnsupportedError
 from rex.solvers.base import RawResult, Solution, Solver
 from rex.solvers.concorde import ConcordeSolver, concorde_available
 from rex.solvers.exact import ExactOptions, ExactSolver
+from rex.solvers.isolated import IsolatedSolver
 from rex.solvers.lkh import LkhOptions, LkhSolver
 from rex.solvers.ortools_routing import OrToolsOptions, OrToolsSolver
 
@@ -56,6 +57,7 @@ __all__ = [
     "ConcordeSolver",
     "ExactOptions",
     "ExactSolver",
+    "IsolatedSolver",
     "LkhOptions",
     "LkhSolver",
     "OrToolsOptions",

@@ -20,6 +20,7 @@ import numpy as np
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import Routes, RoutingInstance, join_routes, split_flat_route
 from rex.problems.timing import reachable
+from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,11 @@ class Solver(abc.ABC):
     name: ClassVar[str]
     problems: ClassVar[frozenset[str]]
 
+    @property
+    def scale(self) -> int:
+        """The integer scaling this solver works with."""
+        return getattr(getattr(self, "options", None), "scale", DEFAULT_SCALE)
+
     def supports(self, instance: RoutingInstance) -> bool:
         """Whether this solver serves the instance's problem."""
         return instance.problem in self.problems
@@ -144,15 +150,15 @@ class Solver(abc.ABC):
     def _trivial(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult | None:
         """Completions that need no search: a closed route, or at most one node left to visit."""
         if prefix_is_complete(instance, prefix):
-            return RawResult([prefix])
+            return RawResult([prefix], proven_optimal=True)
         free = free_nodes(instance, prefix)
         if instance.multi_vehicle:
             if free.size == 0:
                 flat = prefix if prefix[-1] == 0 else (*prefix, 0)
-                return RawResult(split_flat_route(flat))
+                return RawResult(split_flat_route(flat), proven_optimal=True)
             return None
         if instance.visits_all and free.size <= 1:
-            return RawResult([(*prefix, *free.tolist(), 0)])
+            return RawResult([(*prefix, *free.tolist(), 0)], proven_optimal=True)
         return None
 
     @staticmethod
@@ -191,10 +197,13 @@ class Solver(abc.ABC):
             raise SolveError(
                 f"{self.name} returned an infeasible solution: {evaluation.violation.message}"
             )
+        scaled = raw.scaled_objective
+        if scaled is None:
+            scaled = IntegerData(instance, self.scale).objective(routes)
         return Solution(
             routes=routes,
             solver=self.name,
             seconds=seconds,
-            scaled_objective=raw.scaled_objective,
+            scaled_objective=scaled,
             proven_optimal=raw.proven_optimal,
         )

@@ -60,7 +60,7 @@ class ConcordeSolver(Solver):
                 "install it from https://github.com/jvkersch/pyconcorde (extra: rex[concorde]) "
                 "or use the 'exact' solver, which proves the same optima"
             )
-        self.scale = scale
+        self.weight_scale = scale
 
     def supports(self, instance: RoutingInstance) -> bool:
         """Symmetric TSPs only."""
@@ -72,7 +72,7 @@ class ConcordeSolver(Solver):
         current = prefix[-1]
         nodes = np.array([0, *([current] if current != 0 else []), *free_nodes(instance, prefix)])
         n = nodes.size
-        scale = self.scale
+        scale = self.weight_scale
         largest = float(instance.distances.max())
         # n edges of at most (largest * scale + M) with M = n * largest * scale + 1
         while scale > 1 and n * (2 * n + 1) * largest * scale >= _CONCORDE_MAX_TOTAL:

@@ -208,11 +208,3 @@ class ExactSolver(Solver):
         route = (*prefix, *path.order, 0)
         data = IntegerData(instance, self.options.scale)
         return RawResult([route], scaled_objective=data.route_cost(route), proven_optimal=True)
-
-    def _trivial(self, instance, prefix):
-        raw = super()._trivial(instance, prefix)
-        if raw is None:
-            return None
-        route = raw.routes[0]
-        cost = IntegerData(instance, self.options.scale).route_cost(route)
-        return RawResult(raw.routes, scaled_objective=cost, proven_optimal=True)

@@ -1,0 +1,75 @@
+"""LKH-3 adapter, run in a child process (LKH ends its process on bad input)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from rex.errors import SolveError, UnsupportedError
+from rex.problems import TSPInstance, generate
+from rex.solvers import IsolatedSolver, LkhSolver, Solver
+from tests.conftest import completable_prefix
+from tests.solvers.helpers import assert_valid_completion
+
+
+@pytest.fixture(scope="module")
+def lkh():
+    with IsolatedSolver(LkhSolver()) as solver:
+        yield solver
+
+
+def test_tsp_prefixes_are_fixed_edges(lkh, rng):
+    for seed in range(6):
+        inst = generate("tsp", 20, seed)
+        for prefix in [(0,), completable_prefix(inst, rng, seed), completable_prefix(inst, rng, seed)]:
+            assert_valid_completion(inst, prefix, lkh.solve(inst, prefix))
+
+
+def test_lkh_is_deterministic(lkh):
+    inst = generate("tsp", 30, 3)
+    assert lkh.solve(inst, (0, 4)).routes == lkh.solve(inst, (0, 4)).routes
+
+
+def test_cvrp_without_prefix(lkh):
+    inst = generate("cvrp", 12, 1)
+    sol = lkh.solve(inst)
+    assert_valid_completion(inst, (0,), sol)
+    assert len(sol.routes) >= inst.min_vehicles
+
+
+def test_cvrp_prefix_is_refused_with_a_pointer(lkh):
+    with pytest.raises(UnsupportedError, match="LKH cannot fix a CVRP prefix"):
+        lkh.solve(generate("cvrp", 8, 1), (0, 3))
+
+
+def test_asymmetric_and_time_window_problems_are_refused():
+    matrix = np.array([[0, 1, 5], [2, 0, 1], [1, 9, 0]], dtype=float)
+    with pytest.raises(UnsupportedError, match="does not serve 'tsp'"):
+        LkhSolver().solve(TSPInstance(travel_time=matrix))
+    with pytest.raises(UnsupportedError, match="does not serve 'tsptw'"):
+        LkhSolver().solve(generate("tsptw", 5, 0))
+
+
+class _DyingSolver(LkhSolver):
+    """Stands in for LKH rejecting its input: it ends the process."""
+
+    def _solve(self, instance, prefix):
+        os._exit(1)
+
+
+def test_a_dying_solver_costs_one_error_not_the_process():
+    inst = generate("tsp", 6, 0)
+    with IsolatedSolver(_DyingSolver()) as dying:
+        with pytest.raises(SolveError, match="solver process died"):
+            dying.solve(inst, (0, 2))
+        dying.inner = LkhSolver()  # the next call starts a fresh child
+        assert_valid_completion(inst, (0, 2), dying.solve(inst, (0, 2)))
+    assert isinstance(dying, Solver)
+
+
+@pytest.mark.parametrize("name", ["runs", "max_trials"])
+def test_bad_lkh_options_are_named(name):
+    with pytest.raises(UnsupportedError, match=f"LKH {name} must be a positive integer"):
+        LkhSolver(**{name: 0})
