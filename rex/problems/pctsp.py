@@ -9,7 +9,13 @@ from typing import ClassVar
 import numpy as np
 
 from rex.problems.base import RouteStates, RoutingInstance, Violation, check_customers, make_rng
-from rex.problems.prizes import cap_min_prize, draw_prizes, prize_objective, prize_states, validate_prize_fields
+from rex.problems.prizes import (
+    cap_min_prize,
+    draw_prizes,
+    prize_objective,
+    prize_states,
+    validate_prize_fields,
+)
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)

@@ -18,7 +18,13 @@ from rex.problems.base import (
     interpolate_table,
     make_rng,
 )
-from rex.problems.prizes import cap_min_prize, draw_prizes, prize_objective, prize_states, validate_prize_fields
+from rex.problems.prizes import (
+    cap_min_prize,
+    draw_prizes,
+    prize_objective,
+    prize_states,
+    validate_prize_fields,
+)
 from rex.problems.timing import check_windows, walk_times, window_feature_scale
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 

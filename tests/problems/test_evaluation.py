@@ -93,7 +93,10 @@ def test_pctsp_states_prize_collected_and_penalty_open():
 
 def test_pctsp_min_prize_violation():
     ev = _pctsp(min_prize=0.65).evaluate([(0, 1, 3, 0)])
-    assert ev.violation.constraint == "min_prize" and "0.5 is below min_prize 0.65" in ev.violation.message
+    assert (
+        ev.violation.constraint == "min_prize"
+        and "0.5 is below min_prize 0.65" in ev.violation.message
+    )
 
 
 def test_pctsp_empty_route_pays_every_penalty():
@@ -103,7 +106,10 @@ def test_pctsp_empty_route_pays_every_penalty():
 
 def test_pctsptw_combines_windows_and_prizes():
     inst = PCTSPTWInstance(
-        coords=SQUARE, prizes=[0, 0.3, 0.4, 0.2], penalties=[0, 1.0, 2.0, 4.0], min_prize=0.5,
+        coords=SQUARE,
+        prizes=[0, 0.3, 0.4, 0.2],
+        penalties=[0, 1.0, 2.0, 4.0],
+        min_prize=0.5,
         windows=[[0, 10], [0, 10], [0, 1.5], [0, 10]],
     )
     assert inst.evaluate([(0, 1, 2, 0)]).violation.constraint == "time_window"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -65,7 +67,9 @@ def test_tsptw_da_silva_windows_surround_the_random_tour(customers):
 def test_tsptw_random_tour_is_feasible(distribution, customers):
     """The reference guarantee: the windows admit the random tour (any N, both styles)."""
     for seed in range(20):
-        inst, tour = TSPTWInstance.generate(customers, seed, distribution=distribution, with_tour=True)
+        inst, tour = TSPTWInstance.generate(
+            customers, seed, distribution=distribution, with_tour=True
+        )
         evaluation = inst.evaluate([tour])
         assert evaluation.feasible, evaluation.violation
 
@@ -75,7 +79,7 @@ def test_tsptw_cappart_windows_have_gap_and_size():
     inst, tour = TSPTWInstance.generate(20, 3, distribution="cappart", with_tour=True)
     sizes = inst.windows[1:, 1] - inst.windows[1:, 0]
     assert sizes.min() >= 0 and sizes.max() <= 1.0
-    for prev, node in zip(tour[:-2], tour[1:-1], strict=True):
+    for prev, node in itertools.pairwise(tour[:-1]):
         low = inst.windows[prev, 0] + inst.distances[prev, node]
         assert low <= inst.windows[node, 0] <= low + 0.1
 

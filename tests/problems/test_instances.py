@@ -41,7 +41,9 @@ def test_file_round_trip_is_bit_exact(tmp_path, problem, suffix):
 
 def test_matrix_instance_round_trips(tmp_path):
     matrix = np.array([[0, 5, 7], [6, 0, 3], [8, 2, 0]], dtype=float)
-    inst = TSPTWInstance(travel_time=matrix, windows=[[0, 100], [0, 50], [10, 60]], service_time=[0, 4, 2])
+    inst = TSPTWInstance(
+        travel_time=matrix, windows=[[0, 100], [0, 50], [10, 60]], service_time=[0, 4, 2]
+    )
     assert inst.coords is None and not inst.symmetric
     assert load_instance(save_instance(inst, tmp_path / "m.json")).same_as(inst)
 
@@ -61,12 +63,18 @@ def test_unreadable_files_are_errors(tmp_path):
 @pytest.mark.parametrize(
     ("build", "message"),
     [
-        (lambda: TSPInstance(coords=[[0, 0], [np.nan, 1]]), r"coords has a non-finite value at index \(1, 0\)"),
+        (
+            lambda: TSPInstance(coords=[[0, 0], [np.nan, 1]]),
+            r"coords has a non-finite value at index \(1, 0\)",
+        ),
         (lambda: TSPInstance(coords=[[0, 0, 0], [1, 1, 1]]), r"coords must have shape \(any, 2\)"),
         (lambda: TSPInstance(coords=[[0, 0]]), "at least one customer"),
         (lambda: TSPInstance(), "needs coords or a travel_time matrix"),
         (lambda: TSPInstance(travel_time=[[0, 1], [-1, 0]]), "travel_time must be >= 0"),
-        (lambda: TSPTWInstance(coords=SQUARE, windows=[[0, 9]] * 3), r"windows must have shape \(4, 2\)"),
+        (
+            lambda: TSPTWInstance(coords=SQUARE, windows=[[0, 9]] * 3),
+            r"windows must have shape \(4, 2\)",
+        ),
         (
             lambda: TSPTWInstance(coords=SQUARE, windows=[[0, 9], [5, 4], [0, 9], [0, 9]]),
             r"windows\[1\] = \[5, 4\] opens after it closes",
@@ -79,14 +87,24 @@ def test_unreadable_files_are_errors(tmp_path):
             lambda: CVRPInstance(coords=SQUARE, demands=[0, 5, 9, 2], capacity=8),
             "capacity 8 is below the demand 9 of customer 2",
         ),
-        (lambda: CVRPInstance(coords=SQUARE, demands=[1, 5, 2, 2], capacity=8), "depot's demand must be 0"),
-        (lambda: CVRPInstance(coords=SQUARE, demands=[0, 1.5, 2, 2], capacity=8), "demands must hold integers"),
         (
-            lambda: PCTSPInstance(coords=SQUARE, prizes=[0, -1, 1, 1], penalties=[0] * 4, min_prize=0.5),
+            lambda: CVRPInstance(coords=SQUARE, demands=[1, 5, 2, 2], capacity=8),
+            "depot's demand must be 0",
+        ),
+        (
+            lambda: CVRPInstance(coords=SQUARE, demands=[0, 1.5, 2, 2], capacity=8),
+            "demands must hold integers",
+        ),
+        (
+            lambda: PCTSPInstance(
+                coords=SQUARE, prizes=[0, -1, 1, 1], penalties=[0] * 4, min_prize=0.5
+            ),
             "prizes must be >= 0",
         ),
         (
-            lambda: PCTSPInstance(coords=SQUARE, prizes=[0, 0.1, 0.1, 0.1], penalties=[0] * 4, min_prize=0.5),
+            lambda: PCTSPInstance(
+                coords=SQUARE, prizes=[0, 0.1, 0.1, 0.1], penalties=[0] * 4, min_prize=0.5
+            ),
             "min_prize 0.5 exceeds the total customer prize 0.3",
         ),
     ],

@@ -63,7 +63,11 @@ def test_any_permutation_prefix_is_valid_for_tsp(order, cut):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.lists(st.integers(1, 30), min_size=1, max_size=5, unique=True), min_size=1, max_size=4))
+@given(
+    st.lists(
+        st.lists(st.integers(1, 30), min_size=1, max_size=5, unique=True), min_size=1, max_size=4
+    )
+)
 def test_split_and_join_are_inverse(routes):
     """join(split(flat)) == flat for flat routes made of non-empty vehicle routes."""
     seen, clean = set(), []

@@ -58,7 +58,9 @@ def test_asymmetric_matrix_is_solved_exactly():
     np.fill_diagonal(matrix, 0)
     inst = TSPInstance(travel_time=matrix)
     for options in ({}, {"dp_max": 0, "brute_force_max": 0}):
-        assert ExactSolver(**options).solve(inst, (0, 3)).scaled_objective == all_tours_optimum(inst, (0, 3))
+        assert ExactSolver(**options).solve(inst, (0, 3)).scaled_objective == all_tours_optimum(
+            inst, (0, 3)
+        )
 
 
 def test_optimal_value_includes_the_prefix():
@@ -86,5 +88,5 @@ def test_exact_serves_only_tsp():
 
 
 def test_bad_exact_options_are_named():
-    with pytest.raises(UnsupportedError, match="dp_max must be in 0..20"):
+    with pytest.raises(UnsupportedError, match=r"dp_max must be in 0\.\.20"):
         ExactSolver(dp_max=30)

@@ -23,7 +23,11 @@ def lkh():
 def test_tsp_prefixes_are_fixed_edges(lkh, rng):
     for seed in range(6):
         inst = generate("tsp", 20, seed)
-        for prefix in [(0,), completable_prefix(inst, rng, seed), completable_prefix(inst, rng, seed)]:
+        for prefix in [
+            (0,),
+            completable_prefix(inst, rng, seed),
+            completable_prefix(inst, rng, seed),
+        ]:
             assert_valid_completion(inst, prefix, lkh.solve(inst, prefix))
 
 

@@ -22,18 +22,28 @@ def test_random_prefixes_are_completed_feasibly(problem, mode, rng):
     solver = OrToolsSolver(prefix_mode=mode, **FAST)
     for seed in range(4):
         inst = generate(problem, 12, seed)
-        for prefix in [(0,), completable_prefix(inst, rng, seed), completable_prefix(inst, rng, seed)]:
+        for prefix in [
+            (0,),
+            completable_prefix(inst, rng, seed),
+            completable_prefix(inst, rng, seed),
+        ]:
             assert_valid_completion(inst, prefix, solver.solve(inst, prefix))
 
 
 @pytest.mark.parametrize("mode", ["locks", "residual"])
 def test_both_prefix_modes_reach_the_exact_optimum_on_small_tsp(mode, rng):
     """At N = 8, GLS finds the optimum; locks and residual agree with the exact solver."""
-    solver, exact = OrToolsSolver(prefix_mode=mode, time_limit=None, solution_limit=300), ExactSolver()
+    solver, exact = (
+        OrToolsSolver(prefix_mode=mode, time_limit=None, solution_limit=300),
+        ExactSolver(),
+    )
     for seed in range(5):
         inst = generate("tsp", 8, seed)
         prefix = completable_prefix(inst, rng, seed)
-        assert solver.solve(inst, prefix).scaled_objective == exact.solve(inst, prefix).scaled_objective
+        assert (
+            solver.solve(inst, prefix).scaled_objective
+            == exact.solve(inst, prefix).scaled_objective
+        )
 
 
 def test_cvrp_closed_vehicles_in_prefix_stay_as_given():
@@ -130,7 +140,11 @@ def test_matrix_instance_with_service_times():
 
 
 @settings(max_examples=25, deadline=None)
-@given(order=st.permutations(list(range(1, 11))), cut=st.integers(0, 10), mode=st.sampled_from(["locks", "residual"]))
+@given(
+    order=st.permutations(list(range(1, 11))),
+    cut=st.integers(0, 10),
+    mode=st.sampled_from(["locks", "residual"]),
+)
 def test_any_cvrp_prefix_that_fits_is_completed(order, cut, mode):
     """Property: a random capacity-respecting CVRP prefix is honoured exactly."""
     inst = generate("cvrp", 10, 4)
