@@ -131,7 +131,11 @@ def main() -> None:
                 solver = OrToolsSolver(**options)
                 gaps, times = [], []
                 for inst, ref in zip(instances, reference_objective, strict=True):
-                    seconds, sol = timed(solver, inst, (0,))
+                    try:
+                        seconds, sol = timed(solver, inst, (0,))
+                    except RexError as exc:
+                        print(f"  failed: {kind}={value} {problem}-{customers}: {exc}", flush=True)
+                        continue
                     gaps.append(100.0 * (sol.scaled_objective - ref) / ref)
                     times.append(seconds)
                 gap_rows.append(

@@ -41,6 +41,7 @@ METAHEURISTICS = tuple(
     if name not in ("UNSET",)
 )
 PREFIX_MODES = ("locks", "residual")
+_FALLBACK = "PARALLEL_CHEAPEST_INSERTION"
 
 
 @dataclass(frozen=True)
@@ -275,6 +276,10 @@ class OrToolsSolver(Solver):
         routes = self._run(instance, data, model, soft=soft_first)
         if routes is None and instance.visits_all and not soft_first:
             routes = self._run(instance, data, model, soft=True)
+        if routes is None and instance.visits_all and self.options.first_solution_strategy != _FALLBACK:
+            # a solution limit can end the soft search while nodes are still out; an
+            # insertion heuristic starts with (nearly) every node in (STACK-NOTES)
+            routes = self._run(instance, data, model, soft=True, strategy=_FALLBACK)
         if routes is None:
             raise SolveError(
                 f"OR-Tools found no feasible completion of prefix {list(prefix)} "
@@ -283,7 +288,7 @@ class OrToolsSolver(Solver):
             )
         return RawResult(routes, scaled_objective=data.objective(routes))
 
-    def _run(self, instance, data: IntegerData, model: _Model, *, soft: bool):
+    def _run(self, instance, data: IntegerData, model: _Model, *, soft: bool, strategy: str | None = None):
         nodes = model.nodes
         local = np.ix_(nodes, nodes)
         vehicles = len(model.starts)
@@ -314,6 +319,8 @@ class OrToolsSolver(Solver):
                 routing.AddDisjunction([index], big)
 
         params = self.options.search_parameters()
+        if strategy is not None:
+            params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, strategy)
         routing.CloseModelWithParameters(params)
         locks = [
             [manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock]

@@ -1,0 +1,428 @@
+"""The edge annotator (the paper's Algorithm 1): every edge of a route gets its intention.
+
+At step ``t`` of a vehicle route ``r`` the edge ``r[t-1] -> r[t]`` is compared
+with the *compared problems* of the instance's problem (in label order),
+each solved on the *kept* nodes with the prefix ``r[:t]`` fixed. The edge
+gets the first class whose compared problem it agrees with, else the last
+class.
+
+==========  ================================  =========================  ==========================================
+problem     kept nodes (besides the prefix)   compared problems          classes
+==========  ================================  =========================  ==========================================
+tsptw       reachable in time                 TSP                        route_length, time_window
+pctsp       every node (facts §3)             TSP                        route_length, prize_penalty
+pctsptw     reachable in time                 TSP, TSPTW (the paper)     route_length, time_window, prize_penalty
+cvrp        not served by an earlier vehicle  TSP                        route_length, capacity
+            and fitting the remaining load
+==========  ================================  =========================  ==========================================
+
+*Agrees* depends on the annotator:
+
+- ``exact`` (tie-aware, DESIGN.md): the edge agrees when it lies on *some*
+  optimal continuation, i.e. ``OPT(prefix + edge) == OPT(prefix)`` on the
+  integer costs. Labels therefore do not depend on which optimal tour a
+  solver returns. A TSPTW compared problem (PCTSPTW) is solved exactly up to
+  ``exact_tsptw_max_free`` free nodes and by OR-Tools above; when no order
+  of the kept nodes meets every window, no edge can agree with it.
+- ``lkh``, ``ortools``, ``concorde`` (heuristic, as the paper): the edge
+  agrees when the compared route's next node is ``r[t]``; at step 1 of a
+  symmetric problem either direction of the compared tour counts (the
+  paper's flip rule).
+
+``strategy="fast"`` (default) solves once per step at most: a compared route
+that contains the actual edge is optimal for the longer prefix too
+(principle of optimality), so while the kept set is unchanged the next step
+reuses it, and a value computed for step ``t + 1`` is the one step ``t``
+needed. ``strategy="per_step"`` re-solves everything at every step (the
+paper's method), kept as the baseline the fast path is checked against.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rex.errors import RexError, RouteError, SolveError, UnsupportedError
+from rex.problems import TSPInstance, TSPTWInstance
+from rex.problems.base import RoutingInstance
+from rex.problems.timing import reachable
+from rex.solvers import ExactSolver, OrToolsSolver, Solution, Solver, make_solver
+from rex.solvers.exact_tsptw import ExactTSPTWSolver
+from rex.solvers.scaling import IntegerData
+
+CLASS_NAMES: dict[str, tuple[str, ...]] = {
+    "tsptw": ("route_length", "time_window"),
+    "pctsp": ("route_length", "prize_penalty"),
+    "pctsptw": ("route_length", "time_window", "prize_penalty"),
+    "cvrp": ("route_length", "capacity"),
+}
+COMPARED: dict[str, tuple[str, ...]] = {
+    "tsptw": ("tsp",),
+    "pctsp": ("tsp",),
+    "pctsptw": ("tsp", "tsptw"),
+    "cvrp": ("tsp",),
+}
+STRATEGIES = ("fast", "per_step")
+_INFEASIBLE = None  # the value of a compared problem with no feasible completion
+
+
+class AnnotationError(RexError):
+    """A compared problem could not be solved; names instance, vehicle, step and reason."""
+
+
+@dataclass(frozen=True)
+class EdgeLabels:
+    """The intention of every edge of a solution.
+
+    Attributes
+    ----------
+    problem : str
+        The annotated problem.
+    class_names : tuple of str
+        Names of the label values, in order.
+    labels : tuple of tuple of int
+        One tuple per vehicle route, label of step ``t`` at index ``t - 1``.
+    annotator, strategy : str
+        How the labels were made.
+    solves : int
+        Compared-problem solves that ran (the fast path's saving shows here).
+    seconds : float
+        Wall-clock time of the annotation.
+    """
+
+    problem: str
+    class_names: tuple[str, ...]
+    labels: tuple[tuple[int, ...], ...]
+    annotator: str
+    strategy: str
+    solves: int = 0
+    seconds: float = 0.0
+
+    def named(self) -> list[list[str]]:
+        """The labels as class names."""
+        return [[self.class_names[y] for y in route] for route in self.labels]
+
+
+# --------------------------------------------------------------------------- kept nodes
+
+
+def kept_nodes(instance: RoutingInstance, routes: Sequence[Sequence[int]], vehicle: int, step: int) -> np.ndarray:
+    """The nodes the compared problems of ``step`` are solved on (sorted, depot first).
+
+    Always the prefix ``route[:step]``, plus the unvisited nodes that can
+    still be served: reachable in time (TSPTW, PCTSPTW), every node (PCTSP),
+    not served by an earlier vehicle and fitting the remaining load (CVRP).
+    """
+    route = routes[vehicle]
+    prefix = tuple(route[:step])
+    visited = set(prefix)
+    candidates = np.array([j for j in range(1, instance.num_nodes) if j not in visited], dtype=np.int64)
+    problem = instance.problem
+    if problem in ("tsptw", "pctsptw") and candidates.size:
+        states, _ = instance.walk(prefix)
+        ok = reachable(
+            prefix[-1], float(states.time[-1]), candidates, instance.distances, instance.windows,
+            instance.service_time,
+        )
+        candidates = candidates[ok]
+    elif problem == "cvrp" and candidates.size:
+        earlier = {v for r in routes[:vehicle] for v in r}
+        remaining = instance.capacity - int(instance.demands[list(prefix)].sum())
+        keep = [j not in earlier and instance.demands[j] <= remaining for j in candidates]
+        candidates = candidates[np.array(keep, dtype=bool)]
+    elif problem not in CLASS_NAMES:
+        raise UnsupportedError(f"cannot annotate {problem!r}; annotatable problems: {sorted(CLASS_NAMES)}")
+    return np.array(sorted({0, *visited, *candidates.tolist()}), dtype=np.int64)
+
+
+def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) -> RoutingInstance:
+    """The compared problem ``kind`` (``tsp`` or ``tsptw``) on the kept nodes, renumbered."""
+    sub = {"coords": None if instance.coords is None else instance.coords[kept]}
+    if instance.travel_time is not None:
+        sub["travel_time"] = instance.travel_time[np.ix_(kept, kept)]
+    if kind == "tsp":
+        return TSPInstance(**sub)
+    return TSPTWInstance(**sub, windows=instance.windows[kept], service_time=instance.service_time[kept])
+
+
+# --------------------------------------------------------------------------- annotators
+
+
+@dataclass
+class _Step:
+    """One compared solve: optimal (or heuristic) value and route, in original ids."""
+
+    value: int | None
+    route: tuple[int, ...] | None
+
+
+class Annotator:
+    """Base class: labels one vehicle route at a time; subclasses say when an edge agrees."""
+
+    name: ClassVar[str] = "annotator"
+
+    def __init__(self, strategy: str = "fast") -> None:
+        if strategy not in STRATEGIES:
+            raise UnsupportedError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
+        self.strategy = strategy
+        self.solves = 0
+        self.step = 0  # the step being labelled, named in errors
+
+    def solver_for(self, kind: str, free: int) -> Solver:
+        """The solver of compared problem ``kind`` with ``free`` free customers."""
+        raise NotImplementedError
+
+    def _solve(self, instance, kept, kind, prefix) -> _Step:
+        """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids)."""
+        if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
+            if set(kept.tolist()) <= set(prefix):
+                cost = int(sum(_cost(instance)[a, b] for a, b in zip(prefix[:-1], prefix[1:], strict=True)))
+                return _Step(cost, tuple(prefix))
+            return _Step(_INFEASIBLE, None)
+        local = {int(node): i for i, node in enumerate(kept)}
+        sub = compared_instance(instance, kept, kind)
+        free = len(kept) - len(set(prefix))
+        solver = self.solver_for(kind, free)
+        self.solves += 1
+        try:
+            solution: Solution = solver.solve(sub, tuple(local[v] for v in prefix))
+        except SolveError:
+            if kind == "tsptw":
+                return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
+            raise
+        route = tuple(int(kept[i]) for i in solution.route)
+        return _Step(solution.scaled_objective, route)
+
+    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+        """Labels of every step of ``routes[vehicle]``."""
+        raise NotImplementedError
+
+
+def _cost(instance: RoutingInstance) -> np.ndarray:
+    return IntegerData(instance).cost
+
+
+class ExactAnnotator(Annotator):
+    """Tie-aware labels from proven optima (module docstring).
+
+    Parameters
+    ----------
+    strategy : {"fast", "per_step"}
+        Reuse values across steps, or re-solve both values at every step.
+    exact_tsptw_max_free : int
+        Largest residual solved by the exact TSPTW; OR-Tools above it.
+    ortools : OrToolsSolver, optional
+        The TSPTW solver for larger residuals.
+    """
+
+    name: ClassVar[str] = "exact"
+
+    def __init__(self, strategy: str = "fast", *, exact_tsptw_max_free: int = 12, ortools: OrToolsSolver | None = None):
+        super().__init__(strategy)
+        self.tsp = ExactSolver()
+        self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
+        self.tsptw_large = ortools or OrToolsSolver(
+            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION", time_limit=None, solution_limit=100
+        )
+
+    def solver_for(self, kind: str, free: int) -> Solver:
+        if kind == "tsp":
+            return self.tsp
+        return self.tsptw_small if free <= self.tsptw_small.options.max_free else self.tsptw_large
+
+    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+        route = tuple(routes[vehicle])
+        cache: dict[tuple, _Step] = {}
+        fast = self.strategy == "fast"
+
+        def value(kept, kind, prefix) -> _Step:
+            key = (kind, tuple(kept.tolist()), prefix)
+            if fast and key in cache:
+                return cache[key]
+            step = self._solve(instance, kept, kind, prefix)
+            if fast:
+                cache[key] = step
+            return step
+
+        labels = []
+        for t in range(1, len(route)):
+            self.step = t
+            kept = kept_nodes(instance, routes, vehicle, t)
+            prefix, extended = route[:t], route[: t + 1]
+            label = len(compared)
+            for k, kind in enumerate(compared):
+                before = value(kept, kind, prefix)
+                if before.value is _INFEASIBLE:
+                    continue
+                if fast and before.route[: t + 1] == extended:
+                    # the optimal route takes this edge: optimal for the longer prefix too
+                    cache.setdefault((kind, tuple(kept.tolist()), extended), before)
+                    label = k
+                    break
+                after = value(kept, kind, extended)
+                if after.value is not _INFEASIBLE and after.value == before.value:
+                    label = k
+                    break
+            labels.append(label)
+        return tuple(labels)
+
+
+class HeuristicAnnotator(Annotator):
+    """The paper's comparison with a heuristic solver's compared route.
+
+    Parameters
+    ----------
+    solver : Solver
+        Solves the TSP compared problem (LKH, OR-Tools, Concorde).
+    strategy : {"fast", "per_step"}
+        Reuse an agreeing compared route while the kept set is unchanged, or
+        re-solve at every step.
+    tsptw_solver : Solver, optional
+        Solves the TSPTW compared problem (PCTSPTW); OR-Tools by default.
+    """
+
+    def __init__(self, solver: Solver, strategy: str = "fast", *, tsptw_solver: Solver | None = None):
+        super().__init__(strategy)
+        self.solver = solver
+        self.name = solver.name
+        self.tsptw_solver = tsptw_solver or OrToolsSolver(
+            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION", time_limit=None, solution_limit=100
+        )
+
+    def solver_for(self, kind: str, free: int) -> Solver:
+        return self.solver if kind == "tsp" else self.tsptw_solver
+
+    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+        route = tuple(routes[vehicle])
+        carried: dict[str, tuple[tuple, _Step]] = {}
+        labels = []
+        for t in range(1, len(route)):
+            self.step = t
+            kept = kept_nodes(instance, routes, vehicle, t)
+            prefix = route[:t]
+            label = len(compared)
+            for k, kind in enumerate(compared):
+                previous = carried.get(kind)
+                if (
+                    self.strategy == "fast"
+                    and previous is not None
+                    and previous[0] == tuple(kept.tolist())
+                    and previous[1].route is not None
+                    and previous[1].route[:t] == prefix
+                ):
+                    step = previous[1]
+                else:
+                    step = self._solve(instance, kept, kind, prefix)
+                if step.route is None:
+                    continue
+                candidate = step.route
+                if t == 1 and candidate[1] != route[1] and kind == "tsp" and instance.symmetric:
+                    candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)
+                carried[kind] = (tuple(kept.tolist()), _Step(step.value, candidate))
+                if candidate[t] == route[t]:
+                    label = k
+                    break
+            labels.append(label)
+        return tuple(labels)
+
+
+ANNOTATORS = ("exact", "lkh", "ortools", "concorde")
+
+
+def make_annotator(name: str, strategy: str = "fast", **solver_options) -> Annotator:
+    """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
+
+    For ``ortools`` the default is deterministic: 100 solutions, no time limit.
+    """
+    if name == "exact":
+        return ExactAnnotator(strategy, **solver_options)
+    if name not in ANNOTATORS:
+        raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
+    if name == "ortools":
+        solver_options = {"time_limit": None, "solution_limit": 100, **solver_options}
+    return HeuristicAnnotator(make_solver(name, **solver_options), strategy)
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def annotate(
+    instance: RoutingInstance,
+    solution: Solution | Sequence[Sequence[int]],
+    annotator: Annotator | str = "exact",
+    *,
+    strategy: str | None = None,
+    instance_id: str | None = None,
+) -> EdgeLabels:
+    """Label every edge of every vehicle route of ``solution``.
+
+    Parameters
+    ----------
+    instance : RoutingInstance
+        A TSPTW, PCTSP, PCTSPTW or CVRP instance.
+    solution : Solution or sequence of routes
+        A feasible solution of ``instance``.
+    annotator : Annotator or str
+        An annotator or its name (``exact``, ``lkh``, ``ortools``, ``concorde``).
+    strategy : {"fast", "per_step"}, optional
+        Overrides the annotator's strategy when given with a name.
+    instance_id : str, optional
+        Named in errors (e.g. the dataset seed).
+
+    Returns
+    -------
+    EdgeLabels
+
+    Raises
+    ------
+    AnnotationError
+        When a compared problem cannot be solved (names the step).
+    RouteError
+        When the solution is malformed; infeasible solutions are refused too.
+    """
+    if instance.problem not in CLASS_NAMES:
+        raise UnsupportedError(f"cannot annotate {instance.problem!r}; annotatable problems: {sorted(CLASS_NAMES)}")
+    if isinstance(annotator, str):
+        annotator = make_annotator(annotator, strategy or "fast")
+    routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
+    evaluation = instance.evaluate(routes)
+    if not evaluation.feasible:
+        raise RouteError(f"cannot annotate an infeasible solution: {evaluation.violation.message}")
+    compared = COMPARED[instance.problem]
+    started, solves_before = time.perf_counter(), annotator.solves
+    labels = []
+    for vehicle in range(len(routes)):
+        try:
+            labels.append(annotator.label_route(instance, routes, vehicle, compared))
+        except (SolveError, UnsupportedError) as exc:
+            where = f"instance {instance_id}" if instance_id is not None else f"{instance.problem}-{instance.customers} instance"
+            raise AnnotationError(
+                f"{where}, vehicle {vehicle}, step {annotator.step}: {annotator.name} failed: {exc}"
+            ) from exc
+    return EdgeLabels(
+        problem=instance.problem,
+        class_names=CLASS_NAMES[instance.problem],
+        labels=tuple(labels),
+        annotator=annotator.name,
+        strategy=annotator.strategy,
+        solves=annotator.solves - solves_before,
+        seconds=time.perf_counter() - started,
+    )
+
+
+def class_ratio_per_step(label_sequences: Sequence[Sequence[int]], num_classes: int) -> np.ndarray:
+    """Share of each class at each step over many labelled routes, shape ``(max_steps, C)``.
+
+    Row ``t - 1`` averages the routes that have a step ``t`` (the paper's Fig. 3).
+    """
+    longest = max((len(s) for s in label_sequences), default=0)
+    counts = np.zeros((longest, num_classes))
+    for sequence in label_sequences:
+        for t, label in enumerate(sequence):
+            counts[t, label] += 1
+    totals = counts.sum(axis=1, keepdims=True)
+    return np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
