@@ -110,7 +110,9 @@ class EdgeLabels:
 # --------------------------------------------------------------------------- kept nodes
 
 
-def kept_nodes(instance: RoutingInstance, routes: Sequence[Sequence[int]], vehicle: int, step: int) -> np.ndarray:
+def kept_nodes(
+    instance: RoutingInstance, routes: Sequence[Sequence[int]], vehicle: int, step: int
+) -> np.ndarray:
     """The nodes the compared problems of ``step`` are solved on (sorted, depot first).
 
     Always the prefix ``route[:step]``, plus the unvisited nodes that can
@@ -120,12 +122,18 @@ def kept_nodes(instance: RoutingInstance, routes: Sequence[Sequence[int]], vehic
     route = routes[vehicle]
     prefix = tuple(route[:step])
     visited = set(prefix)
-    candidates = np.array([j for j in range(1, instance.num_nodes) if j not in visited], dtype=np.int64)
+    candidates = np.array(
+        [j for j in range(1, instance.num_nodes) if j not in visited], dtype=np.int64
+    )
     problem = instance.problem
     if problem in ("tsptw", "pctsptw") and candidates.size:
         states, _ = instance.walk(prefix)
         ok = reachable(
-            prefix[-1], float(states.time[-1]), candidates, instance.distances, instance.windows,
+            prefix[-1],
+            float(states.time[-1]),
+            candidates,
+            instance.distances,
+            instance.windows,
             instance.service_time,
         )
         candidates = candidates[ok]
@@ -135,7 +143,9 @@ def kept_nodes(instance: RoutingInstance, routes: Sequence[Sequence[int]], vehic
         keep = [j not in earlier and instance.demands[j] <= remaining for j in candidates]
         candidates = candidates[np.array(keep, dtype=bool)]
     elif problem not in CLASS_NAMES:
-        raise UnsupportedError(f"cannot annotate {problem!r}; annotatable problems: {sorted(CLASS_NAMES)}")
+        raise UnsupportedError(
+            f"cannot annotate {problem!r}; annotatable problems: {sorted(CLASS_NAMES)}"
+        )
     return np.array(sorted({0, *visited, *candidates.tolist()}), dtype=np.int64)
 
 
@@ -146,7 +156,9 @@ def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) ->
         sub["travel_time"] = instance.travel_time[np.ix_(kept, kept)]
     if kind == "tsp":
         return TSPInstance(**sub)
-    return TSPTWInstance(**sub, windows=instance.windows[kept], service_time=instance.service_time[kept])
+    return TSPTWInstance(
+        **sub, windows=instance.windows[kept], service_time=instance.service_time[kept]
+    )
 
 
 # --------------------------------------------------------------------------- annotators
@@ -180,7 +192,9 @@ class Annotator:
         """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids)."""
         if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
             if set(kept.tolist()) <= set(prefix):
-                cost = int(sum(_cost(instance)[a, b] for a, b in zip(prefix[:-1], prefix[1:], strict=True)))
+                cost = int(
+                    sum(_cost(instance)[a, b] for a, b in zip(prefix[:-1], prefix[1:], strict=True))
+                )
                 return _Step(cost, tuple(prefix))
             return _Step(_INFEASIBLE, None)
         local = {int(node): i for i, node in enumerate(kept)}
@@ -221,12 +235,20 @@ class ExactAnnotator(Annotator):
 
     name: ClassVar[str] = "exact"
 
-    def __init__(self, strategy: str = "fast", *, exact_tsptw_max_free: int = 12, ortools: OrToolsSolver | None = None):
+    def __init__(
+        self,
+        strategy: str = "fast",
+        *,
+        exact_tsptw_max_free: int = 12,
+        ortools: OrToolsSolver | None = None,
+    ):
         super().__init__(strategy)
         self.tsp = ExactSolver()
         self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
         self.tsptw_large = ortools or OrToolsSolver(
-            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION", time_limit=None, solution_limit=100
+            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION",
+            time_limit=None,
+            solution_limit=100,
         )
 
     def solver_for(self, kind: str, free: int) -> Solver:
@@ -285,12 +307,16 @@ class HeuristicAnnotator(Annotator):
         Solves the TSPTW compared problem (PCTSPTW); OR-Tools by default.
     """
 
-    def __init__(self, solver: Solver, strategy: str = "fast", *, tsptw_solver: Solver | None = None):
+    def __init__(
+        self, solver: Solver, strategy: str = "fast", *, tsptw_solver: Solver | None = None
+    ):
         super().__init__(strategy)
         self.solver = solver
         self.name = solver.name
         self.tsptw_solver = tsptw_solver or OrToolsSolver(
-            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION", time_limit=None, solution_limit=100
+            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION",
+            time_limit=None,
+            solution_limit=100,
         )
 
     def solver_for(self, kind: str, free: int) -> Solver:
@@ -385,7 +411,9 @@ def annotate(
         When the solution is malformed; infeasible solutions are refused too.
     """
     if instance.problem not in CLASS_NAMES:
-        raise UnsupportedError(f"cannot annotate {instance.problem!r}; annotatable problems: {sorted(CLASS_NAMES)}")
+        raise UnsupportedError(
+            f"cannot annotate {instance.problem!r}; annotatable problems: {sorted(CLASS_NAMES)}"
+        )
     if isinstance(annotator, str):
         annotator = make_annotator(annotator, strategy or "fast")
     routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
@@ -399,7 +427,11 @@ def annotate(
         try:
             labels.append(annotator.label_route(instance, routes, vehicle, compared))
         except (SolveError, UnsupportedError) as exc:
-            where = f"instance {instance_id}" if instance_id is not None else f"{instance.problem}-{instance.customers} instance"
+            where = (
+                f"instance {instance_id}"
+                if instance_id is not None
+                else f"{instance.problem}-{instance.customers} instance"
+            )
             raise AnnotationError(
                 f"{where}, vehicle {vehicle}, step {annotator.step}: {annotator.name} failed: {exc}"
             ) from exc

@@ -31,9 +31,7 @@ from rex.solvers.base import RawResult, Solver, free_nodes
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 FIRST_SOLUTION_STRATEGIES = tuple(
-    name
-    for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys()
-    if name not in ("UNSET",)
+    name for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys() if name not in ("UNSET",)
 )
 METAHEURISTICS = tuple(
     name
@@ -41,7 +39,7 @@ METAHEURISTICS = tuple(
     if name not in ("UNSET",)
 )
 PREFIX_MODES = ("locks", "residual")
-_FALLBACK = "PARALLEL_CHEAPEST_INSERTION"
+_FALLBACK = "LOCAL_CHEAPEST_INSERTION"
 
 
 @dataclass(frozen=True)
@@ -273,13 +271,26 @@ class OrToolsSolver(Solver):
         # With windows, first-solution heuristics often find no complete route and,
         # without a time limit, search for one forever: start soft right away.
         soft_first = instance.visits_all and hasattr(instance, "windows")
-        routes = self._run(instance, data, model, soft=soft_first)
-        if routes is None and instance.visits_all and not soft_first:
-            routes = self._run(instance, data, model, soft=True)
-        if routes is None and instance.visits_all and self.options.first_solution_strategy != _FALLBACK:
-            # a solution limit can end the soft search while nodes are still out; an
-            # insertion heuristic starts with (nearly) every node in (STACK-NOTES)
-            routes = self._run(instance, data, model, soft=True, strategy=_FALLBACK)
+        attempts = [{"soft": soft_first}]
+        if instance.visits_all or hasattr(instance, "prizes"):
+            # A solution limit counts partial routes of the soft model too, so the
+            # search can end with nodes still out: retry from an insertion heuristic
+            # (it starts with nearly every node in, STACK-NOTES), then with 10x the limit.
+            limit = self.options.solution_limit
+            attempts += [
+                {"soft": True},
+                {"soft": True, "strategy": _FALLBACK},
+                {
+                    "soft": True,
+                    "strategy": _FALLBACK,
+                    "solution_limit": limit * 10 if limit else None,
+                },
+            ][int(soft_first) :]
+        routes = None
+        for attempt in attempts:
+            routes = self._run(instance, data, model, **attempt)
+            if routes is not None:
+                break
         if routes is None:
             raise SolveError(
                 f"OR-Tools found no feasible completion of prefix {list(prefix)} "
@@ -288,7 +299,16 @@ class OrToolsSolver(Solver):
             )
         return RawResult(routes, scaled_objective=data.objective(routes))
 
-    def _run(self, instance, data: IntegerData, model: _Model, *, soft: bool, strategy: str | None = None):
+    def _run(
+        self,
+        instance,
+        data: IntegerData,
+        model: _Model,
+        *,
+        soft: bool,
+        strategy: str | None = None,
+        solution_limit: int | None = None,
+    ):
         nodes = model.nodes
         local = np.ix_(nodes, nodes)
         vehicles = len(model.starts)
@@ -320,7 +340,11 @@ class OrToolsSolver(Solver):
 
         params = self.options.search_parameters()
         if strategy is not None:
-            params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, strategy)
+            params.first_solution_strategy = getattr(
+                routing_enums_pb2.FirstSolutionStrategy, strategy
+            )
+        if solution_limit is not None:
+            params.solution_limit = solution_limit
         routing.CloseModelWithParameters(params)
         locks = [
             [manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock]
@@ -349,7 +373,12 @@ class OrToolsSolver(Solver):
             and sum(len(r) - 2 for r in routes) + _head_count(model) < instance.customers
         ):
             return None  # the soft model still drops a node: no complete route was found
-        return _assemble(instance, model, routes)
+        routes = _assemble(instance, model, routes)
+        if hasattr(instance, "prizes"):
+            visited = sorted({v for r in routes for v in r})
+            if int(data.prizes[visited].sum()) < data.min_prize:
+                return None  # the soft prize target is still missed
+        return routes
 
     @staticmethod
     def _add_time(routing, manager, data: IntegerData, model: _Model, customers) -> None:
@@ -377,8 +406,12 @@ class OrToolsSolver(Solver):
         total = int(prizes.sum())
         prize = routing.RegisterUnaryTransitVector(prizes.tolist())
         routing.AddDimension(prize, 0, max(total, 1), True, "prize")
-        routing.GetDimensionOrDie("prize").CumulVar(routing.End(0)).SetMin(
-            int(model.prize_target or 0)
+        # Soft target: a hard one leaves first-solution heuristics without any start
+        # (they fail at once, or search without end). A unit of missing prize costs
+        # more than any route, and a route still short of it is rejected afterwards.
+        shortfall_cost = int(data.cost.max(initial=1)) * len(model.nodes) + 1
+        routing.GetDimensionOrDie("prize").SetCumulVarSoftLowerBound(
+            routing.End(0), int(model.prize_target or 0), shortfall_cost
         )
         for i, index in customers:
             routing.AddDisjunction([index], int(data.penalties[model.nodes[i]]))
