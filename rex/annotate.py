@@ -192,10 +192,7 @@ class Annotator:
         """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids)."""
         if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
             if set(kept.tolist()) <= set(prefix):
-                cost = int(
-                    sum(_cost(instance)[a, b] for a, b in zip(prefix[:-1], prefix[1:], strict=True))
-                )
-                return _Step(cost, tuple(prefix))
+                return _Step(IntegerData(instance).route_cost(prefix), tuple(prefix))
             return _Step(_INFEASIBLE, None)
         local = {int(node): i for i, node in enumerate(kept)}
         sub = compared_instance(instance, kept, kind)
@@ -214,10 +211,6 @@ class Annotator:
     def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
         """Labels of every step of ``routes[vehicle]``."""
         raise NotImplementedError
-
-
-def _cost(instance: RoutingInstance) -> np.ndarray:
-    return IntegerData(instance).cost
 
 
 class ExactAnnotator(Annotator):
