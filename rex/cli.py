@@ -1,4 +1,4 @@
-"""The ``rex`` command line: ``rex solve``, ``rex evaluate``, ``rex generate``, ``rex solvers``.
+"""The ``rex`` command line: ``solve``, ``annotate``, ``whynot``, ``evaluate``, ``generate``, ``solvers``.
 
 Bad input ends with exit status 2 and one line on stderr, never a traceback.
 """
@@ -9,7 +9,10 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
+from rex.annotate import ANNOTATORS, CLASS_NAMES, STRATEGIES, annotate, make_annotator
+from rex.counterfactual import WhyNotQuestion, counterfactual
 from rex.errors import RexError
 from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
 from rex.problems.base import RoutingInstance
@@ -42,6 +45,88 @@ def _instance_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instance", help="read the instance from a .json/.npz file instead")
 
 
+def _route_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--route", help="flat route, e.g. 0,4,2,0,5,1,0 (default: solve the instance)"
+    )
+    parser.add_argument("--solution", help='JSON file: {"routes": [[0, ...], ...]} or a flat list')
+    parser.add_argument("--solver", default="ortools", choices=sorted(SOLVERS), help="route solver")
+
+
+def _routes(args, instance: RoutingInstance):
+    """The routes to work on: --route, --solution, or the solver's solution of the instance."""
+    if args.route and args.solution:
+        raise RexError("give --route or --solution, not both")
+    if args.solution:
+        try:
+            data = json.loads(Path(args.solution).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise RexError(f"cannot read solution file {args.solution!r}: {exc}") from None
+        data = data.get("routes", data) if isinstance(data, dict) else data
+        if data and all(isinstance(v, int) for v in data):
+            flat = tuple(data)
+            return split_flat_route(flat) if instance.multi_vehicle else (flat,)
+        return instance.check_routes(data)
+    if args.route:
+        flat = parse_route_text(args.route)
+        return split_flat_route(flat) if instance.multi_vehicle else (flat,)
+    options = {"time_limit": None, "solution_limit": 100} if args.solver == "ortools" else {}
+    return make_solver(args.solver, **options).solve(instance).routes
+
+
+def _annotate(args) -> dict:
+    instance = _load(args)
+    routes = _routes(args, instance)
+    labels = annotate(instance, routes, make_annotator(args.annotator, args.strategy))
+    report = describe(instance, routes, {"seed": None if args.instance else args.seed})
+    report.pop("states")
+    report.update(
+        annotator=labels.annotator,
+        strategy=labels.strategy,
+        class_names=list(labels.class_names),
+        labels=[list(x) for x in labels.labels],
+        label_names=labels.named(),
+        solves=labels.solves,
+        seconds=labels.seconds,
+    )
+    return report
+
+
+def _whynot(args) -> dict:
+    instance = _load(args)
+    routes = _routes(args, instance)
+    question = WhyNotQuestion(args.vehicle, args.step, args.node)
+    cf = counterfactual(instance, routes, question)
+    annotator = make_annotator(args.annotator)
+    actual_labels = annotate(instance, routes, annotator).labels
+    cf_labels = annotate(instance, cf.routes, annotator).labels if cf.evaluation.feasible else None
+    actual_eval = instance.evaluate(routes)
+    return {
+        "problem": instance.problem,
+        "question": {
+            "vehicle": args.vehicle,
+            "step": args.step,
+            "actual_edge": list(cf.actual_edge),
+            "counterfactual_edge": list(cf.counterfactual_edge),
+        },
+        "class_names": list(CLASS_NAMES[instance.problem]),
+        "actual": {
+            "routes": [list(r) for r in routes],
+            "objective": actual_eval.objective,
+            "labels": [list(x) for x in actual_labels],
+        },
+        "counterfactual": {
+            "routes": [list(r) for r in cf.routes],
+            "objective": cf.evaluation.objective,
+            "feasible": cf.evaluation.feasible,
+            "skipped": list(cf.skipped),
+            "feasibility_ratio": cf.feasibility_ratio,
+            "solver": cf.solver,
+            "labels": None if cf_labels is None else [list(x) for x in cf_labels],
+        },
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rex`` command."""
     parser = _Parser(prog="rex", description="Explain vehicle routes.")
@@ -62,6 +147,20 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = sub.add_parser("evaluate", help="evaluate a given route")
     _instance_args(evaluate)
     evaluate.add_argument("--route", required=True, help="flat route, e.g. 0,4,2,0,5,1,0 for CVRP")
+
+    annotate = sub.add_parser("annotate", help="label every edge of a route with its intention")
+    _instance_args(annotate)
+    _route_args(annotate)
+    annotate.add_argument("--annotator", default="exact", choices=ANNOTATORS)
+    annotate.add_argument("--strategy", default="fast", choices=STRATEGIES)
+
+    whynot = sub.add_parser("whynot", help="counterfactual route of a why-not question")
+    _instance_args(whynot)
+    _route_args(whynot)
+    whynot.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
+    whynot.add_argument("--step", type=int, required=True, help="1-based step of the actual edge")
+    whynot.add_argument("--node", type=int, required=True, help="the alternative next node")
+    whynot.add_argument("--annotator", default="exact", choices=ANNOTATORS)
 
     gen = sub.add_parser("generate", help="write a generated instance to a file")
     _instance_args(gen)
@@ -146,6 +245,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             report = _solve(args)
         elif args.command == "evaluate":
             report = _evaluate(args)
+        elif args.command == "annotate":
+            report = _annotate(args)
+        elif args.command == "whynot":
+            report = _whynot(args)
         elif args.command == "generate":
             path = save_instance(_load(args), args.out)
             report = {"written": str(path)}

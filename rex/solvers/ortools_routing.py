@@ -26,7 +26,7 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from rex.errors import SolveError, UnsupportedError
-from rex.problems.base import RoutingInstance, split_flat_route
+from rex.problems.base import RoutingInstance, join_routes, split_flat_route
 from rex.solvers.base import RawResult, Solver, free_nodes
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
@@ -299,6 +299,46 @@ class OrToolsSolver(Solver):
             )
         return RawResult(routes, scaled_objective=data.objective(routes))
 
+    def solve_visiting_most(
+        self, instance: RoutingInstance, prefix=(0,)
+    ) -> tuple[tuple[tuple[int, ...], ...], tuple[int, ...]]:
+        """Best effort for problems that must visit every node: visit as many as possible.
+
+        Every customer gets a penalty larger than any route, so the search
+        first maximises the number of visited customers, then minimises length.
+
+        Returns
+        -------
+        routes : tuple of routes
+            Honours the prefix and every other constraint on the visited nodes.
+        skipped : tuple of int
+            The customers left out.
+        """
+        prefix = instance.check_prefix(prefix)
+        data = IntegerData(instance, self.options.scale)
+        if self.options.prefix_mode == "residual" and len(prefix) > 1:
+            model = self._residual_model(instance, prefix, data)
+        else:
+            model = self._locks_model(instance, prefix, data)
+        routes = None
+        for strategy in (None, _FALLBACK):
+            routes = self._run(
+                instance, data, model, soft=True, strategy=strategy, allow_drops=True
+            )
+            if routes is not None:
+                break
+        if routes is None:
+            raise SolveError(f"OR-Tools found no route at all after prefix {list(prefix)}")
+        routes = tuple(tuple(int(v) for v in r) for r in routes)
+        for v, route in enumerate(routes):
+            _, violation = instance.walk(route)
+            if violation is not None:
+                raise SolveError(f"best-effort route {v} is infeasible: {violation.message}")
+        if join_routes(routes)[: len(prefix)] != prefix:
+            raise SolveError(f"best-effort route does not start with the prefix {list(prefix)}")
+        visited = {v for r in routes for v in r}
+        return routes, tuple(j for j in range(1, instance.num_nodes) if j not in visited)
+
     def _run(
         self,
         instance,
@@ -308,6 +348,7 @@ class OrToolsSolver(Solver):
         soft: bool,
         strategy: str | None = None,
         solution_limit: int | None = None,
+        allow_drops: bool = False,
     ):
         nodes = model.nodes
         local = np.ix_(nodes, nodes)
@@ -369,7 +410,8 @@ class OrToolsSolver(Solver):
                 index = assignment.Value(routing.NextVar(index))
             routes.append(route)
         if (
-            instance.visits_all
+            not allow_drops
+            and instance.visits_all
             and sum(len(r) - 2 for r in routes) + _head_count(model) < instance.customers
         ):
             return None  # the soft model still drops a node: no complete route was found

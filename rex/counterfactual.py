@@ -1,0 +1,285 @@
+"""Why-not questions and their counterfactual routes.
+
+"Why did vehicle ``v`` go from ``B`` to ``C`` at step ``t``, and not to ``D``?"
+is a :class:`WhyNotQuestion`. Its counterfactual route keeps the actual
+prefix ``route[:t]``, takes the edge ``B -> D`` and solves the rest of the
+*same* problem (the paper's Algorithm 2). After a detour some customers may
+no longer be reachable in time: the counterfactual then visits as many as it
+can and lists the ones it had to skip (the paper's feasibility ratio counts
+them) instead of failing.
+
+CVRP rule: the vehicles before ``v`` keep their routes; vehicle ``v`` keeps
+its prefix and takes ``D``; vehicle ``v`` and the later vehicles are then
+re-planned over the customers not yet served, because taking ``D`` can move
+a customer from one of them to ``v`` (and ``v``'s freed capacity can move
+others back).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rex.errors import RouteError, SolveError
+from rex.problems.base import Evaluation, Routes, RoutingInstance, join_routes
+from rex.problems.timing import reachable
+from rex.solvers import OrToolsSolver, Solution, Solver
+
+
+class QuestionError(RouteError):
+    """A why-not question that does not fit the route; says which rule it breaks."""
+
+
+@dataclass(frozen=True)
+class WhyNotQuestion:
+    """ "Why ``actual`` at step ``step`` of vehicle ``vehicle``, and not ``alternative``?"
+
+    Attributes
+    ----------
+    vehicle : int
+        Index of the vehicle route (0 for single-vehicle problems).
+    step : int
+        1-based step: the edge ``route[step - 1] -> route[step]``.
+    alternative : int
+        The node the counterfactual edge goes to instead of ``route[step]``.
+    """
+
+    vehicle: int
+    step: int
+    alternative: int
+
+
+@dataclass(frozen=True)
+class CounterfactualRoute:
+    """The answer to a why-not question.
+
+    Attributes
+    ----------
+    question : WhyNotQuestion
+        The question answered.
+    actual_edge, counterfactual_edge : tuple of int
+        ``(route[step-1], route[step])`` and ``(route[step-1], alternative)``.
+    routes : tuple of routes
+        The counterfactual solution.
+    prefix : tuple of int
+        The fixed flat prefix it was solved from (ends with the alternative).
+    skipped : tuple of int
+        Customers that must be visited but no order could still reach.
+    evaluation : Evaluation
+        Evaluation of ``routes`` on the instance (``coverage`` names ``skipped``).
+    solver : str
+        Solver that completed it.
+    """
+
+    question: WhyNotQuestion
+    actual_edge: tuple[int, int]
+    counterfactual_edge: tuple[int, int]
+    routes: Routes
+    prefix: tuple[int, ...]
+    skipped: tuple[int, ...]
+    evaluation: Evaluation
+    solver: str
+
+    @property
+    def feasibility_ratio(self) -> float:
+        """Share of the customers the route had to visit that it still visits (1.0 = all)."""
+        required = len(self.skipped) + len({v for r in self.routes for v in r if v != 0})
+        return 1.0 - len(self.skipped) / required if required else 1.0
+
+
+def alternatives(
+    instance: RoutingInstance, routes: Sequence[Sequence[int]], vehicle: int, step: int
+) -> list[int]:
+    """Nodes the vehicle could have gone to at ``step`` instead of the actual one.
+
+    Not yet visited (by this vehicle's prefix or, for CVRP, by an earlier
+    vehicle), reachable in time (TSPTW, PCTSPTW), fitting the remaining
+    capacity (CVRP). The depot is an alternative where a route may end early
+    (PCTSP, PCTSPTW, CVRP) and the actual edge does not already return.
+    """
+    route = tuple(routes[vehicle])
+    prefix = route[:step]
+    served = set(prefix) | {v for r in routes[:vehicle] for v in r}
+    candidates = np.array(
+        [j for j in range(1, instance.num_nodes) if j not in served], dtype=np.int64
+    )
+    if candidates.size and hasattr(instance, "windows"):
+        states, _ = instance.walk(prefix)
+        ok = reachable(
+            prefix[-1],
+            float(states.time[-1]),
+            candidates,
+            instance.distances,
+            instance.windows,
+            instance.service_time,
+        )
+        candidates = candidates[ok]
+    if candidates.size and instance.problem == "cvrp":
+        remaining = instance.capacity - int(instance.demands[list(prefix)].sum())
+        candidates = candidates[instance.demands[candidates] <= remaining]
+    options = [int(j) for j in candidates if j != route[step]]
+    if _may_return(instance, route, step):
+        options.insert(0, 0)
+    return options
+
+
+def _may_return(instance: RoutingInstance, route: tuple[int, ...], step: int) -> bool:
+    """Whether going back to the depot at ``step`` is a real alternative."""
+    if route[step] == 0 or step == 1:
+        return False  # the actual edge returns already, or the route would be empty
+    if instance.multi_vehicle:
+        return True
+    if instance.visits_all:
+        return False
+    collected = float(instance.prizes[list(route[1:step])].sum())
+    return collected >= instance.min_prize - 1e-9
+
+
+def check_question(
+    instance: RoutingInstance, routes: Sequence[Sequence[int]], question: WhyNotQuestion
+) -> Routes:
+    """Validate ``question`` against the solution; returns the routes as tuples.
+
+    Raises
+    ------
+    QuestionError
+        Naming the rule the question breaks.
+    """
+    routes = instance.check_routes(routes)
+    q = question
+    if not 0 <= q.vehicle < len(routes):
+        raise QuestionError(
+            f"vehicle {q.vehicle} does not exist; the solution has vehicles 0..{len(routes) - 1}"
+        )
+    route = routes[q.vehicle]
+    if not 1 <= q.step < len(route):
+        raise QuestionError(
+            f"step {q.step} does not exist; vehicle {q.vehicle}'s route has steps 1..{len(route) - 1}"
+        )
+    node = q.alternative
+    if not 0 <= node < instance.num_nodes:
+        raise QuestionError(
+            f"node {node} does not exist; the instance has nodes 0..{instance.num_nodes - 1}"
+        )
+    if node == route[q.step]:
+        raise QuestionError(
+            f"node {node} is the actual next node at step {q.step}; ask about another node"
+        )
+    allowed = alternatives(instance, routes, q.vehicle, q.step)
+    if node in allowed:
+        return routes
+    prefix = route[: q.step]
+    if node == 0:
+        raise QuestionError(
+            f"the depot is no alternative at step {q.step}: {instance.problem} must visit every customer first"
+        )
+    if node in prefix:
+        raise QuestionError(f"node {node} is already visited before step {q.step}")
+    if any(node in r for r in routes[: q.vehicle]):
+        raise QuestionError(f"customer {node} is served by an earlier vehicle")
+    states, _ = instance.walk(prefix)
+    if hasattr(instance, "windows"):
+        arrival = (
+            states.time[-1]
+            + instance.service_time[prefix[-1]]
+            + instance.distances[prefix[-1], node]
+        )
+        raise QuestionError(
+            f"node {node} cannot be reached in time at step {q.step}: arrival {arrival:.6g} "
+            f"after its window closes at {instance.windows[node, 1]:.6g}"
+        )
+    if instance.problem == "cvrp":
+        raise QuestionError(
+            f"customer {node}'s demand {int(instance.demands[node])} does not fit the remaining "
+            f"capacity {int(states.remaining_capacity[-1])} at step {q.step}"
+        )
+    raise QuestionError(f"node {node} is no alternative at step {q.step}")  # pragma: no cover
+
+
+def _cf_prefix(routes: Routes, question: WhyNotQuestion) -> tuple[int, ...]:
+    before = join_routes(routes[: question.vehicle]) if question.vehicle else (0,)
+    own = routes[question.vehicle][: question.step]
+    return (*before, *own[1:], question.alternative)
+
+
+def counterfactual(
+    instance: RoutingInstance,
+    solution: Solution | Sequence[Sequence[int]],
+    question: WhyNotQuestion,
+    solver: Solver | None = None,
+) -> CounterfactualRoute:
+    """Solve the counterfactual route of a why-not question (module docstring).
+
+    Parameters
+    ----------
+    instance : RoutingInstance
+        The instance the solution belongs to.
+    solution : Solution or sequence of routes
+        The actual solution.
+    question : WhyNotQuestion
+        Validated against the solution first.
+    solver : Solver, optional
+        Completes the route (OR-Tools with a deterministic limit by default).
+        When it finds no completion that visits every required customer, an
+        OR-Tools best-effort search visits as many as it can.
+
+    Raises
+    ------
+    QuestionError
+        When the question does not fit the route.
+    SolveError
+        When not even a best-effort completion exists.
+    """
+    routes = solution.routes if isinstance(solution, Solution) else solution
+    routes = check_question(instance, routes, question)
+    solver = solver or OrToolsSolver(time_limit=None, solution_limit=100)
+    prefix = _cf_prefix(routes, question)
+    try:
+        cf = solver.solve(instance, prefix)
+        cf_routes, name, skipped = cf.routes, cf.solver, ()
+    except SolveError:
+        if not instance.visits_all:
+            raise
+        best = OrToolsSolver(time_limit=None, solution_limit=200)
+        cf_routes, skipped = best.solve_visiting_most(instance, prefix)
+        name = f"{best.name} (best effort)"
+    route = routes[question.vehicle]
+    return CounterfactualRoute(
+        question=question,
+        actual_edge=(route[question.step - 1], route[question.step]),
+        counterfactual_edge=(route[question.step - 1], question.alternative),
+        routes=cf_routes,
+        prefix=prefix,
+        skipped=tuple(skipped),
+        evaluation=instance.evaluate(cf_routes),
+        solver=name,
+    )
+
+
+def sample_question(
+    rng: np.random.Generator, instance: RoutingInstance, solution
+) -> WhyNotQuestion:
+    """Draw a question uniformly over the steps that have an alternative, then over those.
+
+    Unlike the reference (which never asked about the first or the last edge,
+    facts §5.2), every step is eligible, the first and the last included,
+    when some other node could have been taken there.
+
+    Raises
+    ------
+    QuestionError
+        When no step of the solution has any alternative.
+    """
+    routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
+    steps = [
+        (v, t, options)
+        for v, route in enumerate(routes)
+        for t in range(1, len(route))
+        if (options := alternatives(instance, routes, v, t))
+    ]
+    if not steps:
+        raise QuestionError("no step of this solution has an alternative node to ask about")
+    vehicle, step, options = steps[int(rng.integers(len(steps)))]
+    return WhyNotQuestion(vehicle, step, int(options[int(rng.integers(len(options)))]))
