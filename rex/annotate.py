@@ -170,6 +170,7 @@ class _Step:
 
     value: int | None
     route: tuple[int, ...] | None
+    proven: bool = True  # a proven optimum (the fast path may reuse its route)
 
 
 class Annotator:
@@ -206,7 +207,7 @@ class Annotator:
                 return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
             raise
         route = tuple(int(kept[i]) for i in solution.route)
-        return _Step(solution.scaled_objective, route)
+        return _Step(solution.scaled_objective, route, solution.proven_optimal)
 
     def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
         """Labels of every step of ``routes[vehicle]``."""
@@ -273,7 +274,7 @@ class ExactAnnotator(Annotator):
                 before = value(kept, kind, prefix)
                 if before.value is _INFEASIBLE:
                     continue
-                if fast and before.route[: t + 1] == extended:
+                if fast and before.proven and before.route[: t + 1] == extended:
                     # the optimal route takes this edge: optimal for the longer prefix too
                     cache.setdefault((kind, tuple(kept.tolist()), extended), before)
                     label = k

@@ -1,0 +1,205 @@
+"""Edge annotator: labels known by construction, brute-force oracle, fast path == per-step."""
+
+from __future__ import annotations
+
+import itertools
+import os
+
+import numpy as np
+import pytest
+
+from rex.annotate import (
+    CLASS_NAMES,
+    COMPARED,
+    AnnotationError,
+    annotate,
+    class_ratio_per_step,
+    compared_instance,
+    kept_nodes,
+    make_annotator,
+)
+from rex.errors import RouteError, UnsupportedError
+from rex.problems import (
+    CVRPInstance,
+    PCTSPInstance,
+    PCTSPTWInstance,
+    TSPTWInstance,
+    generate,
+    split_flat_route,
+)
+from rex.solvers import OrToolsSolver
+from rex.solvers.scaling import IntegerData
+
+ROUTE_SOLVER = OrToolsSolver(time_limit=None, solution_limit=60)
+# four corners of a square plus a node just off the depot: the TSP goes around the square
+SQUARE = [[0, 0], [0, 1], [1, 1], [1, 0], [0.5, 0.05]]
+
+
+def test_tsptw_window_forcing_a_detour_is_the_only_time_window_edge():
+    """Corner 2 of the square closes early: only the detour to it is time-window priority."""
+    inst = TSPTWInstance(coords=SQUARE[:4], windows=[[0, 100], [0, 100], [0, 1.5], [0, 100]])
+    route = (0, 2, 3, 1, 0)  # the TSP would go round the square (0-1-2-3-0 or reversed)
+    assert inst.evaluate([route]).feasible
+    # after the detour, 2-3-1-0 ties with 2-1-3-0, so it agrees with some optimal continuation
+    assert annotate(inst, [route], "exact").labels[0] == (1, 0, 0, 0)
+
+
+def test_tsptw_without_binding_windows_is_all_route_length():
+    inst = TSPTWInstance(coords=SQUARE, windows=[[0, 100]] * 5)
+    sol = ROUTE_SOLVER.solve(inst)
+    assert set(annotate(inst, sol, "exact").labels[0]) == {0}
+
+
+def test_pctsp_skipping_a_cheap_far_node_is_prize_penalty_priority():
+    """Node 2 is far and its penalty tiny: the route skips it.
+
+    The compared TSP covers every node (facts §3), so the edges that avoid
+    corner 2 (3 -> 1 instead of 3 -> 2, and the return) are prize/penalty priority.
+    """
+    inst = PCTSPInstance(
+        coords=SQUARE, prizes=[0, 0.3, 0.01, 0.3, 0.3], penalties=[0, 5, 0.001, 5, 5], min_prize=0.5
+    )
+    sol = ROUTE_SOLVER.solve(inst)
+    assert sol.route == (0, 4, 3, 1, 0)
+    assert annotate(inst, sol, "exact").labels[0] == (0, 0, 1, 1)
+
+
+def test_pctsptw_edges_of_each_class():
+    """A TSP-optimal edge is 0, an early-closing detour 1, a prize-driven skip 2."""
+    inst = PCTSPTWInstance(
+        coords=SQUARE,
+        prizes=[0, 0.3, 0.3, 0.01, 0.3],
+        penalties=[0, 5, 5, 0.001, 5],
+        min_prize=0.5,
+        windows=[[0, 100], [0, 100], [0, 1.5], [0, 100], [0, 100]],
+    )
+    route = (0, 2, 1, 4, 0)
+    assert inst.evaluate([route]).feasible
+    labels = annotate(inst, [route], "exact").labels[0]
+    assert labels[0] == 1  # only the window explains going to the far corner first
+    assert labels[-1] == 2  # returning before node 3 is explained by neither TSP nor TSPTW
+
+
+def test_cvrp_return_forced_by_capacity_is_capacity_priority():
+    inst = CVRPInstance(coords=SQUARE, demands=[0, 5, 5, 5, 5], capacity=10)
+    routes = split_flat_route((0, 4, 3, 0, 2, 1, 0))
+    labels = annotate(inst, routes, "exact").labels
+    assert labels[0][-1] == 0  # full: going home agrees with the TSP over what still fits
+    inst_roomy = CVRPInstance(coords=SQUARE, demands=[0, 2, 2, 2, 2], capacity=10)
+    labels = annotate(inst_roomy, routes, "exact").labels
+    assert labels[0][-1] == 1  # room left for 2 and 1: returning is capacity priority
+
+
+def test_kept_nodes_follow_each_problem():
+    inst = CVRPInstance(coords=SQUARE, demands=[0, 5, 5, 4, 2], capacity=10)
+    routes = split_flat_route((0, 4, 3, 0, 2, 1, 0))
+    assert kept_nodes(inst, routes, 0, 2).tolist() == [0, 1, 2, 3, 4]  # remaining 8 >= 5
+    assert kept_nodes(inst, routes, 0, 3).tolist() == [0, 3, 4]  # remaining 4 < 5
+    assert kept_nodes(inst, routes, 1, 1).tolist() == [0, 1, 2]  # earlier vehicle's customers go
+    tw = TSPTWInstance(coords=SQUARE, windows=[[0, 100], [0, 100], [0, 1.5], [0, 100], [0, 100]])
+    assert kept_nodes(tw, [(0, 1, 2, 3, 4, 0)], 0, 2).tolist() == [0, 1, 3, 4]  # 2 unreachable
+
+
+def oracle_labels(inst, routes, vehicle) -> tuple[int, ...]:
+    """Independent labels: enumerate every completion on the kept nodes."""
+    cost = IntegerData(inst).cost
+    route = routes[vehicle]
+    labels = []
+    for t in range(1, len(route)):
+        kept = kept_nodes(inst, routes, vehicle, t).tolist()
+        prefix = route[:t]
+        free = [j for j in kept if j not in prefix]
+        label = len(COMPARED[inst.problem])
+        for k, kind in enumerate(COMPARED[inst.problem]):
+            best, best_with_edge = None, None
+            for order in itertools.permutations(free):
+                tour = (*prefix, *order, 0)
+                if kind == "tsptw":
+                    sub = compared_instance(inst, np.array(kept), "tsptw")
+                    local = {v: i for i, v in enumerate(kept)}
+                    if not sub.evaluate([[local[v] for v in tour]]).feasible:
+                        continue
+                value = int(sum(cost[a, b] for a, b in itertools.pairwise(tour)))
+                best = value if best is None else min(best, value)
+                if tour[t] == route[t]:
+                    best_with_edge = value if best_with_edge is None else min(best_with_edge, value)
+            if best is not None and best_with_edge == best:
+                label = k
+                break
+        labels.append(label)
+    return tuple(labels)
+
+
+@pytest.mark.parametrize("problem", ["tsptw", "pctsp", "pctsptw", "cvrp"])
+def test_exact_labels_equal_brute_force_enumeration(problem):
+    for seed in range(8):
+        inst = generate(problem, 7, seed)
+        sol = ROUTE_SOLVER.solve(inst)
+        labels = annotate(inst, sol, "exact")
+        for v in range(len(sol.routes)):
+            assert labels.labels[v] == oracle_labels(inst, sol.routes, v), (problem, seed, v)
+
+
+EQUIVALENCE_ROUTES = int(os.environ.get("REX_EQUIVALENCE_ROUTES", "12"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("problem", ["tsptw", "pctsp", "pctsptw", "cvrp"])
+def test_fast_path_equals_per_step_for_exact(problem):
+    """The fast path's reuse never changes an exact label (REX_EQUIVALENCE_ROUTES=200 for the full check)."""
+    fast, per_step = make_annotator("exact", "fast"), make_annotator("exact", "per_step")
+    for seed in range(EQUIVALENCE_ROUTES):
+        inst = generate(problem, 20, 5000 + seed)
+        sol = ROUTE_SOLVER.solve(inst)
+        a, b = annotate(inst, sol, fast), annotate(inst, sol, per_step)
+        assert a.labels == b.labels, (problem, seed)
+        assert a.solves <= b.solves
+
+
+@pytest.mark.parametrize("name", ["lkh", "ortools"])
+def test_heuristic_fast_path_equals_its_per_step_on_tsptw(name):
+    for seed in range(4):
+        inst = generate("tsptw", 15, seed)
+        sol = ROUTE_SOLVER.solve(inst)
+        fast = annotate(inst, sol, make_annotator(name, "fast"))
+        slow = annotate(inst, sol, make_annotator(name, "per_step"))
+        assert fast.labels == slow.labels and fast.solves < slow.solves
+
+
+def test_label_names_and_shapes():
+    inst = generate("cvrp", 10, 1)
+    sol = ROUTE_SOLVER.solve(inst)
+    labels = annotate(inst, sol, "lkh")
+    assert labels.class_names == CLASS_NAMES["cvrp"]
+    assert [len(x) for x in labels.labels] == [len(r) - 1 for r in sol.routes]
+    assert labels.named()[0][0] in CLASS_NAMES["cvrp"]
+
+
+def test_infeasible_or_malformed_solutions_are_refused():
+    inst = generate("tsptw", 6, 0)
+    with pytest.raises(RouteError, match="must start and end at the depot"):
+        annotate(inst, [(1, 2, 0)], "exact")
+    with pytest.raises(RouteError, match="cannot annotate an infeasible solution"):
+        annotate(inst, [(0, 1, 2, 0)], "exact")
+    with pytest.raises(UnsupportedError, match="cannot annotate 'tsp'"):
+        annotate(generate("tsp", 4, 0), [(0, 1, 2, 3, 4, 0)], "exact")
+    with pytest.raises(UnsupportedError, match="unknown annotator 'gurobi'"):
+        make_annotator("gurobi")
+    with pytest.raises(UnsupportedError, match="unknown strategy 'lazy'"):
+        make_annotator("exact", "lazy")
+
+
+def test_failed_solve_names_instance_vehicle_and_step():
+    inst = generate("cvrp", 8, 0)
+    sol = ROUTE_SOLVER.solve(inst)
+    annotator = make_annotator("exact")
+    annotator.tsp.options = type(annotator.tsp.options)(
+        brute_force_max=0, dp_max=0, time_limit=1e-9
+    )
+    with pytest.raises(AnnotationError, match=r"instance seed-7, vehicle 0, step 1: exact failed"):
+        annotate(inst, sol, annotator, instance_id="seed-7")
+
+
+def test_class_ratio_per_step():
+    ratio = class_ratio_per_step([(0, 1, 1), (1, 1), (0,)], 2)
+    assert ratio.tolist() == [[2 / 3, 1 / 3], [0, 1], [0, 1]]
