@@ -271,21 +271,21 @@ class OrToolsSolver(Solver):
         # With windows, first-solution heuristics often find no complete route and,
         # without a time limit, search for one forever: start soft right away.
         soft_first = instance.visits_all and hasattr(instance, "windows")
-        attempts = [{"soft": soft_first}]
-        if instance.visits_all or hasattr(instance, "prizes"):
-            # A solution limit counts partial routes of the soft model too, so the
-            # search can end with nodes still out: retry from an insertion heuristic
-            # (it starts with nearly every node in, STACK-NOTES), then with 10x the limit.
-            limit = self.options.solution_limit
-            attempts += [
-                {"soft": True},
-                {"soft": True, "strategy": _FALLBACK},
-                {
-                    "soft": True,
-                    "strategy": _FALLBACK,
-                    "solution_limit": limit * 10 if limit else None,
-                },
-            ][int(soft_first) :]
+        # Problems that must visit every node run "soft" (disjunctions of a prohibitive
+        # penalty) when the first try finds nothing, or at once with windows. A
+        # solution limit counts partial routes too, so a search can end with nodes
+        # still out (or short of the prize): then retry from an insertion heuristic,
+        # which starts with nearly every node in (STACK-NOTES), and with 10x the limit.
+        soft = instance.visits_all
+        limit = self.options.solution_limit
+        attempts = [
+            {"soft": soft_first},
+            {"soft": soft},
+            {"soft": soft, "strategy": _FALLBACK},
+            {"soft": soft, "strategy": _FALLBACK, "solution_limit": limit * 10 if limit else None},
+        ]
+        if soft_first or not soft:
+            attempts.pop(1)  # the second try would repeat the first
         routes = None
         for attempt in attempts:
             routes = self._run(instance, data, model, **attempt)
@@ -455,6 +455,8 @@ class OrToolsSolver(Solver):
         routing.GetDimensionOrDie("prize").SetCumulVarSoftLowerBound(
             routing.End(0), int(model.prize_target or 0), shortfall_cost
         )
+        # cumul costs are skipped for an unused vehicle: an empty route must pay them too
+        routing.SetVehicleUsedWhenEmpty(True, 0)
         for i, index in customers:
             routing.AddDisjunction([index], int(data.penalties[model.nodes[i]]))
 
