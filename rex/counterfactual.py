@@ -242,9 +242,8 @@ def counterfactual(
     except SolveError:
         if not instance.visits_all:
             raise
-        best = OrToolsSolver(time_limit=None, solution_limit=200)
-        cf_routes, skipped = best.solve_visiting_most(instance, prefix)
-        name = f"{best.name} (best effort)"
+        cf_routes, skipped = _best_effort(instance, prefix, solver)
+        name = f"{solver.name} (best effort)"
     route = routes[question.vehicle]
     return CounterfactualRoute(
         question=question,
@@ -256,6 +255,39 @@ def counterfactual(
         evaluation=instance.evaluate(cf_routes),
         solver=name,
     )
+
+
+def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Solver):
+    """Visit every customer still reachable: drop the unreachable ones, then solve the rest.
+
+    Customers that cannot be reached from the prefix's end even directly are
+    skipped for sure; the rest is solved as usual on the remaining nodes, and
+    only if that fails too an OR-Tools search maximises the visited count.
+    """
+    from rex.problems.timing import reachable as can_reach
+
+    states = instance.prefix_state(prefix)
+    free = np.array([j for j in range(1, instance.num_nodes) if j not in prefix], dtype=np.int64)
+    ok = can_reach(
+        prefix[-1],
+        float(states.time[-1]),
+        free,
+        instance.distances,
+        instance.windows,
+        instance.service_time,
+    )
+    keep = [0, *[v for v in prefix if v != 0], *free[ok].tolist()]
+    local = {v: i for i, v in enumerate(keep)}
+    sub = instance.subset(keep)
+    sub_prefix = tuple(local[v] for v in prefix)
+    try:
+        sub_routes = solver.solve(sub, sub_prefix).routes
+    except SolveError:
+        best = OrToolsSolver(time_limit=2.0, solution_limit=200)
+        sub_routes, _ = best.solve_visiting_most(sub, sub_prefix)
+    cf_routes = tuple(tuple(keep[i] for i in r) for r in sub_routes)
+    visited = {v for r in cf_routes for v in r}
+    return cf_routes, tuple(j for j in range(1, instance.num_nodes) if j not in visited)
 
 
 def sample_question(

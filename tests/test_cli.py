@@ -119,3 +119,58 @@ def test_main_job_prints_feasible_routes():
     )
     lines = [json.loads(line) for line in proc.stdout.splitlines()]
     assert [r["seed"] for r in lines] == [1234, 1235] and all(r["feasible"] for r in lines)
+
+
+def test_annotate_and_whynot_commands(capsys):
+    code, out, _ = run_cli(
+        capsys,
+        "annotate",
+        "--problem",
+        "tsptw",
+        "--customers",
+        "10",
+        "--seed",
+        "3",
+        "--annotator",
+        "exact",
+    )
+    report = json.loads(out)
+    assert code == 0 and report["class_names"] == ["route_length", "time_window"]
+    route = report["routes"][0]
+    assert len(report["labels"][0]) == len(route) - 1
+    text = ",".join(map(str, route))
+    code, out, _ = run_cli(
+        capsys,
+        "whynot",
+        "--problem",
+        "tsptw",
+        "--customers",
+        "10",
+        "--seed",
+        "3",
+        "--route",
+        text,
+        "--step",
+        "2",
+        "--node",
+        str(route[3]),
+    )
+    answer = json.loads(out)
+    assert code == 0 and answer["counterfactual"]["routes"][0][:3] == [*route[:2], route[3]]
+    code, _, err = run_cli(
+        capsys,
+        "whynot",
+        "--problem",
+        "tsptw",
+        "--customers",
+        "10",
+        "--seed",
+        "3",
+        "--route",
+        text,
+        "--step",
+        "2",
+        "--node",
+        str(route[1]),
+    )
+    assert code == 2 and "already visited before step 2" in err

@@ -64,6 +64,9 @@ class OrToolsOptions:
         remaining demand, ``ceil(2 * demand / capacity) + 1``.
     scale : int
         Integer scaling of distances, times and prizes.
+    backstop_seconds : float
+        Time limit used when ``time_limit`` is None, so that a search which
+        no solution limit ends (no first solution found) still stops.
     """
 
     first_solution_strategy: str = "PATH_CHEAPEST_ARC"
@@ -73,6 +76,7 @@ class OrToolsOptions:
     prefix_mode: str = "locks"
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
+    backstop_seconds: float = 20.0
 
     def __post_init__(self) -> None:
         if self.first_solution_strategy not in FIRST_SOLUTION_STRATEGIES:
@@ -120,8 +124,11 @@ class OrToolsOptions:
         params.local_search_metaheuristic = getattr(
             routing_enums_pb2.LocalSearchMetaheuristic, self.metaheuristic
         )
-        if self.time_limit is not None:
-            params.time_limit.FromMilliseconds(max(1, round(self.time_limit * 1000)))
+        # Without a time limit a backstop still ends a search that never completes
+        # (first-solution heuristics can backtrack without end); a search that a
+        # solution limit ends first never meets it, so results stay deterministic.
+        seconds = self.time_limit if self.time_limit is not None else self.backstop_seconds
+        params.time_limit.FromMilliseconds(max(1, round(seconds * 1000)))
         if self.solution_limit is not None:
             params.solution_limit = self.solution_limit
         return params
@@ -321,7 +328,9 @@ class OrToolsSolver(Solver):
         else:
             model = self._locks_model(instance, prefix, data)
         routes = None
-        for strategy in (None, _FALLBACK):
+        # insertion first: path-building heuristics can search without end when a
+        # locked prefix leaves windows that no extension meets
+        for strategy in (_FALLBACK, None):
             routes = self._run(
                 instance, data, model, soft=True, strategy=strategy, allow_drops=True
             )
