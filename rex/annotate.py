@@ -50,8 +50,7 @@ from rex.errors import RexError, RouteError, SolveError, UnsupportedError
 from rex.problems import TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
 from rex.problems.timing import reachable
-from rex.solvers import ExactSolver, OrToolsSolver, Solution, Solver, make_solver
-from rex.solvers.exact_tsptw import ExactTSPTWSolver
+from rex.solvers import ExactSolver, ExactTSPTWSolver, OrToolsSolver, Solution, Solver, make_solver
 from rex.solvers.scaling import IntegerData
 
 CLASS_NAMES: dict[str, tuple[str, ...]] = {

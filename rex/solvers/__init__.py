@@ -10,6 +10,7 @@ from rex.errors import UnsupportedError
 from rex.solvers.base import RawResult, Solution, Solver
 from rex.solvers.concorde import ConcordeSolver, concorde_available
 from rex.solvers.exact import ExactOptions, ExactSolver
+from rex.solvers.exact_tsptw import ExactTSPTWSolver
 from rex.solvers.isolated import IsolatedSolver
 from rex.solvers.lkh import LkhOptions, LkhSolver
 from rex.solvers.ortools_routing import OrToolsOptions, OrToolsSolver
@@ -18,6 +19,7 @@ SOLVERS: dict[str, type[Solver]] = {
     "ortools": OrToolsSolver,
     "lkh": LkhSolver,
     "exact": ExactSolver,
+    "exact_tsptw": ExactTSPTWSolver,
     "concorde": ConcordeSolver,
 }
 
@@ -57,6 +59,7 @@ __all__ = [
     "ConcordeSolver",
     "ExactOptions",
     "ExactSolver",
+    "ExactTSPTWSolver",
     "IsolatedSolver",
     "LkhOptions",
     "LkhSolver",

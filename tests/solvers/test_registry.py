@@ -14,6 +14,7 @@ def test_every_problem_has_ortools():
         assert "ortools" in solvers_for(problem)
     assert solvers_for("tsp") == ["concorde", "exact", "lkh", "ortools"]
     assert CAPABILITIES["lkh"] == {"tsp", "cvrp"}
+    assert solvers_for("tsptw") == ["exact_tsptw", "ortools"]
 
 
 def test_unknown_solver_and_option_are_named():
