@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from rex.annotate import CLASS_NAMES, annotate, class_ratio_per_step, make_annotator
+from rex.errors import SolveError
 from rex.metrics import accuracy, macro_f1
 from rex.problems import generate
 from rex.solvers import OrToolsSolver
@@ -33,11 +34,18 @@ PAPER_RATIOS = {
 
 
 def routes_of(problem: str, count: int, customers: int = 20):
+    """``count`` solved instances; an instance OR-Tools cannot solve is replaced by the next seed."""
     solver = OrToolsSolver(time_limit=None, solution_limit=100)
-    out = []
-    for seed in range(count):
-        inst = generate(problem, customers, 20_000 + seed)
-        out.append((inst, solver.solve(inst)))
+    out, seed, rejected = [], 20_000, 0
+    while len(out) < count:
+        inst = generate(problem, customers, seed)
+        seed += 1
+        try:
+            out.append((inst, solver.solve(inst)))
+        except SolveError:
+            rejected += 1
+    if rejected:
+        print(f"  {problem}: {rejected} instance(s) without an OR-Tools route were replaced")
     return out
 
 

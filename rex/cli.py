@@ -99,7 +99,13 @@ def _whynot(args) -> dict:
     cf = counterfactual(instance, routes, question)
     annotator = make_annotator(args.annotator)
     actual_labels = annotate(instance, routes, annotator).labels
-    cf_labels = annotate(instance, cf.routes, annotator).labels if cf.evaluation.feasible else None
+    if cf.skipped:  # label the counterfactual on the customers it still visits
+        keep = sorted({v for r in cf.routes for v in r})
+        local = {v: i for i, v in enumerate(keep)}
+        sub_routes = [[local[v] for v in r] for r in cf.routes]
+        cf_labels = annotate(instance.subset(keep), sub_routes, annotator).labels
+    else:
+        cf_labels = annotate(instance, cf.routes, annotator).labels
     actual_eval = instance.evaluate(routes)
     return {
         "problem": instance.problem,
