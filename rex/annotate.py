@@ -49,7 +49,7 @@ import numpy as np
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError
 from rex.problems import TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
-from rex.problems.timing import reachable
+from rex.problems.timing import reachable_after
 from rex.solvers import ExactSolver, ExactTSPTWSolver, OrToolsSolver, Solution, Solver, make_solver
 from rex.solvers.scaling import IntegerData
 
@@ -126,15 +126,7 @@ def kept_nodes(
     )
     problem = instance.problem
     if problem in ("tsptw", "pctsptw") and candidates.size:
-        states, _ = instance.walk(prefix)
-        ok = reachable(
-            prefix[-1],
-            float(states.time[-1]),
-            candidates,
-            instance.distances,
-            instance.windows,
-            instance.service_time,
-        )
+        ok = reachable_after(instance, prefix, candidates)
         candidates = candidates[ok]
     elif problem == "cvrp" and candidates.size:
         earlier = {v for r in routes[:vehicle] for v in r}

@@ -24,7 +24,7 @@ import numpy as np
 
 from rex.errors import RouteError, SolveError
 from rex.problems.base import Evaluation, Routes, RoutingInstance, join_routes
-from rex.problems.timing import reachable
+from rex.problems.timing import reachable_after
 from rex.solvers import OrToolsSolver, Solution, Solver
 
 
@@ -106,15 +106,7 @@ def alternatives(
         [j for j in range(1, instance.num_nodes) if j not in served], dtype=np.int64
     )
     if candidates.size and hasattr(instance, "windows"):
-        states, _ = instance.walk(prefix)
-        ok = reachable(
-            prefix[-1],
-            float(states.time[-1]),
-            candidates,
-            instance.distances,
-            instance.windows,
-            instance.service_time,
-        )
+        ok = reachable_after(instance, prefix, candidates)
         candidates = candidates[ok]
     if candidates.size and instance.problem == "cvrp":
         remaining = instance.capacity - int(instance.demands[list(prefix)].sum())
@@ -264,18 +256,8 @@ def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Sol
     skipped for sure; the rest is solved as usual on the remaining nodes, and
     only if that fails too an OR-Tools search maximises the visited count.
     """
-    from rex.problems.timing import reachable as can_reach
-
-    states = instance.prefix_state(prefix)
     free = np.array([j for j in range(1, instance.num_nodes) if j not in prefix], dtype=np.int64)
-    ok = can_reach(
-        prefix[-1],
-        float(states.time[-1]),
-        free,
-        instance.distances,
-        instance.windows,
-        instance.service_time,
-    )
+    ok = reachable_after(instance, prefix, free)
     keep = [0, *[v for v in prefix if v != 0], *free[ok].tolist()]
     local = {v: i for i, v in enumerate(keep)}
     sub = instance.subset(keep)

@@ -243,6 +243,23 @@ def join_routes(routes: Iterable[Sequence[int]]) -> tuple[int, ...]:
     return tuple(flat)
 
 
+def prefix_segments(prefix: Sequence[int]) -> list[tuple[int, ...]]:
+    """Vehicle pieces of a flat prefix: its closed routes, then the open last one.
+
+    ``(0, 4, 2, 0, 5)`` gives ``[(0, 4, 2, 0), (0, 5)]``; ``(0, 4, 0)`` gives
+    ``[(0, 4, 0)]``; ``(0,)`` gives ``[(0,)]``.
+    """
+    segments, current = [], [0]
+    for node in tuple(prefix)[1:]:
+        current.append(int(node))
+        if node == 0:
+            segments.append(tuple(current))
+            current = [0]
+    if len(current) > 1 or not segments:
+        segments.append(tuple(current))
+    return segments
+
+
 # --------------------------------------------------------------------------- instances
 
 
@@ -470,28 +487,16 @@ class RoutingInstance:
             if node in seen:
                 raise RouteError(f"prefix {list(prefix)} visits node {node} twice")
             seen.add(node)
-        for route in self._prefix_segments(prefix):
+        for route in prefix_segments(prefix):
             _, violation = self.walk(route)
             if violation is not None:
                 raise RouteError(f"prefix {list(prefix)} is infeasible: {violation.message}")
         return prefix
 
-    @staticmethod
-    def _prefix_segments(prefix: tuple[int, ...]) -> list[tuple[int, ...]]:
-        segments, current = [], [0]
-        for node in prefix[1:]:
-            current.append(node)
-            if node == 0:
-                segments.append(tuple(current))
-                current = [0]
-        if len(current) > 1 or not segments:
-            segments.append(tuple(current))
-        return segments
-
     def prefix_state(self, prefix: Sequence[int]) -> RouteStates:
         """States along the last (open) vehicle route of a valid prefix."""
         prefix = self.check_prefix(prefix)
-        last = self._prefix_segments(prefix)[-1]
+        last = prefix_segments(prefix)[-1]
         if len(last) > 1 and last[-1] == 0 and self.multi_vehicle:
             last = (0,)
         states, _ = self.walk(last)

@@ -64,6 +64,25 @@ def reachable(
     return arrival <= windows[candidates, 1] + FEASIBILITY_TOLERANCE
 
 
+def reachable_after(instance, prefix, candidates: np.ndarray) -> np.ndarray:
+    """Boolean mask: which ``candidates`` can still be reached in time right after ``prefix``.
+
+    ``prefix`` is an open single-vehicle route; times follow :func:`walk_times`.
+    """
+    arrival, start, _ = walk_times(
+        prefix, instance.distances, instance.windows, instance.service_time
+    )
+    del arrival
+    return reachable(
+        prefix[-1],
+        float(start[-1]),
+        candidates,
+        instance.distances,
+        instance.windows,
+        instance.service_time,
+    )
+
+
 def check_windows(name_prefix: str, windows: np.ndarray, n: int) -> None:
     """Raise when a window closes before it opens."""
     from rex.errors import InstanceError

@@ -19,7 +19,7 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import Routes, RoutingInstance, join_routes, split_flat_route
-from rex.problems.timing import reachable
+from rex.problems.timing import reachable_after
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
@@ -167,15 +167,7 @@ class Solver(abc.ABC):
         if not instance.visits_all or getattr(instance, "windows", None) is None:
             return
         free = free_nodes(instance, prefix)
-        states = instance.prefix_state(prefix)
-        ok = reachable(
-            prefix[-1],
-            float(states.time[-1]),
-            free,
-            instance.distances,
-            instance.windows,
-            instance.service_time,
-        )
+        ok = reachable_after(instance, prefix, free)
         if not ok.all():
             late = int(free[~ok][0])
             raise SolveError(

@@ -26,7 +26,7 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from rex.errors import SolveError, UnsupportedError
-from rex.problems.base import RoutingInstance, join_routes, split_flat_route
+from rex.problems.base import RoutingInstance, join_routes, prefix_segments, split_flat_route
 from rex.solvers.base import RawResult, Solver, free_nodes
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
@@ -206,7 +206,7 @@ class OrToolsSolver(Solver):
                 start_times=[0] if hasattr(instance, "windows") else None,
                 prize_target=data.min_prize if hasattr(instance, "prizes") else None,
             )
-        segments = _segments(prefix)
+        segments = prefix_segments(prefix)
         locks = [[v for v in seg if v != 0] for seg in segments]
         closed = [seg[-1] == 0 and len(seg) > 1 for seg in segments]
         vehicles = self._vehicles_for(instance, free_nodes(instance, prefix), len(segments))
@@ -244,7 +244,7 @@ class OrToolsSolver(Solver):
                 collected = int(data.prizes[list(prefix)].sum())
                 model.prize_target = max(0, data.min_prize - collected)
             return model
-        segments = _segments(prefix)
+        segments = prefix_segments(prefix)
         open_segment = segments[-1] if segments[-1][-1] != 0 or len(segments[-1]) == 1 else None
         heads = [seg for seg in segments if seg is not open_segment and len(seg) > 1]
         has_open = open_segment is not None and len(open_segment) > 1
@@ -468,19 +468,6 @@ class OrToolsSolver(Solver):
         routing.SetVehicleUsedWhenEmpty(True, 0)
         for i, index in customers:
             routing.AddDisjunction([index], int(data.penalties[model.nodes[i]]))
-
-
-def _segments(prefix: tuple[int, ...]) -> list[tuple[int, ...]]:
-    """Vehicle pieces of a flat prefix: closed routes, then the open (or empty) last one."""
-    segments, current = [], [0]
-    for node in prefix[1:]:
-        current.append(node)
-        if node == 0:
-            segments.append(tuple(current))
-            current = [0]
-    if len(current) > 1:
-        segments.append(tuple(current))
-    return segments or [(0,)]
 
 
 def _head_count(model: _Model) -> int:
