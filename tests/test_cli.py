@@ -119,6 +119,9 @@ def test_main_job_prints_feasible_routes():
     )
     lines = [json.loads(line) for line in proc.stdout.splitlines()]
     assert [r["seed"] for r in lines] == [1234, 1235] and all(r["feasible"] for r in lines)
+    for record in lines:  # one label per edge, each a class of the problem
+        route, labels = record["routes"][0], record["labels"][0]
+        assert len(labels) == len(route) - 1 and set(labels) <= {0, 1}
 
 
 def test_annotate_and_whynot_commands(capsys):
