@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from rex.annotate import ANNOTATORS, CLASS_NAMES, STRATEGIES, annotate, make_annotator
@@ -173,6 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--out", required=True, help="output file (.json or .npz)")
 
     sub.add_parser("solvers", help="print which solver serves which problem")
+    # commands of installed extensions (the pipeline's `rex data ...`): the library
+    # must not import them, so they register themselves through an entry point
+    for entry in entry_points(group="rex.commands"):
+        entry.load()(sub)
     return parser
 
 
@@ -247,7 +252,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rex`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "solve":
+        if getattr(args, "handler", None) is not None:
+            report = args.handler(args)
+        elif args.command == "solve":
             report = _solve(args)
         elif args.command == "evaluate":
             report = _evaluate(args)

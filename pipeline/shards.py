@@ -1,0 +1,230 @@
+"""Dataset shards: deterministic WebDataset tar files plus a verified manifest.
+
+A dataset directory holds ``shard-000000.tar``, ... and ``manifest.json``.
+Each sample of a shard is one instance with its route(s) and labels, stored
+as the files ``<key>.instance.npz``, ``<key>.routes.json``,
+``<key>.labels.json`` and ``<key>.meta.json`` (seed, solver, annotator,
+objective, timings, the question for counterfactual samples).
+
+Nothing is lost (DESIGN.md): a shard is written to a temporary name and
+renamed when complete; its manifest entry (sample count, bytes, sha256, seed
+range, config hash) is written after the rename, atomically. The tar bytes
+depend only on the samples (fixed mtime, owner and member order), so the same
+config gives byte-identical shards however many workers made them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tarfile
+from collections.abc import Iterable, Iterator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rex.errors import RexError
+from rex.problems import instance_from_dict
+from rex.problems.base import RoutingInstance
+
+MANIFEST = "manifest.json"
+
+
+class ShardError(RexError):
+    """A shard or manifest is missing, truncated or altered; names the file."""
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One dataset sample: an instance, its routes, labels and a JSON record."""
+
+    key: str
+    instance: RoutingInstance
+    routes: tuple[tuple[int, ...], ...]
+    labels: tuple[tuple[int, ...], ...]
+    meta: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ShardEntry:
+    """The manifest's record of one complete shard."""
+
+    name: str
+    samples: int
+    bytes: int
+    sha256: str
+    first_seed: int
+    last_seed: int
+    config_hash: str
+
+
+def shard_name(index: int) -> str:
+    """File name of shard ``index``."""
+    return f"shard-{index:06d}.tar"
+
+
+def _npz_bytes(instance: RoutingInstance) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, **{k: np.asarray(v) for k, v in instance.to_dict().items()})
+    return buffer.getvalue()
+
+
+def _json_bytes(value) -> bytes:
+    return json.dumps(value, sort_keys=True, separators=(",", ":")).encode()
+
+
+def encode_sample(sample: Sample) -> list[tuple[str, bytes]]:
+    """The tar members of one sample, in a fixed order."""
+    return [
+        (f"{sample.key}.instance.npz", _npz_bytes(sample.instance)),
+        (f"{sample.key}.labels.json", _json_bytes([list(x) for x in sample.labels])),
+        (f"{sample.key}.meta.json", _json_bytes(sample.meta)),
+        (f"{sample.key}.routes.json", _json_bytes([list(r) for r in sample.routes])),
+    ]
+
+
+def decode_sample(key: str, files: dict[str, bytes]) -> Sample:
+    """Rebuild a :class:`Sample` from its tar members (``{"instance.npz": ..., ...}``)."""
+    try:
+        with np.load(io.BytesIO(files["instance.npz"]), allow_pickle=False) as archive:
+            data = {k: archive[k] for k in archive.files}
+        data["problem"] = str(data["problem"])
+        instance = instance_from_dict(data)
+        routes = tuple(tuple(int(v) for v in r) for r in json.loads(files["routes.json"]))
+        labels = tuple(tuple(int(v) for v in r) for r in json.loads(files["labels.json"]))
+        meta = json.loads(files["meta.json"])
+    except (KeyError, ValueError, OSError) as exc:
+        raise ShardError(f"sample {key!r} is incomplete or corrupted: {exc}") from None
+    return Sample(key, instance, routes, labels, meta)
+
+
+def write_shard(
+    directory: str | os.PathLike, index: int, samples: list[Sample], config_hash: str
+) -> ShardEntry:
+    """Write shard ``index`` atomically and record it in the manifest.
+
+    Returns
+    -------
+    ShardEntry
+        What the manifest now says of the shard.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    if not samples:
+        raise ShardError(f"shard {index} would be empty")
+    name = shard_name(index)
+    tmp = directory / f".{name}.tmp"
+    digest = hashlib.sha256()
+    with open(tmp, "wb") as raw:
+        with tarfile.open(fileobj=raw, mode="w", format=tarfile.USTAR_FORMAT) as tar:
+            for sample in samples:
+                for member, payload in encode_sample(sample):
+                    info = tarfile.TarInfo(member)
+                    info.size, info.mtime, info.mode = len(payload), 0, 0o644
+                    info.uid = info.gid = 0
+                    info.uname = info.gname = ""
+                    tar.addfile(info, io.BytesIO(payload))
+        raw.flush()
+        os.fsync(raw.fileno())
+    data = tmp.read_bytes()
+    digest.update(data)
+    os.replace(tmp, directory / name)
+    seeds = [int(s.meta.get("seed", -1)) for s in samples]
+    entry = ShardEntry(
+        name, len(samples), len(data), digest.hexdigest(), min(seeds), max(seeds), config_hash
+    )
+    _update_manifest(directory, entry)
+    return entry
+
+
+def read_manifest(directory: str | os.PathLike) -> dict[str, ShardEntry]:
+    """The manifest's entries by shard name (empty when there is no manifest yet)."""
+    path = Path(directory) / MANIFEST
+    if not path.exists():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+        return {e["name"]: ShardEntry(**e) for e in data["shards"]}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ShardError(f"manifest {str(path)!r} is corrupted: {exc}") from None
+
+
+def _update_manifest(directory: Path, entry: ShardEntry) -> None:
+    entries = read_manifest(directory)
+    entries[entry.name] = entry
+    payload = {"shards": [asdict(entries[k]) for k in sorted(entries)]}
+    tmp = directory / f".{MANIFEST}.tmp"
+    tmp.write_text(json.dumps(payload, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, directory / MANIFEST)
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """Outcome of :func:`verify`: shards that check out, and problems by file name."""
+
+    good: tuple[str, ...]
+    problems: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when every manifest entry matches its shard."""
+        return not self.problems
+
+
+def verify(directory: str | os.PathLike) -> VerifyReport:
+    """Recompute every shard's size, sha256 and sample count against the manifest."""
+    directory = Path(directory)
+    if not (directory / MANIFEST).exists():
+        return VerifyReport((), (f"{directory}: no {MANIFEST}",))
+    good, problems = [], []
+    for name, entry in read_manifest(directory).items():
+        path = directory / name
+        if not path.exists():
+            problems.append(f"{name}: missing")
+            continue
+        data = path.read_bytes()
+        if len(data) != entry.bytes:
+            problems.append(
+                f"{name}: {len(data)} bytes, manifest says {entry.bytes} (truncated or altered)"
+            )
+            continue
+        if hashlib.sha256(data).hexdigest() != entry.sha256:
+            problems.append(f"{name}: sha256 differs from the manifest (altered)")
+            continue
+        try:
+            count = sum(1 for _ in iter_shard(path))
+        except ShardError as exc:
+            problems.append(f"{name}: {exc}")
+            continue
+        if count != entry.samples:
+            problems.append(f"{name}: {count} samples, manifest says {entry.samples}")
+            continue
+        good.append(name)
+    return VerifyReport(tuple(good), tuple(problems))
+
+
+def iter_shard(path: str | os.PathLike) -> Iterator[Sample]:
+    """The samples of one shard, in order."""
+    try:
+        with tarfile.open(path, mode="r") as tar:
+            current, files = None, {}
+            for member in tar:
+                key, _, extension = member.name.partition(".")
+                if current is not None and key != current:
+                    yield decode_sample(current, files)
+                    files = {}
+                current = key
+                files[extension] = tar.extractfile(member).read()
+            if current is not None:
+                yield decode_sample(current, files)
+    except (tarfile.TarError, OSError) as exc:
+        raise ShardError(f"shard {str(path)!r} cannot be read: {exc}") from None
+
+
+def iter_dataset(directory: str | os.PathLike) -> Iterable[Sample]:
+    """Every sample of a dataset, shard by shard in manifest order."""
+    for name in sorted(read_manifest(directory)):
+        yield from iter_shard(Path(directory) / name)
