@@ -1,11 +1,10 @@
-"""The main job: build an annotated route dataset.
+"""The main job: build an annotated route dataset as verified WebDataset shards.
 
-Today it generates instances of one problem, solves each with the chosen
-solver, labels every edge with the annotator and prints one JSON line per
-instance; later issues grow it into the Ray pipeline that writes WebDataset
-shards. Run it
-plainly (``python jobs/annotate.py``) on this machine, or on a cluster with
-``ray job submit -- python jobs/annotate.py``.
+``python jobs/annotate.py [--config configs/data/tsptw20.yaml] [key=value ...]``
+runs on this machine with small embedded defaults; overrides use OmegaConf's
+dot-list form (``splits.train=2000 output=/data/tsptw20``). A rerun makes only
+the shards the manifests do not list yet. (Scale-out on Ray, ``ray job
+submit -- python jobs/annotate.py``, is the next step of issue 4.)
 """
 
 from __future__ import annotations
@@ -15,64 +14,75 @@ import json
 import sys
 import time
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES, annotate, make_annotator
+from pipeline.config import load_config
+from pipeline.generate import make_shard, missing_shards, save_shard, shard_count
+from pipeline.shards import verify
 from rex.errors import RexError
-from rex.problems import generate
-from rex.solvers import make_solver
+
+# small enough to finish in seconds on a laptop
+EMBEDDED_DEFAULTS = [
+    "problem=tsptw",
+    "customers=20",
+    "splits.train=8",
+    "splits.val=2",
+    "splits.test=2",
+    "splits.cf=2",
+    "shard_size=4",
+    "output=data/tsptw20",
+    "route_solver.options.solution_limit=100",
+]
 
 
 def main(argv=None) -> int:
-    """Solve ``--instances`` generated instances and print their routes as JSON lines."""
+    """Make every missing shard of the configured dataset, with progress and a summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problem", default="tsptw", choices=sorted(CLASS_NAMES))
-    parser.add_argument("--customers", type=int, default=20)
-    parser.add_argument("--instances", type=int, default=4)
-    parser.add_argument("--seed", type=int, default=1234, help="seed of the first instance")
-    parser.add_argument("--solver", default="ortools")
-    parser.add_argument("--solution-limit", type=int, default=100)
-    parser.add_argument("--annotator", default="exact", choices=ANNOTATORS)
+    parser.add_argument("--config", help="dataset config YAML (default: embedded small config)")
+    parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_args(argv)
     try:
-        options = (
-            {"time_limit": None, "solution_limit": args.solution_limit}
-            if args.solver == "ortools"
-            else {}
+        config = load_config(
+            args.config, ([] if args.config else EMBEDDED_DEFAULTS) + args.overrides
         )
-        solver = make_solver(args.solver, **options)
-        annotator = make_annotator(args.annotator)
-        started = time.perf_counter()
-        for i in range(args.instances):
-            seed = args.seed + i
-            instance = generate(args.problem, args.customers, seed)
-            solution = solver.solve(instance)
-            evaluation = instance.evaluate(solution.routes)
-            labels = annotate(instance, solution, annotator, instance_id=f"seed {seed}")
-            print(
-                json.dumps(
-                    {
-                        "problem": args.problem,
-                        "customers": args.customers,
-                        "seed": seed,
-                        "solver": solution.solver,
-                        "routes": [list(r) for r in solution.routes],
-                        "objective": round(evaluation.objective, 6),
-                        "feasible": evaluation.feasible,
-                        "seconds": round(solution.seconds, 4),
-                        "class_names": list(labels.class_names),
-                        "labels": [list(x) for x in labels.labels],
-                        "annotation_seconds": round(labels.seconds, 4),
-                    }
-                )
-            )
+        todo = missing_shards(config)
+        total = sum(shard_count(config, s) for s in ("train", "val", "test", "cf"))
         print(
-            f"solved and annotated {args.instances} {args.problem}-{args.customers} instances "
-            f"({args.solver}, {args.annotator}) in {time.perf_counter() - started:.2f} s",
+            f"{config.problem}-{config.customers} -> {config.output}: {len(todo)} of {total} "
+            "shards to make",
             file=sys.stderr,
         )
+        started, instances, rejected = time.perf_counter(), 0, 0
+        for done, (split, index) in enumerate(todo, start=1):
+            result = make_shard(config, split, index)
+            save_shard(config, result)
+            instances += len(result.samples)
+            rejected += len(result.rejected)
+            elapsed = time.perf_counter() - started
+            eta = elapsed / done * (len(todo) - done)
+            print(
+                f"[{done}/{len(todo)}] {split} shard {index}: {len(result.samples)} samples, "
+                f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+        reports = {
+            s: verify(f"{config.output}/{s}")
+            for s in ("train", "val", "test", "cf")
+            if shard_count(config, s)
+        }
+        summary = {
+            "output": config.output,
+            "config_hash": config.hash(),
+            "shards_made": len(todo),
+            "instances_made": instances,
+            "rejected": rejected,
+            "seconds": round(time.perf_counter() - started, 2),
+            "verified": {s: r.ok for s, r in reports.items()},
+        }
+        print(json.dumps(summary))
+        return 0 if all(r.ok for r in reports.values()) else 1
     except RexError as exc:
         print(f"annotate: error: {exc}", file=sys.stderr)
         return 2
-    return 0
 
 
 if __name__ == "__main__":

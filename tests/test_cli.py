@@ -110,20 +110,6 @@ def test_usage_errors_exit_2_without_traceback():
     assert "invalid choice: 'vrptw'" in proc.stderr and proc.stderr.count("\n") == 1
 
 
-def test_main_job_prints_feasible_routes():
-    proc = subprocess.run(
-        [sys.executable, "jobs/annotate.py", "--instances", "2", "--customers", "8"],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    lines = [json.loads(line) for line in proc.stdout.splitlines()]
-    assert [r["seed"] for r in lines] == [1234, 1235] and all(r["feasible"] for r in lines)
-    for record in lines:  # one label per edge, each a class of the problem
-        route, labels = record["routes"][0], record["labels"][0]
-        assert len(labels) == len(route) - 1 and set(labels) <= {0, 1}
-
-
 def test_annotate_and_whynot_commands(capsys):
     code, out, _ = run_cli(
         capsys,

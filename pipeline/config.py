@@ -1,0 +1,108 @@
+"""Typed dataset configs: OmegaConf YAML backed by dataclasses.
+
+A wrong key or a value of the wrong type fails at load time with a message
+that names it; command-line overrides use OmegaConf's dot-list form
+(``splits.train=2000 output=/data/tsptw20``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import MISSING, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from rex.annotate import ANNOTATORS, CLASS_NAMES
+from rex.errors import RexError
+from rex.solvers import SOLVERS
+
+
+class ConfigError(RexError):
+    """A dataset config that cannot be used; names the key."""
+
+
+@dataclass
+class Splits:
+    """Instances per split; ``cf`` counterfactual samples are made from the test split."""
+
+    train: int = 1000
+    val: int = 100
+    test: int = 100
+    cf: int = 100
+
+
+@dataclass
+class SolverConfig:
+    """The route solver and its options (deterministic limits for datasets)."""
+
+    name: str = "ortools"
+    options: dict[str, Any] = field(
+        default_factory=lambda: {"time_limit": None, "solution_limit": 500}
+    )
+
+
+@dataclass
+class DataConfig:
+    """A dataset: problem, size, splits, seed, solvers, shard size, output directory."""
+
+    problem: str = MISSING
+    customers: int = 20
+    splits: Splits = field(default_factory=Splits)
+    seed: int = 1234
+    route_solver: SolverConfig = field(default_factory=SolverConfig)
+    annotator: str = "exact"
+    shard_size: int = 100
+    output: str = "data/dataset"
+
+    def check(self) -> DataConfig:
+        """Raise :class:`ConfigError` for values the schema's types cannot catch."""
+        if self.problem not in CLASS_NAMES:
+            raise ConfigError(f"problem={self.problem!r}: expected one of {sorted(CLASS_NAMES)}")
+        if self.customers < 1:
+            raise ConfigError(f"customers={self.customers}: expected a positive integer")
+        for name in ("train", "val", "test", "cf"):
+            if getattr(self.splits, name) < 0:
+                raise ConfigError(f"splits.{name}={getattr(self.splits, name)}: expected >= 0")
+        if self.splits.cf > self.splits.test:
+            raise ConfigError(f"splits.cf={self.splits.cf}: at most splits.test={self.splits.test}")
+        if self.route_solver.name not in SOLVERS:
+            raise ConfigError(
+                f"route_solver.name={self.route_solver.name!r}: expected one of {sorted(SOLVERS)}"
+            )
+        if self.annotator not in ANNOTATORS:
+            raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
+        if self.shard_size < 1:
+            raise ConfigError(f"shard_size={self.shard_size}: expected a positive integer")
+        return self
+
+    def hash(self) -> str:
+        """Hash of everything that determines the data (not the output location)."""
+        data = OmegaConf.to_container(OmegaConf.structured(self), resolve=True)
+        data.pop("output")
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> DataConfig:
+    """Load a dataset config (embedded defaults when ``path`` is None) and apply dot-list overrides."""
+    try:
+        schema = OmegaConf.structured(DataConfig)
+        layers = [schema]
+        if path is not None:
+            if not Path(path).is_file():
+                raise ConfigError(f"config file {str(path)!r} does not exist")
+            layers.append(OmegaConf.load(path))
+        if overrides:
+            layers.append(OmegaConf.from_dotlist(list(overrides)))
+        merged = OmegaConf.merge(*layers)
+        config: DataConfig = OmegaConf.to_object(merged)
+    except OmegaConfBaseException as exc:
+        message = str(exc).splitlines()[0]
+        key = getattr(exc, "full_key", None)
+        raise ConfigError(
+            f"bad dataset config{f' key {key!r}' if key else ''}: {message}"
+        ) from None
+    return config.check()
