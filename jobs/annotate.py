@@ -1,10 +1,11 @@
 """The main job: build an annotated route dataset as verified WebDataset shards.
 
 ``python jobs/annotate.py [--config configs/data/tsptw20.yaml] [key=value ...]``
-runs on this machine with small embedded defaults; overrides use OmegaConf's
-dot-list form (``splits.train=2000 output=/data/tsptw20``). A rerun makes only
-the shards the manifests do not list yet. (Scale-out on Ray, ``ray job
-submit -- python jobs/annotate.py``, is the next step of issue 4.)
+runs on an embedded local Ray with small embedded defaults; under ``ray job
+submit -- python jobs/annotate.py ...`` it joins the cluster (``RAY_ADDRESS``).
+Overrides use OmegaConf's dot-list form (``splits.train=2000
+output=/data/tsptw20``). A rerun makes only the shards the manifests do not
+list yet. ``--no-ray`` makes the shards one after another in this process.
 """
 
 from __future__ import annotations
@@ -31,6 +32,26 @@ EMBEDDED_DEFAULTS = [
     "output=data/tsptw20",
     "route_solver.options.solution_limit=100",
 ]
+SPLITS = ("train", "val", "test", "cf")
+
+
+def _run_here(config, todo) -> tuple[int, int]:
+    """Make the shards one after another in this process."""
+    started, instances, rejected = time.perf_counter(), 0, 0
+    for done, (split, index) in enumerate(todo, start=1):
+        result = make_shard(config, split, index)
+        save_shard(config, result)
+        instances += len(result.samples)
+        rejected += len(result.rejected)
+        elapsed = time.perf_counter() - started
+        eta = elapsed / done * (len(todo) - done)
+        print(
+            f"[{done}/{len(todo)}] {split} shard {index}: {len(result.samples)} samples, "
+            f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+    return instances, rejected
 
 
 def main(argv=None) -> int:
@@ -38,37 +59,29 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", help="dataset config YAML (default: embedded small config)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
+    parser.add_argument("--workers", type=int, default=2, help="Ray actors making shards")
+    parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_args(argv)
     try:
-        config = load_config(
-            args.config, ([] if args.config else EMBEDDED_DEFAULTS) + args.overrides
-        )
+        defaults = [] if args.config else EMBEDDED_DEFAULTS
+        config = load_config(args.config, defaults + args.overrides)
         todo = missing_shards(config)
-        total = sum(shard_count(config, s) for s in ("train", "val", "test", "cf"))
+        total = sum(shard_count(config, s) for s in SPLITS)
         print(
-            f"{config.problem}-{config.customers} -> {config.output}: {len(todo)} of {total} "
-            "shards to make",
+            f"{config.problem}-{config.customers} -> {config.output}: "
+            f"{len(todo)} of {total} shards to make",
             file=sys.stderr,
         )
-        started, instances, rejected = time.perf_counter(), 0, 0
-        for done, (split, index) in enumerate(todo, start=1):
-            result = make_shard(config, split, index)
-            save_shard(config, result)
-            instances += len(result.samples)
-            rejected += len(result.rejected)
-            elapsed = time.perf_counter() - started
-            eta = elapsed / done * (len(todo) - done)
-            print(
-                f"[{done}/{len(todo)}] {split} shard {index}: {len(result.samples)} samples, "
-                f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s",
-                file=sys.stderr,
-                flush=True,
-            )
-        reports = {
-            s: verify(f"{config.output}/{s}")
-            for s in ("train", "val", "test", "cf")
-            if shard_count(config, s)
-        }
+        started = time.perf_counter()
+        if args.no_ray:
+            instances, rejected = _run_here(config, todo)
+        else:
+            from pipeline.ray_driver import run_on_ray, start_ray
+
+            start_ray()
+            run = run_on_ray(config, workers=args.workers)
+            instances, rejected = run.instances, run.rejected
+        reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
         summary = {
             "output": config.output,
             "config_hash": config.hash(),

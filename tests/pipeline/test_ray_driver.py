@@ -1,0 +1,77 @@
+"""The Ray driver: real local Ray, 1 vs 2 workers byte-identical, a killed actor costs no data."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from pipeline.config import load_config  # noqa: E402
+from pipeline.generate import make_shard  # noqa: E402
+from pipeline.ray_driver import _maker_class, run_on_ray, start_ray  # noqa: E402
+from pipeline.shards import read_manifest, verify  # noqa: E402
+
+SMALL = [
+    "problem=tsptw",
+    "customers=8",
+    "splits.train=8",
+    "splits.val=2",
+    "splits.test=2",
+    "splits.cf=2",
+    "shard_size=2",
+    "route_solver.options.solution_limit=30",
+]
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    start_ray(num_cpus=2)
+    yield
+    ray.shutdown()
+
+
+def hashes(root):
+    return {
+        split: {k: v.sha256 for k, v in read_manifest(root / split).items()}
+        for split in ("train", "val", "test", "cf")
+    }
+
+
+def test_one_or_two_workers_give_byte_identical_shards(tmp_path):
+    one = load_config(None, [*SMALL, f"output={tmp_path}/one"])
+    two = load_config(None, [*SMALL, f"output={tmp_path}/two"])
+    first = run_on_ray(one, workers=1)
+    second = run_on_ray(two, workers=2)
+    assert first.shards == second.shards == 7 and first.instances == 14
+    assert hashes(tmp_path / "one") == hashes(tmp_path / "two")
+    assert all(verify(tmp_path / "two" / s).ok for s in ("train", "val", "test", "cf"))
+    assert run_on_ray(two, workers=2).shards == 0  # a rerun finds nothing missing
+
+
+def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
+    config = load_config(
+        None,
+        [
+            *SMALL,
+            "customers=15",
+            "splits.train=80",
+            "shard_size=40",
+            "route_solver.options.solution_limit=300",
+        ],
+    )
+    maker = _maker_class().remote(config)
+    first_pid = ray.get(maker.pid.remote(), timeout=60)
+    ref = maker.make.remote("train", 1)
+    time.sleep(0.5)  # the shard is being made (it takes several seconds)
+    ready, _ = ray.wait([ref], timeout=0)
+    assert not ready  # still in flight when the actor dies
+    ray.kill(maker, no_restart=False)
+    result = ray.get(ref, timeout=300)
+    expected = make_shard(config, "train", 1)
+    assert [s.key for s in result.samples] == [s.key for s in expected.samples]
+    assert [s.routes for s in result.samples] == [s.routes for s in expected.samples]
+    assert ray.get(maker.pid.remote(), timeout=60) != first_pid  # it really was a new process
