@@ -15,6 +15,7 @@ import json
 import sys
 import time
 
+from pipeline.card import write_card
 from pipeline.config import load_config
 from pipeline.generate import make_shard, missing_shards, save_shard, shard_count
 from pipeline.shards import verify
@@ -82,8 +83,10 @@ def main(argv=None) -> int:
             run = run_on_ray(config, workers=args.workers)
             instances, rejected = run.instances, run.rejected
         reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
+        card = write_card(config)
         summary = {
             "output": config.output,
+            "card": str(card),
             "config_hash": config.hash(),
             "shards_made": len(todo),
             "instances_made": instances,

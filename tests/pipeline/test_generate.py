@@ -74,7 +74,7 @@ def test_shards_are_pure_functions_of_config_and_index(tmp_path):
 @pytest.mark.slow
 def test_main_job_resumes_and_recomputes_only_missing_shards(tmp_path):
     out = tmp_path / "ds"
-    command = [sys.executable, "jobs/annotate.py", *SMALL, f"output={out}"]
+    command = [sys.executable, "jobs/annotate.py", "--no-ray", *SMALL, f"output={out}"]
     first = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
     assert first["shards_made"] == 5 and all(first["verified"].values())
     kept = (out / "train" / shard_name(0)).read_bytes()
@@ -86,4 +86,10 @@ def test_main_job_resumes_and_recomputes_only_missing_shards(tmp_path):
     (out / "train" / "manifest.json").write_text(json.dumps(manifest))  # ... and listed
     second = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
     assert second["shards_made"] == 1 and all(second["verified"].values())
+    card = (out / "README.md").read_text()  # the dataset card counts what is there
+    assert (
+        "| train | 2 | 6 |" in card
+        and "capacity" in card
+        and (out / "class_ratio_train.png").exists()
+    )
     assert victim.read_bytes() == original and (out / "train" / shard_name(0)).read_bytes() == kept
