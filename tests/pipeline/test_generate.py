@@ -93,3 +93,26 @@ def test_main_job_resumes_and_recomputes_only_missing_shards(tmp_path):
         and (out / "class_ratio_train.png").exists()
     )
     assert victim.read_bytes() == original and (out / "train" / shard_name(0)).read_bytes() == kept
+
+
+@pytest.mark.slow
+def test_a_killed_driver_resumes_without_loss_or_duplicates(tmp_path):
+    """SIGKILL the job after its first shard; the rerun completes the exact counts."""
+    import signal
+    import time
+
+    out = tmp_path / "ds"
+    overrides = [*SMALL, "splits.train=12", "shard_size=2", f"output={out}"]
+    command = [sys.executable, "jobs/annotate.py", "--no-ray", *overrides]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not read_manifest(out / "train"):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    made_before = len(read_manifest(out / "train"))
+    assert 1 <= made_before < 6  # killed part-way
+    rerun = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
+    assert rerun["shards_made"] == 9 - made_before and all(rerun["verified"].values())
+    keys = [s.key for s in iter_dataset(out / "train")]
+    assert len(keys) == 12 and len(set(keys)) == 12
