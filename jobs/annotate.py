@@ -17,7 +17,7 @@ import time
 
 from pipeline.card import write_card
 from pipeline.config import load_config
-from pipeline.generate import make_shard, missing_shards, save_shard, shard_count
+from pipeline.generate import make_shard, missing_shards, progress_line, save_shard, shard_count
 from pipeline.shards import verify
 from rex.errors import RexError
 
@@ -45,12 +45,8 @@ def _run_here(config, todo) -> tuple[int, int]:
         instances += len(result.samples)
         rejected += len(result.rejected)
         elapsed = time.perf_counter() - started
-        eta = elapsed / done * (len(todo) - done)
         print(
-            f"[{done}/{len(todo)}] {split} shard {index}: {len(result.samples)} samples, "
-            f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s",
-            file=sys.stderr,
-            flush=True,
+            progress_line(done, len(todo), result, instances, elapsed), file=sys.stderr, flush=True
         )
     return instances, rejected
 

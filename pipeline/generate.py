@@ -155,6 +155,17 @@ def save_shard(config: DataConfig, result: ShardResult) -> None:
     write_shard(directory, result.index, result.samples, config.hash())
 
 
+def progress_line(
+    done: int, total: int, result: ShardResult, instances: int, elapsed: float
+) -> str:
+    """One progress line: shards done, this shard's counts, rate and ETA."""
+    eta = elapsed / done * (total - done)
+    return (
+        f"[{done}/{total}] {result.split} shard {result.index}: {len(result.samples)} samples, "
+        f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s"
+    )
+
+
 def missing_shards(config: DataConfig) -> list[tuple[str, int]]:
     """(split, index) of every shard the manifests do not list yet (what a rerun makes)."""
     todo = []

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 
 from pipeline.config import DataConfig
-from pipeline.generate import ShardResult, make_shard, missing_shards, save_shard
+from pipeline.generate import ShardResult, make_shard, missing_shards, progress_line, save_shard
 
 ACTOR_OPTIONS = {"max_restarts": -1, "max_task_retries": 3}
 
@@ -93,10 +93,8 @@ def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> Run
             instances += len(result.samples)
             rejected += len(result.rejected)
             elapsed = time.perf_counter() - started
-            eta = elapsed / done * (len(todo) - done)
             print(
-                f"[{done}/{len(todo)}] {split} shard {index}: {len(result.samples)} samples, "
-                f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s",
+                progress_line(done, len(todo), result, instances, elapsed),
                 file=progress,
                 flush=True,
             )
