@@ -10,6 +10,7 @@ adapter only implements :meth:`Solver._solve`.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -71,6 +72,14 @@ class RawResult:
     routes: Sequence[Sequence[int]]
     scaled_objective: int | None = None
     proven_optimal: bool = False
+
+
+def merge_options(options_class, options, overrides: dict):
+    """``options`` (or the class defaults) with single fields overridden by keyword."""
+    options = options or options_class()
+    if overrides:
+        options = dataclasses.replace(options, **overrides)
+    return options
 
 
 def free_nodes(instance: RoutingInstance, prefix: tuple[int, ...]) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
-from rex.solvers.base import RawResult, Solver, free_nodes
+from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 _INF = np.iinfo(np.int64).max // 4
@@ -183,10 +183,7 @@ class ExactSolver(Solver):
     problems: ClassVar[frozenset[str]] = frozenset({"tsp"})
 
     def __init__(self, options: ExactOptions | None = None, **overrides) -> None:
-        options = options or ExactOptions()
-        if overrides:
-            options = ExactOptions(**{**options.__dict__, **overrides})
-        self.options = options
+        self.options = merge_options(ExactOptions, options, overrides)
 
     def optimal_path(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> PathResult:
         """The optimal completion of a validated, open prefix, by the method its size calls for."""

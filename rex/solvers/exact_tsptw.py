@@ -13,7 +13,7 @@ from typing import ClassVar
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
-from rex.solvers.base import RawResult, Solver, free_nodes
+from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
@@ -43,10 +43,7 @@ class ExactTSPTWSolver(Solver):
     problems: ClassVar[frozenset[str]] = frozenset({"tsptw"})
 
     def __init__(self, options: ExactTSPTWOptions | None = None, **overrides) -> None:
-        options = options or ExactTSPTWOptions()
-        if overrides:
-            options = ExactTSPTWOptions(**{**options.__dict__, **overrides})
-        self.options = options
+        self.options = merge_options(ExactTSPTWOptions, options, overrides)
 
     def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
         from ortools.sat.python import cp_model

@@ -25,7 +25,7 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, split_flat_route
-from rex.solvers.base import RawResult, Solver
+from rex.solvers.base import RawResult, Solver, merge_options
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 # LKH multiplies costs by PRECISION (100) in an int: keep cost * 100 below 2**31.
@@ -98,10 +98,7 @@ class LkhSolver(Solver):
     problems: ClassVar[frozenset[str]] = frozenset({"tsp", "cvrp"})
 
     def __init__(self, options: LkhOptions | None = None, **overrides) -> None:
-        options = options or LkhOptions()
-        if overrides:
-            options = LkhOptions(**{**options.__dict__, **overrides})
-        self.options = options
+        self.options = merge_options(LkhOptions, options, overrides)
 
     def supports(self, instance: RoutingInstance) -> bool:
         """TSP and CVRP with symmetric distances (LKHpy cannot run ATSP)."""

@@ -27,7 +27,7 @@ from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, join_routes, prefix_segments, split_flat_route
-from rex.solvers.base import RawResult, Solver, free_nodes
+from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 FIRST_SOLUTION_STRATEGIES = tuple(
@@ -174,10 +174,7 @@ class OrToolsSolver(Solver):
     problems: ClassVar[frozenset[str]] = frozenset({"tsp", "tsptw", "pctsp", "pctsptw", "cvrp"})
 
     def __init__(self, options: OrToolsOptions | None = None, **overrides) -> None:
-        options = options or OrToolsOptions()
-        if overrides:
-            options = OrToolsOptions(**{**options.__dict__, **overrides})
-        self.options = options
+        self.options = merge_options(OrToolsOptions, options, overrides)
 
     # ---- model specs
 
