@@ -17,7 +17,14 @@ import time
 
 from pipeline.card import write_card
 from pipeline.config import load_config
-from pipeline.generate import make_shard, missing_shards, progress_line, save_shard, shard_count
+from pipeline.generate import (
+    ShardTools,
+    make_shard,
+    missing_shards,
+    progress_line,
+    save_shard,
+    shard_count,
+)
 from pipeline.shards import verify
 from rex.errors import RexError
 
@@ -39,8 +46,9 @@ SPLITS = ("train", "val", "test", "cf")
 def _run_here(config, todo) -> tuple[int, int]:
     """Make the shards one after another in this process."""
     started, instances, rejected = time.perf_counter(), 0, 0
+    tools = ShardTools.for_config(config)
     for done, (split, index) in enumerate(todo, start=1):
-        result = make_shard(config, split, index)
+        result = make_shard(config, split, index, tools)
         save_shard(config, result)
         instances += len(result.samples)
         rejected += len(result.rejected)

@@ -10,6 +10,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pipeline.config import DataConfig
+from pipeline.generate import read_timings
 from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import CLASS_NAMES, class_ratio_per_step
 
@@ -60,8 +61,8 @@ def write_card(config: DataConfig) -> Path:
         OmegaConf.to_yaml(OmegaConf.structured(config)).rstrip(),
         "```",
         "",
-        "| split | shards | samples | bytes | rejected instances |",
-        "|---|---|---|---|---|",
+        "| split | shards | samples | bytes | rejected instances | solve s/sample | annotate s/sample |",
+        "|---|---|---|---|---|---|---|",
     ]
     rejections = []
     for split in SPLITS:
@@ -70,9 +71,13 @@ def write_card(config: DataConfig) -> Path:
         for path in sorted((root / split).glob("*.rejected.json")):
             rejected += json.loads(path.read_text())
         rejections += [(split, r["seed"], r["reason"]) for r in rejected]
+        timings = read_timings(root / split)
+        solve = np.mean([t.solve_seconds for t in timings]) if timings else float("nan")
+        annotate = np.mean([t.annotate_seconds for t in timings]) if timings else float("nan")
         lines.append(
             f"| {split} | {len(entries)} | {sum(e.samples for e in entries.values())} | "
-            f"{sum(e.bytes for e in entries.values())} | {len(rejected)} |"
+            f"{sum(e.bytes for e in entries.values())} | {len(rejected)} | "
+            f"{solve:.3f} | {annotate:.3f} |"
         )
     lines += [
         "",

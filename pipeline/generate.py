@@ -7,14 +7,19 @@ instance the solver or annotator cannot handle is recorded with its reason
 and replaced by the next seed of the shard's reserve stream.
 
 This module runs shards on this machine, one after another; the Ray driver
-(issue 4, not built yet) will hand the same ``make_shard`` calls to actors.
+(``pipeline/ray_driver.py``) hands the same ``make_shard`` calls to actors,
+each holding one ``ShardTools`` across its shards.
+
+Timings vary run to run, so they stay out of the shard bytes: each shard's
+per-sample solve and annotate seconds go to a ``.timings.json`` sidecar.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,13 +39,39 @@ _RESERVE_BLOCK = 1_000
 
 
 @dataclass(frozen=True)
+class SampleTiming:
+    """Seconds one sample took: solving its route(s) and annotating them."""
+
+    key: str
+    solve_seconds: float
+    annotate_seconds: float
+
+
+@dataclass(frozen=True)
 class ShardResult:
-    """A made shard: its samples and the instances rejected on the way (seed, reason)."""
+    """A made shard: its samples, the instances rejected on the way (seed, reason), timings."""
 
     split: str
     index: int
     samples: list[Sample]
     rejected: list[tuple[int, str]]
+    timings: list[SampleTiming] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class ShardTools:
+    """The route solver and annotator of one config, built once and reused across shards."""
+
+    solver: object
+    annotator: object
+
+    @classmethod
+    def for_config(cls, config: DataConfig) -> ShardTools:
+        """Build the tools ``config`` names."""
+        return cls(
+            make_solver(config.route_solver.name, **config.route_solver.options),
+            make_annotator(config.annotator),
+        )
 
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
@@ -70,28 +101,38 @@ def reserve_seeds(config: DataConfig, split: str, index: int):
     return iter(range(base, base + _RESERVE_BLOCK))
 
 
-def make_shard(config: DataConfig, split: str, index: int) -> ShardResult:
-    """Make shard ``index`` of ``split`` (pure: same inputs, same samples)."""
+def make_shard(
+    config: DataConfig, split: str, index: int, tools: ShardTools | None = None
+) -> ShardResult:
+    """Make shard ``index`` of ``split`` (pure: same inputs, same samples).
+
+    ``tools`` are the solver and annotator to reuse; built from ``config`` when omitted.
+    """
+    tools = tools or ShardTools.for_config(config)
     if split == "cf":
-        return _make_cf_shard(config, index)
-    solver = make_solver(config.route_solver.name, **config.route_solver.options)
-    annotator = make_annotator(config.annotator)
-    samples, rejected, reserve = [], [], reserve_seeds(config, split, index)
+        return _make_cf_shard(config, index, tools)
+    samples, rejected, timings = [], [], []
+    reserve = reserve_seeds(config, split, index)
     for seed in instance_seeds(config, split, index):
         while True:
             try:
-                samples.append(_actual_sample(config, seed, solver, annotator))
+                sample, timing = _actual_sample(config, seed, tools)
+                samples.append(sample)
+                timings.append(timing)
                 break
             except RexError as exc:
                 rejected.append((seed, str(exc)))
                 seed = next(reserve)
-    return ShardResult(split, index, samples, rejected)
+    return ShardResult(split, index, samples, rejected, timings)
 
 
-def _actual_sample(config: DataConfig, seed: int, solver, annotator) -> Sample:
+def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
     instance = generate(config.problem, config.customers, seed)
-    solution = solver.solve(instance)
-    labels = annotate(instance, solution, annotator, instance_id=f"seed {seed}")
+    started = time.perf_counter()
+    solution = tools.solver.solve(instance)
+    solved = time.perf_counter()
+    labels = annotate(instance, solution, tools.annotator, instance_id=f"seed {seed}")
+    timing = SampleTiming(f"seed-{seed:010d}", solved - started, time.perf_counter() - solved)
     # no timings in the record: they vary run to run, and shards must be byte-identical
     meta = {
         "seed": seed,
@@ -99,30 +140,37 @@ def _actual_sample(config: DataConfig, seed: int, solver, annotator) -> Sample:
         "annotator": labels.annotator,
         "objective": instance.evaluate(solution.routes).objective,
     }
-    return Sample(f"seed-{seed:010d}", instance, solution.routes, labels.labels, meta)
+    return Sample(f"seed-{seed:010d}", instance, solution.routes, labels.labels, meta), timing
 
 
-def _make_cf_shard(config: DataConfig, index: int) -> ShardResult:
+def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools) -> ShardResult:
     """Counterfactual samples from the test split's instances (one question each)."""
-    solver = make_solver(config.route_solver.name, **config.route_solver.options)
-    annotator = make_annotator(config.annotator)
+    solver, annotator = tools.solver, tools.annotator
     test_seeds = [
         s for i in range(shard_count(config, "test")) for s in instance_seeds(config, "test", i)
     ]
     start = index * config.shard_size
     chosen = test_seeds[start : min(start + config.shard_size, config.splits.cf)]
-    samples, rejected, reserve = [], [], reserve_seeds(config, "cf", index)
+    samples, rejected, timings = [], [], []
+    reserve = reserve_seeds(config, "cf", index)
     for seed in chosen:
         while True:
             try:
                 instance = generate(config.problem, config.customers, seed)
+                started = time.perf_counter()
                 actual = solver.solve(instance)
                 rng = np.random.default_rng([config.seed, seed])
                 question = sample_question(rng, instance, actual)
                 cf = counterfactual(instance, actual, question, solver)
                 if cf.skipped:
                     raise RexError(f"counterfactual skips customers {list(cf.skipped)}")
+                solved = time.perf_counter()
                 labels = annotate(instance, cf.routes, annotator, instance_id=f"cf seed {seed}")
+                timings.append(
+                    SampleTiming(
+                        f"seed-{seed:010d}", solved - started, time.perf_counter() - solved
+                    )
+                )
                 meta = {
                     "seed": seed,
                     "solver": cf.solver,
@@ -141,7 +189,7 @@ def _make_cf_shard(config: DataConfig, index: int) -> ShardResult:
             except RexError as exc:
                 rejected.append((seed, str(exc)))
                 seed = next(reserve)
-    return ShardResult("cf", index, samples, rejected)
+    return ShardResult("cf", index, samples, rejected, timings)
 
 
 def save_shard(config: DataConfig, result: ShardResult) -> None:
@@ -152,7 +200,26 @@ def save_shard(config: DataConfig, result: ShardResult) -> None:
     tmp = rejected.with_name(f".{rejected.name}.tmp")
     tmp.write_text(json.dumps([{"seed": s, "reason": r} for s, r in result.rejected], indent=1))
     os.replace(tmp, rejected)
+    _write_timings(directory / f"{shard_name(result.index)}.timings.json", result.timings)
     write_shard(directory, result.index, result.samples, config.hash())
+
+
+def _write_timings(path: Path, timings: list[SampleTiming]) -> None:
+    rows = [
+        {"key": t.key, "solve_seconds": t.solve_seconds, "annotate_seconds": t.annotate_seconds}
+        for t in timings
+    ]
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(rows, indent=1))
+    os.replace(tmp, path)
+
+
+def read_timings(directory: Path) -> list[SampleTiming]:
+    """Every per-sample timing recorded in a split directory (sidecars of its shards)."""
+    rows = []
+    for path in sorted(Path(directory).glob("shard-*.tar.timings.json")):
+        rows.extend(SampleTiming(**row) for row in json.loads(path.read_text()))
+    return rows
 
 
 def progress_line(

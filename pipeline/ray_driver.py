@@ -19,9 +19,22 @@ import time
 from dataclasses import dataclass
 
 from pipeline.config import DataConfig
-from pipeline.generate import ShardResult, make_shard, missing_shards, progress_line, save_shard
+from pipeline.generate import (
+    ShardResult,
+    ShardTools,
+    make_shard,
+    missing_shards,
+    progress_line,
+    save_shard,
+)
 
 ACTOR_OPTIONS = {"max_restarts": -1, "max_task_retries": 3}
+# a shard whose task still fails after Ray's own retries is resubmitted this often
+SHARD_ATTEMPTS = 3
+
+
+class ShardFailed(RuntimeError):
+    """A shard failed on every attempt; the reason of the last one is kept."""
 
 
 @dataclass(frozen=True)
@@ -55,9 +68,10 @@ def _maker_class():
 
         def __init__(self, config: DataConfig) -> None:
             self.config = config
+            self.tools = ShardTools.for_config(config)
 
         def make(self, split: str, index: int) -> ShardResult:
-            return make_shard(self.config, split, index)
+            return make_shard(self.config, split, index, self.tools)
 
         def pid(self) -> int:
             return os.getpid()
@@ -74,11 +88,13 @@ def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> Run
     maker = _maker_class()
     actors = [maker.remote(config) for _ in range(max(1, workers))]
     pending, queue, done, instances, rejected = {}, list(todo), 0, 0, 0
+    attempts: dict[tuple[str, int], int] = {}
     limit = 2 * len(actors)
     next_actor = 0
     while queue or pending:
         while queue and len(pending) < limit:
             split, index = queue.pop(0)
+            attempts[split, index] = attempts.get((split, index), 0) + 1
             ref = actors[next_actor % len(actors)].make.remote(split, index)
             next_actor += 1
             pending[ref] = (split, index)
@@ -87,7 +103,17 @@ def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> Run
             raise TimeoutError(f"no shard finished in 600 s (in flight: {list(pending.values())})")
         for ref in ready:
             split, index = pending.pop(ref)
-            result: ShardResult = ray.get(ref)
+            try:
+                result: ShardResult = ray.get(ref)
+            except (ray.exceptions.RayActorError, ray.exceptions.WorkerCrashedError) as exc:
+                # the actor died more often than Ray retries a task: try the shard again
+                if attempts[split, index] >= SHARD_ATTEMPTS:
+                    raise ShardFailed(
+                        f"{split} shard {index} failed {SHARD_ATTEMPTS} times; last: {exc}"
+                    ) from exc
+                print(f"{split} shard {index}: retrying after {type(exc).__name__}", file=progress)
+                queue.append((split, index))
+                continue
             save_shard(config, result)
             done += 1
             instances += len(result.samples)

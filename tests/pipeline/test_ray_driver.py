@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import io
+import os
+import signal
+import threading
 import time
+from pathlib import Path
 
 import pytest
 
 ray = pytest.importorskip("ray")
 
 from pipeline.config import load_config  # noqa: E402
-from pipeline.generate import make_shard  # noqa: E402
+from pipeline.generate import instance_seeds, make_shard, read_timings  # noqa: E402
 from pipeline.ray_driver import _maker_class, run_on_ray, start_ray  # noqa: E402
-from pipeline.shards import read_manifest, verify  # noqa: E402
+from pipeline.shards import iter_dataset, read_manifest, verify  # noqa: E402
 
 SMALL = [
     "problem=tsptw",
@@ -75,3 +80,69 @@ def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
     assert [s.key for s in result.samples] == [s.key for s in expected.samples]
     assert [s.routes for s in result.samples] == [s.routes for s in expected.samples]
     assert ray.get(maker.pid.remote(), timeout=60) != first_pid  # it really was a new process
+
+
+def busy_shard_makers() -> list[int]:
+    """PIDs of ShardMaker actor processes making a shard right now (Ray sets their title)."""
+    found = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if cmdline.startswith("ray::ShardMaker.make"):
+            found.append(int(proc.name))
+    return found
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether ``pid`` is a live (not zombie) process."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def test_a_worker_killed_during_a_run_costs_no_data(tmp_path):
+    """SIGKILL one actor's process mid-run: the dataset still verifies with exact counts."""
+    config = load_config(
+        None,
+        [
+            *SMALL,
+            "customers=12",
+            "splits.train=16",
+            "splits.val=4",
+            "splits.test=4",
+            "splits.cf=2",
+            "shard_size=4",
+            "route_solver.options.solution_limit=200",
+            f"output={tmp_path}/ds",
+        ],
+    )
+    log, outcome = io.StringIO(), {}
+
+    def run():
+        outcome["summary"] = run_on_ray(config, workers=2, progress=log)
+
+    driver = threading.Thread(target=run)
+    driver.start()
+    deadline, killed = time.monotonic() + 120, None
+    while killed is None and time.monotonic() < deadline and driver.is_alive():
+        busy = busy_shard_makers()
+        if busy:
+            killed = busy[0]
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.05)
+    driver.join(timeout=600)
+    assert killed is not None, "no ShardMaker was seen making a shard"
+    assert not pid_alive(killed)
+    assert outcome["summary"].instances == 26
+    root = tmp_path / "ds"
+    for split, size in {"train": 16, "val": 4, "test": 4, "cf": 2}.items():
+        assert verify(root / split).ok
+        keys = [sample.key for sample in iter_dataset(root / split)]
+        assert len(keys) == len(set(keys)) == size
+        assert len(read_timings(root / split)) == size
+    expected = {f"seed-{s:010d}" for i in range(4) for s in instance_seeds(config, "train", i)}
+    assert {sample.key for sample in iter_dataset(root / "train")} == expected
