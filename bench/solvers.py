@@ -8,7 +8,7 @@ Prints two tables:
    baseline (OR-Tools, PATH_CHEAPEST_ARC + GUIDED_LOCAL_SEARCH, 5 s) measured
    in the same run on the same instances;
 2. OR-Tools' objective gap to its own 5 s GLS result at 0.1 / 0.5 / 1 / 5 s
-   time limits and at deterministic solution limits (20 / 100 / 500), so
+   time limits and at deterministic solution limits (20 / 100 / 500 / 1000), so
    dataset configs can choose a limit by evidence.
 
 Usage: ``python bench/solvers.py [--instances 5] [--sizes 20 50] [--skip-gap]``
@@ -28,7 +28,7 @@ from rex.solvers import ExactSolver, LkhSolver, OrToolsSolver
 
 PROBLEMS = ("tsp", "tsptw", "pctsp", "pctsptw", "cvrp")
 TIME_LIMITS = (0.1, 0.5, 1.0, 5.0)
-SOLUTION_LIMITS = (20, 100, 500)
+SOLUTION_LIMITS = (20, 100, 500, 1000)
 
 
 def solvers_under_test():

@@ -206,10 +206,14 @@ def verify(directory: str | os.PathLike) -> VerifyReport:
     return VerifyReport(tuple(good), tuple(problems))
 
 
-def iter_shard(path: str | os.PathLike) -> Iterator[Sample]:
-    """The samples of one shard, in order."""
+def iter_shard(path, name: str | None = None) -> Iterator[Sample]:
+    """The samples of one shard (a path, or a binary file object named by ``name``), in order."""
+    is_file = hasattr(path, "read")
+    label = name or str(path)
     try:
-        with tarfile.open(path, mode="r") as tar:
+        with (
+            tarfile.open(fileobj=path, mode="r") if is_file else tarfile.open(path, mode="r")
+        ) as tar:
             current, files = None, {}
             for member in tar:
                 key, _, extension = member.name.partition(".")
@@ -221,10 +225,43 @@ def iter_shard(path: str | os.PathLike) -> Iterator[Sample]:
             if current is not None:
                 yield decode_sample(current, files)
     except (tarfile.TarError, OSError) as exc:
+        raise ShardError(f"shard {label!r} cannot be read: {exc}") from None
+
+
+def iter_dataset(directory: str | os.PathLike, *, checked: bool = False) -> Iterable[Sample]:
+    """Every sample of a dataset, shard by shard in manifest order.
+
+    With ``checked``, each shard's size and sha256 are compared with the
+    manifest before it is read, and a mismatch raises ``ShardError`` naming it.
+    """
+    manifest = read_manifest(directory)
+    for name in sorted(manifest):
+        if checked:
+            yield from iter_checked_shard(Path(directory) / name, manifest[name])
+        else:
+            yield from iter_shard(Path(directory) / name)
+
+
+def iter_checked_shard(path: str | os.PathLike, entry: ShardEntry) -> Iterator[Sample]:
+    """The samples of one shard after checking its bytes against its manifest entry."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
         raise ShardError(f"shard {str(path)!r} cannot be read: {exc}") from None
-
-
-def iter_dataset(directory: str | os.PathLike) -> Iterable[Sample]:
-    """Every sample of a dataset, shard by shard in manifest order."""
-    for name in sorted(read_manifest(directory)):
-        yield from iter_shard(Path(directory) / name)
+    if len(data) != entry.bytes:
+        raise ShardError(
+            f"shard {str(path)!r} has {len(data)} bytes, its manifest says {entry.bytes} "
+            "(truncated or altered): run `rex data verify` and regenerate it"
+        )
+    if hashlib.sha256(data).hexdigest() != entry.sha256:
+        raise ShardError(
+            f"shard {str(path)!r} does not match its manifest sha256 (altered): "
+            "run `rex data verify` and regenerate it"
+        )
+    samples = list(iter_shard(io.BytesIO(data), name=str(path)))
+    if len(samples) != entry.samples:
+        raise ShardError(
+            f"shard {str(path)!r} holds {len(samples)} samples, manifest {entry.samples}"
+        )
+    yield from samples

@@ -1,6 +1,6 @@
 # cvrp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Route solver bounded by a deterministic solution limit. CVRP needs more solutions than the
+# other problems: at 1000 the mean objective gap to OR-Tools' own 5 s GLS is 1.35 % (6 instances; 500 solutions: 2.13 %).
 problem: cvrp
 customers: 50
 splits:
@@ -13,7 +13,7 @@ route_solver:
   name: ortools
   options:
     time_limit: null
-    solution_limit: 500
+    solution_limit: 1000
 annotator: exact
 shard_size: 1000
 output: data/cvrp50

@@ -1,0 +1,167 @@
+"""Dataset shards as classifier inputs: a sharded iterable dataset and its LightningDataModule.
+
+Shards are split between ranks and DataLoader workers (each shard is read by
+exactly one worker per epoch); training shuffles the shard order and a
+buffer of samples with a seed that depends on the epoch, so runs repeat.
+Every shard is checked against its manifest before it is read: a corrupted
+shard stops training with a ``ShardError`` naming the file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, IterableDataset, get_worker_info
+
+from pipeline.shards import ShardError, iter_checked_shard, read_manifest
+from rex.model.inputs import RouteExample, collate, examples_from_routes
+
+
+@dataclass(frozen=True)
+class ShardSlice:
+    """The first ``take`` samples of one shard (all of them when the whole shard is used)."""
+
+    path: Path
+    entry: object
+    take: int
+
+
+def shard_slices(directory: str | Path, limit: int | None = None) -> list[ShardSlice]:
+    """The shards of a split in manifest order, cut after ``limit`` samples."""
+    directory = Path(directory)
+    manifest = read_manifest(directory)
+    if not manifest:
+        raise ShardError(f"{directory}: no shards (no or empty manifest.json)")
+    slices, remaining = [], limit
+    for name in sorted(manifest):
+        entry = manifest[name]
+        take = entry.samples if remaining is None else min(entry.samples, remaining)
+        if take <= 0:
+            break
+        slices.append(ShardSlice(directory / name, entry, take))
+        if remaining is not None:
+            remaining -= take
+    return slices
+
+
+def dataset_problem(directory: str | Path) -> tuple[str, int]:
+    """(problem, customers) of a dataset split, read from its first sample."""
+    first = shard_slices(directory, limit=1)[0]
+    sample = next(iter_checked_shard(first.path, first.entry))
+    return sample.instance.problem, sample.instance.num_nodes - 1
+
+
+class RouteShards(IterableDataset):
+    """Classifier examples from the shards of one split.
+
+    Parameters
+    ----------
+    directory
+        Split directory (with ``manifest.json``).
+    shuffle
+        Shuffle shard order and samples (within a buffer) every epoch.
+    seed
+        Base seed of the shuffles.
+    limit
+        Use only the first ``limit`` samples (in manifest order).
+    buffer
+        Samples held for shuffling.
+    """
+
+    def __init__(
+        self,
+        directory: str | Path,
+        *,
+        shuffle: bool = False,
+        seed: int = 0,
+        limit: int | None = None,
+        buffer: int = 2048,
+    ) -> None:
+        self.slices = shard_slices(directory, limit)
+        self.shuffle, self.seed, self.buffer = shuffle, seed, buffer
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return sum(s.take for s in self.slices)
+
+    def set_epoch(self, epoch: int) -> None:
+        """Choose the shuffle of ``epoch`` (called by the data module)."""
+        self.epoch = epoch
+
+    def my_slices(self) -> list[ShardSlice]:
+        """The shards this (rank, worker) reads: every ``k``-th of the epoch's order."""
+        order = list(range(len(self.slices)))
+        if self.shuffle:
+            np.random.default_rng([self.seed, self.epoch]).shuffle(order)
+        info = get_worker_info()
+        worker, workers = (info.id, info.num_workers) if info else (0, 1)
+        rank, ranks = 0, 1
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            rank, ranks = torch.distributed.get_rank(), torch.distributed.get_world_size()
+        part, parts = rank * workers + worker, ranks * workers
+        return [self.slices[i] for i in order[part::parts]]
+
+    def __iter__(self) -> Iterator[RouteExample]:
+        info = get_worker_info()
+        worker = info.id if info else 0
+        rng = np.random.default_rng([self.seed, self.epoch, worker, 1])
+        held: list[RouteExample] = []
+        for piece in self.my_slices():
+            for i, sample in enumerate(iter_checked_shard(piece.path, piece.entry)):
+                if i >= piece.take:
+                    break
+                example = examples_from_routes(sample.instance, sample.routes, sample.labels)
+                if not self.shuffle:
+                    yield example
+                    continue
+                held.append(example)
+                if len(held) >= self.buffer:
+                    yield held.pop(int(rng.integers(len(held))))
+        rng.shuffle(held)
+        yield from held
+
+
+class RouteDataModule(L.LightningDataModule):
+    """Train / val / test (and CF test) loaders over a dataset directory."""
+
+    def __init__(
+        self,
+        data_dir: str,
+        batch_size: int = 256,
+        num_workers: int = 0,
+        seed: int = 1234,
+        train_limit: int | None = None,
+        val_limit: int | None = None,
+        test_limit: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.root = Path(data_dir)
+
+    def _loader(self, split: str, *, shuffle: bool, limit: int | None) -> DataLoader:
+        dataset = RouteShards(
+            self.root / split, shuffle=shuffle, seed=self.hparams.seed, limit=limit
+        )
+        if shuffle and self.trainer is not None:
+            dataset.set_epoch(self.trainer.current_epoch)
+        workers = min(self.hparams.num_workers, len(dataset.slices))
+        return DataLoader(
+            dataset,
+            batch_size=self.hparams.batch_size,
+            collate_fn=collate,
+            num_workers=workers,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True, limit=self.hparams.train_limit)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False, limit=self.hparams.val_limit)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", shuffle=False, limit=self.hparams.test_limit)

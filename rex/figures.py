@@ -1,0 +1,49 @@
+"""Figures of classifier results: the sequential confusion matrix (paper Fig. 6)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def plot_sequential_confusion(
+    matrix: np.ndarray, class_names: tuple[str, ...], path: str | Path
+) -> Path:
+    """Row-normalised confusion per step, one column of cells per step; PNG or SVG by suffix.
+
+    Parameters
+    ----------
+    matrix
+        ``(T, C, C)`` counts from :func:`rex.metrics.sequential_confusion`.
+    class_names
+        Names of the C classes (truth rows, prediction columns).
+    path
+        Output file.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps, c, _ = matrix.shape
+    totals = matrix.sum(axis=2, keepdims=True)
+    shares = np.divide(matrix, totals, out=np.zeros(matrix.shape), where=totals > 0)
+    # rows: truth x prediction pairs; columns: steps
+    grid = shares.reshape(steps, c * c).T
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * steps + 2), 0.5 * c * c + 1.5))
+    image = ax.imshow(grid, aspect="auto", cmap="Blues", vmin=0, vmax=1)
+    ax.set_yticks(range(c * c))
+    ax.set_yticklabels(
+        [f"{class_names[i]} -> {class_names[j]}" for i in range(c) for j in range(c)]
+    )
+    ax.set_xticks(range(steps))
+    ax.set_xticklabels([str(t + 1) for t in range(steps)], fontsize=7)
+    ax.set_xlabel("step")
+    ax.set_title("sequential confusion (truth -> prediction, share of the truth class)")
+    fig.colorbar(image, ax=ax, fraction=0.03)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,135 @@
+"""The edge classifier: node encoder -> edge encoder -> causal decoder -> intention logits.
+
+Follows the paper's EC (facts §6) with the reference's known defects fixed:
+the decoder gets an explicit causal mask (the reference passed only the
+``is_causal`` hint, which newer torch rejects in training and ignores in
+evaluation), LayerNorms start at weight 1 / bias 0, and the graph is encoded
+once per instance. The edge encoder projects the state to H before the
+concatenation, as the reference code does (the paper's eq. 3 concatenates the
+raw state); this keeps the reference's parameter counts (facts §6.4).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from rex.model.config import ClassifierConfig
+from rex.model.inputs import RouteBatch
+
+
+def _transformer(config: ClassifierConfig) -> nn.TransformerEncoder:
+    layer = nn.TransformerEncoderLayer(
+        d_model=config.hidden,
+        nhead=config.heads,
+        dim_feedforward=config.feedforward,
+        dropout=config.dropout,
+        activation="relu",
+        batch_first=True,
+        norm_first=False,  # post-LN, as the paper's model
+    )
+    return nn.TransformerEncoder(layer, config.layers, enable_nested_tensor=False)
+
+
+def _mlp(width: int, layers: int, *, relu_after_last: bool) -> nn.Sequential:
+    modules: list[nn.Module] = []
+    for i in range(layers):
+        modules.append(nn.Linear(width, width))
+        if relu_after_last or i < layers - 1:
+            modules.append(nn.ReLU())
+    return nn.Sequential(*modules)
+
+
+class EdgeClassifier(nn.Module):
+    """Classify the intention of every edge of a batch of routes.
+
+    Parameters
+    ----------
+    config
+        Architecture and problem (input widths, classes).
+
+    Notes
+    -----
+    ``forward`` returns logits of shape ``(B, T_max, C)``; padded steps hold
+    values that no loss or metric reads. The decoder attends only to earlier
+    steps of the same route, so a step's output never depends on padding.
+    """
+
+    def __init__(self, config: ClassifierConfig) -> None:
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.depot_projection = nn.Linear(2, h)  # the depot has coordinates only
+        self.node_projection = nn.Linear(config.node_dim, h)
+        if config.node_encoder == "transformer":
+            self.node_encoder = _transformer(config)
+        else:
+            self.node_encoder = _mlp(h, config.encoder_mlp_layers, relu_after_last=False)
+        self.embedding_dropout = nn.Dropout(config.dropout)
+        self.state_projection = nn.Linear(config.state_dim, h)
+        self.edge_projection = nn.Linear(3 * h, h)
+        if config.decoder == "transformer":
+            self.decoder = _transformer(config)
+            self.head = nn.Linear(h, config.num_classes)
+        else:
+            self.decoder = None
+            self.head = nn.Sequential(
+                *(
+                    m
+                    for _ in range(config.decoder_mlp_layers)
+                    for m in (nn.Dropout(config.dropout), nn.Linear(h, h), nn.ReLU())
+                ),
+                nn.Dropout(config.dropout),
+                nn.Linear(h, config.num_classes),
+            )
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        """U(-1/sqrt(d), 1/sqrt(d)) with d the input width (paper); LayerNorm 1 / 0."""
+        for module in self.modules():
+            if isinstance(module, nn.LayerNorm):
+                nn.init.ones_(module.weight)
+                nn.init.zeros_(module.bias)
+            elif isinstance(module, nn.Linear):
+                bound = 1.0 / math.sqrt(module.in_features)
+                nn.init.uniform_(module.weight, -bound, bound)
+                nn.init.uniform_(module.bias, -bound, bound)
+            elif isinstance(module, nn.MultiheadAttention):
+                bound = 1.0 / math.sqrt(module.embed_dim)
+                nn.init.uniform_(module.in_proj_weight, -bound, bound)
+                nn.init.uniform_(module.in_proj_bias, -bound, bound)
+
+    def encode_nodes(self, graphs: torch.Tensor, node_mask: torch.Tensor) -> torch.Tensor:
+        """Node embeddings ``(G, n, H)``; node 0 of every graph is the depot."""
+        depot = self.depot_projection(graphs[:, :1, :2])
+        customers = self.node_projection(graphs[:, 1:])
+        embedded = torch.cat([depot, customers], dim=1)
+        if self.config.node_encoder == "transformer":
+            # mask padded nodes only when there are any (keeps the fused fast path otherwise)
+            padding = None if bool(node_mask.all()) else ~node_mask
+            return self.node_encoder(embedded, src_key_padding_mask=padding)
+        return self.node_encoder(embedded)
+
+    def forward(self, batch: RouteBatch) -> torch.Tensor:
+        """Logits ``(B, T_max, C)`` for every step of every route in ``batch``."""
+        nodes = self.embedding_dropout(self.encode_nodes(batch.graphs, batch.node_mask))
+        g, n, h = nodes.shape
+        flat = nodes.reshape(g * n, h)
+        offset = (batch.route_graph * n)[:, None]
+        tail = flat[batch.tails + offset]
+        head = flat[batch.heads + offset]
+        state = self.state_projection(batch.states)
+        edges = self.edge_projection(torch.cat([tail, head, state], dim=-1))
+        if self.decoder is not None:
+            steps = edges.shape[1]
+            causal = nn.Transformer.generate_square_subsequent_mask(
+                steps, device=edges.device, dtype=edges.dtype
+            )
+            edges = self.decoder(edges, mask=causal, is_causal=True)
+        return self.head(edges)
+
+    def parameter_count(self) -> int:
+        """Trainable parameters."""
+        return sum(p.numel() for p in self.parameters() if p.requires_grad)

@@ -1,0 +1,93 @@
+"""Sizes of the edge classifier: per-problem input widths and the architecture's knobs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rex.annotate import CLASS_NAMES
+from rex.errors import RexError
+
+# (node feature width D, state width D_st) per problem (facts §1.7)
+FEATURE_DIMS: dict[str, tuple[int, int]] = {
+    "tsptw": (4, 1),
+    "pctsp": (4, 2),
+    "pctsptw": (6, 3),
+    "cvrp": (3, 1),
+}
+NODE_ENCODERS = ("transformer", "mlp")
+DECODERS = ("transformer", "mlp")
+
+
+class ModelConfigError(RexError):
+    """A classifier setting is out of range; names it."""
+
+
+@dataclass(frozen=True)
+class ClassifierConfig:
+    """Architecture of one edge classifier.
+
+    Parameters
+    ----------
+    problem
+        One of ``FEATURE_DIMS``; fixes the input widths and the class count.
+    hidden
+        Embedding width H (paper: 128).
+    heads, layers, feedforward, dropout
+        Transformer settings shared by the node encoder and the decoder
+        (paper: 8 heads, 2 layers, feed-forward width H, dropout 0).
+    node_encoder
+        ``"transformer"`` (the paper's EC) or ``"mlp"`` (the EC^-enc ablation,
+        no interaction between nodes).
+    decoder
+        ``"transformer"`` (causal, the paper's EC) or ``"mlp"`` (EC^-dec:
+        every edge classified on its own).
+    encoder_mlp_layers, decoder_mlp_layers
+        Depth of the ablations' MLPs (reference: 2 and 3).
+    """
+
+    problem: str
+    hidden: int = 128
+    heads: int = 8
+    layers: int = 2
+    feedforward: int = 128
+    dropout: float = 0.0
+    node_encoder: str = "transformer"
+    decoder: str = "transformer"
+    encoder_mlp_layers: int = 2
+    decoder_mlp_layers: int = 3
+
+    def __post_init__(self) -> None:
+        if self.problem not in FEATURE_DIMS:
+            raise ModelConfigError(
+                f"no classifier for problem {self.problem!r}; expected one of {sorted(FEATURE_DIMS)}"
+            )
+        if self.node_encoder not in NODE_ENCODERS:
+            raise ModelConfigError(
+                f"node_encoder {self.node_encoder!r}: expected one of {NODE_ENCODERS}"
+            )
+        if self.decoder not in DECODERS:
+            raise ModelConfigError(f"decoder {self.decoder!r}: expected one of {DECODERS}")
+        for name in ("hidden", "heads", "layers", "feedforward"):
+            if getattr(self, name) < 1:
+                raise ModelConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.hidden % self.heads:
+            raise ModelConfigError(
+                f"hidden ({self.hidden}) must be a multiple of heads ({self.heads})"
+            )
+        if not 0.0 <= self.dropout < 1.0:
+            raise ModelConfigError(f"dropout must lie in [0, 1), got {self.dropout}")
+
+    @property
+    def node_dim(self) -> int:
+        """Node feature width D."""
+        return FEATURE_DIMS[self.problem][0]
+
+    @property
+    def state_dim(self) -> int:
+        """State feature width D_st."""
+        return FEATURE_DIMS[self.problem][1]
+
+    @property
+    def num_classes(self) -> int:
+        """Number of intentions C."""
+        return len(CLASS_NAMES[self.problem])
