@@ -1,0 +1,104 @@
+"""The edge classifier: reference parameter counts, causality, padding and batching invariance."""
+
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from rex.model import ClassifierConfig, EdgeClassifier, collate, examples_from_routes  # noqa: E402
+from rex.model.config import ModelConfigError  # noqa: E402
+from rex.problems import generate  # noqa: E402
+from rex.solvers import OrToolsSolver  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    ("problem", "count"),
+    [("tsptw", 449_154), ("pctsp", 449_282), ("pctsptw", 449_795), ("cvrp", 449_026)],
+)
+def test_ec_parameter_count_matches_the_reference(problem, count):
+    """H = 128: the counts of facts §6.4."""
+    assert EdgeClassifier(ClassifierConfig(problem)).parameter_count() == count
+
+
+def test_ablation_parameter_counts_match_the_reference():
+    """EC^-enc and EC^-dec for TSPTW (facts §6.4)."""
+    assert (
+        EdgeClassifier(ClassifierConfig("tsptw", node_encoder="mlp")).parameter_count() == 283_010
+    )
+    assert EdgeClassifier(ClassifierConfig("tsptw", decoder="mlp")).parameter_count() == 299_522
+
+
+def test_layer_norms_start_at_one_and_zero():
+    """Not the reference's U(±1/sqrt(d)) LayerNorm weights."""
+    model = EdgeClassifier(ClassifierConfig("tsptw"))
+    norms = [m for m in model.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert norms and all(bool((m.weight == 1).all() and (m.bias == 0).all()) for m in norms)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"problem": "tsp"},
+        {"problem": "tsptw", "decoder": "lstm"},
+        {"problem": "tsptw", "hidden": 100, "heads": 8},
+        {"problem": "tsptw", "dropout": 1.5},
+    ],
+)
+def test_bad_settings_are_named(bad):
+    """An unknown problem, decoder, indivisible width or dropout is refused."""
+    with pytest.raises(ModelConfigError, match=next(k for k in reversed(bad))):
+        ClassifierConfig(**bad)
+
+
+def tsptw_examples(count=3, customers=8):
+    solver = OrToolsSolver(time_limit=None, solution_limit=20)
+    out = []
+    for seed in range(count):
+        inst = generate("tsptw", customers, seed)
+        out.append(examples_from_routes(inst, solver.solve(inst).routes))
+    return out
+
+
+def test_decoder_is_causal():
+    """Changing the state at step 5 leaves the outputs of steps 0-4 unchanged."""
+    torch.manual_seed(0)
+    model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
+    batch = collate(tsptw_examples(1))
+    with torch.no_grad():
+        before = model(batch)
+        batch.states[0, 5:] += 3.0
+        after = model(batch)
+    assert torch.allclose(before[0, :5], after[0, :5], atol=1e-5)
+    assert not torch.allclose(before[0, 5:], after[0, 5:], atol=1e-3)
+
+
+def test_padding_never_changes_a_route_s_outputs():
+    """A short route batched with longer ones gives the logits it gives alone."""
+    torch.manual_seed(0)
+    model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
+    short = tsptw_examples(1, customers=5)[0]
+    longer = tsptw_examples(2, customers=9)
+    with torch.no_grad():
+        alone = model(collate([short]))
+        mixed = model(collate([short, *longer]))
+    steps = len(short.tails[0])
+    assert mixed.shape[1] > steps
+    assert torch.allclose(alone[0, :steps], mixed[0, :steps], atol=1e-5)
+
+
+def test_cvrp_routes_of_one_instance_share_one_encoded_graph():
+    """Three vehicle routes of one instance: one graph in the batch, same logits as one-by-one."""
+    torch.manual_seed(0)
+    inst = generate("cvrp", 20, 3)
+    routes = OrToolsSolver(time_limit=None, solution_limit=50).solve(inst).routes
+    assert len(routes) >= 2
+    model = EdgeClassifier(ClassifierConfig("cvrp")).eval()
+    together = collate([examples_from_routes(inst, routes)])
+    assert together.graphs.shape[0] == 1 and together.num_routes == len(routes)
+    with torch.no_grad():
+        logits = model(together)
+        for i, route in enumerate(routes):
+            single = model(collate([examples_from_routes(inst, [route])]))
+            k = len(route) - 1
+            assert torch.allclose(single[0, :k], logits[i, :k], atol=1e-5)

@@ -1,0 +1,85 @@
+"""Losses on a hand-computed batch: CE, CBCE, step-wise CBCE (paper and reference forms)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from rex.model.inputs import IGNORE  # noqa: E402
+from rex.model.losses import LossConfig, LossConfigError, edge_loss  # noqa: E402
+
+# three routes: A (2 steps, labels 0 1), B (2 steps, labels 0 0), C (1 step, label 1, padded)
+X = [[0.5, -1.0], [2.0, 0.3], [-0.7, 9.9]]  # logit of class 0 per step (class 1 has logit 0)
+LABELS = [[0, 1], [0, 0], [1, IGNORE]]
+
+
+def nll(x, label):
+    """-log softmax([x, 0])[label]."""
+    return math.log1p(math.exp(-x)) if label == 0 else math.log1p(math.exp(x))
+
+
+A0, A1 = nll(X[0][0], 0), nll(X[0][1], 1)
+B0, B1 = nll(X[1][0], 0), nll(X[1][1], 0)
+C0 = nll(X[2][0], 1)
+
+
+def batch():
+    logits = torch.zeros(3, 2, 2, dtype=torch.float64)
+    logits[..., 0] = torch.tensor(X, dtype=torch.float64)
+    return logits, torch.tensor(LABELS)
+
+
+def loss(name, **kw):
+    logits, labels = batch()
+    return float(edge_loss(logits, labels, LossConfig(name, beta=0.5, **kw)))
+
+
+def test_cross_entropy_is_the_mean_over_real_steps():
+    assert loss("ce") == pytest.approx((A0 + A1 + B0 + B1 + C0) / 5)
+
+
+def test_class_balanced_ce_weights_by_batch_counts():
+    """Class 0 seen 3 times (w = 0.5 / 0.875), class 1 twice (w = 0.5 / 0.75)."""
+    w0, w1 = 0.5 / (1 - 0.5**3), 0.5 / (1 - 0.5**2)
+    expected = (w0 * (A0 + B0 + B1) + w1 * (A1 + C0)) / (3 * w0 + 2 * w1)
+    assert loss("cbce") == pytest.approx(expected)
+
+
+def test_stepwise_cbce_paper_form_is_the_raw_weighted_sum_of_eq5():
+    """Length-2 group: step 0 has class 0 twice (w = 2/3), step 1 each class once (w = 1)."""
+    expected = 2 / 3 * (A0 + B0) + A1 + B1 + C0
+    assert loss("scbce") == pytest.approx(expected)
+
+
+def test_stepwise_cbce_reference_form_normalises_per_step_and_scales_groups():
+    """Weighted mean per step, summed over steps, times B_g / B (facts §7)."""
+    expected = 2 / 3 * ((A0 + B0) / 2 + (A1 + B1) / 2) + 1 / 3 * C0
+    assert loss("scbce", scbce_form="reference") == pytest.approx(expected)
+
+
+def test_an_absent_class_does_not_break_class_balancing():
+    """Every label 0 (the reference crashed when the top class was absent)."""
+    logits = torch.zeros(2, 3, 3)
+    labels = torch.zeros(2, 3, dtype=torch.long)
+    for name in ("cbce", "scbce"):
+        assert float(edge_loss(logits, labels, LossConfig(name))) > 0
+
+
+def test_padding_never_contributes():
+    """Changing the logits of a padded step leaves every loss unchanged."""
+    logits, labels = batch()
+    for name in ("ce", "cbce", "scbce"):
+        before = float(edge_loss(logits, labels, LossConfig(name)))
+        changed = logits.clone()
+        changed[2, 1] = torch.tensor([50.0, -50.0], dtype=torch.float64)
+        assert float(edge_loss(changed, labels, LossConfig(name))) == pytest.approx(before)
+
+
+def test_unknown_loss_and_bad_beta_are_named():
+    with pytest.raises(LossConfigError, match="'focal'"):
+        LossConfig("focal")
+    with pytest.raises(LossConfigError, match="beta"):
+        LossConfig("cbce", beta=1.0)
