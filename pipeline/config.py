@@ -86,23 +86,27 @@ class DataConfig:
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> DataConfig:
-    """Load a dataset config (embedded defaults when ``path`` is None) and apply dot-list overrides."""
+def load_structured(schema, path, overrides, what: str):
+    """Merge ``schema`` defaults, a YAML file and dot-list overrides into a ``schema`` object.
+
+    A wrong key or type raises ``ConfigError`` naming the key and the ``what`` config.
+    """
     try:
-        schema = OmegaConf.structured(DataConfig)
-        layers = [schema]
+        layers = [OmegaConf.structured(schema)]
         if path is not None:
             if not Path(path).is_file():
                 raise ConfigError(f"config file {str(path)!r} does not exist")
             layers.append(OmegaConf.load(path))
         if overrides:
             layers.append(OmegaConf.from_dotlist(list(overrides)))
-        merged = OmegaConf.merge(*layers)
-        config: DataConfig = OmegaConf.to_object(merged)
+        return OmegaConf.to_object(OmegaConf.merge(*layers))
     except OmegaConfBaseException as exc:
         message = str(exc).splitlines()[0]
         key = getattr(exc, "full_key", None)
-        raise ConfigError(
-            f"bad dataset config{f' key {key!r}' if key else ''}: {message}"
-        ) from None
+        raise ConfigError(f"bad {what} config{f' key {key!r}' if key else ''}: {message}") from None
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> DataConfig:
+    """Load a dataset config (embedded defaults when ``path`` is None) and apply dot-list overrides."""
+    config: DataConfig = load_structured(DataConfig, path, overrides, "dataset")
     return config.check()

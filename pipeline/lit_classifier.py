@@ -46,6 +46,7 @@ class EdgeClassifierModule(L.LightningModule):
         self.class_names = CLASS_NAMES[self.model_config.problem]
         self._seen: dict[str, tuple[list, list]] = {}
         self.results: dict[str, dict] = {}
+        self.train_routes = 0  # routes trained on, for the throughput figure
 
     def forward(self, batch: RouteBatch) -> torch.Tensor:
         return self.model(batch)
@@ -74,6 +75,7 @@ class EdgeClassifierModule(L.LightningModule):
         return loss
 
     def training_step(self, batch, batch_idx):
+        self.train_routes += batch.num_routes
         return self._common_step(batch, "train")
 
     def validation_step(self, batch, batch_idx):

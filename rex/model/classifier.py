@@ -133,3 +133,28 @@ class EdgeClassifier(nn.Module):
     def parameter_count(self) -> int:
         """Trainable parameters."""
         return sum(p.numel() for p in self.parameters() if p.requires_grad)
+
+
+def save_classifier(model: EdgeClassifier, path) -> None:
+    """Write ``model`` as a plain torch file (config + weights), atomically."""
+    import os
+    from dataclasses import asdict
+    from pathlib import Path
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
+    os.replace(tmp, path)
+
+
+def load_classifier(path, map_location="cpu") -> EdgeClassifier:
+    """An :class:`EdgeClassifier` from :func:`save_classifier`'s file, in eval mode."""
+    from rex.errors import RexError
+
+    try:
+        saved = torch.load(path, map_location=map_location, weights_only=True)
+        model = EdgeClassifier(ClassifierConfig(**saved["config"]))
+        model.load_state_dict(saved["state_dict"])
+    except (OSError, KeyError, RuntimeError, TypeError) as exc:
+        raise RexError(f"cannot load a classifier from {str(path)!r}: {exc}") from None
+    return model.eval()

@@ -1,0 +1,67 @@
+"""Score trained classifiers and the annotator baselines on a dataset: the paper's Table 1.
+
+    python jobs/evaluate.py --data data/tsptw20 --run runs/ec_scbce [--run ...] output=EVAL_DIR
+
+Writes ``table.md``, ``table.csv`` and ``results.json`` into EVAL_DIR, logs them
+to MLflow, and prints the markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rex.errors import RexError
+
+
+def _overrides(pairs: list[str]) -> dict[str, str]:
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or key not in {"output", "limit", "baseline_limit", "tracking", "experiment"}:
+            raise RexError(
+                f"bad override {pair!r}: expected output=, limit=, baseline_limit=, "
+                "tracking= or experiment="
+            )
+        out[key] = value
+    return out
+
+
+def main(argv=None) -> int:
+    """Evaluate; exit 2 with one line on bad input."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="dataset directory")
+    parser.add_argument("--run", action="append", default=[], help="training run directory")
+    parser.add_argument(
+        "--annotators",
+        nargs="*",
+        default=["lkh", "exact", "ortools", "concorde"],
+        help="annotator baselines (default: all; unavailable ones are listed as such)",
+    )
+    parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
+    args = parser.parse_args(argv)
+    try:
+        from pipeline.evaluation import evaluate
+
+        options = _overrides(args.overrides)
+        result = evaluate(
+            args.data,
+            args.run,
+            options.get("output", "eval"),
+            annotators=tuple(args.annotators),
+            limit=int(options["limit"]) if "limit" in options else None,
+            baseline_limit=int(options.get("baseline_limit", 200)),
+            tracking=options.get("tracking"),
+            experiment=options.get("experiment", "rex"),
+            progress=sys.stderr,
+        )
+    except (RexError, ValueError) as exc:
+        print(f"evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    print(result.table_markdown)
+    print(f"written to {result.output}/table.md and table.csv", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""Train one edge-classifier variant on a dataset and track it in MLflow.
+
+    python jobs/train.py --data data/tsptw20 --model configs/model/ec_scbce.yaml \
+        trainer.max_epochs=2 output=runs/ec_scbce
+
+Overrides are OmegaConf dot-lists over the model config (``optim.lr=1e-4``,
+``data.train_limit=20000``, ``tracking.uri=http://127.0.0.1:5000``). Prints a
+JSON summary (run directory, MLflow run, scores, throughput) on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+
+from rex.errors import RexError
+
+
+def main(argv=None) -> int:
+    """Train the configured variant; exit 2 with one line on a bad config or dataset."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="dataset directory (train/val/test splits)")
+    parser.add_argument("--model", help="model config YAML (default: EC with step-wise CBCE)")
+    parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
+    args = parser.parse_args(argv)
+    try:
+        from pipeline.train_config import load_train_config
+        from pipeline.training import train
+
+        config = load_train_config(args.model, args.overrides)
+        result = train(config, args.data)
+    except RexError as exc:
+        print(f"train: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(asdict(result)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

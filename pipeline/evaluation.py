@@ -1,0 +1,256 @@
+"""The Table-1 comparison: trained classifiers and annotator baselines on the test and CF splits.
+
+Every row is scored against the dataset's own labels (its annotator is the
+ground truth). Classifier time is the batched forward pass over all routes
+(collation included, metric bookkeeping and feature building not; the latter
+is reported separately). Annotators are slow, so they label the first
+``baseline_limit`` routes of each split and their time is scaled to 10K routes.
+An annotation that fails counts as wrong, as in the reference.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.shards import Sample, iter_dataset
+from pipeline.tracking import experiment_id, tracking_uri
+from pipeline.training import read_run
+from rex.annotate import annotate, make_annotator
+from rex.errors import RexError
+from rex.metrics import macro_f1
+from rex.model import classify, examples_from_routes, load_classifier
+
+SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
+ANNOTATOR_BASELINES = ("lkh", "exact", "ortools", "concorde")
+PER = 10_000
+
+
+@dataclass(frozen=True)
+class Row:
+    """One cell pair of the table: a method on a split."""
+
+    method: str
+    kind: str  # "classifier" or "annotator"
+    split: str
+    macro_f1: float
+    seconds_per_10k: float
+    routes: int
+    note: str = ""
+
+
+def load_split(directory: Path, limit: int | None) -> list[Sample]:
+    """The first ``limit`` samples of a split, checked against its manifest."""
+    samples = []
+    for sample in iter_dataset(directory, checked=True):
+        if limit is not None and len(samples) >= limit:
+            break
+        samples.append(sample)
+    return samples
+
+
+def _flat(sequences) -> np.ndarray:
+    return np.concatenate([np.asarray(s, dtype=np.int64) for s in sequences])
+
+
+def route_count(samples: list[Sample]) -> int:
+    """Vehicle routes in ``samples``."""
+    return sum(len(s.routes) for s in samples)
+
+
+def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row, float]:
+    """Score one trained classifier on ``samples``; also returns feature-building s / 10K routes."""
+    run = read_run(run_dir)
+    model = load_classifier(run.classifier)
+    started = time.perf_counter()
+    examples = [examples_from_routes(s.instance, s.routes, None) for s in samples]
+    feature_seconds = time.perf_counter() - started
+    started = time.perf_counter()
+    predicted = classify(model, examples, batch_size=batch_size)
+    seconds = time.perf_counter() - started
+    truth = _flat(labels for s in samples for labels in s.labels)
+    guess = _flat(route for p in predicted for route in p.labels)
+    routes = route_count(samples)
+    score = macro_f1(truth, guess, model.config.num_classes)
+    row = Row(run.name, "classifier", split, score, seconds * PER / routes, routes)
+    return row, feature_seconds * PER / routes
+
+
+def annotator_row(name: str, samples, split, num_classes: int) -> Row | None:
+    """Score annotator ``name`` on ``samples``; ``None`` when it cannot run here."""
+    try:
+        annotator = make_annotator(name)
+    except RexError as exc:
+        reason = str(exc).split(";")[0].split(",")[0]
+        return Row(name, "annotator", split, float("nan"), float("nan"), 0, f"unavailable: {reason}")
+    truth, guess, failures = [], [], 0
+    started = time.perf_counter()
+    for sample in samples:
+        try:
+            labels = annotate(sample.instance, sample.routes, annotator).labels
+        except RexError:
+            labels = tuple((-1,) * len(r) for r in sample.labels)  # a failure counts as wrong
+            failures += 1
+        truth.extend(sample.labels)
+        guess.extend(labels)
+    seconds = time.perf_counter() - started
+    routes = route_count(samples)
+    note = f"{failures} failed" if failures else ""
+    score = macro_f1(_flat(truth), _flat(guess), num_classes)
+    return Row(name, "annotator", split, score, seconds * PER / routes, routes, note)
+
+
+def markdown_table(rows: list[Row], title: str) -> str:
+    """Rows as the paper's Table 1: one line per method, macro-F1 and time per split."""
+    splits = [s for s in SPLIT_NAMES if any(r.split == s for r in rows)]
+    head = "| method | " + " | ".join(
+        f"{SPLIT_NAMES[s]} macro-F1 (%) | {SPLIT_NAMES[s]} s / 10K routes" for s in splits
+    )
+    lines = [f"### {title}", "", head + " | notes |", "|---" * (1 + 2 * len(splits)) + "|---|"]
+    for method in dict.fromkeys(r.method for r in rows):
+        cells, notes = [], []
+        for split in splits:
+            found = [r for r in rows if r.method == method and r.split == split]
+            if not found or np.isnan(found[0].macro_f1):
+                cells += ["—", "—"]
+            else:
+                r = found[0]
+                cells += [f"{100 * r.macro_f1:.1f}", f"{r.seconds_per_10k:.2f}"]
+            notes += [r.note for r in found if r.note]
+        notes = list(dict.fromkeys(notes))
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {'; '.join(notes)} |")
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(rows: list[Row]) -> str:
+    """Rows as CSV (one line per method and split)."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(asdict(rows[0])))
+    writer.writeheader()
+    writer.writerows(asdict(r) for r in rows)
+    return buffer.getvalue()
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Where the table went and its rows."""
+
+    output: str
+    table_markdown: str
+    rows: list[Row]
+    feature_seconds_per_10k: float
+    mlflow_run_id: str | None
+
+
+def evaluate(
+    data_dir,
+    run_dirs: list,
+    output,
+    *,
+    annotators: tuple[str, ...] = ANNOTATOR_BASELINES,
+    limit: int | None = None,
+    baseline_limit: int = 200,
+    tracking: str | None = None,
+    experiment: str = "rex",
+    progress=None,
+) -> EvaluationResult:
+    """Score classifiers and annotators on the test and CF splits and write the table.
+
+    Parameters
+    ----------
+    data_dir
+        Dataset directory with ``test`` (and optionally ``cf``) splits.
+    run_dirs
+        Training run directories (``jobs/train.py`` outputs).
+    output
+        Directory for ``table.md``, ``table.csv`` and ``results.json``.
+    annotators
+        Annotator baselines; one that cannot run here is listed as unavailable.
+    limit, baseline_limit
+        Routes per split for the classifiers (``None``: all) and the annotators.
+    tracking, experiment
+        MLflow tracking URI (default as in training) and experiment; ``tracking="off"`` logs nothing.
+    """
+    data_dir, output = Path(data_dir), Path(output)
+    output.mkdir(parents=True, exist_ok=True)
+    rows, feature_costs, problem, customers = [], [], None, None
+    for split in SPLIT_NAMES:
+        if not (data_dir / split / "manifest.json").exists():
+            continue
+        samples = load_split(data_dir / split, limit)
+        if not samples:
+            continue
+        problem, customers = samples[0].instance.problem, samples[0].instance.num_nodes - 1
+        for run_dir in run_dirs:
+            row, feature_cost = classifier_row(run_dir, samples, split)
+            rows.append(row)
+            feature_costs.append(feature_cost)
+            _say(progress, row)
+        num_classes = max(max(max(r, default=0) for r in s.labels) for s in samples) + 1
+        num_classes = max(num_classes, 3 if problem == "pctsptw" else 2)
+        for name in annotators:
+            row = annotator_row(name, samples[:baseline_limit], split, num_classes)
+            rows.append(row)
+            _say(progress, row)
+    if not rows:
+        raise RexError(f"{str(data_dir)!r} has no test or cf split to evaluate")
+    title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
+    table = markdown_table(rows, title)
+    feature = float(np.mean(feature_costs)) if feature_costs else float("nan")
+    table += (
+        f"\nClassifier features (state walk per route) cost {feature:.2f} s / 10K routes on top; "
+        f"annotators labelled the first {baseline_limit} instances of each split.\n"
+    )
+    _atomic_write(output / "table.md", table)
+    _atomic_write(output / "table.csv", csv_table(rows))
+    _atomic_write(
+        output / "results.json",
+        json.dumps({"rows": [asdict(r) for r in rows], "feature_seconds_per_10k": feature}),
+    )
+    run_id = (
+        None if tracking == "off" else _log(output, rows, problem, customers, tracking, experiment)
+    )
+    return EvaluationResult(str(output), table, rows, feature, run_id)
+
+
+def _say(progress, row: Row) -> None:
+    if progress is not None:
+        print(
+            f"{row.split:>4} {row.method:<22} macro-F1 {100 * row.macro_f1:5.1f} %  "
+            f"{row.seconds_per_10k:9.2f} s / 10K routes  {row.note}",
+            file=progress,
+            flush=True,
+        )
+
+
+def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment) -> str:
+    from mlflow.tracking import MlflowClient
+
+    uri = tracking_uri(tracking)
+    client = MlflowClient(uri)
+    run = client.create_run(
+        experiment_id(client, experiment, uri),
+        run_name=f"evaluate {problem}{customers}",
+        tags={"kind": "evaluation", "problem": problem, "customers": str(customers)},
+    )
+    for r in rows:
+        if not np.isnan(r.macro_f1):
+            client.log_metric(run.info.run_id, f"macro_f1.{r.method}.{r.split}", r.macro_f1)
+            client.log_metric(run.info.run_id, f"s_per_10k.{r.method}.{r.split}", r.seconds_per_10k)
+    for name in ("table.md", "table.csv", "results.json"):
+        client.log_artifact(run.info.run_id, str(output / name))
+    client.set_terminated(run.info.run_id)
+    return run.info.run_id

@@ -1,0 +1,63 @@
+"""Where MLflow runs go, and the few MLflow calls the jobs share.
+
+Default store: a SQLite file ``mlruns/mlflow.db`` under the current directory
+with artifacts next to it in ``mlruns/artifacts`` (MLflow would otherwise drop
+them into ``./mlruns`` of whatever directory a job ran in). A tracking URI
+from the config or ``MLFLOW_TRACKING_URI`` sends everything to that store or
+server instead; a server stores artifacts where its
+``--artifacts-destination`` says.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+LOCAL_STORE = Path("mlruns")
+
+
+def tracking_uri(configured: str | None = None) -> str:
+    """The configured URI, else ``$MLFLOW_TRACKING_URI``, else the local SQLite store."""
+    if configured:
+        return configured
+    if os.environ.get("MLFLOW_TRACKING_URI"):
+        return os.environ["MLFLOW_TRACKING_URI"]
+    LOCAL_STORE.mkdir(parents=True, exist_ok=True)
+    return f"sqlite:///{(LOCAL_STORE / 'mlflow.db').resolve()}"
+
+
+def artifact_location(uri: str, experiment: str) -> str | None:
+    """Artifact root for a new experiment: next to a local SQLite store, else the server's."""
+    if uri.startswith("sqlite:///"):
+        database = Path(uri.removeprefix("sqlite:///"))
+        return (database.parent / "artifacts" / experiment).resolve().as_uri()
+    return None
+
+
+def experiment_id(client, name: str, uri: str) -> str:
+    """The id of experiment ``name``, created (with its artifact root) when missing."""
+    found = client.get_experiment_by_name(name)
+    if found is not None:
+        return found.experiment_id
+    return client.create_experiment(name, artifact_location=artifact_location(uri, name))
+
+
+def register_checkpoint(client, name: str, run_id: str, artifact_path: str) -> str:
+    """Register the run's logged checkpoint as a new version of model ``name``; its version."""
+    from mlflow.exceptions import MlflowException
+
+    try:
+        client.create_registered_model(name)
+    except MlflowException as exc:
+        if "already exists" not in str(exc) and "RESOURCE_ALREADY_EXISTS" not in str(exc):
+            raise
+    source = f"{client.get_run(run_id).info.artifact_uri}/{artifact_path}"
+    version = client.create_model_version(name, source=source, run_id=run_id)
+    return version.version
+
+
+def ui_hint(uri: str) -> str:
+    """How to open the MLflow UI on ``uri``."""
+    if uri.startswith(("http://", "https://")):
+        return f"open {uri} in a browser"
+    return f"mlflow ui --backend-store-uri {uri} --host 127.0.0.1 --port 5000"

@@ -1,0 +1,128 @@
+"""Training config: a typed OmegaConf schema for one classifier variant and its run."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from pipeline.config import ConfigError, load_structured
+from rex.model.config import DECODERS, NODE_ENCODERS
+from rex.model.losses import LOSSES, SCBCE_FORMS
+
+
+@dataclass
+class ModelSection:
+    """Architecture (see ``rex.model.ClassifierConfig``); the problem comes from the data."""
+
+    hidden: int = 128
+    heads: int = 8
+    layers: int = 2
+    feedforward: int = 128
+    dropout: float = 0.0
+    node_encoder: str = "transformer"
+    decoder: str = "transformer"
+    encoder_mlp_layers: int = 2
+    decoder_mlp_layers: int = 3
+
+
+@dataclass
+class LossSection:
+    """Loss and its class-balancing parameter."""
+
+    name: str = "scbce"
+    beta: float = 0.99
+    scbce_form: str = "paper"
+
+
+@dataclass
+class OptimSection:
+    """Adam with a constant learning rate (paper: 1e-3, batch 256)."""
+
+    lr: float = 1e-3
+    batch_size: int = 256
+
+
+@dataclass
+class TrainerSection:
+    """Lightning Trainer settings."""
+
+    max_epochs: int = 100
+    accelerator: str = "auto"
+    devices: int = 1
+    precision: str = "32-true"
+    log_every_n_steps: int = 20
+
+
+@dataclass
+class DataSection:
+    """Which samples to read (``None``: the whole split) and the loader workers."""
+
+    train_limit: int | None = None
+    val_limit: int | None = None
+    test_limit: int | None = None
+    num_workers: int = 0
+
+
+@dataclass
+class TrackingSection:
+    """MLflow: tracking URI (default: ``$MLFLOW_TRACKING_URI``, else a local SQLite store)."""
+
+    uri: str | None = None
+    experiment: str = "rex"
+    registered_model: str | None = None  # default: ec-<problem><customers>
+
+
+@dataclass
+class TrainConfig:
+    """One training run of one classifier variant."""
+
+    name: str = "ec_scbce"
+    model: ModelSection = field(default_factory=ModelSection)
+    loss: LossSection = field(default_factory=LossSection)
+    optim: OptimSection = field(default_factory=OptimSection)
+    trainer: TrainerSection = field(default_factory=TrainerSection)
+    data: DataSection = field(default_factory=DataSection)
+    tracking: TrackingSection = field(default_factory=TrackingSection)
+    seed: int = 1234
+    output: str = "runs/ec_scbce"
+
+    def check(self) -> TrainConfig:
+        """Refuse values the schema's types cannot catch, naming them."""
+        if self.model.node_encoder not in NODE_ENCODERS:
+            raise ConfigError(
+                f"model.node_encoder {self.model.node_encoder!r}: expected one of {NODE_ENCODERS}"
+            )
+        if self.model.decoder not in DECODERS:
+            raise ConfigError(f"model.decoder {self.model.decoder!r}: expected one of {DECODERS}")
+        if self.loss.name not in LOSSES:
+            raise ConfigError(f"loss.name {self.loss.name!r}: expected one of {LOSSES}")
+        if self.loss.scbce_form not in SCBCE_FORMS:
+            raise ConfigError(
+                f"loss.scbce_form {self.loss.scbce_form!r}: expected one of {SCBCE_FORMS}"
+            )
+        if self.loss.name == "scbce" and self.model.decoder != "transformer":
+            raise ConfigError(
+                "loss.name 'scbce' needs the sequential decoder (model.decoder: transformer)"
+            )
+        if self.optim.lr <= 0 or self.optim.batch_size < 1:
+            raise ConfigError(
+                f"optim.lr ({self.optim.lr}) must be > 0 and optim.batch_size "
+                f"({self.optim.batch_size}) >= 1"
+            )
+        if self.trainer.max_epochs < 1:
+            raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
+        return self
+
+    def model_kwargs(self, problem: str) -> dict:
+        """Keyword arguments of ``ClassifierConfig`` for ``problem``."""
+        return {"problem": problem, **asdict(self.model)}
+
+    def loss_kwargs(self) -> dict:
+        """Keyword arguments of ``LossConfig``."""
+        return asdict(self.loss)
+
+
+def load_train_config(path: str | Path | None, overrides: list[str] | None = None) -> TrainConfig:
+    """Load a model config YAML (defaults when ``path`` is None) with dot-list overrides."""
+    config: TrainConfig = load_structured(TrainConfig, path, overrides, "training")
+    return config.check()

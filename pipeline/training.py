@@ -1,0 +1,178 @@
+"""Train one classifier variant on a dataset, track it in MLflow, keep the best checkpoint.
+
+What a run leaves in its output directory (``RUN_DIR``):
+
+- ``checkpoints/best.ckpt``: the Lightning checkpoint with the best validation macro-F1;
+- ``classifier.pt``: the same weights as a plain torch file (``rex.model.load_classifier``);
+- ``config.yaml``: the resolved training config;
+- ``run.json``: where the MLflow run is, the scores, throughput and memory;
+- ``confusion_test.png``: the sequential confusion matrix on the test split (paper Fig. 6).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import lightning as L
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import MLFlowLogger
+from omegaconf import OmegaConf
+
+from pipeline.lit_classifier import EdgeClassifierModule
+from pipeline.routes_data import RouteDataModule, dataset_problem
+from pipeline.tracking import artifact_location, register_checkpoint, tracking_uri
+from pipeline.train_config import TrainConfig
+from rex.figures import plot_sequential_confusion
+from rex.model import save_classifier
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a training run produced (also written as ``run.json``)."""
+
+    run_dir: str
+    run_id: str
+    tracking_uri: str
+    experiment: str
+    problem: str
+    customers: int
+    name: str
+    best_checkpoint: str
+    classifier: str
+    val_macro_f1: float
+    test_macro_f1: float
+    registered_model: str
+    model_version: str
+    train_routes_per_second: float
+    peak_rss_mb: float
+    epochs: int
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
+    """Train ``config``'s variant on ``data_dir`` (a dataset with train / val / test splits)."""
+    L.seed_everything(config.seed, workers=True, verbose=False)
+    data_dir = Path(data_dir)
+    problem, customers = dataset_problem(data_dir / "train")
+    run_dir = Path(config.output)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
+
+    module = EdgeClassifierModule(
+        config.model_kwargs(problem), config.loss_kwargs(), lr=config.optim.lr
+    )
+    data = RouteDataModule(
+        str(data_dir),
+        batch_size=config.optim.batch_size,
+        num_workers=config.data.num_workers,
+        seed=config.seed,
+        train_limit=config.data.train_limit,
+        val_limit=config.data.val_limit,
+        test_limit=config.data.test_limit,
+    )
+    uri = tracking_uri(config.tracking.uri)
+    logger = MLFlowLogger(
+        experiment_name=config.tracking.experiment,
+        run_name=f"{config.name} {problem}{customers}",
+        tracking_uri=uri,
+        artifact_location=artifact_location(uri, config.tracking.experiment),
+        tags={"problem": problem, "customers": str(customers), "variant": config.name},
+    )
+    best = ModelCheckpoint(
+        dirpath=run_dir / "checkpoints",
+        filename="best",
+        monitor="val_macro_f1",
+        mode="max",
+        save_top_k=1,
+        enable_version_counter=False,
+    )
+    trainer = L.Trainer(
+        max_epochs=config.trainer.max_epochs,
+        accelerator=config.trainer.accelerator,
+        devices=config.trainer.devices,
+        precision=config.trainer.precision,
+        logger=logger,
+        callbacks=[best],
+        deterministic=True,
+        reload_dataloaders_every_n_epochs=1,  # a new shuffle every epoch
+        log_every_n_steps=config.trainer.log_every_n_steps,
+        enable_model_summary=False,
+    )
+    started = time.perf_counter()
+    trainer.fit(module, datamodule=data)
+    fit_seconds = time.perf_counter() - started
+    val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")
+    trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
+    test = module.results["test"]
+
+    save_classifier(module.model, run_dir / "classifier.pt")
+    figure = plot_sequential_confusion(
+        test["confusion"], module.class_names, run_dir / "confusion_test.png"
+    )
+    routes_per_second = module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
+    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+    client, run_id = logger.experiment, logger.run_id
+    params = {
+        **module.describe(),
+        "batch_size": config.optim.batch_size,
+        "data": str(data_dir),
+        "train_limit": config.data.train_limit,
+        "seed": config.seed,
+    }
+    logger.log_hyperparams(params)
+    client.log_metric(run_id, "test_macro_f1", test["macro_f1"])
+    client.log_metric(run_id, "train_routes_per_second", routes_per_second)
+    client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
+    client.log_artifact(run_id, str(figure), "figures")
+    card_plot = data_dir / "class_ratio_train.png"
+    if card_plot.exists():
+        client.log_artifact(run_id, str(card_plot), "figures")
+    client.log_artifact(run_id, str(run_dir / "config.yaml"))
+    client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
+    client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
+    registered = config.tracking.registered_model or f"ec-{problem}{customers}"
+    version = register_checkpoint(client, registered, run_id, "checkpoint")
+    client.set_terminated(run_id)
+
+    result = TrainResult(
+        run_dir=str(run_dir),
+        run_id=run_id,
+        tracking_uri=uri,
+        experiment=config.tracking.experiment,
+        problem=problem,
+        customers=customers,
+        name=config.name,
+        best_checkpoint=str(best.best_model_path),
+        classifier=str(run_dir / "classifier.pt"),
+        val_macro_f1=val_f1,
+        test_macro_f1=float(test["macro_f1"]),
+        registered_model=registered,
+        model_version=str(version),
+        train_routes_per_second=routes_per_second,
+        peak_rss_mb=peak_rss_mb,
+        epochs=trainer.current_epoch,
+    )
+    _write_json(run_dir / "run.json", asdict(result))
+    return result
+
+
+def read_run(run_dir: str | os.PathLike) -> TrainResult:
+    """The :class:`TrainResult` a finished run wrote into ``run_dir``."""
+    from rex.errors import RexError
+
+    path = Path(run_dir) / "run.json"
+    try:
+        return TrainResult(**json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError) as exc:
+        raise RexError(f"{str(run_dir)!r} is not a finished training run ({path}: {exc})") from None
