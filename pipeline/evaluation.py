@@ -89,7 +89,9 @@ def annotator_row(name: str, samples, split, num_classes: int) -> Row | None:
         annotator = make_annotator(name)
     except RexError as exc:
         reason = str(exc).split(";")[0].split(",")[0]
-        return Row(name, "annotator", split, float("nan"), float("nan"), 0, f"unavailable: {reason}")
+        return Row(
+            name, "annotator", split, float("nan"), float("nan"), 0, f"unavailable: {reason}"
+        )
     truth, guess, failures = [], [], 0
     started = time.perf_counter()
     for sample in samples:

@@ -51,9 +51,6 @@ class EdgeClassifierModule(L.LightningModule):
     def forward(self, batch: RouteBatch) -> torch.Tensor:
         return self.model(batch)
 
-    def transfer_batch_to_device(self, batch, device, dataloader_idx):
-        return batch.to(device)
-
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
 

@@ -157,6 +157,9 @@ class RouteDataModule(L.LightningDataModule):
             num_workers=workers,
         )
 
+    def transfer_batch_to_device(self, batch, device, dataloader_idx):
+        return batch.to(device)
+
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", shuffle=True, limit=self.hparams.train_limit)
 

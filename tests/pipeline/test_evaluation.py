@@ -1,0 +1,81 @@
+"""The Table-1 evaluation: classifier and annotator rows, files, MLflow run."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from mlflow.tracking import MlflowClient  # noqa: E402
+
+from pipeline.evaluation import Row, evaluate, markdown_table  # noqa: E402
+from pipeline.train_config import load_train_config  # noqa: E402
+from pipeline.training import train  # noqa: E402
+from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def evaluated(tiny_dataset, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("eval")
+    uri = f"sqlite:///{tmp}/mlflow.db"
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp}/run", f"tracking.uri={uri}"],
+    )
+    run = train(config, tiny_dataset)
+    result = evaluate(
+        tiny_dataset,
+        [run.run_dir],
+        tmp / "eval",
+        annotators=("exact", "lkh", "concorde"),
+        baseline_limit=3,
+        tracking=uri,
+    )
+    return tmp, uri, result
+
+
+def test_rows_cover_every_method_on_both_splits(evaluated):
+    _, _, result = evaluated
+    pairs = {(r.method, r.split) for r in result.rows}
+    assert pairs == {(m, s) for m in ("ec_ce", "exact", "lkh", "concorde") for s in ("test", "cf")}
+    ec = [r for r in result.rows if r.method == "ec_ce"]
+    assert all(r.routes == (6 if r.split == "test" else 4) for r in ec)
+
+
+def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
+    """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
+    _, _, result = evaluated
+    exact = [r for r in result.rows if r.method == "exact"]
+    assert all(r.macro_f1 == pytest.approx(1.0) and r.routes == 3 for r in exact)
+    assert all(r.seconds_per_10k > 0 for r in exact)
+
+
+def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
+    _, _, result = evaluated
+    concorde = [r for r in result.rows if r.method == "concorde"]
+    assert all("unavailable" in r.note and r.routes == 0 for r in concorde)
+    assert "| concorde | — | — | — | — |" in result.table_markdown
+
+
+def test_table_files_and_mlflow_run_are_written(evaluated):
+    tmp, uri, result = evaluated
+    with open(tmp / "eval" / "table.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(result.rows) and rows[0]["method"] == "ec_ce"
+    run = MlflowClient(uri).get_run(result.mlflow_run_id)
+    assert run.data.metrics["macro_f1.exact.test"] == pytest.approx(1.0)
+    names = {a.path for a in MlflowClient(uri).list_artifacts(result.mlflow_run_id)}
+    assert {"table.md", "table.csv", "results.json"} <= names
+
+
+def test_markdown_puts_each_method_on_one_line():
+    rows = [
+        Row("ec", "classifier", "test", 0.9, 1.5, 10),
+        Row("ec", "classifier", "cf", 0.8, 1.4, 10),
+        Row("lkh", "annotator", "test", 1.0, 60.0, 5, "1 failed"),
+    ]
+    table = markdown_table(rows, "t")
+    assert "| ec | 90.0 | 1.50 | 80.0 | 1.40 |  |" in table
+    assert "| lkh | 100.0 | 60.00 | — | — | 1 failed |" in table

@@ -1,0 +1,125 @@
+"""Training: Lightning run, best checkpoint, MLflow params/metrics/artifacts/registry, seeding."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+torch = pytest.importorskip("torch")
+mlflow = pytest.importorskip("mlflow")
+
+from mlflow.tracking import MlflowClient  # noqa: E402
+
+from pipeline.config import ConfigError  # noqa: E402
+from pipeline.train_config import load_train_config  # noqa: E402
+from pipeline.training import read_run, train  # noqa: E402
+from rex.model import load_classifier  # noqa: E402
+from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+
+
+def tiny_config(tmp_path, name="run", *extra):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    return load_train_config(
+        "configs/model/ec_scbce.yaml",
+        [
+            *TINY_MODEL,
+            "trainer.max_epochs=2",
+            "trainer.accelerator=cpu",
+            f"output={tmp_path}/{name}",
+            f"tracking.uri={uri}",
+            "tracking.experiment=tests",
+            *extra,
+        ],
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_dataset, tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("train")
+    return tmp_path, train(tiny_config(tmp_path), tiny_dataset)
+
+
+def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
+    _, result = trained
+    assert result.problem == "tsptw" and result.customers == 8 and result.epochs == 2
+    assert read_run(result.run_dir) == result
+    model = load_classifier(result.classifier)
+    assert model.config.hidden == 16 and model.config.problem == "tsptw"
+    assert 0.0 <= result.val_macro_f1 <= 1.0 and result.train_routes_per_second > 0
+
+
+def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
+    _, result = trained
+    client = MlflowClient(result.tracking_uri)
+    run = client.get_run(result.run_id)
+    assert run.data.params["model.hidden"] == "16"
+    assert run.data.params["loss.name"] == "scbce"
+    assert len(client.get_metric_history(result.run_id, "val_macro_f1")) == 2
+    assert run.data.metrics["test_macro_f1"] == pytest.approx(result.test_macro_f1)
+    files = {
+        a.path
+        for folder in ("figures", "checkpoint")
+        for a in client.list_artifacts(result.run_id, folder)
+    }
+    assert {
+        "figures/confusion_test.png",
+        "checkpoint/best.ckpt",
+        "checkpoint/classifier.pt",
+    } <= files
+    version = client.get_model_version(result.registered_model, result.model_version)
+    assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
+
+
+def test_best_checkpoint_is_the_best_validation_epoch(trained):
+    _, result = trained
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
+    assert result.val_macro_f1 == pytest.approx(max(m.value for m in history))
+
+
+def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained):
+    """Seeded and deterministic: a second run reproduces the weights; it registers version 2."""
+    store, first_run = trained
+    again = train(tiny_config(store, "again"), tiny_dataset)
+    first = load_classifier(first_run.classifier).state_dict()
+    second = load_classifier(again.classifier).state_dict()
+    assert all(torch.equal(first[k], second[k]) for k in first)
+    assert again.run_id != first_run.run_id
+    assert int(again.model_version) == int(first_run.model_version) + 1
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["loss.nmae=ce"], "key 'loss.nmae'"),
+        (["loss.name=focal"], "loss.name 'focal'"),
+        (["model.decoder=mlp", "loss.name=scbce"], "needs the sequential decoder"),
+        (["optim.lr=abc"], "key 'optim.lr'"),
+    ],
+)
+def test_bad_training_configs_are_named(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_train_config(None, overrides)
+
+
+def test_every_shipped_model_config_loads():
+    """The five Table-1 variants, with the ablations named by file."""
+    from pathlib import Path
+
+    names = {p.stem: load_train_config(p) for p in Path("configs/model").glob("*.yaml")}
+    assert set(names) == {"ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce"}
+    assert names["ec_minus_enc_scbce"].model.node_encoder == "mlp"
+    assert names["ec_minus_dec_cbce"].model.decoder == "mlp"
+
+
+def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "jobs/train.py", "--data", str(tmp_path / "none"), f"output={tmp_path}/r"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith("train: error:")
+    assert "no shards" in proc.stderr
