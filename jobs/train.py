@@ -11,6 +11,7 @@ JSON summary (run directory, MLflow run, scores, throughput) on stdout.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from dataclasses import asdict
@@ -30,7 +31,9 @@ def main(argv=None) -> int:
         from pipeline.training import train
 
         config = load_train_config(args.model, args.overrides)
-        result = train(config, args.data)
+        # Lightning's progress bar writes to stdout; keep stdout for the JSON summary
+        with contextlib.redirect_stdout(sys.stderr):
+            result = train(config, args.data)
     except RexError as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

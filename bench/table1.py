@@ -1,0 +1,101 @@
+"""Reproduce the paper's Table 1 at a size this machine fits: five variants, annotator baselines.
+
+Trains EC_ce, EC_cbce, EC_scbce, EC^-enc_scbce and EC^-dec_cbce on one dataset
+(``jobs/train.py`` settings, ``--epochs`` each), evaluates them with the LKH,
+exact and OR-Tools annotators on the test and CF splits (``jobs/evaluate.py``),
+and prints the table next to the paper's macro-F1 for the same problem and N.
+
+Usage: ``python bench/table1.py --data DIR --out DIR [--epochs 8] [--train 20000]
+[--test 2000] [--baseline-routes 200] [--variants ec_ce ...]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
+
+from pipeline.evaluation import evaluate  # noqa: E402
+from pipeline.routes_data import dataset_problem  # noqa: E402
+from pipeline.train_config import load_train_config  # noqa: E402
+from pipeline.training import train  # noqa: E402
+
+VARIANTS = ("ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce")
+# paper Table 1, actual routes, macro-F1 % (facts §8.3): (problem, N) -> variant -> value
+PAPER = {
+    ("tsptw", 20): {"ec_ce": 94.5, "ec_cbce": 94.5, "ec_scbce": 94.2, "ec_minus_enc_scbce": 93.1,
+                    "ec_minus_dec_cbce": 90.9, "ortools": 96.5, "concorde": 100.0},
+    ("tsptw", 50): {"ec_ce": 93.1, "ec_cbce": 93.1, "ec_scbce": 92.5, "ec_minus_enc_scbce": 92.0,
+                    "ec_minus_dec_cbce": 90.8, "ortools": 94.3, "concorde": 99.9},
+    ("pctsp", 20): {"ec_ce": 90.2, "ec_cbce": 89.9, "ec_scbce": 89.9, "ec_minus_enc_scbce": 78.4,
+                    "ec_minus_dec_cbce": 84.4, "ortools": 93.5, "concorde": 99.9},
+    ("pctsptw", 20): {"ec_ce": 78.4, "ec_cbce": 78.7, "ec_scbce": 76.6, "ec_minus_enc_scbce": 66.8,
+                      "ec_minus_dec_cbce": 76.1},
+    ("cvrp", 20): {"ec_ce": 91.1, "ec_cbce": 91.1, "ec_scbce": 90.5, "ec_minus_enc_scbce": 83.5,
+                   "ec_minus_dec_cbce": 88.6, "ortools": 93.5, "concorde": 90.5},
+    ("cvrp", 50): {"ec_ce": 88.9, "ec_cbce": 88.9, "ec_scbce": 88.2, "ec_minus_enc_scbce": 82.8,
+                   "ec_minus_dec_cbce": 87.1, "ortools": 89.1, "concorde": 96.3},
+}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--epochs", type=int, default=8)
+    parser.add_argument("--train", type=int, default=20_000)
+    parser.add_argument("--test", type=int, default=2_000)
+    parser.add_argument("--baseline-routes", type=int, default=200)
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    parser.add_argument("--tracking", help="MLflow tracking URI (default: local store)")
+    args = parser.parse_args()
+    problem, customers = dataset_problem(args.data / "train")
+    runs, timings = [], {}
+    for variant in args.variants:
+        overrides = [
+            f"trainer.max_epochs={args.epochs}",
+            f"data.train_limit={args.train}",
+            f"output={args.out / variant}",
+        ]
+        if args.tracking:
+            overrides.append(f"tracking.uri={args.tracking}")
+        started = time.perf_counter()
+        with contextlib.redirect_stdout(sys.stderr):
+            result = train(load_train_config(f"configs/model/{variant}.yaml", overrides), args.data)
+        timings[variant] = time.perf_counter() - started
+        runs.append(result.run_dir)
+        print(
+            f"{variant}: val macro-F1 {100 * result.val_macro_f1:.1f} %, "
+            f"{result.train_routes_per_second:.0f} routes/s, peak RSS {result.peak_rss_mb:.0f} MB, "
+            f"{timings[variant]:.0f} s",
+            flush=True,
+        )
+    table = evaluate(
+        args.data,
+        runs,
+        args.out / "table",
+        annotators=("lkh", "exact", "ortools", "concorde"),
+        limit=args.test,
+        baseline_limit=args.baseline_routes,
+        tracking=args.tracking,
+        progress=sys.stderr,
+    )
+    print()
+    print(table.table_markdown)
+    paper = PAPER.get((problem, customers), {})
+    print(f"| method | ours actual macro-F1 (%) | paper (%) {problem}-{customers} |")
+    print("|---|---|---|")
+    for row in table.rows:
+        if row.split == "test":
+            ours = "—" if row.macro_f1 != row.macro_f1 else f"{100 * row.macro_f1:.1f}"
+            print(f"| {row.method} | {ours} | {paper.get(row.method, '—')} |")
+    print(json.dumps({"train_seconds": timings, "epochs": args.epochs, "train": args.train}))
+
+
+if __name__ == "__main__":
+    main()
