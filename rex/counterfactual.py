@@ -235,6 +235,10 @@ def counterfactual(
         if not instance.visits_all:
             raise
         cf_routes, skipped = _best_effort(instance, prefix, solver)
+        displaced = routes[question.vehicle][question.step]
+        cf_routes, skipped = _defer_displaced(
+            instance, prefix, solver, displaced, cf_routes, skipped
+        )
         name = f"{solver.name} (best effort)"
     route = routes[question.vehicle]
     return CounterfactualRoute(
@@ -270,6 +274,37 @@ def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Sol
     cf_routes = tuple(tuple(keep[i] for i in r) for r in sub_routes)
     visited = {v for r in cf_routes for v in r}
     return cf_routes, tuple(j for j in range(1, instance.num_nodes) if j not in visited)
+
+
+def _solve_on(instance: RoutingInstance, keep: list[int], prefix: tuple[int, ...], solver: Solver):
+    """Solve ``instance`` restricted to ``keep`` (depot first); routes in the original ids."""
+    local = {v: i for i, v in enumerate(keep)}
+    sub_routes = solver.solve(instance.subset(keep), tuple(local[v] for v in prefix)).routes
+    return tuple(tuple(keep[i] for i in r) for r in sub_routes)
+
+
+def _defer_displaced(instance, prefix, solver, displaced, cf_routes, skipped):
+    """Keep the actual next stop when the detour costs exactly one customer.
+
+    A why-not question defers the stop it replaces, it does not cancel it: when
+    the best effort skips only that stop, drop instead the one other customer
+    whose removal lets every remaining one be visited with the shortest route
+    (the paper's Kyoto example: going to Kiyomizu-dera first keeps Ginkaku-ji
+    and gives up the Geishinkan tour).
+    """
+    if tuple(skipped) != (displaced,):
+        return cf_routes, skipped
+    best = None
+    for drop in sorted({v for r in cf_routes for v in r} - set(prefix) - {0}):
+        keep = [v for v in range(instance.num_nodes) if v != drop]
+        try:
+            candidate = _solve_on(instance, keep, prefix, solver)
+        except SolveError:
+            continue
+        length = instance.evaluate(candidate).length
+        if best is None or length < best[0]:
+            best = (length, candidate, (drop,))
+    return (best[1], best[2]) if best else (cf_routes, skipped)
 
 
 def sample_question(

@@ -1,0 +1,138 @@
+"""Answer a why-not question: counterfactual route, intentions, representative values, comparison."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from rex.annotate import CLASS_NAMES, annotate, make_annotator
+from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
+from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
+from rex.problems.base import Routes, RoutingInstance
+from rex.solvers import Solution, Solver
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """Everything a why-not answer shows.
+
+    Attributes
+    ----------
+    question : WhyNotQuestion
+    actual_routes, counterfactual_routes : routes
+    counterfactual : CounterfactualRoute
+        The solved counterfactual (its skipped customers, solver).
+    actual, cf : RouteValues
+        Representative values of both solutions around the explained edge.
+    comparison : Comparison
+        ``cf - actual``, signs stated in the field names.
+    intention_source : str
+        ``"classifier"`` or ``"annotator <name>"``: where the intentions came from.
+    names : tuple of str or None
+        Node names (e.g. the Kyoto destinations), else None.
+    """
+
+    instance: RoutingInstance
+    question: WhyNotQuestion
+    actual_routes: Routes
+    counterfactual_routes: Routes
+    counterfactual: CounterfactualRoute
+    actual: RouteValues
+    cf: RouteValues
+    comparison: Comparison
+    intention_source: str
+    names: tuple[str, ...] | None = None
+
+    def name(self, node: int) -> str:
+        """Display name of ``node``."""
+        return self.names[node] if self.names else f"node {node}"
+
+
+def _annotated(instance, routes, annotator) -> tuple[tuple[EdgeIntention, ...], ...]:
+    """Annotator intentions; a route that skips customers is labelled on the nodes it visits."""
+    names = CLASS_NAMES[instance.problem]
+    visited = sorted({v for r in routes for v in r})
+    if instance.visits_all and len(visited) < instance.num_nodes:
+        local = {v: i for i, v in enumerate(visited)}
+        labels = annotate(
+            instance.subset(visited), [[local[v] for v in r] for r in routes], annotator
+        ).labels
+    else:
+        labels = annotate(instance, routes, annotator).labels
+    return tuple(
+        tuple(
+            EdgeIntention(t + 1, r[t], r[t + 1], names[label])
+            for t, label in enumerate(route_labels)
+        )
+        for r, route_labels in zip(routes, labels, strict=True)
+    )
+
+
+def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...], ...]:
+    from rex.model import classify, examples_from_routes
+
+    names = CLASS_NAMES[instance.problem]
+    found = classify(classifier, [examples_from_routes(instance, routes)])[0]
+    return tuple(
+        tuple(
+            EdgeIntention(t + 1, r[t], r[t + 1], names[int(p.argmax())], float(p.max()))
+            for t, p in enumerate(probs)
+        )
+        for r, probs in zip(routes, found.probabilities, strict=True)
+    )
+
+
+def explain(
+    instance: RoutingInstance,
+    solution: Solution | Sequence[Sequence[int]],
+    question: WhyNotQuestion,
+    *,
+    solver: Solver | None = None,
+    classifier=None,
+    annotator: str = "exact",
+    names: Sequence[str] | None = None,
+) -> Explanation:
+    """Explain why the route takes its edge at ``question.step`` and not the alternative.
+
+    Parameters
+    ----------
+    instance, solution
+        The problem and the actual solution.
+    question
+        Vehicle, step and alternative node (checked against the route first:
+        a question that is not possible at that step raises ``QuestionError``).
+    solver
+        Completes the counterfactual route (OR-Tools, deterministic, by default).
+    classifier
+        A trained :class:`rex.model.EdgeClassifier`; its intentions (with
+        probabilities) are used when given, else ``annotator``'s labels.
+    annotator
+        Annotator name used without a classifier (``exact``, ``lkh``, ``ortools``).
+    names
+        Node names for display.
+    """
+    routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
+    cf = counterfactual(instance, routes, question, solver)
+    if classifier is not None:
+        actual_intentions = _classified(instance, routes, classifier)
+        cf_intentions = _classified(instance, cf.routes, classifier)
+        source = "classifier"
+    else:
+        engine = make_annotator(annotator)
+        actual_intentions = _annotated(instance, routes, engine)
+        cf_intentions = _annotated(instance, cf.routes, engine)
+        source = f"annotator {annotator}"
+    actual = route_values(instance, routes, question.vehicle, question.step, actual_intentions)
+    alternative = route_values(instance, cf.routes, question.vehicle, question.step, cf_intentions)
+    return Explanation(
+        instance=instance,
+        question=question,
+        actual_routes=routes,
+        counterfactual_routes=cf.routes,
+        counterfactual=cf,
+        actual=actual,
+        cf=alternative,
+        comparison=compare(actual, alternative),
+        intention_source=source,
+        names=tuple(names) if names is not None else None,
+    )

@@ -1,0 +1,66 @@
+"""The Kyoto tourist route of the paper's demo, as a TSPTW instance with a travel-time matrix.
+
+Data (``data/kyoto/``): nine destinations with opening hours, stay durations
+and remarks, and a driving-time matrix in seconds (row = origin). Times in
+the instance are seconds after the start at Kyoto Station (07:00); windows
+open-closed on arrival, the stay is the node's service time.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from rex.problems.tsptw import TSPTWInstance
+
+
+@dataclass(frozen=True)
+class Tour:
+    """A tour instance with what a person reads: names, remarks, the clock of time 0."""
+
+    instance: TSPTWInstance
+    names: tuple[str, ...]
+    remarks: tuple[str, ...]
+    start_clock: int  # seconds after midnight at time 0
+
+    def clock(self, seconds: float) -> str:
+        """``seconds`` after the start as ``hh:mm``."""
+        total = int(round(self.start_clock + seconds)) // 60
+        return f"{total // 60:02d}:{total % 60:02d}"
+
+
+def _seconds(clock: str) -> int:
+    hours, minutes = clock.strip().split(":")
+    return int(hours) * 3600 + int(minutes) * 60
+
+
+def _read(name: str) -> list[list[str]]:
+    text = resources.files("rex.explain").joinpath("data", "kyoto", name).read_text("utf-8")
+    return list(csv.reader(text.splitlines()))
+
+
+def kyoto_tour() -> Tour:
+    """The Kyoto tour: Kyoto Station (node 0) and eight destinations."""
+    header, *rows = _read("destinations.csv")
+    column = {name: i for i, name in enumerate(header)}
+    names = tuple(r[column["name"]] for r in rows)
+    start = _seconds(rows[0][column["open"]])
+    windows = np.array(
+        [
+            [max(0, _seconds(r[column["open"]]) - start), _seconds(r[column["close"]]) - start]
+            for r in rows
+        ],
+        dtype=np.float64,
+    )
+    stay = np.array([float(r[column["stay_hours"]]) * 3600 for r in rows])
+    coords = np.array([[float(r[column["lng"]]), float(r[column["lat"]])] for r in rows])
+    matrix_header, *matrix_rows = _read("travel_time_matrix.csv")
+    if tuple(matrix_header[1:]) != names or tuple(r[0] for r in matrix_rows) != names:
+        raise ValueError("Kyoto travel-time matrix rows/columns do not match the destinations")
+    matrix = np.array([[float(v) for v in r[1:]] for r in matrix_rows])
+    instance = TSPTWInstance(coords=coords, travel_time=matrix, windows=windows, service_time=stay)
+    remarks = tuple(r[column["remarks"]].strip() for r in rows)
+    return Tour(instance, names, remarks, start)
