@@ -28,7 +28,7 @@ class Tour:
 
     def clock(self, seconds: float) -> str:
         """``seconds`` after the start as ``hh:mm``."""
-        total = int(round(self.start_clock + seconds)) // 60
+        total = int(self.start_clock + seconds) // 60  # floor, as a clock shows it
         return f"{total // 60:02d}:{total % 60:02d}"
 
 

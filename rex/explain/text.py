@@ -1,0 +1,165 @@
+"""The template explanation: deterministic text from an :class:`Explanation`, no network.
+
+Field signs follow :class:`rex.explain.values.Comparison` (``cf - actual``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rex.explain.explanation import Explanation
+
+
+@dataclass(frozen=True)
+class Units:
+    """How to show times and lengths: clock times and durations for a tour, plain numbers else."""
+
+    clock: object = None  # callable seconds -> "hh:mm", or None
+    remarks: tuple[str, ...] | None = None
+
+    def duration(self, value: float) -> str:
+        """A duration (seconds with a clock, instance units otherwise)."""
+        if self.clock is None:
+            return f"{abs(value):.3f}"
+        seconds = abs(value)
+        if seconds < 60:
+            return f"{seconds:.0f} s"
+        if seconds < 3600:
+            return f"{seconds / 60:.0f} min"
+        return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
+
+    def time(self, value: float) -> str:
+        """A point in time."""
+        return self.clock(value) if self.clock is not None else f"{value:.3f}"
+
+
+def _more_or_less(delta: float, units: Units, more: str, less: str) -> str:
+    if abs(delta) < 1e-9:
+        return "the same"
+    return f"{units.duration(delta)} {more if delta > 0 else less}"
+
+
+def _ratio(ratio: dict[str, float]) -> str:
+    return ", ".join(f"{100 * v:.0f} % {name}" for name, v in ratio.items()) or "no later edges"
+
+
+def _window(explanation: Explanation, node: int, units: Units) -> str:
+    instance = explanation.instance
+    text = explanation.name(node)
+    if hasattr(instance, "windows"):
+        low, high = instance.windows[node]
+        text += f" within its window {units.time(low)}-{units.time(high)}"
+    if units.remarks and units.remarks[node]:
+        text += f' ("{units.remarks[node]}")'
+    return text
+
+
+def template_text(explanation: Explanation, units: Units | None = None) -> str:
+    """Explain the actual edge against the counterfactual one in plain sentences (Markdown)."""
+    e, units = explanation, units or Units()
+    c = e.comparison
+    tail, head = e.actual.edge
+    alternative = e.cf.edge[1]
+    actual_intent = e.actual.intentions[e.question.vehicle][e.question.step - 1]
+    cf_intent = e.cf.intentions[e.question.vehicle][e.question.step - 1]
+    vehicle = f"vehicle {e.question.vehicle + 1}, " if e.instance.multi_vehicle else ""
+
+    def intent(x):
+        return x.intention + (f" (p = {x.probability:.2f})" if x.probability is not None else "")
+
+    lines = [
+        f"**Why {e.name(head)} after {e.name(tail)} ({vehicle}step {e.question.step}), "
+        f"and not {e.name(alternative)}?**",
+        "",
+        f"- Actual edge {e.name(tail)} -> {e.name(head)}: intention {intent(actual_intent)}.",
+        f"- Counterfactual edge {e.name(tail)} -> {e.name(alternative)} (intention "
+        f"{intent(cf_intent)}), then the best completion {e.counterfactual.solver} finds.",
+        f"- Intentions from the {e.intention_source}.",
+        "",
+    ]
+    # short term: right after the edge
+    if c.extra_short_term_time_if_cf is not None:
+        lines.append(
+            f"Short term: the actual route is at {e.name(head)} at "
+            f"{units.time(e.actual.short_term_time)}; the counterfactual is at "
+            f"{e.name(alternative)} at {units.time(e.cf.short_term_time)}."
+        )
+    lines.append(
+        f"Travel so far: {_more_or_less(c.extra_short_term_length_if_cf, units, 'more', 'less')}"
+        " with the counterfactual edge."
+    )
+    # long term: the whole solution
+    lines.append(
+        f"Long term: total travel {units.duration(e.actual.long_term_length)} (actual) vs "
+        f"{units.duration(e.cf.long_term_length)} (counterfactual): the counterfactual travels "
+        f"{_more_or_less(c.extra_length_if_cf, units, 'more', 'less')}."
+    )
+    if c.extra_objective_if_cf != c.extra_length_if_cf:
+        lines.append(
+            f"Objective (length plus penalties): "
+            f"{_more_or_less(c.extra_objective_if_cf, units, 'higher', 'lower')} with the counterfactual."
+        )
+    if c.extra_return_time_if_cf is not None:
+        lines.append(
+            f"Back at {e.name(0)} at {units.time(e.actual.return_time)} (actual) vs "
+            f"{units.time(e.cf.return_time)} (counterfactual); waiting "
+            f"{units.duration(e.actual.waiting)} vs {units.duration(e.cf.waiting)}."
+        )
+    if c.extra_prize_if_cf is not None:
+        lines.append(
+            f"Prize collected {e.actual.prize:.3f} vs {e.cf.prize:.3f}; open penalties "
+            f"{e.actual.penalty:.3f} vs {e.cf.penalty:.3f}."
+        )
+    if c.extra_trips_if_cf is not None:
+        lines.append(
+            f"Trips {e.actual.trips} vs {e.cf.trips}; loads {list(e.actual.loads)} vs "
+            f"{list(e.cf.loads)}."
+        )
+    # feasibility
+    lines.append("")
+    if c.newly_missed_if_cf:
+        missed = "; ".join(_window(e, v, units) for v in c.newly_missed_if_cf)
+        verb = "reach" if e.instance.visits_all else "visit"
+        lines.append(f"**The counterfactual route can no longer {verb} {missed}.**")
+    if c.newly_reached_if_cf:
+        reached = "; ".join(e.name(v) for v in c.newly_reached_if_cf)
+        lines.append(f"The counterfactual route also reaches {reached}, which the actual misses.")
+    lines.append(
+        f"Feasibility ratio after this edge: {100 * e.actual.feasibility_ratio:.0f} % (actual) vs "
+        f"{100 * e.cf.feasibility_ratio:.0f} % (counterfactual)."
+    )
+    lines.append(
+        f"Intentions of the later edges: actual {_ratio(e.actual.class_ratio)}; "
+        f"counterfactual {_ratio(e.cf.class_ratio)}."
+    )
+    lines += ["", f"**Summary.** {_summary(e, units)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _summary(e: Explanation, units: Units) -> str:
+    c = e.comparison
+    head, alternative = e.actual.edge[1], e.cf.edge[1]
+    if c.newly_missed_if_cf:
+        names = ", ".join(e.name(v) for v in c.newly_missed_if_cf)
+        saving = (
+            f" although it travels {units.duration(c.extra_length_if_cf)} less"
+            if c.extra_length_if_cf < 0
+            else ""
+        )
+        return (
+            f"Going to {e.name(alternative)} instead of {e.name(head)} costs {names}{saving}; "
+            f"the actual edge keeps every stop."
+            if not e.actual.missed_windows and not e.actual.skipped
+            else f"Going to {e.name(alternative)} instead of {e.name(head)} costs {names}{saving}."
+        )
+    if c.extra_objective_if_cf > 1e-9:
+        return (
+            f"Both choices keep the same stops; the actual edge is better by "
+            f"{units.duration(c.extra_objective_if_cf)} of objective."
+        )
+    if c.extra_objective_if_cf < -1e-9:
+        return (
+            f"The counterfactual edge is better by {units.duration(c.extra_objective_if_cf)} of "
+            "objective: the actual route is not optimal here."
+        )
+    return "Both choices are equally good: the actual edge is one of several optimal ones."
