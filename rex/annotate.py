@@ -443,3 +443,20 @@ def class_ratio_per_step(label_sequences: Sequence[Sequence[int]], num_classes: 
             counts[t, label] += 1
     totals = counts.sum(axis=1, keepdims=True)
     return np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
+
+
+def annotate_visited(
+    instance: RoutingInstance, routes: Sequence[Sequence[int]], annotator: Annotator | str = "exact"
+) -> EdgeLabels:
+    """Label ``routes`` on the nodes they visit (a best-effort route that skips customers).
+
+    Where every customer must be visited, a route that skips some is
+    labelled on the instance restricted to the visited nodes.
+    """
+    visited = sorted({int(v) for r in routes for v in r})
+    if not instance.visits_all or len(visited) == instance.num_nodes:
+        return annotate(instance, routes, annotator)
+    local = {v: i for i, v in enumerate(visited)}
+    return annotate(
+        instance.subset(visited), [[local[int(v)] for v in r] for r in routes], annotator
+    )

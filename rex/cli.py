@@ -1,4 +1,4 @@
-"""The ``rex`` command line: ``solve``, ``annotate``, ``whynot``, ``evaluate``, ``generate``, ``solvers``.
+"""The ``rex`` command line: ``solve``, ``annotate``, ``whynot``, ``explain``, ``evaluate``, ``generate``, ``solvers``.
 
 Bad input ends with exit status 2 and one line on stderr, never a traceback.
 """
@@ -12,7 +12,14 @@ from collections.abc import Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES, STRATEGIES, annotate, make_annotator
+from rex.annotate import (
+    ANNOTATORS,
+    CLASS_NAMES,
+    STRATEGIES,
+    annotate,
+    annotate_visited,
+    make_annotator,
+)
 from rex.counterfactual import WhyNotQuestion, counterfactual
 from rex.errors import RexError
 from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
@@ -100,13 +107,7 @@ def _whynot(args) -> dict:
     cf = counterfactual(instance, routes, question)
     annotator = make_annotator(args.annotator)
     actual_labels = annotate(instance, routes, annotator).labels
-    if cf.skipped:  # label the counterfactual on the customers it still visits
-        keep = sorted({v for r in cf.routes for v in r})
-        local = {v: i for i, v in enumerate(keep)}
-        sub_routes = [[local[v] for v in r] for r in cf.routes]
-        cf_labels = annotate(instance.subset(keep), sub_routes, annotator).labels
-    else:
-        cf_labels = annotate(instance, cf.routes, annotator).labels
+    cf_labels = annotate_visited(instance, cf.routes, annotator).labels
     actual_eval = instance.evaluate(routes)
     return {
         "problem": instance.problem,
@@ -174,6 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--out", required=True, help="output file (.json or .npz)")
 
     sub.add_parser("solvers", help="print which solver serves which problem")
+    from rex.explain.cli import register as register_explain
+
+    register_explain(sub)
     # commands of installed extensions (the pipeline's `rex data ...`): the library
     # must not import them, so they register themselves through an entry point
     for entry in entry_points(group="rex.commands"):
@@ -270,6 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (RexError, ValueError, OSError) as exc:
         print(f"rex: error: {exc}", file=sys.stderr)
         return 2
+    if report is None:  # the command printed its own (text) output
+        return 0
     try:
         sys.stdout.write(json.dumps(report) + "\n")
         sys.stdout.flush()

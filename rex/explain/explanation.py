@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rex.annotate import CLASS_NAMES, annotate, make_annotator
+from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
 from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
@@ -51,14 +51,7 @@ class Explanation:
 def _annotated(instance, routes, annotator) -> tuple[tuple[EdgeIntention, ...], ...]:
     """Annotator intentions; a route that skips customers is labelled on the nodes it visits."""
     names = CLASS_NAMES[instance.problem]
-    visited = sorted({v for r in routes for v in r})
-    if instance.visits_all and len(visited) < instance.num_nodes:
-        local = {v: i for i, v in enumerate(visited)}
-        labels = annotate(
-            instance.subset(visited), [[local[v] for v in r] for r in routes], annotator
-        ).labels
-    else:
-        labels = annotate(instance, routes, annotator).labels
+    labels = annotate_visited(instance, routes, annotator).labels
     return tuple(
         tuple(
             EdgeIntention(t + 1, r[t], r[t + 1], names[label])

@@ -1,0 +1,114 @@
+"""``rex explain``: answer a why-not question in text (or JSON) and draw both routes."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from rex.annotate import ANNOTATORS
+from rex.counterfactual import WhyNotQuestion
+from rex.errors import RexError
+
+
+def register(sub) -> None:
+    """Add the ``explain`` sub-command to the ``rex`` parser."""
+    from rex.cli import _instance_args, _route_args
+
+    parser = sub.add_parser("explain", help="explain an edge against a why-not alternative")
+    parser.add_argument("question", nargs="?", help="a question in words (with --demo or names)")
+    parser.add_argument("--demo", choices=("kyoto",), help="use a packaged tour")
+    _instance_args(parser)
+    _route_args(parser)
+    parser.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
+    parser.add_argument("--step", type=int, help="1-based step of the actual edge")
+    parser.add_argument("--node", type=int, help="the alternative next node")
+    parser.add_argument("--classifier", help="trained run directory or classifier.pt")
+    parser.add_argument("--annotator", default="exact", choices=ANNOTATORS)
+    parser.add_argument("--llm", action="store_true", help="write the text with the configured LLM")
+    parser.add_argument("--json", action="store_true", help="print the explanation as JSON")
+    parser.add_argument(
+        "--picture", default="explanation.png", help="where to draw both routes (.png or .svg)"
+    )
+    parser.add_argument("--no-picture", action="store_true")
+    parser.set_defaults(handler=run)
+
+
+def _classifier(path: str | None):
+    if path is None:
+        return None
+    from rex.model import load_classifier
+
+    target = Path(path)
+    return load_classifier(target / "classifier.pt" if target.is_dir() else target)
+
+
+def run(args) -> dict | None:
+    """Handle ``rex explain``; prints text itself (returns None) unless ``--json``."""
+    from rex.cli import _load, _routes
+    from rex.explain.explanation import explain
+    from rex.explain.llm import llm_text
+    from rex.explain.questions import parse_question
+    from rex.explain.text import Units, template_text
+    from rex.solvers import OrToolsSolver
+
+    solver = OrToolsSolver(time_limit=None, solution_limit=200)
+    names, units = None, Units()
+    if args.demo == "kyoto":
+        from rex.explain.kyoto import kyoto_tour
+
+        tour = kyoto_tour()
+        instance, names, units = tour.instance, tour.names, Units(tour.clock, tour.remarks)
+        routes = solver.solve(instance).routes if not args.route else _routes(args, instance)
+    else:
+        instance = _load(args)
+        routes = _routes(args, instance)
+    if args.question:
+        if names is None:
+            names = tuple(f"node {i}" for i in range(instance.num_nodes))
+        question = parse_question(args.question, routes[args.vehicle], names, args.vehicle)
+    elif args.step is not None and args.node is not None:
+        question = WhyNotQuestion(args.vehicle, args.step, args.node)
+    else:
+        raise RexError("ask a question in words, or give --step and --node")
+    explanation = explain(
+        instance,
+        routes,
+        question,
+        solver=solver,
+        classifier=_classifier(args.classifier),
+        annotator=args.annotator,
+        names=names,
+    )
+    written = llm_text(explanation, units) if args.llm else None
+    text = written.text if written else template_text(explanation, units)
+    picture = None
+    if not args.no_picture and instance.coords is not None:
+        from rex.explain.pictures import draw_explanation
+
+        picture = str(draw_explanation(explanation, args.picture))
+    if args.json:
+        return {
+            "question": asdict(question),
+            "actual_routes": [list(r) for r in explanation.actual_routes],
+            "counterfactual_routes": [list(r) for r in explanation.counterfactual_routes],
+            "actual": _plain(asdict(explanation.actual)),
+            "counterfactual": _plain(asdict(explanation.cf)),
+            "comparison": _plain(asdict(explanation.comparison)),
+            "intention_source": explanation.intention_source,
+            "text": text,
+            "writer": written.writer if written else "template",
+            "notice": written.notice if written else None,
+            "picture": picture,
+        }
+    if written and written.notice:
+        print(f"[{written.notice}]\n")
+    print(text)
+    if picture:
+        print(f"picture: {picture}")
+    return None
+
+
+def _plain(value):
+    """JSON-safe copy (tuples to lists, numpy scalars to floats)."""
+    return json.loads(json.dumps(value, default=float))

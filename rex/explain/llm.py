@@ -1,0 +1,181 @@
+"""Explanation text from an LLM behind any OpenAI-compatible chat endpoint, with a safe fallback.
+
+The prompt is built from the structured comparison (JSON of the values and
+their differences), never from free text alone: a role, the terminology, one
+worked example, and instructions. Temperature 0. On a timeout, an HTTP
+error, a refused or malformed answer, the template text is returned with a
+visible notice saying why.
+
+Configuration: arguments, else ``REX_LLM_BASE_URL`` / ``OPENAI_BASE_URL``,
+``REX_LLM_MODEL`` / ``OPENAI_MODEL`` and ``OPENAI_API_KEY``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import urllib.error
+import urllib.request
+from dataclasses import asdict, dataclass
+
+from rex.explain.explanation import Explanation
+from rex.explain.text import Units, template_text
+
+ROLE = (
+    "You are RouteExplainer. You justify the edge a routing solver chose (the actual edge) to "
+    "the person who asked why the route does not take another edge (the counterfactual edge)."
+)
+TERMS = (
+    "Terms: a node is a stop; an edge goes from one stop to the next; the step is the edge's "
+    "position in the route; an edge's intention is why it is there (route_length: it keeps the "
+    "route short; time_window: it keeps a time window; prize_penalty: it collects prize or avoids "
+    "penalties; capacity: the vehicle's load forces it). The counterfactual route takes the "
+    "counterfactual edge and then the best completion a solver finds."
+)
+EXAMPLE_INPUT = {
+    "question": "Why C after B (step 2), and not D?",
+    "actual": {"edge": ["B", "C"], "intention": "time_window", "total_travel": "1 h 40 min",
+               "missed": []},
+    "counterfactual": {"edge": ["B", "D"], "intention": "route_length",
+                       "total_travel": "1 h 25 min", "missed": ["E (window 10:00-10:30)"]},
+    "differences": {"extra_length_if_cf": "-15 min", "newly_missed_if_cf": ["E"]},
+}  # fmt: skip
+EXAMPLE_ANSWER = (
+    "### Actual edge B -> C\nPros: every stop is reached in its window. Cons: 15 min more "
+    "travel.\n### Counterfactual edge B -> D\nPros: 15 min less travel. Cons: E can no longer be "
+    "reached before 10:30, because going to D first delays everything after it.\n### Summary\n"
+    "Keep B -> C: the saving of D costs the visit to E."
+)
+INSTRUCTIONS = (
+    "Answer in Markdown with the three parts of the example. Use only the facts in the input. "
+    "Reason causally (a shorter route that skips stops is shorter because it skips them). Name "
+    "every stop the counterfactual misses. If the counterfactual is better, say so; do not force "
+    "a justification. Keep it under 200 words."
+)
+
+
+@dataclass(frozen=True)
+class LLMConfig:
+    """Where and how to ask: base URL (``.../v1``), model, key, timeout, retries."""
+
+    base_url: str | None = None
+    model: str | None = None
+    api_key: str | None = None
+    timeout: float = 20.0
+    retries: int = 1
+
+    def resolved(self) -> LLMConfig:
+        """Fill unset fields from the environment."""
+        env = os.environ
+        return LLMConfig(
+            base_url=self.base_url or env.get("REX_LLM_BASE_URL") or env.get("OPENAI_BASE_URL"),
+            model=self.model or env.get("REX_LLM_MODEL") or env.get("OPENAI_MODEL"),
+            api_key=self.api_key or env.get("OPENAI_API_KEY"),
+            timeout=self.timeout,
+            retries=self.retries,
+        )
+
+
+@dataclass(frozen=True)
+class WrittenText:
+    """The explanation text and who wrote it (``llm`` or ``template``), with a notice on fallback."""
+
+    text: str
+    writer: str
+    notice: str | None = None
+
+
+def structured_input(explanation: Explanation, units: Units) -> dict:
+    """The facts the LLM may use: the question, both routes' values, the signed differences."""
+    e = explanation
+
+    def side(values, edge):
+        intention = values.intentions[e.question.vehicle][e.question.step - 1]
+        missed = sorted(set(values.missed_windows) | set(values.skipped))
+        return {
+            "edge": [e.name(v) for v in edge],
+            "intention": intention.intention,
+            "total_travel": units.duration(values.long_term_length),
+            "objective": values.objective,
+            "feasibility_ratio": round(values.feasibility_ratio, 3),
+            "later_intentions": {k: round(v, 3) for k, v in values.class_ratio.items()},
+            "missed": [e.name(v) for v in missed],
+        }
+
+    differences = {k: v for k, v in asdict(e.comparison).items() if v not in (None, (), {})}
+    differences["newly_missed_if_cf"] = [e.name(v) for v in e.comparison.newly_missed_if_cf]
+    tail, head = e.actual.edge
+    return {
+        "question": f"Why {e.name(head)} after {e.name(tail)} (step {e.question.step}), "
+        f"and not {e.name(e.cf.edge[1])}?",
+        "actual": side(e.actual, e.actual.edge),
+        "counterfactual": side(e.cf, e.cf.edge),
+        "differences": differences,
+        "remarks": {
+            e.name(v): units.remarks[v] for v in range(len(units.remarks or ())) if units.remarks[v]
+        },
+    }
+
+
+def messages(explanation: Explanation, units: Units) -> list[dict]:
+    """The chat messages of the prompt."""
+    return [
+        {"role": "system", "content": f"{ROLE}\n{TERMS}\n{INSTRUCTIONS}"},
+        {"role": "user", "content": json.dumps(EXAMPLE_INPUT)},
+        {"role": "assistant", "content": EXAMPLE_ANSWER},
+        {"role": "user", "content": json.dumps(structured_input(explanation, units), default=str)},
+    ]
+
+
+class LLMError(RuntimeError):
+    """The endpoint did not give a usable answer."""
+
+
+def _ask(config: LLMConfig, chat: list[dict]) -> str:
+    body = json.dumps({"model": config.model, "messages": chat, "temperature": 0}).encode()
+    request = urllib.request.Request(
+        config.base_url.rstrip("/") + "/chat/completions",
+        data=body,
+        headers={
+            "Content-Type": "application/json",
+            **({"Authorization": f"Bearer {config.api_key}"} if config.api_key else {}),
+        },
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=config.timeout) as answer:
+            payload = json.loads(answer.read())
+    except urllib.error.HTTPError as exc:
+        raise LLMError(f"HTTP {exc.code} from {config.base_url}") from None
+    except (urllib.error.URLError, TimeoutError, OSError) as exc:
+        raise LLMError(f"no answer from {config.base_url}: {exc}") from None
+    except ValueError:
+        raise LLMError("the endpoint's answer is not JSON") from None
+    try:
+        text = payload["choices"][0]["message"]["content"]
+    except (KeyError, IndexError, TypeError):
+        raise LLMError("the answer has no choices[0].message.content") from None
+    if not isinstance(text, str) or not text.strip():
+        raise LLMError("the answer is empty")
+    return text
+
+
+def llm_text(
+    explanation: Explanation, units: Units | None = None, config: LLMConfig | None = None
+) -> WrittenText:
+    """The LLM's explanation, or the template's with a notice when the LLM cannot give one."""
+    units = units or Units()
+    config = (config or LLMConfig()).resolved()
+    fallback = template_text(explanation, units)
+    if not config.base_url or not config.model:
+        notice = "no LLM configured (set REX_LLM_BASE_URL and REX_LLM_MODEL): template text"
+        return WrittenText(fallback, "template", notice)
+    chat = messages(explanation, units)
+    reason = ""
+    for attempt in range(config.retries + 1):
+        try:
+            return WrittenText(_ask(config, chat), "llm")
+        except LLMError as exc:
+            reason = str(exc)
+            time.sleep(0.2 * (attempt + 1))
+    return WrittenText(fallback, "template", f"LLM unavailable ({reason}): template text")
