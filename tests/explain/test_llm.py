@@ -1,0 +1,121 @@
+"""The LLM writer against a fake OpenAI-compatible server on 127.0.0.1 (fallback on every failure)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import ClassVar
+
+import pytest
+
+from rex.counterfactual import WhyNotQuestion
+from rex.explain.explanation import explain
+from rex.explain.kyoto import kyoto_tour
+from rex.explain.llm import LLMConfig, llm_text
+from rex.explain.text import Units
+from rex.solvers import OrToolsSolver
+
+
+class FakeChat(BaseHTTPRequestHandler):
+    """Speaks /v1/chat/completions; ``mode`` picks the behaviour."""
+
+    mode = "ok"
+    requests: ClassVar[list] = []
+
+    def log_message(self, *args):
+        pass
+
+    def do_POST(self):
+        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        FakeChat.requests.append((self.path, self.headers.get("Authorization"), body))
+        if FakeChat.mode == "500":
+            self.send_response(500)
+            self.end_headers()
+            return
+        if FakeChat.mode == "slow":
+            time.sleep(2.0)
+        payload = (
+            b"{not json"
+            if FakeChat.mode == "malformed"
+            else json.dumps(
+                {
+                    "choices": [
+                        {
+                            "message": {
+                                "role": "assistant",
+                                "content": "### Summary\nLLM says keep it.",
+                            }
+                        }
+                    ]
+                }
+            ).encode()
+        )
+        self.send_response(200)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(payload)))
+        self.end_headers()
+        self.wfile.write(payload)
+
+
+@pytest.fixture(scope="module")
+def server():
+    httpd = ThreadingHTTPServer(("127.0.0.1", 0), FakeChat)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{httpd.server_address[1]}/v1"
+    httpd.shutdown()
+
+
+@pytest.fixture(scope="module")
+def kyoto():
+    tour = kyoto_tour()
+    solver = OrToolsSolver(time_limit=None, solution_limit=200)
+    actual = solver.solve(tour.instance)
+    e = explain(tour.instance, actual, WhyNotQuestion(0, 2, 4), solver=solver, names=tour.names)
+    return e, Units(tour.clock, tour.remarks)
+
+
+def config(url, **kw):
+    return LLMConfig(
+        base_url=url, model="fake-model", api_key="sk-test", timeout=1.0, retries=0, **kw
+    )
+
+
+def test_normal_answer_is_used_and_the_prompt_is_structured(server, kyoto):
+    FakeChat.mode, FakeChat.requests = "ok", []
+    written = llm_text(*kyoto, config(server))
+    assert written.writer == "llm" and written.text.startswith("### Summary")
+    path, auth, body = FakeChat.requests[-1]
+    assert path == "/v1/chat/completions" and auth == "Bearer sk-test"
+    assert body["temperature"] == 0 and body["model"] == "fake-model"
+    facts = json.loads(body["messages"][-1]["content"])
+    assert facts["differences"]["newly_missed_if_cf"] == ["Kyoto Geishinkan"]
+    assert [m["role"] for m in body["messages"]] == ["system", "user", "assistant", "user"]
+
+
+@pytest.mark.parametrize(
+    ("mode", "reason"), [("malformed", "not JSON"), ("500", "HTTP 500"), ("slow", "no answer")]
+)
+def test_failures_fall_back_to_the_template_with_a_notice(server, kyoto, mode, reason):
+    FakeChat.mode = mode
+    written = llm_text(*kyoto, config(server))
+    assert written.writer == "template"
+    assert reason in written.notice and "template text" in written.notice
+    assert "Kyoto Geishinkan" in written.text
+
+
+def test_no_endpoint_configured_says_so(kyoto, monkeypatch):
+    for name in ("REX_LLM_BASE_URL", "OPENAI_BASE_URL", "REX_LLM_MODEL", "OPENAI_MODEL"):
+        monkeypatch.delenv(name, raising=False)
+    written = llm_text(*kyoto, LLMConfig())
+    assert written.writer == "template" and "no LLM configured" in written.notice
+
+
+def test_the_environment_configures_the_endpoint(server, kyoto, monkeypatch):
+    FakeChat.mode = "ok"
+    monkeypatch.setenv("REX_LLM_BASE_URL", server)
+    monkeypatch.setenv("REX_LLM_MODEL", "env-model")
+    assert llm_text(*kyoto, LLMConfig(timeout=1.0, retries=0)).writer == "llm"
+    assert FakeChat.requests[-1][2]["model"] == "env-model"

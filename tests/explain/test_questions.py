@@ -1,0 +1,61 @@
+"""Why-not questions in words: robust name matching, ambiguity and unknown names listed."""
+
+from __future__ import annotations
+
+import pytest
+
+from rex.counterfactual import QuestionError
+from rex.explain.kyoto import kyoto_tour
+from rex.explain.questions import match_name, parse_question
+
+NAMES = kyoto_tour().names
+ROUTE = (0, 3, 2, 6, 5, 7, 1, 4, 8, 0)
+
+
+@pytest.mark.parametrize(
+    ("text", "node"),
+    [
+        ("Ginkaku-ji Temple", 2),
+        ("ginkakuji", 2),
+        ("Ginkaku-jí", 2),  # accent
+        ("Fushimi-Inari Shrine", 3),  # some of the words, other punctuation
+        ("Ryoan-ji", 7),
+        ("Kiyomzu-dera", 4),  # a misspelling
+        ("geishinkan", 6),
+    ],
+)
+def test_names_match_robustly(text, node):
+    assert match_name(text, NAMES) == node
+
+
+def test_an_ambiguous_name_lists_the_candidates():
+    with pytest.raises(QuestionError, match=r"ambiguous.*Kinkaku-ji Temple.*Ginkaku-ji Temple"):
+        match_name("Temple", NAMES)
+
+
+def test_an_unknown_name_lists_the_closest():
+    with pytest.raises(QuestionError, match="no destination called 'Tokyo Tower'; closest"):
+        match_name("Tokyo Tower", NAMES)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?",
+        "Why Ginkaku-ji after Fushimi Inari and not Kiyomizu-dera?",
+        "why not Kiyomizudera after Fushimi Inari?",
+    ],
+)
+def test_question_forms_give_step_and_alternative(text):
+    question = parse_question(text, ROUTE, NAMES)
+    assert (question.step, question.alternative) == (2, 4)
+
+
+def test_a_question_about_an_edge_the_route_does_not_take_is_refused():
+    with pytest.raises(QuestionError, match="goes from Fushimi Inari-taisha Shrine to Ginkaku-ji"):
+        parse_question("Why Nijo-jo after Fushimi Inari instead of Kiyomizu-dera?", ROUTE, NAMES)
+
+
+def test_an_unreadable_question_shows_an_example():
+    with pytest.raises(QuestionError, match=r"ask e\.g\. 'Why"):
+        parse_question("Is this a good route?", ROUTE, NAMES)
