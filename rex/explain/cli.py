@@ -46,13 +46,12 @@ def _classifier(path: str | None):
 def run(args) -> dict | None:
     """Handle ``rex explain``; prints text itself (returns None) unless ``--json``."""
     from rex.cli import _load, _routes
-    from rex.explain.explanation import explain
+    from rex.explain.explanation import default_solver, explain
     from rex.explain.llm import llm_text
     from rex.explain.questions import parse_question
     from rex.explain.text import Units, template_text
-    from rex.solvers import OrToolsSolver
 
-    solver = OrToolsSolver(time_limit=None, solution_limit=200)
+    solver = default_solver()
     names, units = None, Units()
     if args.demo == "kyoto":
         from rex.explain.kyoto import kyoto_tour

@@ -9,7 +9,8 @@ from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
 from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
-from rex.solvers import Solution, Solver
+from rex.solvers import ExactTSPTWSolver, OrToolsSolver, Solution, Solver
+from rex.solvers.chain import SolverChain
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,13 @@ def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...]
     )
 
 
+def default_solver() -> SolverChain:
+    """Exact TSPTW for small residuals (proves infeasibility at once), OR-Tools otherwise."""
+    return SolverChain(
+        [ExactTSPTWSolver(time_limit=10.0), OrToolsSolver(time_limit=None, solution_limit=200)]
+    )
+
+
 def explain(
     instance: RoutingInstance,
     solution: Solution | Sequence[Sequence[int]],
@@ -95,7 +103,7 @@ def explain(
         Vehicle, step and alternative node (checked against the route first:
         a question that is not possible at that step raises ``QuestionError``).
     solver
-        Completes the counterfactual route (OR-Tools, deterministic, by default).
+        Completes the counterfactual route (default: :func:`default_solver`).
     classifier
         A trained :class:`rex.model.EdgeClassifier`; its intentions (with
         probabilities) are used when given, else ``annotator``'s labels.
@@ -105,7 +113,7 @@ def explain(
         Node names for display.
     """
     routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
-    cf = counterfactual(instance, routes, question, solver)
+    cf = counterfactual(instance, routes, question, solver or default_solver())
     if classifier is not None:
         actual_intentions = _classified(instance, routes, classifier)
         cf_intentions = _classified(instance, cf.routes, classifier)

@@ -1,0 +1,48 @@
+"""SolverChain: the first solver that serves the residual answers; proofs are not retried."""
+
+from __future__ import annotations
+
+import pytest
+
+from rex.errors import SolveError, UnsupportedError
+from rex.problems import generate
+from rex.solvers import ExactTSPTWSolver, OrToolsSolver
+from rex.solvers.chain import SolverChain
+
+
+def test_small_residuals_go_to_the_exact_solver_large_ones_on():
+    chain = SolverChain(
+        [ExactTSPTWSolver(max_free=5), OrToolsSolver(time_limit=None, solution_limit=30)]
+    )
+    instance = generate("tsptw", 8, 1)
+    route = OrToolsSolver(time_limit=None, solution_limit=30).solve(instance).route
+    assert chain.solve(instance, route[:5]).solver == "exact_tsptw"  # 4 free customers
+    assert chain.solve(instance, route[:2]).solver == "ortools"  # 7 free: exact refuses
+
+
+def test_a_proven_infeasible_prefix_is_raised_not_passed_on():
+    """Node 1 closes at 1.5: after 0 -> 2 (travel 2) no completion exists; OR-Tools is never asked."""
+    import numpy as np
+
+    from rex.problems.tsptw import TSPTWInstance
+
+    matrix = np.abs(np.arange(4)[:, None] - np.arange(4)[None, :]).astype(float)
+    windows = np.array([[0, 50], [0, 1.5], [0, 50], [0, 50]], dtype=float)
+    instance = TSPTWInstance(travel_time=matrix, windows=windows)
+
+    class Refuses(OrToolsSolver):
+        def solve(self, *args, **kwargs):
+            raise AssertionError("the chain passed a proof on")
+
+    chain = SolverChain([ExactTSPTWSolver(), Refuses()])
+    with pytest.raises(SolveError) as caught:
+        chain.solve(instance, (0, 2))
+    assert not isinstance(caught.value, UnsupportedError)
+
+
+def test_a_chain_nobody_serves_says_why():
+    chain = SolverChain([ExactTSPTWSolver()])
+    with pytest.raises(UnsupportedError):
+        chain.solve(generate("cvrp", 5, 1))
+    with pytest.raises(ValueError, match="at least one"):
+        SolverChain([])
