@@ -163,3 +163,47 @@ def test_annotate_and_whynot_commands(capsys):
         str(route[1]),
     )
     assert code == 2 and "already visited before step 2" in err
+
+
+KYOTO_QUESTION = (
+    "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
+)
+
+
+def test_explain_kyoto_prints_the_answer_and_draws_it(capsys, tmp_path):
+    """The paper's demo question: the text names the missed Geishinkan tour; a PNG is written."""
+    picture = tmp_path / "kyoto.png"
+    code, out, _ = run_cli(
+        capsys, "explain", "--demo", "kyoto", KYOTO_QUESTION, "--picture", str(picture)
+    )
+    assert code == 0
+    assert "can no longer reach Kyoto Geishinkan within its window 10:30-11:30" in out
+    assert picture.read_bytes()[:4] == b"\x89PNG" and f"picture: {picture}" in out
+
+
+def test_explain_json_on_a_generated_instance(capsys):
+    code, out, _ = run_cli(
+        capsys, "explain", "--problem", "cvrp", "--customers", "10", "--seed", "2",
+        "--step", "1", "--node", "5", "--json", "--no-picture",
+    )  # fmt: skip
+    assert code == 0
+    report = json.loads(out)
+    assert report["question"] == {"vehicle": 0, "step": 1, "alternative": 5}
+    assert report["counterfactual_routes"][0][1] == 5
+    assert report["comparison"]["extra_length_if_cf"] == pytest.approx(
+        report["counterfactual"]["long_term_length"] - report["actual"]["long_term_length"]
+    )
+    assert report["intention_source"] == "annotator exact" and report["writer"] == "template"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--demo", "kyoto", "Why Temple after Fushimi instead of Kiyomizu?"], "ambiguous"),
+        (["--demo", "kyoto"], "ask a question in words, or give --step and --node"),
+        (["--problem", "tsptw", "--customers", "6", "--step", "1", "--node", "0"], "step 1"),
+    ],
+)
+def test_explain_bad_questions_exit_2_with_one_line(capsys, args, message):
+    code, _, err = run_cli(capsys, "explain", *args, "--no-picture")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err
