@@ -33,6 +33,28 @@ def register(sub) -> None:
     parser.add_argument("--no-picture", action="store_true")
     parser.set_defaults(handler=run)
 
+    app = sub.add_parser("app", help="serve the tour app on 127.0.0.1")
+    app.add_argument("--port", type=int, default=8501)
+    app.add_argument(
+        "--llm", action="store_true", help="write explanations with the configured LLM"
+    )
+    app.set_defaults(handler=run_app)
+
+
+def run_app(args) -> None:
+    """Serve the app until interrupted."""
+    from rex.explain.app import serve
+
+    server = serve(args.port, use_llm=args.llm)
+    host, port = server.server_address[:2]
+    print(f"rex app on http://{host}:{port}/ (Ctrl-C stops it)", flush=True)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+
 
 def _classifier(path: str | None):
     if path is None:

@@ -18,12 +18,11 @@ class SolverChain:
     OR-Tools for the rest.
     """
 
-    name = "chain"
-
     def __init__(self, solvers: Sequence[Solver]) -> None:
         if not solvers:
             raise ValueError("a solver chain needs at least one solver")
         self.solvers = tuple(solvers)
+        self.name = "+".join(s.name for s in self.solvers)
 
     def supports(self, instance: RoutingInstance) -> bool:
         """Whether any solver of the chain serves ``instance``."""

@@ -1,0 +1,113 @@
+"""The tour app: its HTTP API on a real server, and one question driven in headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from rex.explain.app import serve
+
+SCREENSHOTS = Path(__file__).resolve().parents[2] / "out" / "screenshots"
+QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
+
+
+@pytest.fixture
+def app():
+    server = serve(0)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{server.server_address[1]}"
+    server.shutdown()
+    server.server_close()
+
+
+def post(url, body):
+    request = urllib.request.Request(
+        url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"}
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=60) as answer:
+            return answer.status, json.loads(answer.read())
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read())
+
+
+def test_generate_ask_accept_and_ask_again(app):
+    status, state = post(f"{app}/api/generate", {})
+    assert status == 200 and len(state["route"]["stops"]) == 10
+    status, answer = post(f"{app}/api/ask", {"question": QUESTION})
+    assert status == 200 and answer["missed"] == ["Kyoto Geishinkan"]
+    assert "Kyoto Geishinkan" in answer["text"] and answer["explained_step"] == 2
+    assert answer["counterfactual"]["stops"][2] == "Kiyomizu-dera Temple"
+    status, accepted = post(f"{app}/api/accept", {})
+    assert status == 200 and accepted["dropped"] == ["Kyoto Geishinkan"]
+    included = [d["name"] for d in accepted["destinations"] if d["included"]]
+    assert "Kyoto Geishinkan" not in included
+    assert accepted["route"]["stops"][2] == "Kiyomizu-dera Temple"
+    # the accepted route can be questioned in turn
+    status, again = post(
+        f"{app}/api/ask", {"question": "Why Nijo-jo Castle after Kiyomizu-dera instead of Ryoanji?"}
+    )
+    assert status == 200 and again["explained_step"] == 3
+
+
+def test_bad_requests_answer_400_with_the_reason(app):
+    status, answer = post(f"{app}/api/ask", {"question": QUESTION})
+    assert status == 400 and "generate a route first" in answer["error"]
+    status, answer = post(f"{app}/api/generate", {"include": ["Tokyo Tower"]})
+    assert status == 400 and "unknown destinations ['Tokyo Tower']" in answer["error"]
+    status, answer = post(f"{app}/api/accept", {})
+    assert status == 400 and "ask a question first" in answer["error"]
+
+
+def test_window_edits_change_the_route(app):
+    """Dinner at Hanamikoji moved to 17:00-18:00 reorders the day; lunch there cannot fit."""
+    _, before = post(f"{app}/api/generate", {})
+    _, after = post(f"{app}/api/generate", {"windows": {"Hanamikoji Dori": ["17:00", "18:00"]}})
+    assert before["route"]["stops"].index("Hanamikoji Dori") == 8
+    k = after["route"]["stops"].index("Hanamikoji Dori")
+    assert after["route"]["stops"] != before["route"]["stops"]
+    assert "17:00" <= after["route"]["starts"][k] <= "18:00"
+    status, answer = post(
+        f"{app}/api/generate", {"windows": {"Hanamikoji Dori": ["12:00", "13:00"]}}
+    )
+    assert status == 400 and "meets every window" in answer["error"]
+
+
+@pytest.mark.slow
+def test_one_question_in_headless_chromium(app):
+    """Generate, ask in the chat box, see the answer and both routes; keep a screenshot."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=chromium,
+            args=["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--no-first-run"],
+        )  # fmt: skip
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.goto(app)
+        page.click("#generate")
+        page.wait_for_selector("#itinerary li")
+        page.fill("#question", QUESTION)
+        page.click("#ask")
+        page.wait_for_function("document.getElementById('chat').textContent.includes('Geishinkan')")
+        assert page.locator("#cf line").count() == 8  # the counterfactual route's edges
+        assert page.locator("#actual line[data-step='2']").get_attribute("stroke") == "#d62728"
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        shot = SCREENSHOTS / "app-kyoto-question.png"
+        page.screenshot(path=str(shot), full_page=True)
+        page.click("#accept")
+        page.wait_for_function(
+            "document.getElementById('actual-title').textContent === 'Current route'"
+        )
+        browser.close()
+    assert shot.stat().st_size > 10_000
