@@ -1,0 +1,39 @@
+# One image for the Ray head, the Ray workers and the jobs (annotate, train, evaluate, retrain).
+#   CPU:  docker build -f docker/Dockerfile -t rex:cpu .
+#   CUDA: docker build -f docker/Dockerfile --build-arg TORCH_INDEX=https://download.pytorch.org/whl/cu126 \
+#           --build-arg TORCH_VERSION=2.13.0 -t rex:cuda .
+# (the CUDA wheels bundle their CUDA libraries; the host needs the NVIDIA container runtime)
+FROM python:3.11.7-slim-bookworm
+
+ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
+ARG TORCH_VERSION=2.13.0+cpu
+ENV PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PYTHONUNBUFFERED=1 \
+    MPLBACKEND=Agg
+
+# libgomp for OR-Tools / torch, curl for health checks; no recommends, lists removed
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends libgomp1=12.2.0-14+deb12u1 curl=7.88.1-10+deb12u14 \
+    && rm -rf /var/lib/apt/lists/*
+
+RUN useradd --create-home --uid 1000 --shell /bin/bash rex
+WORKDIR /opt/rex
+
+COPY docker/requirements.txt /tmp/requirements.txt
+RUN pip install --index-url "${TORCH_INDEX}" "torch==${TORCH_VERSION}" \
+    && pip install -r /tmp/requirements.txt
+
+COPY pyproject.toml README.md ./
+COPY rex ./rex
+COPY pipeline ./pipeline
+COPY jobs ./jobs
+COPY configs ./configs
+RUN pip install --no-deps . \
+    && mkdir -p /data /runs /mlruns \
+    && chown -R rex:rex /opt/rex /data /runs /mlruns
+
+USER 1000:1000
+# jobs read datasets from /data and write runs to /runs
+VOLUME ["/data", "/runs"]
+CMD ["python", "jobs/run_all.py", "--out", "/runs/quickstart"]

@@ -1,0 +1,22 @@
+# Submit `annotate` to the running RayCluster "rex": kubectl create -f docker/k8s/rayjob-annotate.yaml
+apiVersion: ray.io/v1
+kind: RayJob
+metadata:
+  generateName: rex-annotate-
+  labels: {app.kubernetes.io/name: rex, rex/job: annotate}
+spec:
+  clusterSelector:
+    ray.io/cluster: rex
+  entrypoint: python jobs/annotate.py --config configs/data/tsptw20.yaml --workers 64 output=/data/tsptw20
+  runtimeEnvYAML: |
+    working_dir: /opt/rex
+    env_vars:
+      MLFLOW_TRACKING_URI: http://rex-mlflow:5000
+  submissionMode: K8sJobMode
+  submitterPodTemplate:
+    spec:
+      restartPolicy: Never
+      securityContext: {runAsUser: 1000, runAsGroup: 1000}
+      containers:
+        - name: submitter
+          image: rex:cpu

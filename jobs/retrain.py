@@ -1,0 +1,57 @@
+"""Scheduled retraining: promote a better candidate to the registry alias ``champion``.
+
+    python jobs/retrain.py --data /data/tsptw20 --model configs/model/ec_scbce.yaml \
+        --name ec-tsptw20 [--margin 0.005] [--max-slowdown 1.5] output=/runs/retrain-tsptw20
+
+With no new train shards it does nothing and says so (exit 0). Prints one
+JSON line: the action (nothing-new / promoted / rejected), the reason and
+the scores of candidate and champion on the same test split.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+
+from rex.errors import RexError
+
+
+def main(argv=None) -> int:
+    """Run one retraining; exit 2 with one line on bad input, 3 when another run holds the lock."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="dataset directory")
+    parser.add_argument("--model", help="model config YAML")
+    parser.add_argument("--name", required=True, help="registered model name, e.g. ec-tsptw20")
+    parser.add_argument("--margin", type=float, default=0.005, help="macro-F1 gain needed")
+    parser.add_argument("--max-slowdown", type=float, default=1.5, help="allowed time ratio")
+    parser.add_argument("--test-limit", type=int, default=2000, help="test instances scored")
+    parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
+    args = parser.parse_args(argv)
+    from pipeline.retrain import RetrainBusy, result_json, retrain
+    from pipeline.train_config import load_train_config
+
+    try:
+        config = load_train_config(args.model, args.overrides)
+        with contextlib.redirect_stdout(sys.stderr):
+            result = retrain(
+                config,
+                args.data,
+                args.name,
+                margin=args.margin,
+                max_slowdown=args.max_slowdown,
+                test_limit=args.test_limit,
+            )
+    except RetrainBusy as exc:
+        print(f"retrain: {exc}", file=sys.stderr)
+        return 3
+    except RexError as exc:
+        print(f"retrain: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"retrain: {result.action}: {result.reason}", file=sys.stderr)
+    print(result_json(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

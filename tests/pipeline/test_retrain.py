@@ -1,0 +1,67 @@
+"""Scheduled retraining against a real mlflow server: promote, no-op, reject, lock."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+pytest.importorskip("torch")
+pytest.importorskip("mlflow")
+
+from mlflow.tracking import MlflowClient
+
+from pipeline.config import load_config
+from pipeline.generate import make_shard, save_shard
+from pipeline.retrain import RetrainBusy, _Lock, retrain
+from pipeline.train_config import load_train_config
+from tests.pipeline.conftest import TINY, TINY_MODEL
+
+pytestmark = pytest.mark.slow
+NAME = "ec-retrain-test"
+
+
+def config(url, out, *extra):
+    return load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=2", f"output={out}", f"tracking.uri={url}", *extra],
+    )
+
+
+def add_train_shard(root, index):
+    """Shard ``index`` of a bigger train split arrives in the dataset."""
+    bigger = load_config(None, [*TINY, f"output={root}", "splits.train=60"])
+    save_shard(bigger, make_shard(bigger, "train", index))
+
+
+def test_promote_then_nothing_new_then_reject(mlflow_server, tiny_dataset, tmp_path):
+    url, _ = mlflow_server
+    data = tmp_path / "data"
+    shutil.copytree(tiny_dataset, data)
+    client = MlflowClient(url)
+
+    first = retrain(config(url, tmp_path / "r1"), data, NAME)
+    assert first.action == "promoted" and first.reason == "no champion yet"
+    assert client.get_model_version_by_alias(NAME, "champion").version == first.candidate_version
+    assert len(first.new_shards) == 4  # every train shard was new
+
+    second = retrain(config(url, tmp_path / "r2"), data, NAME)
+    assert second.action == "nothing-new" and "no train shard arrived" in second.reason
+    assert second.candidate_version is None  # nothing was trained
+
+    add_train_shard(data, 9)  # seeds 54-59: none of them in val or test
+    # a candidate that cannot beat the champion by the margin: trained with lr ~ 0
+    third = retrain(config(url, tmp_path / "r3", "optim.lr=1e-12"), data, NAME, margin=0.5)
+    assert third.action == "rejected" and "needs +0.5" in third.reason
+    assert third.new_shards == ["shard-000009.tar"]
+    assert third.champion_version == first.candidate_version
+    assert client.get_model_version_by_alias(NAME, "champion").version == first.candidate_version
+    tags = client.get_model_version(NAME, third.candidate_version).tags
+    assert "needs +0.5" in tags["rejected_reason"]
+
+
+def test_two_runs_at_once_cannot_both_proceed(tmp_path):
+    with _Lock(tmp_path / "retrain.lock"):
+        with pytest.raises(RetrainBusy, match="another retraining holds"):
+            with _Lock(tmp_path / "retrain.lock"):
+                pass
