@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.card import write_card
 from pipeline.config import load_config
 from pipeline.generate import ShardTools, make_shard, missing_shards, save_shard
 
@@ -39,6 +40,7 @@ def tiny_dataset(tmp_path_factory):
     tools = ShardTools.for_config(config)
     for split, index in missing_shards(config):
         save_shard(config, make_shard(config, split, index, tools))
+    write_card(config)
     return root
 
 
