@@ -27,7 +27,7 @@ import numpy as np
 from rex.errors import RexError
 from rex.explain.explanation import Explanation, default_solver, explain
 from rex.explain.kyoto import Tour, kyoto_tour
-from rex.explain.llm import llm_text
+from rex.explain.llm import llm_question, llm_text
 from rex.explain.questions import parse_question
 from rex.explain.text import Units, template_text
 from rex.problems.tsptw import TSPTWInstance
@@ -93,7 +93,10 @@ class Session:
         if self.routes is None:
             raise RexError("generate a route first")
         tour = self.sub_tour()
-        parsed = parse_question(question, self.routes[0], tour.names)
+        if self.use_llm:
+            parsed = llm_question(question, self.routes[0], tour.names)
+        else:
+            parsed = parse_question(question, self.routes[0], tour.names)
         units = Units(tour.clock, tour.remarks)
         e = explain(tour.instance, self.routes, parsed, names=tour.names)
         written = llm_text(e, units) if self.use_llm else None

@@ -87,7 +87,14 @@ def run(args) -> dict | None:
     if args.question:
         if names is None:
             names = tuple(f"node {i}" for i in range(instance.num_nodes))
-        question = parse_question(args.question, routes[args.vehicle], names, args.vehicle)
+        if args.llm:  # the LLM reads the question too; its JSON answer is validated
+            from rex.explain.llm import llm_question
+
+            question = llm_question(
+                args.question, routes[args.vehicle], names, vehicle=args.vehicle
+            )
+        else:
+            question = parse_question(args.question, routes[args.vehicle], names, args.vehicle)
     elif args.step is not None and args.node is not None:
         question = WhyNotQuestion(args.vehicle, args.step, args.node)
     else:

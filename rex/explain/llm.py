@@ -179,3 +179,64 @@ def llm_text(
             reason = str(exc)
             time.sleep(0.2 * (attempt + 1))
     return WrittenText(fallback, "template", f"LLM unavailable ({reason}): template text")
+
+
+QUESTION_PROMPT = (
+    "Extract a why-not question about a route. Stops are named in the list given. Answer with "
+    'JSON only: {"previous": name, "actual": name or null, "alternative": name}: the stop the '
+    "edge leaves, the stop the route goes to next, the stop the person would go to instead. "
+    'If the question is not of that kind, answer {"error": "what is missing"}.'
+)
+
+
+def llm_question(text: str, route, names, config: LLMConfig | None = None, vehicle: int = 0):
+    """Read a free-form why-not question with the LLM; its JSON answer is validated.
+
+    The names it returns go through the same robust matching as typed names,
+    and the edge must exist in ``route``. Raises ``QuestionError`` when the
+    answer is not usable; falls back to the pattern parser when no LLM
+    answers at all.
+    """
+    from rex.counterfactual import QuestionError
+    from rex.explain.questions import match_name, parse_question
+
+    config = (config or LLMConfig()).resolved()
+    if not config.base_url or not config.model:
+        return parse_question(text, route, names, vehicle)
+    stops = ", ".join(names[v] for v in route)
+    chat = [
+        {"role": "system", "content": QUESTION_PROMPT},
+        {
+            "role": "user",
+            "content": json.dumps({"stops": list(names), "route": stops, "question": text}),
+        },
+    ]
+    try:
+        answer = _ask(config, chat)
+    except LLMError:
+        return parse_question(text, route, names, vehicle)
+    try:
+        data = json.loads(answer.strip().removeprefix("```json").removesuffix("```"))
+    except ValueError:
+        raise QuestionError(
+            f"the LLM's reading of the question is not JSON: {answer[:80]!r}"
+        ) from None
+    if not isinstance(data, dict) or "error" in data:
+        reason = data.get("error") if isinstance(data, dict) else data
+        raise QuestionError(f"the question could not be read: {reason}")
+    if not isinstance(data.get("previous"), str) or not isinstance(data.get("alternative"), str):
+        raise QuestionError(f"the LLM's reading lacks 'previous' or 'alternative': {data}")
+    previous = match_name(data["previous"], names)
+    alternative = match_name(data["alternative"], names)
+    actual = data.get("actual")
+    if actual:
+        actual = names[match_name(actual, names)]
+        return parse_question(
+            f"Why {actual} after {names[previous]} instead of {names[alternative]}?",
+            route,
+            names,
+            vehicle,
+        )
+    return parse_question(
+        f"Why not {names[alternative]} after {names[previous]}?", route, names, vehicle
+    )

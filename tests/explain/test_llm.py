@@ -10,7 +10,7 @@ from typing import ClassVar
 
 import pytest
 
-from rex.counterfactual import WhyNotQuestion
+from rex.counterfactual import QuestionError, WhyNotQuestion
 from rex.explain.explanation import explain
 from rex.explain.kyoto import kyoto_tour
 from rex.explain.llm import LLMConfig, llm_text
@@ -22,6 +22,7 @@ class FakeChat(BaseHTTPRequestHandler):
     """Speaks /v1/chat/completions; ``mode`` picks the behaviour."""
 
     mode = "ok"
+    content = None  # the answer's text (default: an explanation)
     requests: ClassVar[list] = []
 
     def log_message(self, *args):
@@ -45,7 +46,7 @@ class FakeChat(BaseHTTPRequestHandler):
                         {
                             "message": {
                                 "role": "assistant",
-                                "content": "### Summary\nLLM says keep it.",
+                                "content": FakeChat.content or "### Summary\nLLM says keep it.",
                             }
                         }
                     ]
@@ -119,3 +120,42 @@ def test_the_environment_configures_the_endpoint(server, kyoto, monkeypatch):
     monkeypatch.setenv("REX_LLM_MODEL", "env-model")
     assert llm_text(*kyoto, LLMConfig(timeout=1.0, retries=0)).writer == "llm"
     assert FakeChat.requests[-1][2]["model"] == "env-model"
+
+
+ROUTE = (0, 3, 2, 6, 5, 7, 1, 4, 8, 0)
+
+
+def test_llm_reads_a_free_form_question_and_its_json_is_validated(server):
+    from rex.explain.llm import llm_question
+
+    names = kyoto_tour().names
+    FakeChat.mode = "ok"
+    FakeChat.content = json.dumps(
+        {"previous": "Fushimi Inari", "actual": "Ginkakuji", "alternative": "Kiyomizu dera"}
+    )
+    try:
+        question = llm_question(
+            "I'd rather see Kiyomizu right after the shrine, why not?", ROUTE, names, config(server)
+        )
+        assert (question.step, question.alternative) == (2, 4)
+        FakeChat.content = json.dumps({"previous": "Fushimi", "alternative": "Tokyo Tower"})
+        with pytest.raises(QuestionError, match="no destination called 'Tokyo Tower'"):
+            llm_question("why not Tokyo Tower?", ROUTE, names, config(server))
+        FakeChat.content = "Sure! The step is 2."
+        with pytest.raises(QuestionError, match="not JSON"):
+            llm_question("why not Kiyomizu?", ROUTE, names, config(server))
+        FakeChat.content = json.dumps({"error": "no alternative stop named"})
+        with pytest.raises(QuestionError, match="no alternative stop named"):
+            llm_question("is this good?", ROUTE, names, config(server))
+    finally:
+        FakeChat.content = None
+
+
+def test_llm_question_falls_back_to_the_pattern_parser_when_the_endpoint_fails(server):
+    from rex.explain.llm import llm_question
+
+    FakeChat.mode = "500"
+    question = llm_question(
+        "Why not Kiyomizu-dera after Fushimi Inari?", ROUTE, kyoto_tour().names, config(server)
+    )
+    assert (question.step, question.alternative) == (2, 4)
