@@ -6,7 +6,8 @@ What a run leaves in its output directory (``RUN_DIR``):
 - ``classifier.pt``: the same weights as a plain torch file (``rex.model.load_classifier``);
 - ``config.yaml``: the resolved training config;
 - ``run.json``: where the MLflow run is, the scores, throughput and memory;
-- ``confusion_test.png``: the sequential confusion matrix on the test split (paper Fig. 6).
+- ``confusion_test.png``: the sequential confusion matrix on the test split (paper Fig. 6);
+- ``test_metrics.json``: macro-F1, per-class F1, F1 per step and the per-step confusion counts.
 """
 
 from __future__ import annotations
@@ -134,6 +135,18 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     client.log_metric(run_id, "test_macro_f1", test["macro_f1"])
     client.log_metric(run_id, "train_routes_per_second", routes_per_second)
     client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
+    metrics_file = run_dir / "test_metrics.json"
+    _write_json(
+        metrics_file,
+        {
+            "macro_f1": test["macro_f1"],
+            "per_class_f1": dict(zip(module.class_names, test["per_class_f1"], strict=True)),
+            "f1_per_step": test["f1_per_step"],
+            "confusion_per_step": test["confusion"].tolist(),
+            "routes": test["routes"],
+        },
+    )
+    client.log_artifact(run_id, str(metrics_file), "metrics")
     client.log_artifact(run_id, str(figure), "figures")
     card_plot = data_dir / "class_ratio_train.png"
     if card_plot.exists():

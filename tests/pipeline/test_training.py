@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -60,14 +62,21 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     assert run.data.metrics["test_macro_f1"] == pytest.approx(result.test_macro_f1)
     files = {
         a.path
-        for folder in ("figures", "checkpoint")
+        for folder in ("figures", "checkpoint", "metrics")
         for a in client.list_artifacts(result.run_id, folder)
     }
     assert {
         "figures/confusion_test.png",
         "checkpoint/best.ckpt",
         "checkpoint/classifier.pt",
+        "metrics/test_metrics.json",
     } <= files
+    metrics = json.loads((Path(result.run_dir) / "test_metrics.json").read_text())
+    assert metrics["macro_f1"] == pytest.approx(result.test_macro_f1)
+    assert len(metrics["f1_per_step"]) == 9
+    assert set(metrics["per_class_f1"]) == {"route_length", "time_window"}
+    # TSPTW routes all have 9 edges: each step's confusion counts every test route once
+    assert sum(map(sum, metrics["confusion_per_step"][0])) == metrics["routes"]
     version = client.get_model_version(result.registered_model, result.model_version)
     assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
 
