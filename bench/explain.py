@@ -25,7 +25,7 @@ sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve()
 import numpy as np  # noqa: E402
 
 from rex.counterfactual import sample_question  # noqa: E402
-from rex.explain.explanation import explain  # noqa: E402
+from rex.explain.explanation import default_solver, explain  # noqa: E402
 from rex.explain.kyoto import kyoto_tour  # noqa: E402
 from rex.explain.questions import parse_question  # noqa: E402
 from rex.explain.text import Units, template_text  # noqa: E402
@@ -78,7 +78,7 @@ def main() -> None:
         from rex.model import load_classifier
 
         classifier = load_classifier(args.classifier / "classifier.pt")
-    ours = OrToolsSolver(time_limit=None, solution_limit=200)
+    ours = default_solver()  # exact TSPTW for small residuals, OR-Tools otherwise
     reference = OrToolsSolver(time_limit=5.0)
     seconds: dict[str, list[float]] = {}
     baseline: dict[str, list[float]] = {}
