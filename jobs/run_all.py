@@ -1,6 +1,6 @@
 """The whole chain on embedded defaults: dataset -> EC_scbce training -> Table-1 evaluation.
 
-    python jobs/run_all.py [--no-ray] [--epochs 4] [--train 200] [--out runs/quickstart]
+    python jobs/run_all.py [--no-ray] [--epochs 15] [--train 200] [--out runs/quickstart]
 
 Makes a small TSPTW-20 dataset on Ray (local unless ``RAY_ADDRESS`` names a
 cluster), trains EC with the step-wise class-balanced loss for a few epochs,
@@ -26,7 +26,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/quickstart", help="where data, run and table go")
     parser.add_argument("--train", type=int, default=200, help="training instances")
-    parser.add_argument("--epochs", type=int, default=4)
+    parser.add_argument("--epochs", type=int, default=15)
     parser.add_argument("--no-ray", action="store_true", help="make the dataset in-process")
     parser.add_argument("--tracking", help="MLflow tracking URI (default: local SQLite store)")
     args = parser.parse_args(argv)
@@ -58,7 +58,12 @@ def main(argv=None) -> int:
         from pipeline.train_config import load_train_config
         from pipeline.training import train
 
-        overrides = [f"trainer.max_epochs={args.epochs}", f"output={out / 'ec_scbce'}"]
+        # small batches: a 200-route dataset gives a few optimiser steps per epoch
+        overrides = [
+            f"trainer.max_epochs={args.epochs}",
+            "optim.batch_size=32",
+            f"output={out / 'ec_scbce'}",
+        ]
         if args.tracking:
             overrides.append(f"tracking.uri={args.tracking}")
         run = train(load_train_config("configs/model/ec_scbce.yaml", overrides), data)
