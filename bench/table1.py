@@ -6,7 +6,7 @@ exact and OR-Tools annotators on the test and CF splits (``jobs/evaluate.py``),
 and prints the table next to the paper's macro-F1 for the same problem and N.
 
 Usage: ``python bench/table1.py --data DIR --out DIR [--epochs 8] [--train 20000]
-[--test 2000] [--baseline-routes 200] [--variants ec_ce ...]``
+[--test 2000] [--baseline-routes 200] [--variants ec_ce ...] [overrides]``
 """
 
 from __future__ import annotations
@@ -53,6 +53,9 @@ def main() -> None:
     parser.add_argument("--baseline-routes", type=int, default=200)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
     parser.add_argument("--tracking", help="MLflow tracking URI (default: local store)")
+    parser.add_argument(
+        "overrides", nargs="*", help="training dot-list overrides, e.g. optim.batch_size=64"
+    )
     args = parser.parse_args()
     problem, customers = dataset_problem(args.data / "train")
     runs, timings = [], {}
@@ -61,6 +64,7 @@ def main() -> None:
             f"trainer.max_epochs={args.epochs}",
             f"data.train_limit={args.train}",
             f"output={args.out / variant}",
+            *args.overrides,
         ]
         if args.tracking:
             overrides.append(f"tracking.uri={args.tracking}")
