@@ -1,6 +1,6 @@
 """Pipeline benchmark: instances per second end to end, time shares, projected CPU-hours.
 
-For TSPTW-20 and CVRP-20 at the shipped dataset settings (OR-Tools 500
+For TSPTW-20 and CVRP-20 at the shipped dataset settings (configs/data/*20.yaml: OR-Tools 500 or 1000
 solutions, exact fast annotator): the share of time in route solving,
 annotation and shard writing (in-process), instances per second through the
 Ray driver with 1 and 2 workers (the scaling ratio), and the projected
@@ -34,9 +34,15 @@ from rex.solvers import OrToolsSolver  # noqa: E402
 PAPER_INSTANCES = 128_000 + 10_000 + 10_000 + 10_000
 
 
+def shipped(problem: str):
+    """The shipped N = 20 dataset config of ``problem`` (its route solver and annotator)."""
+    return load_config(f"configs/data/{problem}20.yaml")
+
+
 def shares(problem: str, count: int) -> dict[str, float]:
-    solver = OrToolsSolver(time_limit=None, solution_limit=500)
-    annotator = make_annotator("exact")
+    config = shipped(problem)
+    solver = OrToolsSolver(**config.route_solver.options)
+    annotator = make_annotator(config.annotator)
     solve = label = write = 0.0
     samples = []
     for seed in range(count):
@@ -79,18 +85,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=24)
     parser.add_argument("--reference-instances", type=int, default=3)
+    parser.add_argument(
+        "--problems", nargs="+", default=["tsptw", "cvrp"], choices=["tsptw", "cvrp"]
+    )
     args = parser.parse_args()
     start_ray(num_cpus=2)
-    for problem in ("tsptw", "cvrp"):
+    for problem in args.problems:
         share = shares(problem, args.instances)
         rates = {}
         for workers in (1, 2):
             with tempfile.TemporaryDirectory() as out:
                 config = load_config(
-                    None,
+                    f"configs/data/{problem}20.yaml",
                     [
-                        f"problem={problem}",
-                        "customers=20",
                         f"splits.train={args.instances}",
                         "splits.val=0",
                         "splits.test=0",
