@@ -23,7 +23,7 @@ import numpy as np
 from pipeline.shards import Sample, iter_dataset
 from pipeline.tracking import experiment_id, tracking_uri
 from pipeline.training import read_run
-from rex.annotate import annotate, make_annotator
+from rex.annotate import CLASS_NAMES, annotate, make_annotator
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_routes, load_classifier
@@ -66,9 +66,13 @@ def route_count(samples: list[Sample]) -> int:
 
 
 def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row, float]:
-    """Score one trained classifier on ``samples``; also returns feature-building s / 10K routes."""
+    """Score the classifier of training run ``run_dir`` (see :func:`score_classifier`)."""
     run = read_run(run_dir)
-    model = load_classifier(run.classifier)
+    return score_classifier(load_classifier(run.classifier), run.name, samples, split, batch_size)
+
+
+def score_classifier(model, name: str, samples, split, batch_size: int = 512) -> tuple[Row, float]:
+    """Score ``model`` on ``samples``; also returns feature-building s / 10K routes."""
     started = time.perf_counter()
     examples = [examples_from_routes(s.instance, s.routes, None) for s in samples]
     feature_seconds = time.perf_counter() - started
@@ -79,12 +83,12 @@ def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row,
     guess = _flat(route for p in predicted for route in p.labels)
     routes = route_count(samples)
     score = macro_f1(truth, guess, model.config.num_classes)
-    row = Row(run.name, "classifier", split, score, seconds * PER / routes, routes)
+    row = Row(name, "classifier", split, score, seconds * PER / routes, routes)
     return row, feature_seconds * PER / routes
 
 
-def annotator_row(name: str, samples, split, num_classes: int) -> Row | None:
-    """Score annotator ``name`` on ``samples``; ``None`` when it cannot run here."""
+def annotator_row(name: str, samples, split, num_classes: int) -> Row:
+    """Score annotator ``name`` on ``samples``; a row noting why when it cannot run here."""
     try:
         annotator = make_annotator(name)
     except RexError as exc:
@@ -201,8 +205,7 @@ def evaluate(
             rows.append(row)
             feature_costs.append(feature_cost)
             _say(progress, row)
-        num_classes = max(max(max(r, default=0) for r in s.labels) for s in samples) + 1
-        num_classes = max(num_classes, 3 if problem == "pctsptw" else 2)
+        num_classes = len(CLASS_NAMES[problem])
         for name in annotators:
             row = annotator_row(name, samples[:baseline_limit], split, num_classes)
             rows.append(row)

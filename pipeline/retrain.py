@@ -25,12 +25,13 @@ import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pipeline.evaluation import classifier_row, load_split
+from pipeline.evaluation import classifier_row, load_split, score_classifier
 from pipeline.shards import read_manifest
 from pipeline.tracking import tracking_uri
 from pipeline.train_config import TrainConfig
 from pipeline.training import train
 from rex.errors import RexError
+from rex.model import load_classifier
 
 ALIAS = "champion"
 
@@ -73,35 +74,14 @@ def _trained_on(client, version) -> dict[str, str]:
     return json.loads(tag) if tag else {}
 
 
-def _classifier_dir(client, version, into: Path) -> Path:
-    """A local run-like directory holding the version's classifier.pt and run.json."""
+def _champion_model(version, into: Path):
+    """The registry version's classifier, downloaded into ``into``."""
     from mlflow.artifacts import download_artifacts
 
-    into.mkdir(parents=True, exist_ok=True)
     local = download_artifacts(
         run_id=version.run_id, artifact_path="checkpoint/classifier.pt", dst_path=str(into)
     )
-    run = client.get_run(version.run_id)
-    record = {
-        "run_dir": str(into),
-        "run_id": version.run_id,
-        "tracking_uri": "",
-        "experiment": "",
-        "problem": run.data.tags.get("problem", ""),
-        "customers": int(run.data.tags.get("customers", 0)),
-        "name": f"{ALIAS} v{version.version}",
-        "best_checkpoint": "",
-        "classifier": str(local),
-        "val_macro_f1": float("nan"),
-        "test_macro_f1": float("nan"),
-        "registered_model": version.name,
-        "model_version": str(version.version),
-        "train_routes_per_second": float("nan"),
-        "peak_rss_mb": float("nan"),
-        "epochs": 0,
-    }
-    (into / "run.json").write_text(json.dumps(record))
-    return into
+    return load_classifier(local)
 
 
 class _Lock:
@@ -168,8 +148,9 @@ def retrain(
         if champion is None:
             action, reason = "promoted", "no champion yet"
         else:
-            theirs, _ = classifier_row(
-                _classifier_dir(client, champion, output / f"champion-v{champion.version}"),
+            theirs, _ = score_classifier(
+                _champion_model(champion, output / f"champion-v{champion.version}"),
+                f"{ALIAS} v{champion.version}",
                 test,
                 "test",
             )

@@ -263,23 +263,24 @@ def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Sol
     free = np.array([j for j in range(1, instance.num_nodes) if j not in prefix], dtype=np.int64)
     ok = reachable_after(instance, prefix, free)
     keep = [0, *[v for v in prefix if v != 0], *free[ok].tolist()]
-    local = {v: i for i, v in enumerate(keep)}
-    sub = instance.subset(keep)
-    sub_prefix = tuple(local[v] for v in prefix)
-    try:
-        sub_routes = solver.solve(sub, sub_prefix).routes
-    except SolveError:
-        best = OrToolsSolver(time_limit=2.0, solution_limit=200)
-        sub_routes, _ = best.solve_visiting_most(sub, sub_prefix)
-    cf_routes = tuple(tuple(keep[i] for i in r) for r in sub_routes)
+
+    def solve_or_visit_most(sub, sub_prefix):
+        try:
+            return solver.solve(sub, sub_prefix).routes
+        except SolveError:
+            best = OrToolsSolver(time_limit=2.0, solution_limit=200)
+            return best.solve_visiting_most(sub, sub_prefix)[0]
+
+    cf_routes = _solve_on(instance, keep, prefix, solve_or_visit_most)
     visited = {v for r in cf_routes for v in r}
     return cf_routes, tuple(j for j in range(1, instance.num_nodes) if j not in visited)
 
 
-def _solve_on(instance: RoutingInstance, keep: list[int], prefix: tuple[int, ...], solver: Solver):
-    """Solve ``instance`` restricted to ``keep`` (depot first); routes in the original ids."""
+def _solve_on(instance: RoutingInstance, keep: list[int], prefix: tuple[int, ...], solve):
+    """``solve(sub_instance, sub_prefix) -> routes`` on ``instance`` restricted to ``keep``
+    (depot first), with the routes mapped back to the original node ids."""
     local = {v: i for i, v in enumerate(keep)}
-    sub_routes = solver.solve(instance.subset(keep), tuple(local[v] for v in prefix)).routes
+    sub_routes = solve(instance.subset(keep), tuple(local[v] for v in prefix))
     return tuple(tuple(keep[i] for i in r) for r in sub_routes)
 
 
@@ -298,7 +299,7 @@ def _defer_displaced(instance, prefix, solver, displaced, cf_routes, skipped):
     for drop in sorted({v for r in cf_routes for v in r} - set(prefix) - {0}):
         keep = [v for v in range(instance.num_nodes) if v != drop]
         try:
-            candidate = _solve_on(instance, keep, prefix, solver)
+            candidate = _solve_on(instance, keep, prefix, lambda i, p: solver.solve(i, p).routes)
         except SolveError:
             continue
         length = instance.evaluate(candidate).length

@@ -26,16 +26,11 @@ import numpy as np
 
 from rex.errors import RexError
 from rex.explain.explanation import Explanation, default_solver, explain
-from rex.explain.kyoto import Tour, kyoto_tour
+from rex.explain.kyoto import Tour, clock_seconds, kyoto_tour
 from rex.explain.llm import llm_question, llm_text
 from rex.explain.questions import parse_question
 from rex.explain.text import Units, template_text
 from rex.problems.tsptw import TSPTWInstance
-
-
-def _seconds(clock: str) -> int:
-    hours, minutes = str(clock).strip().split(":")
-    return int(hours) * 3600 + int(minutes) * 60
 
 
 @dataclass
@@ -80,8 +75,8 @@ class Session:
                 raise RexError(f"unknown destination {name!r} in windows")
             start = self.tour.start_clock
             self.windows[names.index(name)] = [
-                max(0, _seconds(low) - start),
-                _seconds(high) - start,
+                max(0, clock_seconds(low) - start),
+                clock_seconds(high) - start,
             ]
         tour = self.sub_tour()
         self.routes = default_solver().solve(tour.instance).routes
@@ -107,7 +102,7 @@ class Session:
             "text": written.text if written else template_text(e, units),
             "notice": written.notice if written else None,
             "counterfactual": self._route_view(
-                tour, e.counterfactual_routes[0], e.cf.intentions[0]
+                tour, e.counterfactual_routes[0], [i.intention for i in e.cf.intentions[0]]
             ),
             "explained_step": parsed.step,
             "missed": [tour.names[v] for v in e.comparison.newly_missed_if_cf],
@@ -140,9 +135,7 @@ class Session:
             "stops": [tour.names[v] for v in route],
             "arrivals": [tour.clock(a) for a in states.arrival],
             "starts": [tour.clock(t) for t in states.time],
-            "intentions": [i if isinstance(i, str) else i.intention for i in intentions]
-            if intentions
-            else None,
+            "intentions": intentions,  # class names, or None before any question
             "travel": Units(tour.clock).duration(float(evaluation.length)),
         }
 

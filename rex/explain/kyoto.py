@@ -32,8 +32,9 @@ class Tour:
         return f"{total // 60:02d}:{total % 60:02d}"
 
 
-def _seconds(clock: str) -> int:
-    hours, minutes = clock.strip().split(":")
+def clock_seconds(clock: str) -> int:
+    """Seconds after midnight of ``"hh:mm"``."""
+    hours, minutes = str(clock).strip().split(":")
     return int(hours) * 3600 + int(minutes) * 60
 
 
@@ -47,10 +48,13 @@ def kyoto_tour() -> Tour:
     header, *rows = _read("destinations.csv")
     column = {name: i for i, name in enumerate(header)}
     names = tuple(r[column["name"]] for r in rows)
-    start = _seconds(rows[0][column["open"]])
+    start = clock_seconds(rows[0][column["open"]])
     windows = np.array(
         [
-            [max(0, _seconds(r[column["open"]]) - start), _seconds(r[column["close"]]) - start]
+            [
+                max(0, clock_seconds(r[column["open"]]) - start),
+                clock_seconds(r[column["close"]]) - start,
+            ]
             for r in rows
         ],
         dtype=np.float64,

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import json
-import shutil
 import threading
 import urllib.error
 import urllib.request
-from pathlib import Path
 
 import pytest
 
 from rex.explain.app import serve
+from tests.browser import SCREENSHOTS, headless_page
 
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "out" / "screenshots"
 QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
 
 
@@ -83,17 +81,7 @@ def test_window_edits_change_the_route(app):
 @pytest.mark.slow
 def test_one_question_in_headless_chromium(app):
     """Generate, ask in the chat box, see the answer and both routes; keep a screenshot."""
-    playwright = pytest.importorskip("playwright.sync_api")
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path=chromium,
-            args=["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run"],
-        )  # fmt: skip
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
+    with headless_page(1400, 900) as page:
         page.goto(app)
         page.click("#generate")
         page.wait_for_selector("#itinerary li")
@@ -109,5 +97,4 @@ def test_one_question_in_headless_chromium(app):
         page.wait_for_function(
             "document.getElementById('actual-title').textContent === 'Current route'"
         )
-        browser.close()
     assert shot.stat().st_size > 10_000

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 import pytest
 
 pytest.importorskip("torch")
@@ -14,9 +11,8 @@ from pipeline.report import build_report
 from pipeline.train_config import load_train_config
 from pipeline.training import train
 from rex.errors import RexError
+from tests.browser import SCREENSHOTS, headless_page
 from tests.pipeline.conftest import TINY_MODEL
-
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "out" / "screenshots"
 
 
 @pytest.fixture(scope="module")
@@ -54,18 +50,8 @@ def test_an_unknown_experiment_names_the_known_ones(report):
 
 @pytest.mark.slow
 def test_the_report_renders_in_headless_chromium(report):
-    playwright = pytest.importorskip("playwright.sync_api")
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
     path, _ = report
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path=chromium,
-            args=["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run"],
-        )  # fmt: skip
-        page = browser.new_page(viewport={"width": 1200, "height": 900})
+    with headless_page(1200, 900) as page:
         page.goto(path.as_uri())
         assert page.locator("table tr").count() >= 3
         widths = page.eval_on_selector_all("img", "imgs => imgs.map(i => i.naturalWidth)")
@@ -73,5 +59,4 @@ def test_the_report_renders_in_headless_chromium(report):
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         shot = SCREENSHOTS / "report.png"
         page.screenshot(path=str(shot), full_page=True)
-        browser.close()
     assert shot.stat().st_size > 10_000
