@@ -123,6 +123,8 @@ def retrain(
     with _Lock(output / "retrain.lock"):
         champion = _champion(client, name)
         seen = _trained_on(client, champion) if champion else {}
+        if not (data_dir / "train" / "manifest.json").exists():
+            raise RexError(f"{str(data_dir)!r} has no train split (no train/manifest.json)")
         current = shard_ids(data_dir / "train")
         new = sorted(s for s, sha in current.items() if seen.get(s) != sha)
         if not new:

@@ -207,3 +207,8 @@ def test_explain_json_on_a_generated_instance(capsys):
 def test_explain_bad_questions_exit_2_with_one_line(capsys, args, message):
     code, _, err = run_cli(capsys, "explain", *args, "--no-picture")
     assert code == 2 and len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_app_with_an_impossible_port_exits_2_with_one_line(capsys):
+    code, _, err = run_cli(capsys, "app", "--port", "99999")
+    assert code == 2 and "--port 99999: expected 0..65535" in err

@@ -45,6 +45,8 @@ def run_app(args) -> None:
     """Serve the app until interrupted."""
     from rex.explain.app import serve
 
+    if not 0 <= args.port <= 65535:
+        raise RexError(f"--port {args.port}: expected 0..65535 (0: any free port)")
     server = serve(args.port, use_llm=args.llm)
     host, port = server.server_address[:2]
     print(f"rex app on http://{host}:{port}/ (Ctrl-C stops it)", flush=True)

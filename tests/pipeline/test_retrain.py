@@ -65,3 +65,10 @@ def test_two_runs_at_once_cannot_both_proceed(tmp_path):
         with pytest.raises(RetrainBusy, match="another retraining holds"):
             with _Lock(tmp_path / "retrain.lock"):
                 pass
+
+
+def test_a_missing_dataset_is_an_error_not_nothing_new(tmp_path):
+    from rex.errors import RexError
+
+    with pytest.raises(RexError, match="has no train split"):
+        retrain(config(f"sqlite:///{tmp_path}/m.db", tmp_path / "r"), tmp_path / "none", NAME)
