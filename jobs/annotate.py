@@ -15,16 +15,10 @@ import json
 import sys
 import time
 
-from pipeline.card import write_card
+from pipeline.card import audit_summary, write_card
 from pipeline.config import load_config
-from pipeline.generate import (
-    ShardTools,
-    make_shard,
-    missing_shards,
-    progress_line,
-    save_shard,
-    shard_count,
-)
+from pipeline.generate import missing_shards, shard_count
+from pipeline.ray_driver import ShardFailed, make_dataset
 from pipeline.shards import verify
 from rex.errors import RexError
 
@@ -38,25 +32,8 @@ EMBEDDED_DEFAULTS = [
     "splits.cf=2",
     "shard_size=4",
     "output=data/tsptw20",
-    "route_solver.options.solution_limit=100",
 ]
 SPLITS = ("train", "val", "test", "cf")
-
-
-def _run_here(config, todo) -> tuple[int, int]:
-    """Make the shards one after another in this process."""
-    started, instances, rejected = time.perf_counter(), 0, 0
-    tools = ShardTools.for_config(config)
-    for done, (split, index) in enumerate(todo, start=1):
-        result = make_shard(config, split, index, tools)
-        save_shard(config, result)
-        instances += len(result.samples)
-        rejected += len(result.rejected)
-        elapsed = time.perf_counter() - started
-        print(
-            progress_line(done, len(todo), result, instances, elapsed), file=sys.stderr, flush=True
-        )
-    return instances, rejected
 
 
 def main(argv=None) -> int:
@@ -64,7 +41,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", help="dataset config YAML (default: embedded small config)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
-    parser.add_argument("--workers", type=int, default=2, help="Ray actors making shards")
+    parser.add_argument(
+        "--workers", type=int, default=2, help="Ray actors making shards (1 CPU each)"
+    )
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_args(argv)
     try:
@@ -76,31 +55,38 @@ def main(argv=None) -> int:
             f"{config.problem}-{config.customers} -> {config.output}: "
             f"{len(todo)} of {total} shards to make",
             file=sys.stderr,
+            flush=True,
         )
         started = time.perf_counter()
-        if args.no_ray:
-            instances, rejected = _run_here(config, todo)
-        else:
-            from pipeline.ray_driver import run_on_ray, start_ray
-
-            start_ray()
-            run = run_on_ray(config, workers=args.workers)
-            instances, rejected = run.instances, run.rejected
+        run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
         reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
         card = write_card(config)
+        audit = audit_summary(config)
         summary = {
             "output": config.output,
             "card": str(card),
             "config_hash": config.hash(),
-            "shards_made": len(todo),
-            "instances_made": instances,
-            "rejected": rejected,
+            "shards_made": run.shards,
+            "instances_made": run.instances,
+            "rejected": run.rejected,
             "seconds": round(time.perf_counter() - started, 2),
             "verified": {s: r.ok for s, r in reports.items()},
+            "label_agreement": audit.agreement if audit else None,
         }
         print(json.dumps(summary))
+        for split, report in reports.items():
+            for problem in report.problems:
+                print(f"annotate: {split}: {problem}", file=sys.stderr)
+        if audit is not None and audit.agreement < config.audit.min_agreement:
+            print(
+                f"annotate: error: labels agree with the {audit.annotator} audit on "
+                f"{100 * audit.agreement:.2f} % of {audit.edges} edges, below "
+                f"audit.min_agreement={100 * config.audit.min_agreement:.2f} %",
+                file=sys.stderr,
+            )
+            return 1
         return 0 if all(r.ok for r in reports.values()) else 1
-    except RexError as exc:
+    except (RexError, ShardFailed) as exc:
         print(f"annotate: error: {exc}", file=sys.stderr)
         return 2
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,56 @@ from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import CLASS_NAMES, class_ratio_per_step
 
 SPLITS = ("train", "val", "test", "cf")
+
+
+@dataclass(frozen=True)
+class AuditSummary:
+    """How the dataset's labels agree with the audit annotator's on the audited routes.
+
+    Attributes
+    ----------
+    annotator : str
+        The audit annotator (``exact``).
+    routes, edges : int
+        Audited vehicle routes and edges.
+    confusion : numpy.ndarray
+        ``confusion[dataset label, audit label]`` edge counts.
+    classes : tuple of str
+        Class names.
+    """
+
+    annotator: str
+    routes: int
+    edges: int
+    confusion: np.ndarray
+    classes: tuple[str, ...]
+
+    @property
+    def agreement(self) -> float:
+        """Share of audited edges whose label equals the audit's (accuracy)."""
+        return float(np.trace(self.confusion) / self.edges) if self.edges else 1.0
+
+    def f1_per_class(self) -> np.ndarray:
+        """F1 of the dataset's labels against the audit's, per class."""
+        c = self.confusion.astype(float)
+        tp = np.diag(c)
+        denominator = c.sum(axis=0) + c.sum(axis=1)
+        return np.divide(2 * tp, denominator, out=np.ones_like(tp), where=denominator > 0)
+
+
+def audit_summary(config: DataConfig, splits=SPLITS) -> AuditSummary | None:
+    """The audit of every shard of ``splits`` added up (None when no shard was audited)."""
+    root, total, annotator, routes = Path(config.output), None, None, 0
+    for split in splits:
+        for entry in read_manifest(root / split).values():
+            if not entry.audit:
+                continue
+            confusion = np.asarray(entry.audit["confusion"], dtype=np.int64)
+            total = confusion if total is None else total + confusion
+            annotator, routes = entry.audit["annotator"], routes + entry.audit["routes"]
+    if total is None:
+        return None
+    return AuditSummary(annotator, routes, int(total.sum()), total, CLASS_NAMES[config.problem])
 
 
 def class_ratios(directory: Path, num_classes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +151,8 @@ def write_card(config: DataConfig) -> Path:
             "",
             "![class ratio per step](class_ratio_train.png)",
         ]
+    lines += _audit_lines(config, names)
+    lines += _counterfactual_lines(root / "cf")
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
     card = root / "README.md"
@@ -107,3 +160,61 @@ def write_card(config: DataConfig) -> Path:
     tmp.write_text("\n".join(lines) + "\n")
     os.replace(tmp, card)
     return card
+
+
+def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
+    """The card's label-quality section: agreement of the labels with the audit annotator."""
+    lines = ["", "## Label quality", ""]
+    if config.annotator == config.audit.annotator:
+        return [
+            *lines,
+            f"Labels made by the `{config.annotator}` annotator itself (no audit needed).",
+        ]
+    rows = []
+    for split in SPLITS:
+        audit = audit_summary(config, (split,))
+        if audit is None:
+            continue
+        f1 = audit.f1_per_class()
+        rows.append(
+            f"| {split} | {audit.routes} | {audit.edges} | {100 * audit.agreement:.2f} % | "
+            + " | ".join(f"{100 * v:.2f} %" for v in f1)
+            + f" | {100 * float(f1.mean()):.2f} % |"
+        )
+    if not rows:
+        return [*lines, "No audit recorded."]
+    overall = audit_summary(config)
+    verdict = "passes" if overall.agreement >= config.audit.min_agreement else "FAILS"
+    return [
+        *lines,
+        f"Labels by `{config.annotator}`; {100 * config.audit.fraction:g} % of each shard's routes "
+        f"(at least {config.audit.min_routes} per split) re-labelled by `{overall.annotator}`. "
+        f"Overall agreement {100 * overall.agreement:.2f} % on {overall.edges} edges: "
+        f"{verdict} the threshold {100 * config.audit.min_agreement:.2f} %.",
+        "",
+        "| split | audited routes | edges | accuracy | "
+        + " | ".join(f"F1 {n}" for n in names)
+        + " | macro-F1 |",
+        "|---|---|---|---|" + "---|" * (len(names) + 1),
+        *rows,
+    ]
+
+
+def _counterfactual_lines(directory: Path) -> list[str]:
+    """How many counterfactual samples skip customers, and how many each."""
+    if not read_manifest(directory):
+        return []
+    skipped = [len(s.meta.get("skipped", [])) for s in iter_dataset(directory)]
+    if not skipped:
+        return []
+    skipping = [k for k in skipped if k]
+    mean = np.mean(skipping) if skipping else 0.0
+    return [
+        "",
+        "## Counterfactual samples",
+        "",
+        f"{len(skipping)} of {len(skipped)} counterfactual routes "
+        f"({100 * len(skipping) / len(skipped):.1f} %) are best effort: they skip customers no "
+        f"order could still reach after the alternative edge ({mean:.2f} skipped per such "
+        f"route, at most {max(skipped)}). Their labels cover the customers they visit.",
+    ]

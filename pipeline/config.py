@@ -35,14 +35,63 @@ class Splits:
     cf: int = 100
 
 
+DETERMINISTIC_ORTOOLS = {"time_limit": None, "solution_limit": 500}
+
+
 @dataclass
 class SolverConfig:
     """The route solver and its options (deterministic limits for datasets)."""
 
     name: str = "ortools"
-    options: dict[str, Any] = field(
-        default_factory=lambda: {"time_limit": None, "solution_limit": 500}
-    )
+    # empty by default: YAML options merge key by key into these, so defaults here would
+    # leak one solver's options into another's (``check`` fills OR-Tools' own)
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def check(self, key: str) -> None:
+        """Datasets must be reproducible: refuse a solver stopped by the clock."""
+        if self.name == "ortools":  # deterministic unless a clock limit is asked for explicitly
+            self.options = {**DETERMINISTIC_ORTOOLS, **self.options}
+        if self.name == "ortools" and (
+            self.options.get("time_limit", 5.0) is not None
+            or not self.options.get("solution_limit")
+        ):
+            raise ConfigError(
+                f"{key}: ortools needs options time_limit: null and a solution_limit in a "
+                f"dataset (a clock limit makes shards differ run to run), got {dict(self.options)}"
+            )
+
+
+@dataclass
+class AuditConfig:
+    """Exact re-labelling of a sample of every split, reported in the card and the manifest.
+
+    ``fraction`` of each shard's routes (and at least ``min_routes`` per split)
+    are labelled by ``annotator`` too; the job fails when the dataset's labels
+    agree with them on fewer than ``min_agreement`` of the edges.
+    """
+
+    annotator: str = "exact"
+    fraction: float = 0.01
+    min_routes: int = 200
+    min_agreement: float = 0.995
+
+
+@dataclass
+class CounterfactualConfig:
+    """How the CF split is made.
+
+    ``skipping``: ``keep`` stores best-effort counterfactuals that can no longer
+    visit every customer (labelled on the customers they visit, the skipped
+    ones stored with the sample); ``reject`` draws again instead (only
+    all-customer counterfactuals). ``solver`` completes the counterfactual
+    route; the route solver when null.
+    """
+
+    skipping: str = "keep"
+    solver: SolverConfig | None = None
+
+
+SKIPPING = ("keep", "reject")
 
 
 @dataclass
@@ -55,6 +104,8 @@ class DataConfig:
     seed: int = 1234
     route_solver: SolverConfig = field(default_factory=SolverConfig)
     annotator: str = "exact"
+    audit: AuditConfig = field(default_factory=AuditConfig)
+    counterfactual: CounterfactualConfig = field(default_factory=CounterfactualConfig)
     shard_size: int = 100
     output: str = "data/dataset"
 
@@ -73,8 +124,32 @@ class DataConfig:
             raise ConfigError(
                 f"route_solver.name={self.route_solver.name!r}: expected one of {sorted(SOLVERS)}"
             )
+        self.route_solver.check("route_solver")
         if self.annotator not in ANNOTATORS:
             raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
+        if self.audit.annotator not in ANNOTATORS:
+            raise ConfigError(
+                f"audit.annotator={self.audit.annotator!r}: expected one of {list(ANNOTATORS)}"
+            )
+        if not 0.0 <= self.audit.fraction <= 1.0:
+            raise ConfigError(f"audit.fraction={self.audit.fraction}: expected a share in [0, 1]")
+        if self.audit.min_routes < 0:
+            raise ConfigError(f"audit.min_routes={self.audit.min_routes}: expected >= 0")
+        if not 0.0 <= self.audit.min_agreement <= 1.0:
+            raise ConfigError(
+                f"audit.min_agreement={self.audit.min_agreement}: expected a share in [0, 1]"
+            )
+        if self.counterfactual.skipping not in SKIPPING:
+            raise ConfigError(
+                f"counterfactual.skipping={self.counterfactual.skipping!r}: expected one of {list(SKIPPING)}"
+            )
+        cf_solver = self.counterfactual.solver
+        if cf_solver is not None:
+            if cf_solver.name not in SOLVERS:
+                raise ConfigError(
+                    f"counterfactual.solver.name={cf_solver.name!r}: expected one of {sorted(SOLVERS)}"
+                )
+            cf_solver.check("counterfactual.solver")
         if self.shard_size < 1:
             raise ConfigError(f"shard_size={self.shard_size}: expected a positive integer")
         return self

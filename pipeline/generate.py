@@ -16,7 +16,9 @@ per-sample solve and annotate seconds go to a ``.timings.json`` sidecar.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -24,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.config import DataConfig
+from pipeline.config import ConfigError, DataConfig
 from pipeline.shards import Sample, read_manifest, shard_name, write_shard
-from rex.annotate import annotate, make_annotator
+from rex.annotate import CLASS_NAMES, annotate, annotate_visited, make_annotator
 from rex.counterfactual import counterfactual, sample_question
 from rex.errors import RexError
 from rex.problems import generate
@@ -49,29 +51,43 @@ class SampleTiming:
 
 @dataclass(frozen=True)
 class ShardResult:
-    """A made shard: its samples, the instances rejected on the way (seed, reason), timings."""
+    """A made shard: its samples, the instances rejected on the way (seed, reason), timings.
+
+    ``audit`` compares the labels of the shard's first routes with the audit
+    annotator's (:func:`audit_counts`); None when nothing was audited.
+    """
 
     split: str
     index: int
     samples: list[Sample]
     rejected: list[tuple[int, str]]
     timings: list[SampleTiming] = field(default_factory=list)
+    audit: dict | None = None
 
 
 @dataclass(frozen=True)
 class ShardTools:
-    """The route solver and annotator of one config, built once and reused across shards."""
+    """The solvers and annotators of one config, built once and reused across shards.
+
+    ``cf_solver`` completes counterfactual routes; ``auditor`` re-labels the
+    audit sample (None when the audit annotator is the dataset's own).
+    """
 
     solver: object
     annotator: object
+    cf_solver: object
+    auditor: object | None
 
     @classmethod
     def for_config(cls, config: DataConfig) -> ShardTools:
-        """Build the tools ``config`` names."""
-        return cls(
-            make_solver(config.route_solver.name, **config.route_solver.options),
-            make_annotator(config.annotator),
-        )
+        """Build the tools ``config`` names (a bad solver option raises ``UnsupportedError``)."""
+        solver = make_solver(config.route_solver.name, **config.route_solver.options)
+        cf = config.counterfactual.solver
+        cf_solver = solver if cf is None else make_solver(cf.name, **cf.options)
+        auditor = None
+        if config.audit.annotator != config.annotator and config.audit.fraction > 0:
+            auditor = make_annotator(config.audit.annotator)
+        return cls(solver, make_annotator(config.annotator), cf_solver, auditor)
 
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
@@ -102,28 +118,75 @@ def reserve_seeds(config: DataConfig, split: str, index: int):
 
 
 def make_shard(
-    config: DataConfig, split: str, index: int, tools: ShardTools | None = None
+    config: DataConfig,
+    split: str,
+    index: int,
+    tools: ShardTools | None = None,
+    on_sample=None,
 ) -> ShardResult:
     """Make shard ``index`` of ``split`` (pure: same inputs, same samples).
 
-    ``tools`` are the solver and annotator to reuse; built from ``config`` when omitted.
+    ``tools`` are the solvers and annotators to reuse; built from ``config``
+    when omitted. ``on_sample(done)`` is called after every finished sample
+    (progress of a shard in flight).
     """
     tools = tools or ShardTools.for_config(config)
     if split == "cf":
-        return _make_cf_shard(config, index, tools)
-    samples, rejected, timings = [], [], []
-    reserve = reserve_seeds(config, split, index)
-    for seed in instance_seeds(config, split, index):
-        while True:
-            try:
-                sample, timing = _actual_sample(config, seed, tools)
-                samples.append(sample)
-                timings.append(timing)
-                break
-            except RexError as exc:
-                rejected.append((seed, str(exc)))
-                seed = next(reserve)
-    return ShardResult(split, index, samples, rejected, timings)
+        result = _make_cf_shard(config, index, tools, on_sample)
+    else:
+        samples, rejected, timings = [], [], []
+        reserve = reserve_seeds(config, split, index)
+        for seed in instance_seeds(config, split, index):
+            while True:
+                try:
+                    sample, timing = _actual_sample(config, seed, tools)
+                    samples.append(sample)
+                    timings.append(timing)
+                    break
+                except RexError as exc:
+                    rejected.append((seed, str(exc)))
+                    seed = next(reserve)
+            if on_sample is not None:
+                on_sample(len(samples))
+        result = ShardResult(split, index, samples, rejected, timings)
+    return _with_audit(config, result, tools)
+
+
+def audit_size(config: DataConfig, split: str, shard_samples: int) -> int:
+    """Routes of one shard the audit re-labels: ``fraction`` of it, and enough for ``min_routes``."""
+    audit = config.audit
+    if audit.fraction <= 0 or shard_samples == 0:
+        return 0
+    shards = max(1, shard_count(config, split))
+    wanted = max(math.ceil(audit.fraction * shard_samples), math.ceil(audit.min_routes / shards))
+    return min(shard_samples, wanted)
+
+
+def audit_counts(names: tuple[str, ...], pairs) -> dict:
+    """Confusion counts of (dataset label, audit label) edge pairs: ``confusion[dataset][audit]``."""
+    confusion = np.zeros((len(names), len(names)), dtype=np.int64)
+    for ours, theirs in pairs:
+        confusion[ours, theirs] += 1
+    return {"classes": list(names), "confusion": confusion.tolist()}
+
+
+def _with_audit(config: DataConfig, result: ShardResult, tools: ShardTools) -> ShardResult:
+    """Re-label the shard's first routes with the audit annotator and count agreement."""
+    count = audit_size(config, result.split, len(result.samples))
+    if count == 0 or tools.auditor is None:
+        return result  # nothing asked, or the labels are the audit annotator's own
+    auditor = tools.auditor
+    names, pairs, routes = CLASS_NAMES[config.problem], [], 0
+    for sample in result.samples[:count]:
+        theirs = annotate_visited(
+            sample.instance, sample.routes, auditor, instance_id=f"audit {sample.key}"
+        ).labels
+        routes += len(sample.routes)
+        for a, b in zip(sample.labels, theirs, strict=True):
+            pairs.extend(zip(a, b, strict=True))
+    audit = {"annotator": auditor.name, "samples": count, "routes": routes}
+    audit.update(audit_counts(names, pairs))
+    return dataclasses.replace(result, audit=audit)
 
 
 def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
@@ -143,9 +206,16 @@ def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
     return Sample(f"seed-{seed:010d}", instance, solution.routes, labels.labels, meta), timing
 
 
-def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools) -> ShardResult:
-    """Counterfactual samples from the test split's instances (one question each)."""
-    solver, annotator = tools.solver, tools.annotator
+def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample) -> ShardResult:
+    """Counterfactual samples from the test split's instances (one question each).
+
+    A best-effort counterfactual (it can no longer visit every customer) is
+    kept and labelled on the customers it visits, its skipped customers in
+    the record, unless ``counterfactual.skipping`` is ``reject``; one that
+    cannot be built at all is rejected and replaced.
+    """
+    solver, annotator, cf_solver = tools.solver, tools.annotator, tools.cf_solver
+    keep_skipping = config.counterfactual.skipping == "keep"
     test_seeds = [
         s for i in range(shard_count(config, "test")) for s in instance_seeds(config, "test", i)
     ]
@@ -161,11 +231,13 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools) -> ShardRe
                 actual = solver.solve(instance)
                 rng = np.random.default_rng([config.seed, seed])
                 question = sample_question(rng, instance, actual)
-                cf = counterfactual(instance, actual, question, solver)
-                if cf.skipped:
+                cf = counterfactual(instance, actual, question, cf_solver)
+                if cf.skipped and not keep_skipping:
                     raise RexError(f"counterfactual skips customers {list(cf.skipped)}")
                 solved = time.perf_counter()
-                labels = annotate(instance, cf.routes, annotator, instance_id=f"cf seed {seed}")
+                labels = annotate_visited(
+                    instance, cf.routes, annotator, instance_id=f"cf seed {seed}"
+                )
                 timings.append(
                     SampleTiming(
                         f"seed-{seed:010d}", solved - started, time.perf_counter() - solved
@@ -181,6 +253,7 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools) -> ShardRe
                         "step": question.step,
                         "alternative": question.alternative,
                     },
+                    "skipped": list(cf.skipped),
                 }
                 samples.append(
                     Sample(f"seed-{seed:010d}", instance, cf.routes, labels.labels, meta)
@@ -189,6 +262,8 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools) -> ShardRe
             except RexError as exc:
                 rejected.append((seed, str(exc)))
                 seed = next(reserve)
+        if on_sample is not None:
+            on_sample(len(samples))
     return ShardResult("cf", index, samples, rejected, timings)
 
 
@@ -201,7 +276,7 @@ def save_shard(config: DataConfig, result: ShardResult) -> None:
     tmp.write_text(json.dumps([{"seed": s, "reason": r} for s, r in result.rejected], indent=1))
     os.replace(tmp, rejected)
     _write_timings(directory / f"{shard_name(result.index)}.timings.json", result.timings)
-    write_shard(directory, result.index, result.samples, config.hash())
+    write_shard(directory, result.index, result.samples, config.hash(), audit=result.audit)
 
 
 def _write_timings(path: Path, timings: list[SampleTiming]) -> None:
@@ -222,24 +297,25 @@ def read_timings(directory: Path) -> list[SampleTiming]:
     return rows
 
 
-def progress_line(
-    done: int, total: int, result: ShardResult, instances: int, elapsed: float
-) -> str:
-    """One progress line: shards done, this shard's counts, rate and ETA."""
-    eta = elapsed / done * (total - done)
-    return (
-        f"[{done}/{total}] {result.split} shard {result.index}: {len(result.samples)} samples, "
-        f"{len(result.rejected)} rejected | {instances / elapsed:.1f} inst/s, ETA {eta:.0f} s"
-    )
-
-
 def missing_shards(config: DataConfig) -> list[tuple[str, int]]:
-    """(split, index) of every shard the manifests do not list yet (what a rerun makes)."""
-    todo = []
+    """(split, index) of every shard the manifests do not list yet (what a rerun makes).
+
+    Raises
+    ------
+    ConfigError
+        When the output already holds shards of another config: a dataset
+        directory belongs to one config, and mixing two would lose both.
+    """
+    todo, expected = [], config.hash()
     for split in (*SPLITS, "cf"):
         done = read_manifest(Path(config.output) / split)
+        other = sorted({e.config_hash for e in done.values()} - {expected})
+        if other:
+            raise ConfigError(
+                f"{config.output}/{split} holds shards of config hash {other[0]}, this config "
+                f"is {expected}: choose another output (or remove that dataset)"
+            )
         for index in range(shard_count(config, split)):
-            entry = done.get(shard_name(index))
-            if entry is None or entry.config_hash != config.hash():
+            if shard_name(index) not in done:
                 todo.append((split, index))
     return todo

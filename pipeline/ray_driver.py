@@ -1,11 +1,18 @@
-"""Make a dataset's missing shards on Ray: actors make whole shards, the driver writes them.
+"""Make a dataset's missing shards: one loop, shards made in this process or by Ray actors.
 
-Each actor holds its own solvers (LKH and OR-Tools stay in one process per
-actor, where an LKH crash costs one retried task). The driver keeps at most
-``2 x actors`` shards in flight, writes every finished shard and its manifest
-entry itself (one writer per manifest), and shows progress. Actors restart
-when they die and their shard task is retried, so a killed worker costs time,
-never data: shards are pure functions of (config, split, index).
+:func:`make_dataset` is the whole job: it builds the config's solvers and
+annotators here first (a bad option fails before any worker starts), locks
+the output directory, and hands the missing shards to *makers*, one shard per
+idle maker, writing every finished shard and its manifest entry itself (one
+writer per manifest). The in-process maker and the Ray makers behave the
+same; only where the work runs differs.
+
+Ray actors each hold their own solvers (LKH and OR-Tools stay in one process
+per actor, where an LKH crash costs one retried task). There is no liveness
+timeout: a shard may take hours on a slow node. Ray restarts a dead actor and
+retries its task; a shard that still fails is resubmitted up to
+``SHARD_ATTEMPTS`` times. While shards are in flight the driver prints their
+progress (instances done, rate, ETA) every ``PROGRESS_SECONDS``.
 
 Under ``ray job submit`` the driver joins the cluster (``RAY_ADDRESS``);
 run plainly it starts an embedded local Ray.
@@ -13,24 +20,21 @@ run plainly it starts an embedded local Ray.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 
-from pipeline.config import DataConfig
-from pipeline.generate import (
-    ShardResult,
-    ShardTools,
-    make_shard,
-    missing_shards,
-    progress_line,
-    save_shard,
-)
+from pipeline.config import ConfigError, DataConfig
+from pipeline.generate import ShardResult, ShardTools, make_shard, missing_shards, save_shard
 
 ACTOR_OPTIONS = {"max_restarts": -1, "max_task_retries": 3}
 # a shard whose task still fails after Ray's own retries is resubmitted this often
 SHARD_ATTEMPTS = 3
+PROGRESS_SECONDS = 30.0
 
 
 class ShardFailed(RuntimeError):
@@ -47,6 +51,16 @@ class RunSummary:
     seconds: float
 
 
+@dataclass
+class InFlight:
+    """A shard being made: where it is and how far it got."""
+
+    split: str
+    index: int
+    started: float
+    done: int = 0
+
+
 def start_ray(num_cpus: int | None = None) -> None:
     """Join the cluster named by ``RAY_ADDRESS``, or start a local Ray on this machine."""
     import ray
@@ -59,19 +73,95 @@ def start_ray(num_cpus: int | None = None) -> None:
         ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
 
 
-def _maker_class():
+@contextmanager
+def output_lock(output: str | os.PathLike):
+    """Hold ``<output>/.lock`` while a job writes the dataset; a second job is refused."""
+    root = Path(output)
+    root.mkdir(parents=True, exist_ok=True)
+    path = root / ".lock"
+    handle = open(path, "a+")  # held for the whole job
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ConfigError(
+                f"another job is writing the dataset {str(root)!r} (lock {str(path)!r}); "
+                "wait for it to finish or choose another output"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        yield
+    finally:
+        handle.close()
+
+
+# --------------------------------------------------------------------------- makers
+
+
+class LocalMakers:
+    """Makes one shard at a time in this process (``--no-ray``)."""
+
+    def __init__(self, config: DataConfig, tools: ShardTools, progress) -> None:
+        self.config, self.tools, self.progress = config, tools, progress
+        self.queue: list[InFlight] = []
+
+    @property
+    def idle(self) -> int:
+        return 0 if self.queue else 1
+
+    @property
+    def busy(self) -> bool:
+        return bool(self.queue)
+
+    def submit(self, split: str, index: int) -> None:
+        self.queue.append(InFlight(split, index, time.perf_counter()))
+
+    def wait(self):
+        """Make the queued shard; yields ``(flight, result, error)``."""
+        flight = self.queue.pop(0)
+        last = [time.perf_counter()]
+
+        def on_sample(done: int) -> None:
+            flight.done = done
+            if time.perf_counter() - last[0] >= PROGRESS_SECONDS:
+                last[0] = time.perf_counter()
+                print(in_flight_line([flight], self.config), file=self.progress, flush=True)
+
+        result = make_shard(self.config, flight.split, flight.index, self.tools, on_sample)
+        return [(flight, result, None)]
+
+    def in_flight(self) -> list[InFlight]:
+        return list(self.queue)
+
+    def close(self) -> None:
+        pass
+
+
+def _maker_class(num_cpus: float):
     import ray
 
-    @ray.remote(num_cpus=0.5, **ACTOR_OPTIONS)
+    # two threads: `progress` answers while `make` runs
+    @ray.remote(num_cpus=num_cpus, max_concurrency=2, **ACTOR_OPTIONS)
     class ShardMaker:
         """A worker that makes whole shards for one config."""
 
         def __init__(self, config: DataConfig) -> None:
             self.config = config
             self.tools = ShardTools.for_config(config)
+            self.done = 0
 
         def make(self, split: str, index: int) -> ShardResult:
-            return make_shard(self.config, split, index, self.tools)
+            self.done = 0
+
+            def on_sample(done: int) -> None:
+                self.done = done
+
+            return make_shard(self.config, split, index, self.tools, on_sample)
+
+        def progress(self) -> int:
+            return self.done
 
         def pid(self) -> int:
             return os.getpid()
@@ -79,40 +169,163 @@ def _maker_class():
     return ShardMaker
 
 
-def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> RunSummary:
-    """Make every shard the manifests lack, on ``workers`` Ray actors."""
-    import ray
+class RayMakers:
+    """Ray actors, one shard each at a time: work goes to whichever actor is idle."""
 
-    todo = missing_shards(config)
-    started = time.perf_counter()
-    maker = _maker_class()
-    actors = [maker.remote(config) for _ in range(max(1, workers))]
-    pending, queue, done, instances, rejected = {}, list(todo), 0, 0, 0
+    def __init__(self, config: DataConfig, workers: int, num_cpus: float = 1.0) -> None:
+        maker = _maker_class(num_cpus)
+        self.actors = [maker.remote(config) for _ in range(workers)]
+        self.free = list(range(workers))
+        self.pending: dict = {}  # ref -> (actor index, InFlight)
+
+    @property
+    def idle(self) -> int:
+        return len(self.free)
+
+    @property
+    def busy(self) -> bool:
+        return bool(self.pending)
+
+    def submit(self, split: str, index: int) -> None:
+        actor = self.free.pop(0)
+        ref = self.actors[actor].make.remote(split, index)
+        self.pending[ref] = (actor, InFlight(split, index, time.perf_counter()))
+
+    def wait(self):
+        """Finished shards within ``PROGRESS_SECONDS``; yields ``(flight, result, error)``."""
+        import ray
+
+        ready, _ = ray.wait(list(self.pending), num_returns=1, timeout=PROGRESS_SECONDS)
+        finished = []
+        for ref in ready:
+            actor, flight = self.pending.pop(ref)
+            self.free.append(actor)
+            try:
+                finished.append((flight, ray.get(ref), None))
+            except (ray.exceptions.RayActorError, ray.exceptions.WorkerCrashedError) as exc:
+                finished.append((flight, None, exc))
+        return finished
+
+    def in_flight(self) -> list[InFlight]:
+        """The shards in flight with their progress (an actor that does not answer keeps its last)."""
+        import ray
+
+        flights = []
+        for actor, flight in self.pending.values():
+            try:
+                flight.done = ray.get(self.actors[actor].progress.remote(), timeout=10)
+            except (ray.exceptions.GetTimeoutError, ray.exceptions.RayError):
+                pass
+            flights.append(flight)
+        return flights
+
+    def close(self) -> None:
+        import ray
+
+        for actor in self.actors:
+            ray.kill(actor)
+
+
+# --------------------------------------------------------------------------- the loop
+
+
+def in_flight_line(flights: list[InFlight], config: DataConfig) -> str:
+    """Progress of the shards in flight: instances done, rate and ETA per shard."""
+    now, parts = time.perf_counter(), []
+    for f in flights:
+        elapsed = now - f.started
+        rate = f.done / elapsed if elapsed > 0 else 0.0
+        total = _shard_total(config, f.split, f.index)
+        eta = f"{(total - f.done) / rate:.0f} s" if rate > 0 else "?"
+        parts.append(f"{f.split} shard {f.index}: {f.done}/{total} ({rate:.2f} inst/s, ETA {eta})")
+    return "  in flight: " + "; ".join(parts)
+
+
+def _shard_total(config: DataConfig, split: str, index: int) -> int:
+    from pipeline.generate import split_sizes
+
+    size = split_sizes(config)[split]
+    return min(config.shard_size, size - index * config.shard_size)
+
+
+def progress_line(
+    done: int, total: int, result: ShardResult, instances: int, elapsed: float
+) -> str:
+    """One line per finished shard: shards done, this shard's counts, rate and ETA."""
+    eta = elapsed / done * (total - done)
+    return (
+        f"[{done}/{total}] {result.split} shard {result.index}: {len(result.samples)} samples, "
+        f"{len(result.rejected)} rejected | {instances / elapsed:.2f} inst/s, ETA {eta:.0f} s"
+    )
+
+
+def make_dataset(
+    config: DataConfig, *, workers: int = 2, use_ray: bool = True, progress=sys.stderr
+) -> RunSummary:
+    """Make every shard the manifests of ``config.output`` lack.
+
+    Parameters
+    ----------
+    config : DataConfig
+        The dataset.
+    workers : int
+        Ray actors (one CPU each); ignored without Ray.
+    use_ray : bool
+        Make shards on Ray actors (joining ``RAY_ADDRESS`` or a local Ray), or here.
+
+    Raises
+    ------
+    ConfigError
+        Bad worker count, another job holding the output, or an output that
+        holds shards of another config.
+    UnsupportedError
+        A solver or annotator option the config names does not exist (raised
+        here, before any worker starts).
+    ShardFailed
+        A shard failed on every attempt.
+    """
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers={workers!r}: expected a positive integer")
+    tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
+    with output_lock(config.output):
+        todo = missing_shards(config)
+        started = time.perf_counter()
+        if use_ray and todo:
+            start_ray()
+            makers = RayMakers(config, workers)
+        else:
+            makers = LocalMakers(config, tools, progress)
+        try:
+            return _run(config, todo, makers, progress, started)
+        finally:
+            makers.close()
+
+
+def _run(config, todo, makers, progress, started) -> RunSummary:
+    queue = list(todo)
     attempts: dict[tuple[str, int], int] = {}
-    limit = 2 * len(actors)
-    next_actor = 0
-    while queue or pending:
-        while queue and len(pending) < limit:
+    done = instances = rejected = 0
+    last_report = time.perf_counter()
+    while queue or makers.busy:
+        while queue and makers.idle:
             split, index = queue.pop(0)
             attempts[split, index] = attempts.get((split, index), 0) + 1
-            ref = actors[next_actor % len(actors)].make.remote(split, index)
-            next_actor += 1
-            pending[ref] = (split, index)
-        ready, _ = ray.wait(list(pending), num_returns=1, timeout=600)
-        if not ready:
-            raise TimeoutError(f"no shard finished in 600 s (in flight: {list(pending.values())})")
-        for ref in ready:
-            split, index = pending.pop(ref)
-            try:
-                result: ShardResult = ray.get(ref)
-            except (ray.exceptions.RayActorError, ray.exceptions.WorkerCrashedError) as exc:
-                # the actor died more often than Ray retries a task: try the shard again
-                if attempts[split, index] >= SHARD_ATTEMPTS:
+            makers.submit(split, index)
+        finished = makers.wait()
+        for flight, result, error in finished:
+            key = (flight.split, flight.index)
+            if error is not None:
+                if attempts[key] >= SHARD_ATTEMPTS:
                     raise ShardFailed(
-                        f"{split} shard {index} failed {SHARD_ATTEMPTS} times; last: {exc}"
-                    ) from exc
-                print(f"{split} shard {index}: retrying after {type(exc).__name__}", file=progress)
-                queue.append((split, index))
+                        f"{flight.split} shard {flight.index} failed {SHARD_ATTEMPTS} times; "
+                        f"last: {error}"
+                    ) from error
+                print(
+                    f"{flight.split} shard {flight.index}: retrying after {type(error).__name__}",
+                    file=progress,
+                    flush=True,
+                )
+                queue.append(key)
                 continue
             save_shard(config, result)
             done += 1
@@ -124,6 +337,15 @@ def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> Run
                 file=progress,
                 flush=True,
             )
-    for actor in actors:
-        ray.kill(actor)
+            last_report = time.perf_counter()
+        if not finished or time.perf_counter() - last_report >= PROGRESS_SECONDS:
+            flights = makers.in_flight()
+            if flights:
+                print(in_flight_line(flights, config), file=progress, flush=True)
+                last_report = time.perf_counter()
     return RunSummary(done, instances, rejected, time.perf_counter() - started)
+
+
+def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> RunSummary:
+    """Make every missing shard on ``workers`` Ray actors (:func:`make_dataset` with Ray)."""
+    return make_dataset(config, workers=workers, use_ray=True, progress=progress)

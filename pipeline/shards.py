@@ -59,6 +59,7 @@ class ShardEntry:
     first_seed: int
     last_seed: int
     config_hash: str
+    audit: dict | None = None  # exact re-labelling of the shard's first routes (generate.py)
 
 
 def shard_name(index: int) -> str:
@@ -102,7 +103,11 @@ def decode_sample(key: str, files: dict[str, bytes]) -> Sample:
 
 
 def write_shard(
-    directory: str | os.PathLike, index: int, samples: list[Sample], config_hash: str
+    directory: str | os.PathLike,
+    index: int,
+    samples: list[Sample],
+    config_hash: str,
+    audit: dict | None = None,
 ) -> ShardEntry:
     """Write shard ``index`` atomically and record it in the manifest.
 
@@ -134,7 +139,14 @@ def write_shard(
     os.replace(tmp, directory / name)
     seeds = [int(s.meta.get("seed", -1)) for s in samples]
     entry = ShardEntry(
-        name, len(samples), len(data), digest.hexdigest(), min(seeds), max(seeds), config_hash
+        name,
+        len(samples),
+        len(data),
+        digest.hexdigest(),
+        min(seeds),
+        max(seeds),
+        config_hash,
+        audit,
     )
     _update_manifest(directory, entry)
     return entry
@@ -180,7 +192,11 @@ def verify(directory: str | os.PathLike) -> VerifyReport:
     if not (directory / MANIFEST).exists():
         return VerifyReport((), (f"{directory}: no {MANIFEST}",))
     good, problems = [], []
-    for name, entry in read_manifest(directory).items():
+    manifest = read_manifest(directory)
+    hashes = sorted({e.config_hash for e in manifest.values()})
+    if len(hashes) > 1:
+        problems.append(f"{directory}: shards of {len(hashes)} configs mixed ({', '.join(hashes)})")
+    for name, entry in manifest.items():
         path = directory / name
         if not path.exists():
             problems.append(f"{name}: missing")

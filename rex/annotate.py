@@ -446,7 +446,11 @@ def class_ratio_per_step(label_sequences: Sequence[Sequence[int]], num_classes: 
 
 
 def annotate_visited(
-    instance: RoutingInstance, routes: Sequence[Sequence[int]], annotator: Annotator | str = "exact"
+    instance: RoutingInstance,
+    routes: Sequence[Sequence[int]],
+    annotator: Annotator | str = "exact",
+    *,
+    instance_id: str | None = None,
 ) -> EdgeLabels:
     """Label ``routes`` on the nodes they visit (a best-effort route that skips customers).
 
@@ -455,8 +459,11 @@ def annotate_visited(
     """
     visited = sorted({int(v) for r in routes for v in r})
     if not instance.visits_all or len(visited) == instance.num_nodes:
-        return annotate(instance, routes, annotator)
+        return annotate(instance, routes, annotator, instance_id=instance_id)
     local = {v: i for i, v in enumerate(visited)}
     return annotate(
-        instance.subset(visited), [[local[int(v)] for v in r] for r in routes], annotator
+        instance.subset(visited),
+        [[local[int(v)] for v in r] for r in routes],
+        annotator,
+        instance_id=instance_id,
     )

@@ -1,6 +1,7 @@
 # tsptw with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Routes by PyVRP (100 iterations, fixed seed: 0.04 s per route at 0 % mean gap to OR-Tools'
+# 5 s GLS, bench/solvers.py); labels by LKH's fast path, audited against exact labels on 1 %
+# of every shard (the job fails below 99.5 % agreement). Shards of 250 take minutes.
 problem: tsptw
 customers: 20
 splits:
@@ -10,10 +11,16 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 500
-annotator: exact
-shard_size: 1000
+    iterations: 100
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 250
 output: data/tsptw20

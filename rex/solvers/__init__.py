@@ -14,6 +14,7 @@ from rex.solvers.exact_tsptw import ExactTSPTWSolver
 from rex.solvers.isolated import IsolatedSolver
 from rex.solvers.lkh import LkhOptions, LkhSolver
 from rex.solvers.ortools_routing import OrToolsOptions, OrToolsSolver
+from rex.solvers.pyvrp_solver import PyVrpOptions, PyVrpSolver
 
 SOLVERS: dict[str, type[Solver]] = {
     "ortools": OrToolsSolver,
@@ -21,6 +22,7 @@ SOLVERS: dict[str, type[Solver]] = {
     "exact": ExactSolver,
     "exact_tsptw": ExactTSPTWSolver,
     "concorde": ConcordeSolver,
+    "pyvrp": PyVrpSolver,
 }
 
 #: solver name -> problems it serves (LKH and Concorde: symmetric distances only;
@@ -29,7 +31,7 @@ CAPABILITIES: dict[str, frozenset[str]] = {name: cls.problems for name, cls in S
 
 
 def make_solver(name: str, **options) -> Solver:
-    """Build solver ``name`` (``ortools``, ``lkh``, ``exact``, ``concorde``) with ``options``.
+    """Build solver ``name`` (``ortools``, ``pyvrp``, ``lkh``, ``exact``, ``exact_tsptw``, ``concorde``) with ``options``.
 
     Raises
     ------
@@ -65,6 +67,8 @@ __all__ = [
     "LkhSolver",
     "OrToolsOptions",
     "OrToolsSolver",
+    "PyVrpOptions",
+    "PyVrpSolver",
     "RawResult",
     "Solution",
     "Solver",

@@ -1,0 +1,261 @@
+"""PyVRP adapter: TSPTW and CVRP by iterated local search, prefixes as residual problems.
+
+A prefix is never modelled node by node: the vehicle starts at a depot placed
+on the prefix's last node, at the prefix's time (TSPTW) or with the capacity
+the prefix left (CVRP); earlier CVRP vehicles keep their routes and their
+customers leave the model. Everything runs on the same integer data as the
+other solvers (:class:`~rex.solvers.scaling.IntegerData`): costs rounded to
+nearest, travel times (service included) rounded up, closes rounded down, so
+a route PyVRP finds feasible is feasible in floating point too.
+
+Two facts of PyVRP shape this module (STACK-NOTES):
+
+- its penalty bounds assume loads on the scale of distances: demands 1..9
+  against distances x1e6 gave infeasible or worse CVRP routes, so demands
+  and capacity are multiplied by ``load_scale`` (exact: a common factor);
+- an unused vehicle costs nothing, while the open vehicle of a CVRP prefix
+  must still return to the depot. It is therefore forced to serve a dummy
+  client first, which only its own routing profile reaches for free.
+
+Runs are deterministic: a fixed seed and an iteration limit, never a clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rex.errors import SolveError, UnsupportedError
+from rex.problems.base import RoutingInstance, prefix_segments
+from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
+from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
+
+
+@dataclass(frozen=True)
+class PyVrpOptions:
+    """Search limits of :class:`PyVrpSolver`.
+
+    Parameters
+    ----------
+    iterations : int
+        Iterated-local-search iterations (``pyvrp.stop.MaxIterations``).
+    seed : int
+        PyVRP's random seed; with ``iterations`` it makes runs repeatable.
+    load_scale : int
+        Common factor for demands and capacity (keeps loads on the scale of
+        the integer distances, which PyVRP's penalties assume).
+    vehicles : int or None
+        CVRP fleet size (default: one vehicle per customer, so never binding).
+    scale : int
+        Integer scaling of distances and times.
+    """
+
+    iterations: int = 1000
+    seed: int = 1234
+    load_scale: int = 100_000
+    vehicles: int | None = None
+    scale: int = DEFAULT_SCALE
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "load_scale"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise UnsupportedError(f"pyvrp {name} must be a positive integer, got {value!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise UnsupportedError(f"pyvrp seed must be a non-negative integer, got {self.seed!r}")
+        if self.vehicles is not None and (not isinstance(self.vehicles, int) or self.vehicles < 1):
+            raise UnsupportedError(
+                f"pyvrp vehicles must be a positive integer or null, got {self.vehicles!r}"
+            )
+
+
+@dataclass
+class _Residual:
+    """The problem PyVRP sees: which original node each location is, and who starts where."""
+
+    nodes: list[int]  # location -> original node; location 0 is the depot
+    clients: list[int]  # locations that are clients
+    start_location: int  # where the (open) vehicle starts
+    start_time: int = 0
+    open_capacity: int | None = None  # CVRP: capacity left to the open vehicle
+    heads: tuple[tuple[int, ...], ...] = ()  # CVRP: closed prefix routes, kept as they are
+    open_head: tuple[int, ...] = (0,)
+
+
+class PyVrpSolver(Solver):
+    """PyVRP for TSPTW and CVRP with a prefix solved as a residual problem.
+
+    Parameters
+    ----------
+    options : PyVrpOptions, optional
+        Search limits; keyword arguments override single fields.
+    """
+
+    name: ClassVar[str] = "pyvrp"
+    problems: ClassVar[frozenset[str]] = frozenset({"tsptw", "cvrp"})
+
+    def __init__(self, options: PyVrpOptions | None = None, **overrides) -> None:
+        self.options = merge_options(PyVrpOptions, options, overrides)
+
+    def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
+        data = IntegerData(instance, self.options.scale)
+        residual = self._residual(instance, prefix, data)
+        routes = self._run(instance, data, residual)
+        return RawResult(routes, scaled_objective=data.objective(routes))
+
+    # ---- the residual problem
+
+    def _residual(
+        self, instance: RoutingInstance, prefix: tuple[int, ...], data: IntegerData
+    ) -> _Residual:
+        free = free_nodes(instance, prefix).tolist()
+        if not instance.multi_vehicle:
+            current = prefix[-1]
+            state = instance.prefix_state(prefix)
+            nodes = [0, *([current] if current != 0 else []), *free]
+            return _Residual(
+                nodes=nodes,
+                clients=list(range(len(nodes) - len(free), len(nodes))),
+                start_location=1 if current != 0 else 0,
+                start_time=data.time(float(state.time[-1])),
+                open_head=prefix,
+            )
+        segments = prefix_segments(prefix)
+        last = segments[-1]
+        is_open = len(last) > 1 and last[-1] != 0
+        heads = tuple(s for s in segments if len(s) > 1 and not (is_open and s is last))
+        nodes = [0, *([last[-1]] if is_open else []), *free]
+        left = instance.capacity - int(instance.demands[list(last)].sum()) if is_open else None
+        return _Residual(
+            nodes=nodes,
+            clients=list(range(len(nodes) - len(free), len(nodes))),
+            start_location=1 if is_open else 0,
+            open_capacity=left,
+            heads=heads,
+            open_head=last if is_open else (0,),
+        )
+
+    # ---- solving
+
+    def _run(self, instance: RoutingInstance, data: IntegerData, res: _Residual):
+        import pyvrp
+        from pyvrp.stop import MaxIterations
+
+        problem, dummy = self._problem_data(instance, data, res)
+        result = pyvrp.solve(
+            problem,
+            stop=MaxIterations(self.options.iterations),
+            seed=self.options.seed,
+            collect_stats=False,
+            display=False,
+        )
+        if not result.is_feasible():
+            raise SolveError(
+                f"PyVRP found no feasible completion of prefix {list(res.open_head)} "
+                f"in {self.options.iterations} iterations (seed {self.options.seed})"
+            )
+        client_location = {i: loc for i, loc in enumerate(res.clients)}
+        if dummy is not None:
+            client_location[len(res.clients)] = None
+        routes = []
+        for route in result.best.routes():
+            visits = [client_location[a.idx] for a in route if a.is_client()]
+            visits = [res.nodes[loc] for loc in visits if loc is not None]
+            routes.append((route.vehicle_type(), visits))
+        return self._assemble(instance, res, routes)
+
+    def _problem_data(self, instance: RoutingInstance, data: IntegerData, res: _Residual):
+        import pyvrp
+
+        o = self.options
+        nodes = np.asarray(res.nodes, dtype=np.int64)
+        cost = data.cost[np.ix_(nodes, nodes)]
+        duration = data.travel[np.ix_(nodes, nodes)] if instance.problem == "tsptw" else None
+        coords = (
+            instance.coords[nodes] if instance.coords is not None else np.zeros((len(nodes), 2))
+        )
+        locations = [pyvrp.Location(float(x), float(y)) for x, y in coords]
+        depots = [pyvrp.Depot(0)]
+        if res.start_location != 0:
+            depots.append(pyvrp.Depot(res.start_location))
+        start_depot = len(depots) - 1
+        clients, vehicle_types = [], []
+        dummy = None
+        if instance.problem == "tsptw":
+            windows = data.windows[nodes]
+            close = int(windows[0, 1])
+            for loc in res.clients:
+                clients.append(
+                    pyvrp.Client(loc, tw_early=int(windows[loc, 0]), tw_late=int(windows[loc, 1]))
+                )
+            vehicle_types.append(
+                pyvrp.VehicleType(
+                    1,
+                    start_depot=start_depot,
+                    end_depot=0,
+                    tw_early=res.start_time,
+                    tw_late=close,
+                )
+            )
+            return (
+                pyvrp.ProblemData(locations, clients, depots, vehicle_types, [cost], [duration]),
+                None,
+            )
+        # CVRP
+        scale = o.load_scale
+        demands = instance.demands[nodes].astype(np.int64) * scale
+        for loc in res.clients:
+            clients.append(pyvrp.Client(loc, delivery=[int(demands[loc])]))
+        fleet = o.vehicles or max(1, len(res.clients))
+        zero = np.zeros_like(cost)
+        if res.start_location == 0:
+            vehicle_types.append(pyvrp.VehicleType(fleet, capacity=[instance.capacity * scale]))
+            problem = pyvrp.ProblemData(locations, clients, depots, vehicle_types, [cost], [zero])
+            return problem, None
+        # the open vehicle must still go home: a dummy client at its start, free only to it
+        big = int(cost.max(initial=0)) * (len(nodes) + 2) + 1
+        locations.append(locations[res.start_location])
+        d = len(locations) - 1
+        shared = np.pad(cost, ((0, 1), (0, 1)))
+        shared[d, :] = big
+        shared[:, d] = big
+        shared[d, d] = 0
+        own = shared.copy()
+        own[res.start_location, d] = 0
+        own[d, :-1] = cost[res.start_location]
+        dummy = pyvrp.Client(d, delivery=[0])
+        clients.append(dummy)
+        vehicle_types.append(
+            pyvrp.VehicleType(
+                1,
+                capacity=[res.open_capacity * scale],
+                start_depot=start_depot,
+                end_depot=0,
+                profile=1,
+            )
+        )
+        vehicle_types.append(
+            pyvrp.VehicleType(fleet, capacity=[instance.capacity * scale], profile=0)
+        )
+        zeros = np.zeros_like(shared)
+        problem = pyvrp.ProblemData(
+            locations, clients, depots, vehicle_types, [shared, own], [zeros, zeros]
+        )
+        return problem, dummy
+
+    @staticmethod
+    def _assemble(instance: RoutingInstance, res: _Residual, routes):
+        """Original-id routes: kept prefix routes, the continued open route, the rest."""
+        if not instance.multi_vehicle:
+            if len(routes) != 1:
+                raise SolveError(f"PyVRP returned {len(routes)} routes for one vehicle")
+            return [(*res.open_head, *routes[0][1], 0)]
+        first = [
+            (*res.open_head, *visits, 0) for vt, visits in routes if vt == 0 and res.start_location
+        ]
+        if res.start_location and not first:
+            first = [(*res.open_head, 0)]
+        others = [(0, *visits, 0) for vt, visits in routes if not (vt == 0 and res.start_location)]
+        return [*res.heads, *first, *[r for r in others if len(r) > 2]]
