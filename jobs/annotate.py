@@ -15,7 +15,7 @@ import json
 import sys
 import time
 
-from pipeline.card import audit_summary, write_card
+from pipeline.card import audit_failure, audit_summary, write_card
 from pipeline.config import load_config
 from pipeline.generate import missing_shards, shard_count
 from pipeline.ray_driver import ShardFailed, make_dataset
@@ -77,13 +77,9 @@ def main(argv=None) -> int:
         for split, report in reports.items():
             for problem in report.problems:
                 print(f"annotate: {split}: {problem}", file=sys.stderr)
-        if audit is not None and audit.agreement < config.audit.min_agreement:
-            print(
-                f"annotate: error: labels agree with the {audit.annotator} audit on "
-                f"{100 * audit.agreement:.2f} % of {audit.edges} edges, below "
-                f"audit.min_agreement={100 * config.audit.min_agreement:.2f} %",
-                file=sys.stderr,
-            )
+        failure = audit_failure(config)
+        if failure:
+            print(f"annotate: error: {failure}", file=sys.stderr)
             return 1
         return 0 if all(r.ok for r in reports.values()) else 1
     except (RexError, ShardFailed) as exc:

@@ -162,6 +162,17 @@ def write_card(config: DataConfig) -> Path:
     return card
 
 
+def audit_failure(config: DataConfig) -> str | None:
+    """Why the dataset's labels fail the audit gate (None when they pass or none were audited)."""
+    audit = audit_summary(config)
+    if audit is None or audit.agreement >= config.audit.min_agreement:
+        return None
+    return (
+        f"labels agree with the {audit.annotator} audit on {100 * audit.agreement:.2f} % of "
+        f"{audit.edges} edges, below audit.min_agreement={100 * config.audit.min_agreement:.2f} %"
+    )
+
+
 def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
     """The card's label-quality section: agreement of the labels with the audit annotator."""
     lines = ["", "## Label quality", ""]

@@ -69,8 +69,8 @@ def start_ray(num_cpus: int | None = None) -> None:
         return
     if os.environ.get("RAY_ADDRESS"):
         ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
-    else:
-        ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+    else:  # "local": a new embedded Ray, never a cluster that happens to run on this machine
+        ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
 
 
 @contextmanager
@@ -139,7 +139,7 @@ class LocalMakers:
         pass
 
 
-def _maker_class(num_cpus: float):
+def _maker_class(num_cpus: float = 1.0):
     import ray
 
     # two threads: `progress` answers while `make` runs

@@ -363,6 +363,10 @@ class OrToolsSolver(Solver):
         routing = pywrapcp.RoutingModel(manager)
         cost = routing.RegisterTransitMatrix(data.cost[local].tolist())
         routing.SetArcCostEvaluatorOfAllVehicles(cost)
+        if model.starts[0] != 0:
+            # the open vehicle of a residual prefix must still drive home: OR-Tools would
+            # otherwise count its "empty" route (start -> end) as free (STACK-NOTES)
+            routing.SetVehicleUsedWhenEmpty(True, 0)
         is_start = set(model.starts)
 
         def customer_indices():

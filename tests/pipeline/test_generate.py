@@ -116,3 +116,95 @@ def test_a_killed_driver_resumes_without_loss_or_duplicates(tmp_path):
     assert rerun["shards_made"] == 9 - made_before and all(rerun["verified"].values())
     keys = [s.key for s in iter_dataset(out / "train")]
     assert len(keys) == 12 and len(set(keys)) == 12
+
+
+CF_TSPTW = [
+    "problem=tsptw",
+    "customers=10",
+    "splits.train=1",
+    "splits.val=1",
+    "splits.test=12",
+    "splits.cf=12",
+    "shard_size=12",
+    "route_solver.options.solution_limit=30",
+]
+
+
+def test_cf_split_keeps_best_effort_counterfactuals_labelled_on_visited(tmp_path):
+    """Skipping counterfactuals are kept, their skipped customers stored, labels cover visits."""
+    config = load_config(None, [*CF_TSPTW, f"output={tmp_path}"])
+    result = make_shard(config, "cf", 0)
+    skipping = [s for s in result.samples if s.meta["skipped"]]
+    assert skipping, "expected at least one best-effort counterfactual among 12 TSPTW-10 draws"
+    assert not any("skips customers" in reason for _, reason in result.rejected)
+    for sample in skipping:
+        visited = {v for r in sample.routes for v in r} - {0}
+        assert visited.isdisjoint(sample.meta["skipped"])
+        assert len(visited) + len(sample.meta["skipped"]) == sample.instance.customers
+        assert [len(x) for x in sample.labels] == [len(r) - 1 for r in sample.routes]
+
+
+def test_cf_split_can_keep_only_all_customer_counterfactuals(tmp_path):
+    config = load_config(None, [*CF_TSPTW, "counterfactual.skipping=reject", f"output={tmp_path}"])
+    result = make_shard(config, "cf", 0)
+    assert all(not s.meta["skipped"] for s in result.samples)
+    assert any("skips customers" in reason for _, reason in result.rejected)
+
+
+def test_audit_counts_agreement_with_exact_labels_in_manifest_and_card(tmp_path):
+    """LKH labels audited by exact: counts in the manifest entry, agreement in the card."""
+    from pipeline.card import audit_summary, write_card
+
+    config = load_config(
+        None,
+        [
+            *SMALL[:-1],
+            "problem=tsptw",
+            "annotator=lkh",
+            "audit.fraction=0.5",
+            "audit.min_routes=0",
+            "route_solver.options.solution_limit=30",
+            f"output={tmp_path}",
+        ],
+    )
+    for split, index in missing_shards(config):
+        save_shard(config, make_shard(config, split, index))
+    entry = read_manifest(tmp_path / "train")[shard_name(0)]
+    assert entry.audit["annotator"] == "exact" and entry.audit["samples"] == 2  # ceil(0.5 * 3)
+    edges = sum(map(sum, entry.audit["confusion"]))
+    assert edges == 2 * 9  # two TSPTW-8 routes of 9 edges each
+    summary = audit_summary(config)
+    assert 0.9 <= summary.agreement <= 1.0
+    card = write_card(config).read_text()
+    assert "## Label quality" in card and "re-labelled by `exact`" in card
+
+
+def test_audit_size_covers_one_percent_and_the_minimum_routes():
+    from pipeline.generate import audit_size
+
+    config = load_config(None, ["problem=tsptw", "splits.train=128000", "shard_size=250"])
+    assert audit_size(config, "train", 250) == 3  # 1 % of 250, rounded up
+    config = load_config(None, ["problem=tsptw", "splits.val=10000", "shard_size=250"])
+    assert audit_size(config, "val", 250) == 5  # 200 routes over 40 shards
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["audit.fraction=2"], "audit.fraction=2.0"),
+        (["audit.min_agreement=-1"], "audit.min_agreement"),
+        (["counterfactual.skipping=maybe"], "counterfactual.skipping='maybe'"),
+        (["route_solver.options.time_limit=5"], "time_limit: null"),
+    ],
+)
+def test_bad_scale_options_name_the_key(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(None, ["problem=tsptw", *overrides])
+
+
+def test_an_output_holding_another_config_is_refused(tmp_path):
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    save_shard(config, make_shard(config, "val", 0))
+    other = load_config(None, [*SMALL, "seed=99", f"output={tmp_path}"])
+    with pytest.raises(ConfigError, match="holds shards of config hash"):
+        missing_shards(other)

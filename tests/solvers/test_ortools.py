@@ -169,3 +169,23 @@ def test_any_tsp_prefix_gives_the_exact_value_in_both_modes(order, cut):
     for mode in ("locks", "residual"):
         solver = OrToolsSolver(prefix_mode=mode, time_limit=None, solution_limit=400)
         assert solver.solve(inst, prefix).scaled_objective == best
+
+
+def test_residual_cvrp_open_vehicle_pays_its_way_home():
+    """Regression (seed 1238): residual mode let the open vehicle end at once for free."""
+    inst = generate("cvrp", 20, 1238)
+    solution = OrToolsSolver(prefix_mode="residual", time_limit=None, solution_limit=200).solve(
+        inst, (0, 1)
+    )
+    assert solution.routes[0] != (0, 1, 0)
+    assert_valid_completion(inst, (0, 1), solution)
+
+
+def test_residual_and_locks_agree_on_small_cvrp(rng):
+    """N = 7: both prefix modes reach the same (optimal) objective over many prefixes."""
+    locks = OrToolsSolver(prefix_mode="locks", time_limit=None, solution_limit=300)
+    residual = OrToolsSolver(prefix_mode="residual", time_limit=None, solution_limit=300)
+    for seed in range(10):
+        inst = generate("cvrp", 7, seed)
+        prefix = completable_prefix(inst, rng, seed)
+        assert residual.solve(inst, prefix).scaled_objective == locks.solve(inst, prefix).scaled_objective

@@ -1,0 +1,99 @@
+"""The dataset job's one shard loop, in process: progress, locking, bad options, the audit gate."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pipeline import ray_driver
+from pipeline.card import audit_failure
+from pipeline.config import ConfigError, load_config
+from pipeline.ray_driver import make_dataset, output_lock
+from pipeline.shards import verify
+
+SMALL = [
+    "problem=tsptw",
+    "customers=8",
+    "splits.train=4",
+    "splits.val=2",
+    "splits.test=2",
+    "splits.cf=2",
+    "shard_size=2",
+    "route_solver.options.solution_limit=30",
+]
+
+
+def test_in_process_run_reports_shards_in_flight(tmp_path, monkeypatch):
+    """Progress of a shard in flight (done/total, rate, ETA) is printed while it is made."""
+    monkeypatch.setattr(ray_driver, "PROGRESS_SECONDS", 0.0)
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    log = io.StringIO()
+    summary = make_dataset(config, use_ray=False, progress=log)
+    assert summary.shards == 5 and summary.instances == 10
+    text = log.getvalue()
+    assert "in flight: train shard 0: 1/2" in text and "inst/s, ETA" in text
+    assert "[5/5] cf shard 0" in text
+    assert all(verify(tmp_path / s).ok for s in ("train", "val", "test", "cf"))
+
+
+def test_a_second_job_on_the_same_output_is_refused(tmp_path):
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    with output_lock(tmp_path), pytest.raises(ConfigError, match="another job is writing"):
+        make_dataset(config, use_ray=False)
+
+
+@pytest.mark.parametrize("workers", [0, -3])
+def test_worker_count_must_be_positive(tmp_path, workers):
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    with pytest.raises(ConfigError, match=f"workers={workers}"):
+        make_dataset(config, workers=workers)
+
+
+def run_job(*args):
+    return subprocess.run(
+        [sys.executable, "jobs/annotate.py", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_a_bad_solver_option_fails_on_the_driver_in_one_line(tmp_path):
+    """Exit 2, one line naming the option, and no worker (no Ray) started."""
+    done = run_job(*SMALL, "route_solver.options.foo=1", f"output={tmp_path}")
+    assert done.returncode == 2
+    lines = [x for x in done.stderr.splitlines() if x.startswith("annotate:")]
+    assert len(lines) == 1 and "foo" in lines[0]
+    assert "Traceback" not in done.stderr and "Ray" not in done.stderr
+
+
+def test_the_job_reports_label_agreement_and_passes_the_gate(tmp_path):
+    done = run_job(
+        *SMALL,
+        "annotator=lkh",
+        "audit.min_routes=0",
+        "audit.fraction=1.0",
+        f"output={tmp_path}",
+        "--no-ray",
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout.splitlines()[-1])
+    assert 0.995 <= summary["label_agreement"] <= 1.0
+
+
+def test_the_audit_gate_fails_below_the_threshold(tmp_path):
+    """Disagreeing audit counts (manifest edited as a bad annotator would leave it) fail the gate."""
+    config = load_config(
+        None, [*SMALL, "annotator=lkh", "audit.min_routes=0", "audit.fraction=1.0", f"output={tmp_path}"]
+    )
+    make_dataset(config, use_ray=False, progress=io.StringIO())
+    assert audit_failure(config) is None
+    path = tmp_path / "train" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    for entry in manifest["shards"]:
+        (a, b), (c, d) = entry["audit"]["confusion"]
+        entry["audit"]["confusion"] = [[0, a + b], [c + d, 0]]  # every edge the other class
+    path.write_text(json.dumps(manifest))
+    message = audit_failure(config)
+    assert message is not None and "below audit.min_agreement=99.50 %" in message

@@ -1,0 +1,84 @@
+"""PyVRP adapter: TSPTW and CVRP, prefixes as residual problems, deterministic answers."""
+
+from __future__ import annotations
+
+import pytest
+
+from rex.errors import RouteError, UnsupportedError
+from rex.problems import CVRPInstance, TSPInstance, TSPTWInstance, generate
+from rex.solvers import ExactSolver, PyVrpSolver, make_solver
+from rex.solvers.exact_tsptw import ExactTSPTWSolver
+from tests.conftest import completable_prefix
+from tests.solvers.helpers import assert_valid_completion
+
+
+@pytest.mark.parametrize("problem", ["tsptw", "cvrp"])
+def test_random_prefixes_are_completed_feasibly(problem, rng):
+    solver = PyVrpSolver(iterations=200)
+    for seed in range(4):
+        inst = generate(problem, 12, seed)
+        for prefix in [(0,), completable_prefix(inst, rng, seed), completable_prefix(inst, rng, seed)]:
+            assert_valid_completion(inst, prefix, solver.solve(inst, prefix))
+
+
+def test_tsptw_reaches_the_proven_optimum_after_any_prefix(rng):
+    """N = 9: PyVRP's residual answers equal the exact TSPTW's optimal values."""
+    solver, exact = PyVrpSolver(iterations=300), ExactTSPTWSolver()
+    for seed in range(6):
+        inst = TSPTWInstance.generate(customers=9, seed=seed)
+        for prefix in [(0,), completable_prefix(inst, rng, seed)]:
+            assert solver.solve(inst, prefix).scaled_objective == exact.solve(inst, prefix).scaled_objective
+
+
+def test_cvrp_open_vehicle_still_drives_home_and_matches_locks():
+    """Residual CVRP: the open vehicle pays its way back; the value equals OR-Tools' locks at N = 7."""
+    pyvrp = PyVrpSolver(iterations=300)
+    locks = make_solver("ortools", time_limit=None, solution_limit=300, prefix_mode="locks")
+    for seed in range(8):
+        inst = CVRPInstance.generate(customers=7, seed=seed)
+        flat = pyvrp.solve(inst).flat
+        for cut in (2, 3, len(flat) - 2):
+            prefix = flat[:cut]
+            if prefix[-1] == 0 and cut == len(flat) - 2:
+                continue
+            ours = pyvrp.solve(inst, prefix)
+            assert_valid_completion(inst, prefix, ours)
+            assert ours.scaled_objective == locks.solve(inst, prefix).scaled_objective
+
+
+def test_same_seed_and_iterations_give_the_same_routes():
+    inst = CVRPInstance.generate(customers=20, seed=5)
+    a = PyVrpSolver(iterations=150, seed=3).solve(inst)
+    b = PyVrpSolver(iterations=150, seed=3).solve(inst)
+    assert a.routes == b.routes
+
+
+def test_tsp_is_refused_with_the_problems_it_serves():
+    with pytest.raises(UnsupportedError, match="serves"):
+        PyVrpSolver().solve(generate("pctsp", 5, 0))
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [({"iterations": 0}, "iterations"), ({"seed": -1}, "seed"), ({"vehicles": 0}, "vehicles")],
+)
+def test_bad_options_name_the_option(option, message):
+    with pytest.raises(UnsupportedError, match=message):
+        PyVrpSolver(**option)
+
+
+def test_unknown_option_is_named_by_make_solver():
+    with pytest.raises(UnsupportedError, match="foo"):
+        make_solver("pyvrp", foo=1)
+
+
+def test_bad_prefix_is_refused_before_solving():
+    with pytest.raises(RouteError):
+        PyVrpSolver().solve(TSPTWInstance.generate(customers=6, seed=0), (0, 3, 3))
+
+
+def test_tsp_compared_value_is_a_lower_bound_of_tsptw():
+    """Sanity: the TSPTW route is never shorter than the unconstrained optimum."""
+    inst = TSPTWInstance.generate(customers=8, seed=2)
+    tsp = ExactSolver().optimal_value(TSPInstance(coords=inst.coords))
+    assert PyVrpSolver().solve(inst).scaled_objective >= tsp
