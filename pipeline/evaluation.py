@@ -23,12 +23,15 @@ import numpy as np
 from pipeline.shards import Sample, iter_dataset
 from pipeline.tracking import experiment_id, tracking_uri
 from pipeline.training import read_run
-from rex.annotate import CLASS_NAMES, annotate, make_annotator
+from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_routes, load_classifier
 
 SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
+# the CF split again, by whether the counterfactual could still visit every customer
+PART_NAMES = {"cf_visits_all": "CF visiting all", "cf_skips": "CF skipping customers"}
+COLUMN_NAMES = {**SPLIT_NAMES, **PART_NAMES}
 ANNOTATOR_BASELINES = ("lkh", "exact", "ortools", "concorde")
 PER = 10_000
 
@@ -100,7 +103,8 @@ def annotator_row(name: str, samples, split, num_classes: int) -> Row:
     started = time.perf_counter()
     for sample in samples:
         try:
-            labels = annotate(sample.instance, sample.routes, annotator).labels
+            # best-effort counterfactuals are labelled on the customers they visit
+            labels = annotate_visited(sample.instance, sample.routes, annotator).labels
         except RexError:
             labels = tuple((-1,) * len(r) for r in sample.labels)  # a failure counts as wrong
             failures += 1
@@ -115,9 +119,9 @@ def annotator_row(name: str, samples, split, num_classes: int) -> Row:
 
 def markdown_table(rows: list[Row], title: str) -> str:
     """Rows as the paper's Table 1: one line per method, macro-F1 and time per split."""
-    splits = [s for s in SPLIT_NAMES if any(r.split == s for r in rows)]
+    splits = [s for s in COLUMN_NAMES if any(r.split == s for r in rows)]
     head = "| method | " + " | ".join(
-        f"{SPLIT_NAMES[s]} macro-F1 (%) | {SPLIT_NAMES[s]} s / 10K routes" for s in splits
+        f"{COLUMN_NAMES[s]} macro-F1 (%) | {COLUMN_NAMES[s]} s / 10K routes" for s in splits
     )
     lines = [f"### {title}", "", head + " | notes |", "|---" * (1 + 2 * len(splits)) + "|---|"]
     for method in dict.fromkeys(r.method for r in rows):
@@ -133,6 +137,30 @@ def markdown_table(rows: list[Row], title: str) -> str:
         notes = list(dict.fromkeys(notes))
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {'; '.join(notes)} |")
     return "\n".join(lines) + "\n"
+
+
+def split_parts(split: str, samples: list[Sample]) -> dict[str, list[Sample]]:
+    """The samples a split is scored on: itself, and for CF its two kinds (when both occur)."""
+    parts = {split: samples}
+    if split == "cf":
+        skips = [s for s in samples if s.meta.get("skipped")]
+        if skips:
+            parts["cf_visits_all"] = [s for s in samples if not s.meta.get("skipped")]
+            parts["cf_skips"] = skips
+    return {name: part for name, part in parts.items() if part}
+
+
+def skipping_note(samples: list[Sample]) -> str:
+    """One sentence on how many CF routes skip customers (empty when none do)."""
+    skips = sum(len(s.routes) for s in samples if s.meta.get("skipped"))
+    if not skips:
+        return ""
+    total = route_count(samples)
+    return (
+        f"{skips} of {total} counterfactual routes ({100 * skips / total:.1f} %) skip customers "
+        "no order could still reach after the alternative edge; they are labelled, and scored, "
+        "on the customers they visit.\n"
+    )
 
 
 def csv_table(rows: list[Row]) -> str:
@@ -192,7 +220,7 @@ def evaluate(
     """
     data_dir, output = Path(data_dir), Path(output)
     output.mkdir(parents=True, exist_ok=True)
-    rows, feature_costs, problem, customers = [], [], None, None
+    rows, feature_costs, problem, customers, note = [], [], None, None, ""
     for split in SPLIT_NAMES:
         if not (data_dir / split / "manifest.json").exists():
             continue
@@ -200,16 +228,19 @@ def evaluate(
         if not samples:
             continue
         problem, customers = samples[0].instance.problem, samples[0].instance.num_nodes - 1
-        for run_dir in run_dirs:
-            row, feature_cost = classifier_row(run_dir, samples, split)
-            rows.append(row)
-            feature_costs.append(feature_cost)
-            _say(progress, row)
         num_classes = len(CLASS_NAMES[problem])
-        for name in annotators:
-            row = annotator_row(name, samples[:baseline_limit], split, num_classes)
-            rows.append(row)
-            _say(progress, row)
+        if split == "cf":
+            note = skipping_note(samples)
+        for part, part_samples in split_parts(split, samples).items():
+            for run_dir in run_dirs:
+                row, feature_cost = classifier_row(run_dir, part_samples, part)
+                rows.append(row)
+                feature_costs.append(feature_cost)
+                _say(progress, row)
+            for name in annotators:
+                row = annotator_row(name, part_samples[:baseline_limit], part, num_classes)
+                rows.append(row)
+                _say(progress, row)
     if not rows:
         raise RexError(f"{str(data_dir)!r} has no test or cf split to evaluate")
     title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
@@ -219,6 +250,7 @@ def evaluate(
         f"\nClassifier features (state walk per route) cost {feature:.2f} s / 10K routes on top; "
         f"annotators labelled the first {baseline_limit} instances of each split.\n"
     )
+    table += note
     _atomic_write(output / "table.md", table)
     _atomic_write(output / "table.csv", csv_table(rows))
     _atomic_write(

@@ -85,7 +85,8 @@ def test_the_job_reports_label_agreement_and_passes_the_gate(tmp_path):
 def test_the_audit_gate_fails_below_the_threshold(tmp_path):
     """Disagreeing audit counts (manifest edited as a bad annotator would leave it) fail the gate."""
     config = load_config(
-        None, [*SMALL, "annotator=lkh", "audit.min_routes=0", "audit.fraction=1.0", f"output={tmp_path}"]
+        None,
+        [*SMALL, "annotator=lkh", "audit.min_routes=0", "audit.fraction=1.0", f"output={tmp_path}"],
     )
     make_dataset(config, use_ray=False, progress=io.StringIO())
     assert audit_failure(config) is None

@@ -38,17 +38,20 @@ def evaluated(tiny_dataset, tmp_path_factory):
 
 def test_rows_cover_every_method_on_both_splits(evaluated):
     _, _, result = evaluated
-    pairs = {(r.method, r.split) for r in result.rows}
-    assert pairs == {(m, s) for m in ("ec_ce", "exact", "lkh", "concorde") for s in ("test", "cf")}
-    ec = [r for r in result.rows if r.method == "ec_ce"]
-    assert all(r.routes == (6 if r.split == "test" else 4) for r in ec)
+    methods = ("ec_ce", "exact", "lkh", "concorde")
+    main = {(r.method, r.split) for r in result.rows if r.split in ("test", "cf")}
+    assert main == {(m, s) for m in methods for s in ("test", "cf")}
+    ec = {r.split: r.routes for r in result.rows if r.method == "ec_ce"}
+    assert ec["test"] == 6 and ec["cf"] == 4
+    assert ec.get("cf_skips", 0) + ec.get("cf_visits_all", 4 - ec.get("cf_skips", 0)) == 4
 
 
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
     exact = [r for r in result.rows if r.method == "exact"]
-    assert all(r.macro_f1 == pytest.approx(1.0) and r.routes == 3 for r in exact)
+    assert all(r.macro_f1 == pytest.approx(1.0) for r in exact)
+    assert all(r.routes == 3 for r in exact if r.split in ("test", "cf"))
     assert all(r.seconds_per_10k > 0 for r in exact)
 
 
@@ -79,3 +82,36 @@ def test_markdown_puts_each_method_on_one_line():
     table = markdown_table(rows, "t")
     assert "| ec | 90.0 | 1.50 | 80.0 | 1.40 |  |" in table
     assert "| lkh | 100.0 | 60.00 | — | — | 1 failed |" in table
+
+
+def test_cf_column_scores_skipping_and_complete_counterfactuals_apart(tmp_path):
+    """Best-effort CF routes are scored on their visits, in their own column, and counted."""
+    from pipeline.config import load_config
+    from pipeline.generate import make_shard, save_shard
+
+    config = load_config(
+        None,
+        [
+            "problem=tsptw",
+            "customers=10",
+            "splits.train=1",
+            "splits.val=1",
+            "splits.test=12",
+            "splits.cf=12",
+            "shard_size=12",
+            "route_solver.options.solution_limit=30",
+            f"output={tmp_path}/data",
+        ],
+    )
+    for split in ("test", "cf"):
+        save_shard(config, make_shard(config, split, 0))
+    result = evaluate(
+        tmp_path / "data", [], tmp_path / "eval", annotators=("exact",), tracking="off"
+    )
+    by_split = {r.split: r for r in result.rows}
+    skipping = by_split["cf_skips"].routes
+    assert skipping >= 1 and by_split["cf_visits_all"].routes + skipping == by_split["cf"].routes
+    # exact labels the dataset made: the exact annotator agrees on every kind, no failures
+    assert all(r.macro_f1 == 1.0 and not r.note for r in result.rows)
+    assert "CF skipping customers macro-F1 (%)" in result.table_markdown
+    assert f"{skipping} of 12 counterfactual routes" in result.table_markdown

@@ -188,4 +188,7 @@ def test_residual_and_locks_agree_on_small_cvrp(rng):
     for seed in range(10):
         inst = generate("cvrp", 7, seed)
         prefix = completable_prefix(inst, rng, seed)
-        assert residual.solve(inst, prefix).scaled_objective == locks.solve(inst, prefix).scaled_objective
+        assert (
+            residual.solve(inst, prefix).scaled_objective
+            == locks.solve(inst, prefix).scaled_objective
+        )

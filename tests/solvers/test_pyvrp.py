@@ -17,7 +17,11 @@ def test_random_prefixes_are_completed_feasibly(problem, rng):
     solver = PyVrpSolver(iterations=200)
     for seed in range(4):
         inst = generate(problem, 12, seed)
-        for prefix in [(0,), completable_prefix(inst, rng, seed), completable_prefix(inst, rng, seed)]:
+        for prefix in [
+            (0,),
+            completable_prefix(inst, rng, seed),
+            completable_prefix(inst, rng, seed),
+        ]:
             assert_valid_completion(inst, prefix, solver.solve(inst, prefix))
 
 
@@ -27,7 +31,10 @@ def test_tsptw_reaches_the_proven_optimum_after_any_prefix(rng):
     for seed in range(6):
         inst = TSPTWInstance.generate(customers=9, seed=seed)
         for prefix in [(0,), completable_prefix(inst, rng, seed)]:
-            assert solver.solve(inst, prefix).scaled_objective == exact.solve(inst, prefix).scaled_objective
+            assert (
+                solver.solve(inst, prefix).scaled_objective
+                == exact.solve(inst, prefix).scaled_objective
+            )
 
 
 def test_cvrp_open_vehicle_still_drives_home_and_matches_locks():
