@@ -45,7 +45,7 @@ def main(argv=None) -> int:
         "--workers", type=int, default=2, help="Ray actors making shards (1 CPU each)"
     )
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     try:
         defaults = [] if args.config else EMBEDDED_DEFAULTS
         config = load_config(args.config, defaults + args.overrides)

@@ -39,7 +39,7 @@ def main(argv=None) -> int:
         help="annotator baselines (default: all; unavailable ones are listed as such)",
     )
     parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     try:
         from pipeline.evaluation import evaluate
 

@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     parser.add_argument("--max-slowdown", type=float, default=1.5, help="allowed time ratio")
     parser.add_argument("--test-limit", type=int, default=2000, help="test instances scored")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     from pipeline.retrain import RetrainBusy, result_json, retrain
     from pipeline.train_config import load_train_config
 

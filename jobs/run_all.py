@@ -29,7 +29,7 @@ def main(argv=None) -> int:
     parser.add_argument("--epochs", type=int, default=15)
     parser.add_argument("--no-ray", action="store_true", help="make the dataset in-process")
     parser.add_argument("--tracking", help="MLflow tracking URI (default: local SQLite store)")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     out = Path(args.out)
     data = out / "data" / "tsptw20"
     sys.path.insert(0, str(Path(__file__).resolve().parent))

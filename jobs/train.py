@@ -25,7 +25,7 @@ def main(argv=None) -> int:
     parser.add_argument("--data", required=True, help="dataset directory (train/val/test splits)")
     parser.add_argument("--model", help="model config YAML (default: EC with step-wise CBCE)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     try:
         from pipeline.train_config import load_train_config
         from pipeline.training import train

@@ -337,6 +337,20 @@ class RoutingInstance:
         matrix.setflags(write=False)
         return matrix
 
+    @cached_property
+    def earliest_transit(self) -> np.ndarray:
+        """Least time from leaving each node to reaching each other, through any nodes.
+
+        Service times count (zero where the problem has none); see
+        :func:`rex.problems.timing.earliest_transit`.
+        """
+        from rex.problems.timing import earliest_transit
+
+        service = getattr(self, "service_time", None)
+        return earliest_transit(
+            self.distances, np.zeros(self.num_nodes) if service is None else service
+        )
+
     @property
     def symmetric(self) -> bool:
         """True when distances are the same in both directions."""

@@ -51,35 +51,52 @@ def walk_times(
     return arrival, start, violation
 
 
+def earliest_transit(distances: np.ndarray, service_time: np.ndarray) -> np.ndarray:
+    """Least time from leaving node ``i``'s service to arriving at ``j``, through any nodes.
+
+    ``transit[i, j] = service_i + d_ij`` closed under shortest paths (Floyd-Warshall),
+    waiting ignored. No route can reach ``j`` from ``i`` sooner, on any travel-time
+    matrix: this is the relaxation reachability is decided on. On a matrix that
+    obeys the triangle inequality it is the direct time (kept exactly: a shorter
+    path must win by more than the feasibility tolerance).
+    """
+    direct = np.asarray(service_time, dtype=np.float64)[:, None] + distances
+    best = direct.copy()
+    np.fill_diagonal(best, 0.0)
+    for k in range(best.shape[0]):
+        np.minimum(best, best[:, k, None] + best[None, k, :], out=best)
+    shorter = best < direct - FEASIBILITY_TOLERANCE
+    transit = np.where(shorter, best, direct)
+    transit.setflags(write=False)
+    return transit
+
+
 def reachable(
     current: int,
     time: float,
     candidates: np.ndarray,
-    distances: np.ndarray,
+    transit: np.ndarray,
     windows: np.ndarray,
-    service_time: np.ndarray,
 ) -> np.ndarray:
-    """Boolean mask: which ``candidates`` can still be reached in their window from ``current``."""
-    arrival = time + service_time[current] + distances[current, candidates]
+    """Boolean mask: which ``candidates`` some order could still reach in their window.
+
+    ``time`` is the service start at ``current``; ``transit`` is
+    :func:`earliest_transit`, so a candidate is dropped only when even the
+    fastest path to it (through other nodes, without waiting) arrives late.
+    """
+    arrival = time + transit[current, candidates]
     return arrival <= windows[candidates, 1] + FEASIBILITY_TOLERANCE
 
 
 def reachable_after(instance, prefix, candidates: np.ndarray) -> np.ndarray:
     """Boolean mask: which ``candidates`` can still be reached in time right after ``prefix``.
 
-    ``prefix`` is an open single-vehicle route; times follow :func:`walk_times`.
+    ``prefix`` is an open single-vehicle route; times follow :func:`walk_times`;
+    reachability is the shortest-path relaxation of :func:`reachable`.
     """
-    arrival, start, _ = walk_times(
-        prefix, instance.distances, instance.windows, instance.service_time
-    )
-    del arrival
+    _, start, _ = walk_times(prefix, instance.distances, instance.windows, instance.service_time)
     return reachable(
-        prefix[-1],
-        float(start[-1]),
-        candidates,
-        instance.distances,
-        instance.windows,
-        instance.service_time,
+        prefix[-1], float(start[-1]), candidates, instance.earliest_transit, instance.windows
     )
 
 

@@ -172,7 +172,10 @@ class PyVrpSolver(Solver):
         o = self.options
         nodes = np.asarray(res.nodes, dtype=np.int64)
         cost = data.cost[np.ix_(nodes, nodes)]
-        duration = data.travel[np.ix_(nodes, nodes)] if instance.problem == "tsptw" else None
+        duration = None
+        if instance.problem == "tsptw":
+            duration = data.travel[np.ix_(nodes, nodes)].copy()  # service of i is in row i
+            np.fill_diagonal(duration, 0)  # PyVRP requires it; a node never follows itself
         coords = (
             instance.coords[nodes] if instance.coords is not None else np.zeros((len(nodes), 2))
         )
