@@ -50,7 +50,15 @@ from rex.errors import RexError, RouteError, SolveError, UnsupportedError
 from rex.problems import TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
 from rex.problems.timing import reachable_after
-from rex.solvers import ExactSolver, ExactTSPTWSolver, OrToolsSolver, Solution, Solver, make_solver
+from rex.solvers import (
+    ExactSolver,
+    ExactTSPTWSolver,
+    OrToolsSolver,
+    PyVrpSolver,
+    Solution,
+    Solver,
+    make_solver,
+)
 from rex.solvers.scaling import IntegerData
 
 CLASS_NAMES: dict[str, tuple[str, ...]] = {
@@ -289,7 +297,9 @@ class HeuristicAnnotator(Annotator):
         Reuse an agreeing compared route while the kept set is unchanged, or
         re-solve at every step.
     tsptw_solver : Solver, optional
-        Solves the TSPTW compared problem (PCTSPTW); OR-Tools by default.
+        Solves the TSPTW compared problem (PCTSPTW); PyVRP by default (100
+        iterations, fixed seed: faster than OR-Tools at 100 solutions, and
+        closer to the optimum, bench/solvers.py).
     """
 
     def __init__(
@@ -298,11 +308,7 @@ class HeuristicAnnotator(Annotator):
         super().__init__(strategy)
         self.solver = solver
         self.name = solver.name
-        self.tsptw_solver = tsptw_solver or OrToolsSolver(
-            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION",
-            time_limit=None,
-            solution_limit=100,
-        )
+        self.tsptw_solver = tsptw_solver or PyVrpSolver(iterations=100)
 
     def solver_for(self, kind: str, free: int) -> Solver:
         return self.solver if kind == "tsp" else self.tsptw_solver

@@ -1,6 +1,6 @@
 # cvrp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit. CVRP needs more solutions than the
-# other problems: at 1000 the mean objective gap to OR-Tools' own 5 s GLS is 1.35 % (6 instances; 500 solutions: 2.13 %).
+# Routes by PyVRP (1000 iterations, fixed seed; OR-Tools at 1000 solutions was 1.35 % off its own
+# 5 s GLS); labels by LKH, audited against exact labels.
 problem: cvrp
 customers: 50
 splits:
@@ -10,10 +10,16 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 1000
-annotator: exact
-shard_size: 1000
+    iterations: 1000
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 100
 output: data/cvrp50

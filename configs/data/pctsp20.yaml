@@ -1,6 +1,6 @@
 # pctsp with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 100 solutions: 0.04 % mean gap to
+# its own 5 s GLS on 8 instances (500: 0.00 %, 5x the time); labels by LKH, audited against exact.
 problem: pctsp
 customers: 20
 splits:
@@ -13,7 +13,14 @@ route_solver:
   name: ortools
   options:
     time_limit: null
-    solution_limit: 500
-annotator: exact
-shard_size: 1000
+    solution_limit: 100
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 250
 output: data/pctsp20

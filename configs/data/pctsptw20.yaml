@@ -1,6 +1,7 @@
 # pctsptw with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 500 solutions: 0.26 % mean gap to
+# its own 5 s GLS on 8 instances (200: 1.4 %); labels by LKH (TSP) and PyVRP (TSPTW), audited
+# against exact labels.
 problem: pctsptw
 customers: 20
 splits:
@@ -14,6 +15,13 @@ route_solver:
   options:
     time_limit: null
     solution_limit: 500
-annotator: exact
-shard_size: 1000
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 250
 output: data/pctsptw20

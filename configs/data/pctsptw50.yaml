@@ -1,6 +1,5 @@
 # pctsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Routes by OR-Tools at 500 solutions; labels by LKH (TSP) and PyVRP (TSPTW), audited against exact.
 problem: pctsptw
 customers: 50
 splits:
@@ -14,6 +13,13 @@ route_solver:
   options:
     time_limit: null
     solution_limit: 500
-annotator: exact
-shard_size: 1000
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 100
 output: data/pctsptw50

@@ -1,6 +1,5 @@
 # tsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Route solver bounded by a deterministic solution limit: 500 solutions keep the mean
-# objective gap to OR-Tools' own 5 s GLS below 1.5 % at N = 20 and 50 (bench/solvers.py).
+# Routes by PyVRP (500 iterations, fixed seed); labels by LKH, audited against exact labels.
 problem: tsptw
 customers: 50
 splits:
@@ -10,10 +9,16 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 500
-annotator: exact
-shard_size: 1000
+    iterations: 500
+annotator: lkh
+audit:
+  annotator: exact
+  fraction: 0.01
+  min_routes: 200
+  min_agreement: 0.995
+counterfactual:
+  skipping: keep
+shard_size: 100
 output: data/tsptw50
