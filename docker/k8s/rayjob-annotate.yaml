@@ -8,6 +8,8 @@ spec:
   clusterSelector:
     ray.io/cluster: rex
   entrypoint: python jobs/annotate.py --config configs/data/tsptw20.yaml --workers 64 output=/data/tsptw20
+  # the driver only hands out shards and writes them: one CPU on a worker (the head has none)
+  entrypointNumCpus: 1
   runtimeEnvYAML: |
     working_dir: /opt/rex
     env_vars:

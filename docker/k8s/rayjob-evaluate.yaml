@@ -8,6 +8,8 @@ spec:
   clusterSelector:
     ray.io/cluster: rex
   entrypoint: python jobs/evaluate.py --data /data/tsptw20 --run /runs/ec_scbce-tsptw20 output=/runs/eval-tsptw20
+  # the classifier forward and the annotator baselines run in the driver
+  entrypointNumCpus: 4
   runtimeEnvYAML: |
     working_dir: /opt/rex
     env_vars:

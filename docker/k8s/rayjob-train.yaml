@@ -8,6 +8,9 @@ spec:
   clusterSelector:
     ray.io/cluster: rex
   entrypoint: python jobs/train.py --data /data/tsptw20 --model configs/model/ec_scbce.yaml output=/runs/ec_scbce-tsptw20
+  # training runs in the driver: give it a whole worker (8 CPUs); on a GPU worker group add
+  # entrypointNumGpus: 1 and trainer.accelerator=auto picks the GPU
+  entrypointNumCpus: 8
   runtimeEnvYAML: |
     working_dir: /opt/rex
     env_vars:
