@@ -7,9 +7,10 @@ Prints two tables:
    solver's own route), plus the ratio of the median to the paper's
    baseline (OR-Tools, PATH_CHEAPEST_ARC + GUIDED_LOCAL_SEARCH, 5 s) measured
    in the same run on the same instances;
-2. OR-Tools' objective gap to its own 5 s GLS result at 0.1 / 0.5 / 1 / 5 s
-   time limits and at deterministic solution limits (20 / 100 / 500 / 1000), so
-   dataset configs can choose a limit by evidence.
+2. the objective gap to OR-Tools' own 5 s GLS result of OR-Tools at 0.1 / 0.5 /
+   1 / 5 s time limits and at deterministic solution limits (20 / 100 / 500 /
+   1000), and of PyVRP (TSPTW, CVRP) at 50 ... 1000 iterations, so dataset
+   configs can choose a solver and a limit by evidence.
 
 Usage: ``python bench/solvers.py [--instances 5] [--sizes 20 50] [--skip-gap]``
 """
@@ -24,11 +25,12 @@ import numpy as np
 
 from rex.errors import RexError
 from rex.problems import generate
-from rex.solvers import ExactSolver, LkhSolver, OrToolsSolver
+from rex.solvers import ExactSolver, LkhSolver, OrToolsSolver, PyVrpSolver
 
 PROBLEMS = ("tsp", "tsptw", "pctsp", "pctsptw", "cvrp")
 TIME_LIMITS = (0.1, 0.5, 1.0, 5.0)
 SOLUTION_LIMITS = (20, 100, 500, 1000)
+PYVRP_ITERATIONS = (50, 100, 200, 500, 1000)
 
 
 def solvers_under_test():
@@ -40,6 +42,7 @@ def solvers_under_test():
             OrToolsSolver(time_limit=None, solution_limit=100, prefix_mode="residual"),
             PROBLEMS,
         ),
+        ("pyvrp it=100 residual", PyVrpSolver(iterations=100), ("tsptw", "cvrp")),
         ("lkh", LkhSolver(), ("tsp", "cvrp")),
         ("exact", ExactSolver(), ("tsp",)),
     ]
@@ -122,13 +125,15 @@ def main() -> None:
             limits = [("time", t) for t in TIME_LIMITS[:-1]] + [
                 ("solutions", s) for s in SOLUTION_LIMITS
             ]
+            if problem in PyVrpSolver.problems:
+                limits += [("pyvrp iterations", k) for k in PYVRP_ITERATIONS]
             for kind, value in limits:
-                options = (
-                    {"time_limit": value}
-                    if kind == "time"
-                    else {"time_limit": None, "solution_limit": value}
-                )
-                solver = OrToolsSolver(**options)
+                if kind == "pyvrp iterations":
+                    solver = PyVrpSolver(iterations=value)
+                elif kind == "time":
+                    solver = OrToolsSolver(time_limit=value)
+                else:
+                    solver = OrToolsSolver(time_limit=None, solution_limit=value)
                 gaps, times = [], []
                 for inst, ref in zip(instances, reference_objective, strict=True):
                     try:
@@ -159,7 +164,7 @@ def main() -> None:
             f"{customers:>3} {problem:8} {label:26} {kind:6} {median:9.4f} {p90:9.4f} {ratio:9.4f}"
         )
     if gap_rows:
-        print("\n## OR-Tools objective gap to its own 5 s GLS result (empty prefix), percent")
+        print("\n## Objective gap to OR-Tools' 5 s GLS result (empty prefix), percent")
         print(f"{'N':>3} {'problem':8} {'limit':22} {'mean gap':>9} {'max gap':>9} {'median s':>9}")
         for customers, problem, limit, mean_gap, max_gap, seconds in gap_rows:
             print(
