@@ -71,6 +71,10 @@ class RouteShards(IterableDataset):
         Use only the first ``limit`` samples (in manifest order).
     buffer
         Samples held for shuffling.
+    cache
+        A dict that keeps every shard's examples after its first read (keyed by
+        shard path), so later epochs neither re-read nor rebuild them; shared
+        across the per-epoch datasets of one run, in one process (no workers).
     """
 
     def __init__(
@@ -81,9 +85,11 @@ class RouteShards(IterableDataset):
         seed: int = 0,
         limit: int | None = None,
         buffer: int = 2048,
+        cache: dict | None = None,
     ) -> None:
         self.slices = shard_slices(directory, limit)
         self.shuffle, self.seed, self.buffer = shuffle, seed, buffer
+        self.cache = cache
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -112,10 +118,7 @@ class RouteShards(IterableDataset):
         rng = np.random.default_rng([self.seed, self.epoch, worker, 1])
         held: list[RouteExample] = []
         for piece in self.my_slices():
-            for i, sample in enumerate(iter_checked_shard(piece.path, piece.entry)):
-                if i >= piece.take:
-                    break
-                example = examples_from_routes(sample.instance, sample.routes, sample.labels)
+            for example in self._examples(piece):
                 if not self.shuffle:
                     yield example
                     continue
@@ -124,6 +127,22 @@ class RouteShards(IterableDataset):
                     yield held.pop(int(rng.integers(len(held))))
         rng.shuffle(held)
         yield from held
+
+    def _examples(self, piece: ShardSlice) -> Iterator[RouteExample]:
+        """The examples of one shard slice, from the cache when it holds them."""
+        key = (str(piece.path), piece.take)
+        if self.cache is not None and key in self.cache:
+            yield from self.cache[key]
+            return
+        made = []
+        for i, sample in enumerate(iter_checked_shard(piece.path, piece.entry)):
+            if i >= piece.take:
+                break
+            example = examples_from_routes(sample.instance, sample.routes, sample.labels)
+            made.append(example)
+            yield example
+        if self.cache is not None and len(made) == piece.take:
+            self.cache[key] = made
 
 
 class RouteDataModule(L.LightningDataModule):
@@ -138,14 +157,21 @@ class RouteDataModule(L.LightningDataModule):
         train_limit: int | None = None,
         val_limit: int | None = None,
         test_limit: int | None = None,
+        cache: bool = True,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
         self.root = Path(data_dir)
+        # examples are built once per run; worker processes could not hand their cache back
+        self._cache: dict | None = {} if cache and num_workers == 0 else None
 
     def _loader(self, split: str, *, shuffle: bool, limit: int | None) -> DataLoader:
         dataset = RouteShards(
-            self.root / split, shuffle=shuffle, seed=self.hparams.seed, limit=limit
+            self.root / split,
+            shuffle=shuffle,
+            seed=self.hparams.seed,
+            limit=limit,
+            cache=self._cache,
         )
         if shuffle and self.trainer is not None:
             dataset.set_epoch(self.trainer.current_epoch)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pipeline.config import ConfigError, load_structured
 from rex.model.config import DECODERS, NODE_ENCODERS
 from rex.model.losses import LOSSES, SCBCE_FORMS
+
+PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16-true", "16-mixed", "64-true")
+ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 
 
 @dataclass
@@ -51,6 +55,9 @@ class TrainerSection:
     devices: int = 1
     precision: str = "32-true"
     log_every_n_steps: int = 20
+    # torch intra-op threads (None: torch's default); on a busy 2-core machine 1 thread ran
+    # faster than 2, as OpenMP threads spin against other processes (bench/train.py)
+    threads: int | None = None
 
 
 @dataclass
@@ -61,6 +68,7 @@ class DataSection:
     val_limit: int | None = None
     test_limit: int | None = None
     num_workers: int = 0
+    cache: bool = True  # keep built examples in memory across epochs (without workers)
 
 
 @dataclass
@@ -104,14 +112,41 @@ class TrainConfig:
             raise ConfigError(
                 "loss.name 'scbce' needs the sequential decoder (model.decoder: transformer)"
             )
-        if self.optim.lr <= 0 or self.optim.batch_size < 1:
+        if not math.isfinite(self.optim.lr) or self.optim.lr <= 0 or self.optim.batch_size < 1:
             raise ConfigError(
                 f"optim.lr ({self.optim.lr}) must be > 0 and optim.batch_size "
                 f"({self.optim.batch_size}) >= 1"
             )
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
+        if self.trainer.precision not in PRECISIONS:
+            raise ConfigError(
+                f"trainer.precision {self.trainer.precision!r}: expected one of {list(PRECISIONS)}"
+            )
+        if self.trainer.accelerator not in ACCELERATORS:
+            raise ConfigError(
+                f"trainer.accelerator {self.trainer.accelerator!r}: expected one of {list(ACCELERATORS)}"
+            )
+        if self.trainer.threads is not None and self.trainer.threads < 1:
+            raise ConfigError(f"trainer.threads must be >= 1 or null, got {self.trainer.threads}")
+        for name in ("train_limit", "val_limit", "test_limit"):
+            value = getattr(self.data, name)
+            if value is not None and value < 1:
+                raise ConfigError(f"data.{name} must be >= 1 or null (all), got {value}")
+        if self.data.num_workers < 0:
+            raise ConfigError(f"data.num_workers must be >= 0, got {self.data.num_workers}")
         return self
+
+    def check_hardware(self) -> None:
+        """Refuse an accelerator this machine does not have (before any data is read)."""
+        import torch
+
+        wanted = self.trainer.accelerator
+        if wanted in ("gpu", "cuda") and not torch.cuda.is_available():
+            raise ConfigError(
+                f"trainer.accelerator={wanted!r} but no CUDA GPU is visible here; "
+                "use trainer.accelerator=auto (GPU when present, else CPU) or cpu"
+            )
 
     def model_kwargs(self, problem: str) -> dict:
         """Keyword arguments of ``ClassifierConfig`` for ``problem``."""

@@ -62,7 +62,12 @@ def _write_json(path: Path, data: dict) -> None:
 
 def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     """Train ``config``'s variant on ``data_dir`` (a dataset with train / val / test splits)."""
+    config.check_hardware()
     L.seed_everything(config.seed, workers=True, verbose=False)
+    if config.trainer.threads is not None:
+        import torch
+
+        torch.set_num_threads(config.trainer.threads)
     data_dir = Path(data_dir)
     problem, customers = dataset_problem(data_dir / "train")
     run_dir = Path(config.output)
@@ -76,6 +81,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         str(data_dir),
         batch_size=config.optim.batch_size,
         num_workers=config.data.num_workers,
+        cache=config.data.cache,
         seed=config.seed,
         train_limit=config.data.train_limit,
         val_limit=config.data.val_limit,

@@ -1,7 +1,8 @@
 # pctsptw with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 500 solutions: 0.26 % mean gap to
-# its own 5 s GLS on 8 instances (200: 1.4 %); labels by LKH (TSP) and PyVRP (TSPTW), audited
-# against exact labels.
+# its own 5 s GLS on 8 instances (200: 1.4 %); exact labels: LKH (TSP) with PyVRP (TSPTW) agreed
+# with them on only 98.8 % of 30 PCTSPTW-20 routes' edges (the gate is 99.5 %), so the
+# heuristic path is not used here (0.10 CPU-s per route against exact's 0.56).
 problem: pctsptw
 customers: 20
 splits:
@@ -15,7 +16,7 @@ route_solver:
   options:
     time_limit: null
     solution_limit: 500
-annotator: lkh
+annotator: exact
 audit:
   annotator: exact
   fraction: 0.01

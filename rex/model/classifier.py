@@ -1,9 +1,9 @@
 """The edge classifier: node encoder -> edge encoder -> causal decoder -> intention logits.
 
 Follows the paper's EC (facts §6) with the reference's known defects fixed:
-the decoder gets an explicit causal mask (the reference passed only the
-``is_causal`` hint, which newer torch rejects in training and ignores in
-evaluation), LayerNorms start at weight 1 / bias 0, and the graph is encoded
+the decoder is causal by construction (fused attention with ``is_causal``;
+the reference passed only the ``is_causal`` hint to ``nn.TransformerEncoder``,
+which newer torch rejects in training and ignores in evaluation), LayerNorms start at weight 1 / bias 0, and the graph is encoded
 once per instance. The edge encoder projects the state to H before the
 concatenation, as the reference code does (the paper's eq. 3 concatenates the
 raw state); this keeps the reference's parameter counts (facts §6.4).
@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from rex.model.config import ClassifierConfig
@@ -31,6 +32,34 @@ def _transformer(config: ClassifierConfig) -> nn.TransformerEncoder:
         norm_first=False,  # post-LN, as the paper's model
     )
     return nn.TransformerEncoder(layer, config.layers, enable_nested_tensor=False)
+
+
+def _encoder_layer(
+    layer: nn.TransformerEncoderLayer,
+    x: torch.Tensor,
+    *,
+    causal: bool = False,
+    padding: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """``layer(x)`` (post-LN, ReLU) computed with one fused attention call.
+
+    The same arithmetic as ``nn.TransformerEncoderLayer`` on the same
+    parameters, but causality is ``is_causal`` (no mask tensor to build, fill
+    and broadcast over heads) and q, k, v come from one projection, which made
+    a training step about 1.2x faster on CPU (bench/train.py).
+    """
+    attention = layer.self_attn
+    b, t, h = x.shape
+    heads = attention.num_heads
+    qkv = F.linear(x, attention.in_proj_weight, attention.in_proj_bias)
+    q, k, v = qkv.view(b, t, 3, heads, h // heads).permute(2, 0, 3, 1, 4).unbind(0)
+    mask = None if padding is None else ~padding[:, None, None, :]
+    dropout = attention.dropout if layer.training else 0.0
+    out = F.scaled_dot_product_attention(
+        q, k, v, attn_mask=mask, dropout_p=dropout, is_causal=causal
+    )
+    x = layer.norm1(x + layer.dropout1(attention.out_proj(out.transpose(1, 2).reshape(b, t, h))))
+    return layer.norm2(x + layer.dropout2(layer.linear2(layer.dropout(F.relu(layer.linear1(x))))))
 
 
 def _mlp(width: int, layers: int, *, relu_after_last: bool) -> nn.Sequential:
@@ -107,9 +136,11 @@ class EdgeClassifier(nn.Module):
         customers = self.node_projection(graphs[:, 1:])
         embedded = torch.cat([depot, customers], dim=1)
         if self.config.node_encoder == "transformer":
-            # mask padded nodes only when there are any (keeps the fused fast path otherwise)
+            # mask padded nodes only when there are any
             padding = None if bool(node_mask.all()) else ~node_mask
-            return self.node_encoder(embedded, src_key_padding_mask=padding)
+            for layer in self.node_encoder.layers:
+                embedded = _encoder_layer(layer, embedded, padding=padding)
+            return embedded
         return self.node_encoder(embedded)
 
     def forward(self, batch: RouteBatch) -> torch.Tensor:
@@ -123,11 +154,8 @@ class EdgeClassifier(nn.Module):
         state = self.state_projection(batch.states)
         edges = self.edge_projection(torch.cat([tail, head, state], dim=-1))
         if self.decoder is not None:
-            steps = edges.shape[1]
-            causal = nn.Transformer.generate_square_subsequent_mask(
-                steps, device=edges.device, dtype=edges.dtype
-            )
-            edges = self.decoder(edges, mask=causal, is_causal=True)
+            for layer in self.decoder.layers:  # causal: step t attends to steps <= t only
+                edges = _encoder_layer(layer, edges, causal=True)
         return self.head(edges)
 
     def parameter_count(self) -> int:

@@ -102,3 +102,29 @@ def test_cvrp_routes_of_one_instance_share_one_encoded_graph():
             single = model(collate([examples_from_routes(inst, [route])]))
             k = len(route) - 1
             assert torch.allclose(single[0, :k], logits[i, :k], atol=1e-5)
+
+
+def test_fused_layers_compute_what_torch_transformer_layers_compute():
+    """The SDPA path equals nn.TransformerEncoder on the same weights (causal and padded)."""
+    from torch import nn
+
+    from rex.model.classifier import _encoder_layer, _transformer
+    from rex.model.config import ClassifierConfig
+
+    torch.manual_seed(0)
+    encoder = _transformer(ClassifierConfig(problem="tsptw", hidden=32, heads=4, feedforward=48))
+    x = torch.randn(3, 7, 32)
+    padding = torch.zeros(3, 7, dtype=torch.bool)
+    padding[1, 5:] = True
+    causal = nn.Transformer.generate_square_subsequent_mask(7)
+    for train_mode in (True, False):
+        encoder.train(train_mode)
+        ours_causal, ours_padded = x, x
+        for layer in encoder.layers:
+            ours_causal = _encoder_layer(layer, ours_causal, causal=True)
+            ours_padded = _encoder_layer(layer, ours_padded, padding=padding)
+        theirs_causal = encoder(x, mask=causal, is_causal=True)
+        theirs_padded = encoder(x, src_key_padding_mask=padding)
+        assert torch.allclose(ours_causal, theirs_causal, atol=1e-5)
+        real = ~padding
+        assert torch.allclose(ours_padded[real], theirs_padded[real], atol=1e-5)

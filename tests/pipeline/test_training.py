@@ -105,6 +105,11 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["loss.name=focal"], "loss.name 'focal'"),
         (["model.decoder=mlp", "loss.name=scbce"], "needs the sequential decoder"),
         (["optim.lr=abc"], "key 'optim.lr'"),
+        (["optim.lr=nan"], "optim.lr \\(nan\\)"),
+        (["trainer.precision=fp7"], "trainer.precision 'fp7'"),
+        (["trainer.accelerator=tpu9"], "trainer.accelerator 'tpu9'"),
+        (["data.train_limit=-1"], "data.train_limit must be >= 1"),
+        (["trainer.threads=0"], "trainer.threads"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
@@ -132,3 +137,29 @@ def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("train: error:")
     assert "no shards" in proc.stderr
+
+
+def test_a_gpu_asked_for_on_a_machine_without_one_is_refused():
+    config = load_train_config(None, ["trainer.accelerator=gpu"])
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    with pytest.raises(ConfigError, match="no CUDA GPU is visible"):
+        config.check_hardware()
+
+
+def test_cached_examples_are_the_examples_read_from_the_shards(tiny_dataset):
+    """The in-memory cache yields exactly what a fresh read of the shards yields, epoch after epoch."""
+    from pipeline.routes_data import RouteShards
+
+    cache: dict = {}
+    fresh = list(RouteShards(tiny_dataset / "train", shuffle=True, seed=3))
+    for epoch in range(2):
+        cached = RouteShards(tiny_dataset / "train", shuffle=True, seed=3, cache=cache)
+        cached.set_epoch(epoch)
+        reference = RouteShards(tiny_dataset / "train", shuffle=True, seed=3)
+        reference.set_epoch(epoch)
+        ours, theirs = list(cached), list(reference)
+        assert [e.tails[0].tolist() for e in ours] == [e.tails[0].tolist() for e in theirs]
+        assert [e.labels[0].tolist() for e in ours] == [e.labels[0].tolist() for e in theirs]
+    assert len(cache) == len(RouteShards(tiny_dataset / "train").slices)
+    assert len(fresh) == 24
