@@ -17,8 +17,10 @@ Errors are answered as ``{"error": "..."}`` with status 400.
 from __future__ import annotations
 
 import json
+import secrets
 import threading
 from dataclasses import dataclass, field, replace
+from http import cookies
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 
@@ -35,7 +37,13 @@ from rex.problems.tsptw import TSPTWInstance
 
 @dataclass
 class Session:
-    """What the user has built so far."""
+    """What one browser has built so far.
+
+    Every change is validated and computed first and assigned last, so a
+    request that fails leaves the session as it was. Questions are answered
+    outside the lock (an LLM call may take seconds); the answer is kept only if
+    the route did not change meanwhile.
+    """
 
     tour: Tour
     use_llm: bool = False
@@ -44,61 +52,121 @@ class Session:
     routes: tuple | None = None
     intentions: list | None = None
     pending: Explanation | None = None
+    version: int = 0  # bumped by every change of the route or the tour
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
         self.include = list(range(self.tour.instance.num_nodes))
         self.windows = self.tour.instance.windows.copy()
 
+    def run(self, method, *args) -> dict:
+        """``method(*args)`` under the session lock."""
+        with self.lock:
+            return method(*args)
+
+    def current(self) -> dict:
+        """The state, read under the lock."""
+        return self.run(self.state)
+
     # ---- the tour restricted to the chosen destinations
-    def sub_tour(self) -> Tour:
+    def sub_tour(self, include=None, windows=None) -> Tour:
         full = self.tour.instance
+        include = self.include if include is None else include
         instance = TSPTWInstance(
             coords=full.coords,
             travel_time=full.travel_time,
-            windows=self.windows,
+            windows=self.windows if windows is None else windows,
             service_time=full.service_time,
-        ).subset(self.include)
-        names = tuple(self.tour.names[i] for i in self.include)
-        remarks = tuple(self.tour.remarks[i] for i in self.include)
+        ).subset(include)
+        names = tuple(self.tour.names[i] for i in include)
+        remarks = tuple(self.tour.remarks[i] for i in include)
         return replace(self.tour, instance=instance, names=names, remarks=remarks)
 
-    def generate(self, include: list[str] | None, windows: dict | None) -> dict:
+    def _parse_include(self, include) -> list[int]:
         names = list(self.tour.names)
-        if include is not None:
-            unknown = [n for n in include if n not in names]
-            if unknown:
-                raise RexError(f"unknown destinations {unknown}; known: {names}")
-            self.include = [0, *sorted(names.index(n) for n in include if names.index(n) != 0)]
-        for name, (low, high) in (windows or {}).items():
+        if include is None:
+            return list(self.include)
+        if not isinstance(include, list) or not all(isinstance(n, str) for n in include):
+            raise RexError("include must be a list of destination names")
+        unknown = [n for n in include if n not in names]
+        if unknown:
+            raise RexError(f"unknown destinations {unknown}; known: {names[1:]}")
+        return [0, *sorted({names.index(n) for n in include if names.index(n) != 0})]
+
+    def _parse_windows(self, windows) -> np.ndarray:
+        names, start = list(self.tour.names), self.tour.start_clock
+        parsed = self.windows.copy()
+        if windows is None:
+            return parsed
+        if not isinstance(windows, dict):
+            raise RexError('windows must map destination names to ["HH:MM", "HH:MM"]')
+        for name, window in windows.items():
             if name not in names:
-                raise RexError(f"unknown destination {name!r} in windows")
-            start = self.tour.start_clock
-            self.windows[names.index(name)] = [
-                max(0, clock_seconds(low) - start),
-                clock_seconds(high) - start,
-            ]
-        tour = self.sub_tour()
-        self.routes = default_solver().solve(tour.instance).routes
-        self.intentions = None
-        self.pending = None
+                raise RexError(f"unknown destination {name!r} in windows; known: {names[1:]}")
+            if not isinstance(window, list | tuple) or len(window) != 2:
+                raise RexError(f'{name}: expected ["HH:MM", "HH:MM"], got {window!r}')
+            low, high = (clock_seconds(t) - start for t in window)
+            if low > high:
+                raise RexError(f"{name}: opens at {window[0]}, after it closes at {window[1]}")
+            if high < 0:
+                raise RexError(
+                    f"{name}: closes at {window[1]}, before the tour starts at {self.tour.clock(0)}"
+                )
+            parsed[names.index(name)] = [max(0, low), high]
+        return parsed
+
+    def generate(self, include, windows) -> dict:
+        include, windows = self._parse_include(include), self._parse_windows(windows)
+        tour = self.sub_tour(include, windows)
+        try:
+            routes = default_solver().solve(tour.instance).routes
+        except RexError as exc:
+            raise RexError(self._why_no_route(tour)) from exc
+        self.include, self.windows, self.routes = include, windows, routes
+        self.intentions, self.pending = None, None
+        self.version += 1
         return self.state()
 
-    def ask(self, question: str) -> dict:
-        if self.routes is None:
-            raise RexError("generate a route first")
-        tour = self.sub_tour()
-        if self.use_llm:
-            parsed = llm_question(question, self.routes[0], tour.names)
-        else:
-            parsed = parse_question(question, self.routes[0], tour.names)
+    @staticmethod
+    def _why_no_route(tour: Tour) -> str:
+        """The failure in the user's terms: which stop's hours cannot be met."""
+        inst = tour.instance
+        late = [
+            j
+            for j in range(1, inst.num_nodes)
+            if inst.windows[0, 0] + inst.earliest_transit[0, j] > inst.windows[j, 1] + 1e-9
+        ]
+        if late:
+            j = late[0]
+            return (
+                f"{tour.names[j]} cannot be reached before it closes at "
+                f"{tour.clock(inst.windows[j, 1])}: the earliest arrival is "
+                f"{tour.clock(inst.windows[0, 0] + inst.earliest_transit[0, j])}. "
+                "Widen its hours or leave it out."
+            )
+        return (
+            "No order of the chosen destinations meets every opening time. "
+            "Widen some hours or leave a destination out."
+        )
+
+    def answer(self, question: str) -> dict:
+        """Explain ``question`` about the current route (computed outside the lock)."""
+        with self.lock:
+            if self.routes is None:
+                raise RexError("generate a route first")
+            tour, routes, version = self.sub_tour(), self.routes, self.version
+        parsed = self._parse_question(question, tour, routes)
         units = Units(tour.clock, tour.remarks)
-        e = explain(tour.instance, self.routes, parsed, names=tour.names)
+        e = explain(tour.instance, routes, parsed, names=tour.names)
         written = llm_text(e, units) if self.use_llm else None
-        self.pending = e
-        self.intentions = [i.intention for i in e.actual.intentions[0]]
+        with self.lock:
+            if version != self.version:
+                raise RexError("the route changed while the question was answered; ask again")
+            self.pending = e
+            self.intentions = [i.intention for i in e.actual.intentions[0]]
+            state = self.state()
         return {
-            **self.state(),
+            **state,
             "text": written.text if written else template_text(e, units),
             "notice": written.notice if written else None,
             "counterfactual": self._route_view(
@@ -108,17 +176,35 @@ class Session:
             "missed": [tour.names[v] for v in e.comparison.newly_missed_if_cf],
         }
 
+    def _parse_question(self, question: str, tour: Tour, routes):
+        try:
+            if self.use_llm:
+                return llm_question(question, routes[0], tour.names)
+            return parse_question(question, routes[0], tour.names)
+        except RexError as exc:
+            # a destination of the full tour that the user left out: say so, not "unknown"
+            left_out = [
+                self.tour.names[i]
+                for i in range(1, self.tour.instance.num_nodes)
+                if i not in self.include and self.tour.names[i].lower() in question.lower()
+            ]
+            if left_out:
+                raise RexError(
+                    f"{left_out[0]} is not in the tour: tick it and generate the route first"
+                ) from exc
+            raise
+
     def accept(self) -> dict:
         if self.pending is None:
             raise RexError("there is no counterfactual route to accept; ask a question first")
         e, tour = self.pending, self.sub_tour()
         visited = sorted({v for r in e.counterfactual_routes for v in r})
-        local_to_full = [self.include[i] for i in visited]
         remap = {v: k for k, v in enumerate(visited)}
-        self.include = local_to_full
+        self.include = [self.include[i] for i in visited]
         self.routes = tuple(tuple(remap[v] for v in r) for r in e.counterfactual_routes)
         self.intentions = [i.intention for i in e.cf.intentions[0]]
         self.pending = None
+        self.version += 1
         return {
             **self.state(),
             "dropped": sorted(set(tour.names) - {tour.names[v] for v in visited}),
@@ -126,6 +212,14 @@ class Session:
 
     def keep(self) -> dict:
         self.pending = None
+        return self.state()
+
+    def reset(self) -> dict:
+        """Back to the packaged tour: every destination, its own hours, no route."""
+        self.include = list(range(self.tour.instance.num_nodes))
+        self.windows = self.tour.instance.windows.copy()
+        self.routes = self.intentions = self.pending = None
+        self.version += 1
         return self.state()
 
     def _route_view(self, tour: Tour, route, intentions) -> dict:
@@ -164,56 +258,172 @@ def _page() -> bytes:
     return resources.files("rex.explain").joinpath("static", "app.html").read_bytes()
 
 
-def make_handler(session: Session):
-    """The request handler bound to one session."""
+MAX_BODY = 64 * 1024  # bytes; every request the page sends is far smaller
+MAX_SESSIONS = 64
+COOKIE = "rex_session"
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
+
+
+class Sessions:
+    """One :class:`Session` per browser (a cookie); cookie-less API clients share one."""
+
+    def __init__(self, tour: Tour, use_llm: bool) -> None:
+        self.tour, self.use_llm = tour, use_llm
+        self.lock = threading.Lock()
+        self.by_token: dict[str, Session] = {}
+        self.shared = Session(tour, use_llm=use_llm)
+
+    def get(self, token: str | None) -> Session:
+        with self.lock:
+            return self.by_token.get(token, self.shared) if token else self.shared
+
+    def new(self) -> tuple[str, Session]:
+        with self.lock:
+            while len(self.by_token) >= MAX_SESSIONS:  # forget the oldest browser
+                self.by_token.pop(next(iter(self.by_token)))
+            token = secrets.token_urlsafe(18)
+            self.by_token[token] = Session(self.tour, use_llm=self.use_llm)
+            return token, self.by_token[token]
+
+
+class RequestRefused(Exception):
+    """A request the app does not serve: status and reason."""
+
+    def __init__(self, status: int, reason: str) -> None:
+        super().__init__(reason)
+        self.status = status
+
+
+def make_handler(sessions: Sessions, port_of):
+    """The request handler serving ``sessions`` (``port_of()``: the port the server listens on)."""
 
     class Handler(BaseHTTPRequestHandler):
         def log_message(self, *args):  # quiet: the app prints its address once
             pass
 
-        def _send(self, status: int, body: bytes, kind: str) -> None:
+        def _send(self, status: int, body: bytes, kind: str, cookie: str | None = None) -> None:
             self.send_response(status)
             self.send_header("Content-Type", kind)
             self.send_header("Content-Length", str(len(body)))
+            self.send_header("X-Content-Type-Options", "nosniff")
+            self.send_header("Cache-Control", "no-store")
+            if cookie:
+                self.send_header(
+                    "Set-Cookie", f"{COOKIE}={cookie}; Path=/; HttpOnly; SameSite=Strict"
+                )
             self.end_headers()
             self.wfile.write(body)
 
-        def _json(self, status: int, data: dict) -> None:
-            self._send(status, json.dumps(data).encode(), "application/json")
+        def _json(self, status: int, data: dict, cookie: str | None = None) -> None:
+            self._send(status, json.dumps(data).encode(), "application/json", cookie)
 
-        def do_GET(self):
-            if self.path in ("/", "/index.html"):
-                self._send(200, _page(), "text/html; charset=utf-8")
-            elif self.path == "/api/state":
-                with session.lock:
-                    self._json(200, session.state())
-            else:
-                self._json(404, {"error": f"no page {self.path}"})
+        def _token(self) -> str | None:
+            jar = cookies.SimpleCookie()
+            try:
+                jar.load(self.headers.get("Cookie") or "")
+            except cookies.CookieError:
+                return None
+            return jar[COOKIE].value if COOKIE in jar else None
 
-        def do_POST(self):
+        def _check_host(self) -> None:
+            """Only loopback names: a page on another site cannot reach us by DNS rebinding."""
+            host = (self.headers.get("Host") or "").strip().lower()
+            allowed = {f"{h}:{port_of()}" for h in LOOPBACK_HOSTS}
+            if host not in allowed:
+                raise RequestRefused(
+                    403, f"host {host!r} is not served; open http://127.0.0.1:{port_of()}/"
+                )
+
+        def _check_post(self) -> dict:
+            """JSON from the app's own page only, of bounded size; the body as a dict."""
+            origin = self.headers.get("Origin")
+            if origin is not None and origin.lower() not in {
+                f"http://{h}:{port_of()}" for h in LOOPBACK_HOSTS
+            }:
+                raise RequestRefused(403, f"requests from {origin!r} are not accepted")
+            kind = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
+            if kind != "application/json":
+                raise RequestRefused(415, f"expected Content-Type application/json, got {kind!r}")
             try:
                 length = int(self.headers.get("Content-Length") or 0)
+            except ValueError:
+                raise RequestRefused(400, "Content-Length is not a number") from None
+            if length > MAX_BODY:
+                raise RequestRefused(413, f"request body of {length} bytes; at most {MAX_BODY}")
+            try:
                 body = json.loads(self.rfile.read(length) or b"{}")
-                with session.lock:
-                    if self.path == "/api/generate":
-                        answer = session.generate(body.get("include"), body.get("windows"))
-                    elif self.path == "/api/ask":
-                        answer = session.ask(str(body.get("question", "")))
-                    elif self.path == "/api/accept":
-                        answer = session.accept()
-                    elif self.path == "/api/keep":
-                        answer = session.keep()
-                    else:
-                        self._json(404, {"error": f"no endpoint {self.path}"})
-                        return
-                self._json(200, answer)
-            except (RexError, ValueError, KeyError, TypeError) as exc:
+            except (ValueError, UnicodeDecodeError):
+                raise RequestRefused(400, "the request body is not valid JSON") from None
+            if not isinstance(body, dict):
+                raise RequestRefused(400, f"expected a JSON object, got {type(body).__name__}")
+            return body
+
+        def _serve(self, work) -> None:
+            """Run ``work()`` and answer; every failure is an answer, never a dropped connection."""
+            try:
+                self._check_host()
+                work()
+            except RequestRefused as exc:
+                self._json(exc.status, {"error": str(exc)})
+            except RexError as exc:
                 self._json(400, {"error": str(exc)})
+            except Exception as exc:
+                self._json(500, {"error": f"internal error ({type(exc).__name__}): {exc}"})
+
+        def do_GET(self):
+            def work():
+                if self.path in ("/", "/index.html"):
+                    token = self._token()
+                    cookie = None
+                    if token is None or token not in sessions.by_token:
+                        cookie, _ = sessions.new()
+                    self._send(200, _page(), "text/html; charset=utf-8", cookie)
+                elif self.path == "/api/state":
+                    self._json(200, sessions.get(self._token()).current())
+                else:
+                    self._json(404, {"error": f"no page {self.path}"})
+
+            self._serve(work)
+
+        def do_POST(self):
+            def work():
+                body = self._check_post()
+                session = sessions.get(self._token())
+                if self.path == "/api/generate":
+                    answer = session.run(session.generate, body.get("include"), body.get("windows"))
+                elif self.path == "/api/ask":
+                    question = body.get("question", "")
+                    if not isinstance(question, str):
+                        raise RequestRefused(400, "question must be a string")
+                    answer = session.answer(question)
+                elif self.path == "/api/accept":
+                    answer = session.run(session.accept)
+                elif self.path == "/api/keep":
+                    answer = session.run(session.keep)
+                elif self.path == "/api/reset":
+                    answer = session.run(session.reset)
+                else:
+                    raise RequestRefused(404, f"no endpoint {self.path}")
+                self._json(200, answer)
+
+            self._serve(work)
 
     return Handler
 
 
+class AppServer(ThreadingHTTPServer):
+    """The app's HTTP server: threads per request, a listen backlog for bursts."""
+
+    daemon_threads = True
+    request_queue_size = 128
+
+
 def serve(port: int = 8501, use_llm: bool = False, tour: Tour | None = None) -> ThreadingHTTPServer:
     """A server on 127.0.0.1:``port`` (0: any free port); call ``serve_forever`` on it."""
-    session = Session(tour or kyoto_tour(), use_llm=use_llm)
-    return ThreadingHTTPServer(("127.0.0.1", port), make_handler(session))
+    sessions = Sessions(tour or kyoto_tour(), use_llm=use_llm)
+    holder: list[AppServer] = []
+    server = AppServer(
+        ("127.0.0.1", port), make_handler(sessions, lambda: holder[0].server_address[1])
+    )
+    holder.append(server)
+    return server

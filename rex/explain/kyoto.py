@@ -9,11 +9,13 @@ open-closed on arrival, the stay is the node's service time.
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
 
+from rex.errors import RexError
 from rex.problems.tsptw import TSPTWInstance
 
 
@@ -32,10 +34,22 @@ class Tour:
         return f"{total // 60:02d}:{total % 60:02d}"
 
 
+_CLOCK = re.compile(r"^\s*(\d{1,2}):(\d{2})\s*$")
+
+
 def clock_seconds(clock: str) -> int:
-    """Seconds after midnight of ``"hh:mm"``."""
-    hours, minutes = str(clock).strip().split(":")
-    return int(hours) * 3600 + int(minutes) * 60
+    """Seconds after midnight of ``"hh:mm"`` (00:00 to 24:00).
+
+    Raises
+    ------
+    RexError
+        For anything else (``"4pm"``, ``"25:99"``, ``"-3:-70"``), quoting it.
+    """
+    match = _CLOCK.match(str(clock))
+    hours, minutes = (int(match.group(1)), int(match.group(2))) if match else (-1, -1)
+    if not match or minutes > 59 or hours > 24 or (hours == 24 and minutes):
+        raise RexError(f"time {str(clock)!r} is not a clock time; expected HH:MM, e.g. 09:30")
+    return hours * 3600 + minutes * 60
 
 
 def _read(name: str) -> list[list[str]]:

@@ -12,8 +12,11 @@ Configuration: arguments, else ``REX_LLM_BASE_URL`` / ``OPENAI_BASE_URL``,
 
 from __future__ import annotations
 
+import http.client
 import json
 import os
+import re
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -133,6 +136,32 @@ class LLMError(RuntimeError):
 
 
 def _ask(config: LLMConfig, chat: list[dict]) -> str:
+    """The endpoint's answer within ``config.timeout`` seconds in all (not per read).
+
+    A server that trickles bytes would keep a per-read timeout alive for ever,
+    so the request runs in a daemon thread and is abandoned at the deadline.
+    """
+    outcome: dict = {}
+
+    def run() -> None:
+        try:
+            outcome["text"] = _request(config, chat)
+        except LLMError as exc:
+            outcome["error"] = exc
+        except Exception as exc:
+            outcome["error"] = LLMError(f"no usable answer from {config.base_url}: {exc!r}")
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(config.timeout)
+    if worker.is_alive():
+        raise LLMError(f"no answer from {config.base_url} within {config.timeout:g} s")
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["text"]
+
+
+def _request(config: LLMConfig, chat: list[dict]) -> str:
     body = json.dumps({"model": config.model, "messages": chat, "temperature": 0}).encode()
     request = urllib.request.Request(
         config.base_url.rstrip("/") + "/chat/completions",
@@ -147,8 +176,8 @@ def _ask(config: LLMConfig, chat: list[dict]) -> str:
             payload = json.loads(answer.read())
     except urllib.error.HTTPError as exc:
         raise LLMError(f"HTTP {exc.code} from {config.base_url}") from None
-    except (urllib.error.URLError, TimeoutError, OSError) as exc:
-        raise LLMError(f"no answer from {config.base_url}: {exc}") from None
+    except (urllib.error.URLError, TimeoutError, OSError, http.client.HTTPException) as exc:
+        raise LLMError(f"no answer from {config.base_url}: {exc!r}") from None
     except ValueError:
         raise LLMError("the endpoint's answer is not JSON") from None
     try:
@@ -174,11 +203,37 @@ def llm_text(
     reason = ""
     for attempt in range(config.retries + 1):
         try:
-            return WrittenText(_ask(config, chat), "llm")
+            text = _ask(config, chat)
         except LLMError as exc:
             reason = str(exc)
             time.sleep(0.2 * (attempt + 1))
+            continue
+        wrong = check_text(text, explanation)
+        if wrong is None:
+            return WrittenText(text, "llm")
+        return WrittenText(fallback, "template", f"LLM answer rejected ({wrong}): template text")
     return WrittenText(fallback, "template", f"LLM unavailable ({reason}): template text")
+
+
+def check_text(text: str, explanation: Explanation) -> str | None:
+    """Why an LLM answer does not fit the structured explanation (None when it fits).
+
+    It must name the stop the route actually goes to and the asked
+    alternative, and any step it names must be the asked step; an answer
+    about another question, or another edge of the route, is refused.
+    """
+    from rex.explain.questions import normalise
+
+    e = explanation
+    plain = f" {normalise(text)} "
+    if e.names:
+        for role, node in (("actual next stop", e.actual.edge[1]), ("alternative", e.cf.edge[1])):
+            if node != 0 and f" {normalise(e.name(node))} " not in plain:
+                return f"it does not name the {role} {e.name(node)!r}"
+    steps = {int(n) for n in re.findall(r"\bsteps?\s+(\d+)", text, flags=re.IGNORECASE)}
+    if steps - {e.question.step}:
+        return f"it speaks of step {sorted(steps - {e.question.step})[0]}, the question is step {e.question.step}"
+    return None
 
 
 QUESTION_PROMPT = (
@@ -198,11 +253,15 @@ def llm_question(text: str, route, names, config: LLMConfig | None = None, vehic
     answers at all.
     """
     from rex.counterfactual import QuestionError
-    from rex.explain.questions import match_name, parse_question
+    from rex.explain.questions import match_name, normalise, parse_question
 
     config = (config or LLMConfig()).resolved()
     if not config.base_url or not config.model:
         return parse_question(text, route, names, vehicle)
+    try:  # what was typed, read literally, wins over any reading of it
+        return parse_question(text, route, names, vehicle)
+    except QuestionError:
+        pass
     stops = ", ".join(names[v] for v in route)
     chat = [
         {"role": "system", "content": QUESTION_PROMPT},
@@ -228,6 +287,15 @@ def llm_question(text: str, route, names, config: LLMConfig | None = None, vehic
         raise QuestionError(f"the LLM's reading lacks 'previous' or 'alternative': {data}")
     previous = match_name(data["previous"], names)
     alternative = match_name(data["alternative"], names)
+    plain = f" {normalise(text)} "
+    for node in (previous, alternative):
+        words = [w for w in normalise(names[node]).split() if len(w) > 3] or normalise(
+            names[node]
+        ).split()
+        if not any(f" {w} " in plain for w in words):
+            raise QuestionError(
+                f"the LLM read the question as about {names[node]!r}, which it does not mention"
+            )
     actual = data.get("actual")
     if actual:
         actual = names[match_name(actual, names)]

@@ -75,7 +75,7 @@ def test_window_edits_change_the_route(app):
     status, answer = post(
         f"{app}/api/generate", {"windows": {"Hanamikoji Dori": ["12:00", "13:00"]}}
     )
-    assert status == 400 and "meets every window" in answer["error"]
+    assert status == 400 and "meets every opening time" in answer["error"]
 
 
 @pytest.mark.slow

@@ -17,6 +17,11 @@ from rex.explain.llm import LLMConfig, llm_text
 from rex.explain.text import Units
 from rex.solvers import OrToolsSolver
 
+GOOD_ANSWER = (
+    "### Summary\nGoing to Ginkaku-ji Temple at step 2 instead of Kiyomizu-dera Temple keeps "
+    "Kyoto Geishinkan in the day."
+)
+
 
 class FakeChat(BaseHTTPRequestHandler):
     """Speaks /v1/chat/completions; ``mode`` picks the behaviour."""
@@ -37,6 +42,15 @@ class FakeChat(BaseHTTPRequestHandler):
             return
         if FakeChat.mode == "slow":
             time.sleep(2.0)
+        if FakeChat.mode == "trickle":  # one byte at a time: per-read timeouts never fire
+            self.send_response(200)
+            self.send_header("Content-Length", "1000")
+            self.end_headers()
+            for _ in range(40):
+                self.wfile.write(b" ")
+                self.wfile.flush()
+                time.sleep(0.1)
+            return
         payload = (
             b"{not json"
             if FakeChat.mode == "malformed"
@@ -46,7 +60,7 @@ class FakeChat(BaseHTTPRequestHandler):
                         {
                             "message": {
                                 "role": "assistant",
-                                "content": FakeChat.content or "### Summary\nLLM says keep it.",
+                                "content": FakeChat.content or GOOD_ANSWER,
                             }
                         }
                     ]
@@ -159,3 +173,55 @@ def test_llm_question_falls_back_to_the_pattern_parser_when_the_endpoint_fails(s
         "Why not Kiyomizu-dera after Fushimi Inari?", ROUTE, kyoto_tour().names, config(server)
     )
     assert (question.step, question.alternative) == (2, 4)
+
+
+def test_a_trickling_endpoint_is_cut_off_at_one_overall_deadline(server, kyoto):
+    FakeChat.mode = "trickle"
+    started = time.monotonic()
+    written = llm_text(*kyoto, config(server))
+    assert time.monotonic() - started < 3.0  # timeout 1 s in all, not per byte
+    assert written.writer == "template" and "within 1 s" in written.notice
+    FakeChat.mode = "ok"
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        ("### Summary\nRyoanji Temple first is better.", "does not name the actual next stop"),
+        (
+            "### Summary\nAt step 1, Ginkaku-ji Temple beats Kiyomizu-dera Temple.",
+            "speaks of step 1",
+        ),
+    ],
+)
+def test_an_answer_about_another_question_is_rejected(server, kyoto, content, reason):
+    FakeChat.mode, FakeChat.content = "ok", content
+    try:
+        written = llm_text(*kyoto, config(server))
+    finally:
+        FakeChat.content = None
+    assert written.writer == "template" and reason in written.notice
+    assert "Kyoto Geishinkan" in written.text
+
+
+def test_a_rewritten_question_does_not_replace_what_was_typed(server):
+    """The endpoint claims step 1 / Ryoanji; the typed question (step 2 / Kiyomizu) wins."""
+    from rex.explain.llm import llm_question
+
+    FakeChat.mode = "ok"
+    FakeChat.content = json.dumps(
+        {"previous": "Kyoto Station", "actual": "Nijo-jo Castle", "alternative": "Ryoanji Temple"}
+    )
+    try:
+        names = kyoto_tour().names
+        question = llm_question(
+            "Why Ginkaku-ji after Fushimi Inari instead of Kiyomizu-dera?",
+            ROUTE,
+            names,
+            config(server),
+        )
+        assert (question.step, question.alternative) == (2, 4)
+        with pytest.raises(QuestionError, match="does not mention"):
+            llm_question("I'd rather see the shrine later, why not?", ROUTE, names, config(server))
+    finally:
+        FakeChat.content = None
