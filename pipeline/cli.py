@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 
-from pipeline.shards import iter_dataset, read_manifest, verify
+from pipeline.shards import MANIFEST, iter_dataset, verify
 from rex.errors import RexError
 
 
@@ -27,25 +28,50 @@ def register(subparsers) -> None:
     stats.set_defaults(handler=_stats)
 
 
+SPLITS = ("train", "val", "test", "cf")
+
+
+def split_directories(directory: str) -> list[Path]:
+    """A split directory itself, or every split of a dataset root (what ``--data`` takes)."""
+    root = Path(directory)
+    if (root / MANIFEST).exists():
+        return [root]
+    splits = [root / s for s in SPLITS if (root / s / MANIFEST).exists()]
+    if not splits:
+        raise RexError(
+            f"{directory} has no manifest.json and no split directories with one "
+            f"({', '.join(SPLITS)}): not a dataset"
+        )
+    return splits
+
+
 def _verify(args: argparse.Namespace) -> dict:
-    report = verify(args.directory)
-    if not report.ok:
-        raise RexError(f"{args.directory} fails verification: " + "; ".join(report.problems))
-    return {"directory": args.directory, "ok": True, "shards": len(report.good)}
+    checked = {}
+    for split in split_directories(args.directory):
+        report = verify(split)
+        if not report.ok:
+            raise RexError(f"{split} fails verification: " + "; ".join(report.problems))
+        checked[split.name] = len(report.good)
+    return {"directory": args.directory, "ok": True, "shards": checked}
 
 
 def _stats(args: argparse.Namespace) -> dict:
-    if not read_manifest(args.directory):
-        raise RexError(f"{args.directory} has no manifest.json (not a dataset directory)")
+    splits = split_directories(args.directory)
+    if len(splits) > 1:
+        return {"directory": args.directory, "splits": {s.name: _split_stats(s) for s in splits}}
+    return {"directory": args.directory, **_split_stats(splits[0])}
+
+
+def _split_stats(directory: Path) -> dict:
+    """Counts and class ratios of one split, read through the manifest check."""
     problems, classes, samples, edges = Counter(), Counter(), 0, 0
-    for sample in iter_dataset(args.directory):
+    for sample in iter_dataset(directory, checked=True):
         samples += 1
         problems[sample.instance.problem] += 1
         for labels in sample.labels:
             edges += len(labels)
             classes.update(labels)
     return {
-        "directory": args.directory,
         "samples": samples,
         "edges": edges,
         "problems": dict(problems),

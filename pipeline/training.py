@@ -16,7 +16,7 @@ import json
 import os
 import resource
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import lightning as L
@@ -192,6 +192,14 @@ def read_run(run_dir: str | os.PathLike) -> TrainResult:
 
     path = Path(run_dir) / "run.json"
     try:
-        return TrainResult(**json.loads(path.read_text()))
+        result = TrainResult(**json.loads(path.read_text()))
     except (OSError, ValueError, TypeError) as exc:
         raise RexError(f"{str(run_dir)!r} is not a finished training run ({path}: {exc})") from None
+    # the files are the ones in this directory, wherever it was copied or moved to
+    # (run.json's absolute paths may name the original)
+    return replace(
+        result,
+        run_dir=str(Path(run_dir)),
+        classifier=str(Path(run_dir) / "classifier.pt"),
+        best_checkpoint=str(Path(run_dir) / "checkpoints" / "best.ckpt"),
+    )

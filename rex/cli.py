@@ -23,7 +23,7 @@ from rex.annotate import (
 from rex.counterfactual import WhyNotQuestion, counterfactual
 from rex.errors import RexError
 from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
-from rex.problems.base import RoutingInstance
+from rex.problems.base import RoutingInstance, route_ids
 from rex.problems.io import load_instance, save_instance
 from rex.solvers import CAPABILITIES, SOLVERS, make_solver
 
@@ -71,8 +71,8 @@ def _routes(args, instance: RoutingInstance):
         except (OSError, json.JSONDecodeError) as exc:
             raise RexError(f"cannot read solution file {args.solution!r}: {exc}") from None
         data = data.get("routes", data) if isinstance(data, dict) else data
-        if data and all(isinstance(v, int) for v in data):
-            flat = tuple(data)
+        if isinstance(data, list) and data and not any(isinstance(v, list) for v in data):
+            flat = route_ids(data)  # a flat route: 0, 4, 2, 0, 5, 1, 0
             return split_flat_route(flat) if instance.multi_vehicle else (flat,)
         return instance.check_routes(data)
     if args.route:

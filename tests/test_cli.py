@@ -212,3 +212,37 @@ def test_explain_bad_questions_exit_2_with_one_line(capsys, args, message):
 def test_app_with_an_impossible_port_exits_2_with_one_line(capsys):
     code, _, err = run_cli(capsys, "app", "--port", "99999")
     assert code == 2 and "--port 99999: expected 0..65535" in err
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("[0, 1.5, 2, 0]", "node ids are integers, got 1.5"),
+        ('{"routes": null}', "a solution is a list of routes"),
+        ("[0, true, 2, 0]", "node ids are integers, got True"),
+        ('[[0, "3", 0]]', "node ids are integers, got '3'"),
+    ],
+)
+def test_a_malformed_solution_file_is_one_line(capsys, tmp_path, content, message):
+    path = tmp_path / "solution.json"
+    path.write_text(content)
+    code, _, err = run_cli(
+        capsys,
+        "annotate",
+        "--problem",
+        "tsptw",
+        "--customers",
+        "5",
+        "--seed",
+        "1",
+        "--solution",
+        str(path),
+        "--annotator",
+        "exact",
+    )
+    assert code == 2 and message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_an_instance_too_large_for_memory_is_refused_up_front(capsys):
+    code, _, err = run_cli(capsys, "solve", "--problem", "tsptw", "--customers", "100000")
+    assert code == 2 and "at most 10000 customers are supported" in err and "GiB" in err

@@ -177,12 +177,18 @@ def save_classifier(model: EdgeClassifier, path) -> None:
 
 def load_classifier(path, map_location="cpu") -> EdgeClassifier:
     """An :class:`EdgeClassifier` from :func:`save_classifier`'s file, in eval mode."""
+    import pickle
+
     from rex.errors import RexError
 
     try:
         saved = torch.load(path, map_location=map_location, weights_only=True)
         model = EdgeClassifier(ClassifierConfig(**saved["config"]))
         model.load_state_dict(saved["state_dict"])
-    except (OSError, KeyError, RuntimeError, TypeError) as exc:
+    except (OSError, KeyError, RuntimeError, TypeError, ValueError, EOFError) as exc:
         raise RexError(f"cannot load a classifier from {str(path)!r}: {exc}") from None
+    except pickle.UnpicklingError:  # not a torch file, or a damaged one
+        raise RexError(
+            f"cannot load a classifier from {str(path)!r}: not a rex classifier file (damaged?)"
+        ) from None
     return model.eval()

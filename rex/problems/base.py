@@ -44,10 +44,41 @@ def make_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(int(seed))
 
 
+#: Largest instance (nodes, depot included): its float64 distance matrix alone takes
+#: 800 MB and the solvers' integer copies as much again. Practical sizes per solver are
+#: far smaller (README, "Practical sizes").
+MAX_NODES = 10_001
+
+
+def check_size(nodes: int) -> None:
+    """Refuse instances whose matrices cannot fit in memory, before allocating them."""
+    if nodes > MAX_NODES:
+        gib = nodes * nodes * 8 / 2**30
+        raise InstanceError(
+            f"{nodes - 1} customers need a {nodes}x{nodes} distance matrix ({gib:.1f} GiB per "
+            f"copy); at most {MAX_NODES - 1} customers are supported"
+        )
+
+
+def route_ids(route, index: int = 0) -> tuple[int, ...]:
+    """One route's node ids, refusing what only looks like one (1.5, True, "3", None)."""
+    if isinstance(route, str | bytes | dict) or not isinstance(route, Sequence | np.ndarray):
+        raise RouteError(f"route {index} must be a list of node ids, got {route!r}")
+    ids = []
+    for value in route:
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+            raise RouteError(
+                f"route {index}: node ids are integers, got {value!r} in {list(route)}"
+            )
+        ids.append(int(value))
+    return tuple(ids)
+
+
 def check_customers(customers: int) -> int:
     """Validate a customer count ``N`` (the depot is extra)."""
     if isinstance(customers, bool) or not isinstance(customers, int | np.integer) or customers < 1:
         raise InstanceError(f"customers must be a positive integer, got {customers!r}")
+    check_size(int(customers) + 1)
     return int(customers)
 
 
@@ -308,6 +339,7 @@ class RoutingInstance:
             n = matrix.shape[0]
         if n is None or n < 2:
             raise InstanceError(f"an instance needs the depot and at least one customer, got {n}")
+        check_size(n)
         self._validate(n)
 
     def _validate(self, n: int) -> None:
@@ -438,7 +470,9 @@ class RoutingInstance:
         """
         if isinstance(routes, np.ndarray) and routes.ndim == 1:
             routes = [routes]
-        routes = [tuple(int(v) for v in route) for route in routes]
+        if isinstance(routes, str | bytes | dict) or not isinstance(routes, Sequence | np.ndarray):
+            raise RouteError(f"a solution is a list of routes (lists of node ids), got {routes!r}")
+        routes = [route_ids(route, v) for v, route in enumerate(routes)]
         if not routes:
             raise RouteError("a solution needs at least one route")
         if not self.multi_vehicle and len(routes) != 1:

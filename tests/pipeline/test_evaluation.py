@@ -115,3 +115,22 @@ def test_cf_column_scores_skipping_and_complete_counterfactuals_apart(tmp_path):
     assert all(r.macro_f1 == 1.0 and not r.note for r in result.rows)
     assert "CF skipping customers macro-F1 (%)" in result.table_markdown
     assert f"{skipping} of 12 counterfactual routes" in result.table_markdown
+
+
+def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_dataset, tmp_path):
+    """The copy's own classifier.pt is scored (not the original's): garbage is an error."""
+    import shutil
+
+    from pipeline.evaluation import classifier_row, load_split
+    from rex.errors import RexError
+
+    tmp, _, result = evaluated
+    copy = tmp_path / "copied-run"
+    shutil.copytree(tmp / "run", copy)
+    samples = load_split(tiny_dataset / "test", 4)
+    row, _ = classifier_row(copy, samples, "test")  # an intact copy scores like the original
+    original = next(r for r in result.rows if r.method == "ec_ce" and r.split == "test")
+    assert row.routes == 4 and 0.0 <= row.macro_f1 <= 1.0 and original.routes == 6
+    (copy / "classifier.pt").write_bytes(b"garbage")
+    with pytest.raises(RexError, match="cannot load a classifier from .*copied-run"):
+        classifier_row(copy, samples, "test")

@@ -91,7 +91,7 @@ def test_verify_names_truncated_altered_and_missing_shards(tmp_path, cvrp_sample
 def test_rex_data_commands(tmp_path, cvrp_samples, capsys):
     write_shard(tmp_path, 0, cvrp_samples, "cfg")
     assert main(["data", "verify", str(tmp_path)]) == 0
-    assert json.loads(capsys.readouterr().out)["shards"] == 1
+    assert json.loads(capsys.readouterr().out)["shards"] == {tmp_path.name: 1}
     assert main(["data", "stats", str(tmp_path)]) == 0
     stats = json.loads(capsys.readouterr().out)
     assert stats["samples"] == 6 and stats["problems"] == {"cvrp": 6}
@@ -100,6 +100,38 @@ def test_rex_data_commands(tmp_path, cvrp_samples, capsys):
     assert main(["data", "verify", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert shard_name(0) in err and err.count("\n") == 1
+
+
+def test_rex_data_commands_take_a_dataset_root_and_check_every_split(
+    tmp_path, cvrp_samples, capsys
+):
+    for split in ("train", "test"):
+        write_shard(tmp_path / split, 0, cvrp_samples, "cfg")
+    assert main(["data", "verify", str(tmp_path)]) == 0
+    assert json.loads(capsys.readouterr().out)["shards"] == {"train": 1, "test": 1}
+    assert main(["data", "stats", str(tmp_path)]) == 0
+    assert set(json.loads(capsys.readouterr().out)["splits"]) == {"train", "test"}
+    assert main(["data", "verify", str(tmp_path / "nothing")]) == 2
+    assert "not a dataset" in capsys.readouterr().err
+
+
+def test_rex_data_stats_refuses_an_altered_shard(tmp_path, cvrp_samples, capsys):
+    """A flipped byte in a label changes the class ratio: stats must refuse, not report it."""
+    write_shard(tmp_path, 0, cvrp_samples, "cfg")
+    path = tmp_path / shard_name(0)
+    data = bytearray(path.read_bytes())
+    at = data.index(b"labels.json") + 512 + 3  # inside the first labels member's payload
+    data[at] ^= 0x01
+    path.write_bytes(bytes(data))
+    assert main(["data", "stats", str(tmp_path)]) == 2
+    assert "does not match its manifest" in capsys.readouterr().err
+
+
+def test_a_manifest_mixing_two_configs_fails_verification(tmp_path, cvrp_samples):
+    write_shard(tmp_path, 0, cvrp_samples[:3], "config-a")
+    write_shard(tmp_path, 1, cvrp_samples[3:], "config-b")
+    report = verify(tmp_path)
+    assert not report.ok and "shards of 2 configs mixed" in report.problems[0]
 
 
 def test_corrupted_manifest_and_unreadable_shard_are_errors(tmp_path, cvrp_samples):

@@ -14,7 +14,8 @@ def test_every_problem_has_ortools():
         assert "ortools" in solvers_for(problem)
     assert solvers_for("tsp") == ["concorde", "exact", "lkh", "ortools"]
     assert CAPABILITIES["lkh"] == {"tsp", "cvrp"}
-    assert solvers_for("tsptw") == ["exact_tsptw", "ortools"]
+    assert solvers_for("tsptw") == ["exact_tsptw", "ortools", "pyvrp"]
+    assert solvers_for("cvrp") == ["lkh", "ortools", "pyvrp"]
 
 
 def test_unknown_solver_and_option_are_named():
