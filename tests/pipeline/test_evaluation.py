@@ -132,5 +132,5 @@ def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_datas
     original = next(r for r in result.rows if r.method == "ec_ce" and r.split == "test")
     assert row.routes == 4 and 0.0 <= row.macro_f1 <= 1.0 and original.routes == 6
     (copy / "classifier.pt").write_bytes(b"garbage")
-    with pytest.raises(RexError, match="cannot load a classifier from .*copied-run"):
+    with pytest.raises(RexError, match=r"cannot load a classifier from .*copied-run"):
         classifier_row(copy, samples, "test")
