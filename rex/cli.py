@@ -10,7 +10,6 @@ import json
 import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
-from pathlib import Path
 
 from rex.annotate import (
     ANNOTATORS,
@@ -20,11 +19,12 @@ from rex.annotate import (
     annotate_visited,
     make_annotator,
 )
+from rex.cli_args import instance_args, instance_from_args, route_args, routes_from_args
 from rex.counterfactual import WhyNotQuestion, counterfactual
 from rex.errors import RexError
-from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
-from rex.problems.base import RoutingInstance, route_ids
-from rex.problems.io import load_instance, save_instance
+from rex.problems import parse_route_text, split_flat_route
+from rex.problems.base import RoutingInstance
+from rex.problems.io import save_instance
 from rex.solvers import CAPABILITIES, SOLVERS, make_solver
 
 # CLI flag -> (solver names it applies to, option name)
@@ -46,45 +46,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _instance_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--problem", choices=sorted(PROBLEMS), help="problem to generate")
-    parser.add_argument("--customers", type=int, default=20, help="customers N (depot extra)")
-    parser.add_argument("--seed", type=int, default=0, help="instance seed")
-    parser.add_argument("--instance", help="read the instance from a .json/.npz file instead")
-
-
-def _route_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--route", help="flat route, e.g. 0,4,2,0,5,1,0 (default: solve the instance)"
-    )
-    parser.add_argument("--solution", help='JSON file: {"routes": [[0, ...], ...]} or a flat list')
-    parser.add_argument("--solver", default="ortools", choices=sorted(SOLVERS), help="route solver")
-
-
-def _routes(args, instance: RoutingInstance):
-    """The routes to work on: --route, --solution, or the solver's solution of the instance."""
-    if args.route and args.solution:
-        raise RexError("give --route or --solution, not both")
-    if args.solution:
-        try:
-            data = json.loads(Path(args.solution).read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise RexError(f"cannot read solution file {args.solution!r}: {exc}") from None
-        data = data.get("routes", data) if isinstance(data, dict) else data
-        if isinstance(data, list) and data and not any(isinstance(v, list) for v in data):
-            flat = route_ids(data)  # a flat route: 0, 4, 2, 0, 5, 1, 0
-            return split_flat_route(flat) if instance.multi_vehicle else (flat,)
-        return instance.check_routes(data)
-    if args.route:
-        flat = parse_route_text(args.route)
-        return split_flat_route(flat) if instance.multi_vehicle else (flat,)
-    options = {"time_limit": None, "solution_limit": 100} if args.solver == "ortools" else {}
-    return make_solver(args.solver, **options).solve(instance).routes
-
-
 def _annotate(args) -> dict:
-    instance = _load(args)
-    routes = _routes(args, instance)
+    instance = instance_from_args(args)
+    routes = routes_from_args(args, instance)
     labels = annotate(instance, routes, make_annotator(args.annotator, args.strategy))
     report = describe(instance, routes, {"seed": None if args.instance else args.seed})
     report.pop("states")
@@ -101,8 +65,8 @@ def _annotate(args) -> dict:
 
 
 def _whynot(args) -> dict:
-    instance = _load(args)
-    routes = _routes(args, instance)
+    instance = instance_from_args(args)
+    routes = routes_from_args(args, instance)
     question = WhyNotQuestion(args.vehicle, args.step, args.node)
     cf = counterfactual(instance, routes, question)
     annotator = make_annotator(args.annotator)
@@ -141,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     solve = sub.add_parser("solve", help="solve an instance, optionally after a fixed prefix")
-    _instance_args(solve)
+    instance_args(solve)
     solve.add_argument("--solver", default="ortools", choices=sorted(SOLVERS))
     solve.add_argument("--prefix", default="0", help="fixed route start, e.g. 0,5,3")
     solve.add_argument("--time-limit", type=float, help="seconds (ortools, exact)")
@@ -153,25 +117,25 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--runs", type=int, help="LKH RUNS")
 
     evaluate = sub.add_parser("evaluate", help="evaluate a given route")
-    _instance_args(evaluate)
+    instance_args(evaluate)
     evaluate.add_argument("--route", required=True, help="flat route, e.g. 0,4,2,0,5,1,0 for CVRP")
 
     annotate = sub.add_parser("annotate", help="label every edge of a route with its intention")
-    _instance_args(annotate)
-    _route_args(annotate)
+    instance_args(annotate)
+    route_args(annotate)
     annotate.add_argument("--annotator", default="exact", choices=ANNOTATORS)
     annotate.add_argument("--strategy", default="fast", choices=STRATEGIES)
 
     whynot = sub.add_parser("whynot", help="counterfactual route of a why-not question")
-    _instance_args(whynot)
-    _route_args(whynot)
+    instance_args(whynot)
+    route_args(whynot)
     whynot.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
     whynot.add_argument("--step", type=int, required=True, help="1-based step of the actual edge")
     whynot.add_argument("--node", type=int, required=True, help="the alternative next node")
     whynot.add_argument("--annotator", default="exact", choices=ANNOTATORS)
 
     gen = sub.add_parser("generate", help="write a generated instance to a file")
-    _instance_args(gen)
+    instance_args(gen)
     gen.add_argument("--out", required=True, help="output file (.json or .npz)")
 
     sub.add_parser("solvers", help="print which solver serves which problem")
@@ -183,14 +147,6 @@ def build_parser() -> argparse.ArgumentParser:
     for entry in entry_points(group="rex.commands"):
         entry.load()(sub)
     return parser
-
-
-def _load(args) -> RoutingInstance:
-    if args.instance:
-        return load_instance(args.instance)
-    if not args.problem:
-        raise RexError("give --problem (with --customers and --seed) or --instance FILE")
-    return generate(args.problem, args.customers, args.seed)
 
 
 def _solver_options(args) -> dict:
@@ -227,7 +183,7 @@ def describe(instance: RoutingInstance, routes, extra: dict | None = None) -> di
 
 
 def _solve(args) -> dict:
-    instance = _load(args)
+    instance = instance_from_args(args)
     solver = make_solver(args.solver, **_solver_options(args))
     prefix = parse_route_text(args.prefix)
     solution = solver.solve(instance, prefix)
@@ -246,7 +202,7 @@ def _solve(args) -> dict:
 
 
 def _evaluate(args) -> dict:
-    instance = _load(args)
+    instance = instance_from_args(args)
     flat = parse_route_text(args.route)
     routes = split_flat_route(flat) if instance.multi_vehicle else [flat]
     return describe(instance, routes, {"seed": None if args.instance else args.seed})
@@ -267,7 +223,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "whynot":
             report = _whynot(args)
         elif args.command == "generate":
-            path = save_instance(_load(args), args.out)
+            path = save_instance(instance_from_args(args), args.out)
             report = {"written": str(path)}
         else:
             report = {name: sorted(problems) for name, problems in CAPABILITIES.items()}

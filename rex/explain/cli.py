@@ -7,19 +7,18 @@ from dataclasses import asdict
 from pathlib import Path
 
 from rex.annotate import ANNOTATORS
+from rex.cli_args import instance_args, instance_from_args, route_args, routes_from_args
 from rex.counterfactual import WhyNotQuestion
 from rex.errors import RexError
 
 
 def register(sub) -> None:
     """Add the ``explain`` sub-command to the ``rex`` parser."""
-    from rex.cli import _instance_args, _route_args
-
     parser = sub.add_parser("explain", help="explain an edge against a why-not alternative")
     parser.add_argument("question", nargs="?", help="a question in words (with --demo or names)")
     parser.add_argument("--demo", choices=("kyoto",), help="use a packaged tour")
-    _instance_args(parser)
-    _route_args(parser)
+    instance_args(parser)
+    route_args(parser)
     parser.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
     parser.add_argument("--step", type=int, help="1-based step of the actual edge")
     parser.add_argument("--node", type=int, help="the alternative next node")
@@ -69,7 +68,6 @@ def _classifier(path: str | None):
 
 def run(args) -> dict | None:
     """Handle ``rex explain``; prints text itself (returns None) unless ``--json``."""
-    from rex.cli import _load, _routes
     from rex.explain.explanation import default_solver, explain
     from rex.explain.llm import llm_text
     from rex.explain.questions import parse_question
@@ -82,10 +80,12 @@ def run(args) -> dict | None:
 
         tour = kyoto_tour()
         instance, names, units = tour.instance, tour.names, Units(tour.clock, tour.remarks)
-        routes = solver.solve(instance).routes if not args.route else _routes(args, instance)
+        routes = (
+            solver.solve(instance).routes if not args.route else routes_from_args(args, instance)
+        )
     else:
-        instance = _load(args)
-        routes = _routes(args, instance)
+        instance = instance_from_args(args)
+        routes = routes_from_args(args, instance)
     if args.question:
         if names is None:
             names = tuple(f"node {i}" for i in range(instance.num_nodes))

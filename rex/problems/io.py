@@ -33,17 +33,26 @@ def save_instance(instance: RoutingInstance, path: str | os.PathLike) -> Path:
     elif path.suffix == ".npz":
         with open(tmp, "wb") as f:
             np.savez(f, **{k: np.asarray(v) for k, v in data.items()})
+    elif path.suffix in (".vrp", ".tsp"):
+        from rex.problems.standard_files import write_standard
+
+        return write_standard(instance, path, scale=1_000_000)
     else:
-        raise InstanceError(f"instance file {str(path)!r} must end in .json or .npz")
+        raise InstanceError(f"instance file {str(path)!r} must end in .json, .npz, .vrp or .tsp")
     os.replace(tmp, path)
     return path
 
 
 def load_instance(path: str | os.PathLike) -> RoutingInstance:
-    """Read an instance written by :func:`save_instance` (or by hand, see the module docstring)."""
+    """Read an instance: rex's ``.json`` / ``.npz`` (module docstring), VRPLIB ``.vrp`` or
+    TSPLIB ``.tsp`` (:mod:`rex.problems.standard_files`)."""
+    from rex.problems.standard_files import STANDARD_SUFFIXES, read_standard
+
     path = Path(path)
     if not path.is_file():
         raise InstanceError(f"instance file {str(path)!r} does not exist")
+    if path.suffix.lower() in STANDARD_SUFFIXES:
+        return read_standard(path)
     try:
         if path.suffix == ".json":
             data = json.loads(path.read_text())
@@ -55,7 +64,9 @@ def load_instance(path: str | os.PathLike) -> RoutingInstance:
                 data = {k: archive[k] for k in archive.files}
             data["problem"] = str(data.get("problem", ""))
         else:
-            raise InstanceError(f"instance file {str(path)!r} must end in .json or .npz")
+            raise InstanceError(
+                f"instance file {str(path)!r} must end in .json, .npz, .vrp or .tsp"
+            )
     except (json.JSONDecodeError, zipfile.BadZipFile, ValueError, OSError) as exc:
         if isinstance(exc, InstanceError):
             raise

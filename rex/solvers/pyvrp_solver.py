@@ -43,9 +43,11 @@ class PyVrpOptions:
         Iterated-local-search iterations (``pyvrp.stop.MaxIterations``).
     seed : int
         PyVRP's random seed; with ``iterations`` it makes runs repeatable.
-    load_scale : int
+    load_scale : int or None
         Common factor for demands and capacity (keeps loads on the scale of
-        the integer distances, which PyVRP's penalties assume).
+        the integer distances, which PyVRP's penalties assume). None: the
+        power of ten nearest to median arc cost / mean demand (1e5 for
+        rex's unit-square instances).
     vehicles : int or None
         CVRP fleet size (default: one vehicle per customer, so never binding).
     scale : int
@@ -54,13 +56,15 @@ class PyVrpOptions:
 
     iterations: int = 1000
     seed: int = 1234
-    load_scale: int = 100_000
+    load_scale: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
         for name in ("iterations", "load_scale"):
             value = getattr(self, name)
+            if name == "load_scale" and value is None:
+                continue
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise UnsupportedError(f"pyvrp {name} must be a positive integer, got {value!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
@@ -207,7 +211,7 @@ class PyVrpSolver(Solver):
                 None,
             )
         # CVRP
-        scale = o.load_scale
+        scale = o.load_scale or _load_scale(cost, instance.demands)
         demands = instance.demands[nodes].astype(np.int64) * scale
         for loc in res.clients:
             clients.append(pyvrp.Client(loc, delivery=[int(demands[loc])]))
@@ -262,3 +266,11 @@ class PyVrpSolver(Solver):
             first = [(*res.open_head, 0)]
         others = [(0, *visits, 0) for vt, visits in routes if not (vt == 0 and res.start_location)]
         return [*res.heads, *first, *[r for r in others if len(r) > 2]]
+
+
+def _load_scale(cost: np.ndarray, demands: np.ndarray) -> int:
+    """Power of ten that puts loads on the scale of arc costs (exact: a common factor)."""
+    arcs = cost[~np.eye(cost.shape[0], dtype=bool)]
+    typical = float(np.median(arcs)) if arcs.size else 1.0
+    load = float(np.mean(demands[1:])) if demands.size > 1 and demands[1:].any() else 1.0
+    return int(10 ** max(0, round(np.log10(max(typical / max(load, 1.0), 1.0)))))

@@ -56,7 +56,7 @@ def test_unreadable_files_are_errors(tmp_path):
             load_instance(tmp_path / name)
     with pytest.raises(InstanceError, match="does not exist"):
         load_instance(tmp_path / "missing.json")
-    with pytest.raises(InstanceError, match=r"must end in \.json or \.npz"):
+    with pytest.raises(InstanceError, match=r"must end in \.json, \.npz, \.vrp or \.tsp"):
         save_instance(generate("tsp", 3, 0), tmp_path / "x.txt")
 
 

@@ -1,0 +1,168 @@
+"""Standard instance files: VRPLIB (CVRP instances and solutions) and TSPLIB (TSP).
+
+Files are read with the ``vrplib`` package and mean what the formats say:
+
+- distances are the file's: ``EUC_2D`` rounded to the nearest integer
+  (TSPLIB's ``nint``), ``CEIL_2D`` rounded up, ``EXPLICIT`` matrices as given;
+  they become the instance's ``travel_time`` (the coordinates are kept for
+  pictures), so a known optimum of a file is the optimum rex finds;
+- the depot (``DEPOT_SECTION``, VRPLIB's node 1 by default) becomes node 0,
+  the other nodes keep their order;
+- a VRPLIB solution lists each route's customers (``Route #1: 3 1 2``),
+  customer ``k`` being the file's node ``k + 1``: the depot is implicit.
+
+Writing keeps rex's own distances exactly: an instance with a matrix is
+written as an ``EXPLICIT FULL_MATRIX`` of its integer costs
+(:class:`~rex.solvers.scaling.IntegerData`, distances x ``scale``), with the
+coordinates as ``NODE_COORD_SECTION`` for display; reading such a file back
+gives the same optimal routes (objectives ``scale`` times larger).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from rex.errors import InstanceError, RouteError
+from rex.problems.base import RoutingInstance
+from rex.problems.cvrp import CVRPInstance
+from rex.problems.tsp import TSPInstance
+
+STANDARD_SUFFIXES = (".vrp", ".tsp")
+SOLUTION_SUFFIX = ".sol"
+
+
+def _distances(data: dict, path: Path) -> np.ndarray:
+    """The file's distance matrix by its EDGE_WEIGHT_TYPE."""
+    kind = str(data.get("edge_weight_type", "EXPLICIT")).upper()
+    if "edge_weight" not in data:
+        raise InstanceError(f"{path}: no distances (EDGE_WEIGHT_SECTION or coordinates) found")
+    weights = np.asarray(data["edge_weight"], dtype=np.float64)
+    if kind == "EUC_2D":
+        return np.floor(weights + 0.5)  # TSPLIB's nint
+    if kind == "CEIL_2D":
+        return np.ceil(weights - 1e-9)
+    if kind in ("EXPLICIT", "EXACT_2D", "FLOAT_2D"):
+        return weights
+    raise InstanceError(
+        f"{path}: EDGE_WEIGHT_TYPE {kind} is not supported; expected EUC_2D, CEIL_2D or EXPLICIT"
+    )
+
+
+def _depot_first(nodes: int, depot: int) -> np.ndarray:
+    return np.array([depot, *[i for i in range(nodes) if i != depot]], dtype=np.int64)
+
+
+def read_standard(path: str | os.PathLike) -> RoutingInstance:
+    """A CVRP instance from a VRPLIB ``.vrp`` file or a TSP from a TSPLIB ``.tsp`` file.
+
+    Raises
+    ------
+    InstanceError
+        For a missing or malformed file, or a type rex does not read (naming it).
+    """
+    import vrplib
+
+    path = Path(path)
+    if not path.is_file():
+        raise InstanceError(f"instance file {str(path)!r} does not exist")
+    try:
+        data = vrplib.read_instance(str(path))
+    except Exception as exc:
+        raise InstanceError(f"cannot read {str(path)!r} as VRPLIB/TSPLIB: {exc}") from None
+    kind = str(data.get("type", "")).upper().split()[0] if data.get("type") else ""
+    matrix = _distances(data, path)
+    coords = data.get("node_coord")
+    coords = None if coords is None else np.asarray(coords, dtype=np.float64)
+    if kind == "CVRP":
+        depots = np.atleast_1d(data.get("depot", [0]))
+        if depots.size != 1:
+            raise InstanceError(f"{path}: {depots.size} depots; rex's CVRP has one")
+        order = _depot_first(matrix.shape[0], int(depots[0]))
+        demands = np.asarray(data["demand"], dtype=np.int64)[order]
+        return CVRPInstance(
+            coords=None if coords is None else coords[order],
+            travel_time=matrix[np.ix_(order, order)],
+            demands=demands,
+            capacity=int(data["capacity"]),
+        )
+    if kind in ("TSP", "ATSP"):
+        return TSPInstance(coords=coords, travel_time=matrix)
+    raise InstanceError(f"{path}: TYPE {kind or '(none)'} is not read; rex reads CVRP, TSP, ATSP")
+
+
+def write_standard(instance: RoutingInstance, path: str | os.PathLike, scale: int = 1) -> Path:
+    """Write a TSP (``.tsp``) or CVRP (``.vrp``) instance, atomically (module docstring).
+
+    ``scale`` multiplies distances before rounding to the integers the formats hold.
+    """
+    from rex.solvers.scaling import IntegerData
+
+    path = Path(path)
+    expected = {"tsp": ".tsp", "cvrp": ".vrp"}.get(instance.problem)
+    if expected is None:
+        raise InstanceError(
+            f"{instance.problem} has no standard file format here (TSP and CVRP do)"
+        )
+    if path.suffix != expected:
+        raise InstanceError(f"a {instance.problem} file must end in {expected}, got {path.name!r}")
+    cost = IntegerData(instance, scale).cost
+    n = instance.num_nodes
+    lines = [
+        f"NAME : {path.stem}",
+        f"TYPE : {'CVRP' if instance.problem == 'cvrp' else ('TSP' if instance.symmetric else 'ATSP')}",
+        f"DIMENSION : {n}",
+        "EDGE_WEIGHT_TYPE : EXPLICIT",
+        "EDGE_WEIGHT_FORMAT : FULL_MATRIX",
+    ]
+    if instance.problem == "cvrp":
+        lines.append(f"CAPACITY : {int(instance.capacity)}")
+    if instance.coords is not None:
+        lines.append("NODE_COORD_SECTION")
+        lines += [f"{i + 1} {x!r} {y!r}" for i, (x, y) in enumerate(instance.coords.tolist())]
+    lines.append("EDGE_WEIGHT_SECTION")
+    lines += [" ".join(map(str, row)) for row in cost.tolist()]
+    if instance.problem == "cvrp":
+        lines.append("DEMAND_SECTION")
+        lines += [f"{i + 1} {int(q)}" for i, q in enumerate(instance.demands)]
+        lines += ["DEPOT_SECTION", "1", "-1"]
+    lines.append("EOF")
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_solution(
+    path: str | os.PathLike, instance: RoutingInstance
+) -> tuple[tuple[int, ...], ...]:
+    """The routes of a VRPLIB ``.sol`` file (``Route #k: ...`` lines), depot added, validated."""
+    import vrplib
+
+    path = Path(path)
+    if not path.is_file():
+        raise RouteError(f"solution file {str(path)!r} does not exist")
+    try:
+        routes = vrplib.read_solution(str(path))["routes"]
+    except Exception as exc:
+        raise RouteError(f"cannot read {str(path)!r} as a VRPLIB solution: {exc}") from None
+    if not routes:
+        raise RouteError(f"{path}: no 'Route #k:' lines")
+    return instance.check_routes([(0, *map(int, route), 0) for route in routes])
+
+
+def write_solution(routes, path: str | os.PathLike, cost: float | None = None) -> Path:
+    """Write routes as a VRPLIB ``.sol`` file (customers only, ``Cost`` when given), atomically."""
+    path = Path(path)
+    lines = [
+        f"Route #{k + 1}: " + " ".join(str(v) for v in route if v != 0)
+        for k, route in enumerate(routes)
+    ]
+    if cost is not None:
+        lines.append(f"Cost {cost:g}")
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+    return path

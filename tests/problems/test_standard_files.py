@@ -1,0 +1,129 @@
+"""VRPLIB and TSPLIB files in and out: the file's distances, its depot, known optima."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rex.cli import main
+from rex.errors import InstanceError, RouteError
+from rex.problems import CVRPInstance, TSPInstance
+from rex.problems.io import load_instance, save_instance
+from rex.problems.standard_files import read_solution, write_solution
+from rex.solvers import make_solver
+
+# depot listed third, to check it becomes node 0
+CVRP_COORDS = [(10, 40), (80, 15), (40, 40), (0, 0), (75, 60), (55, 90)]
+CVRP_DEMANDS = [3, 4, 0, 5, 2, 6]
+CVRP_CAPACITY = 10
+TSP_COORDS = [(0, 0), (13, 7), (27, 3), (31, 22), (18, 30), (6, 25), (22, 14), (9, 12)]
+
+
+def nint_distance(a, b) -> int:
+    return math.floor(math.hypot(a[0] - b[0], a[1] - b[1]) + 0.5)
+
+
+def write_vrp(path):
+    lines = ["NAME : small", "TYPE : CVRP", f"DIMENSION : {len(CVRP_COORDS)}"]
+    lines += ["EDGE_WEIGHT_TYPE : EUC_2D", f"CAPACITY : {CVRP_CAPACITY}", "NODE_COORD_SECTION"]
+    lines += [f"{i + 1} {x} {y}" for i, (x, y) in enumerate(CVRP_COORDS)]
+    lines += ["DEMAND_SECTION", *[f"{i + 1} {q}" for i, q in enumerate(CVRP_DEMANDS)]]
+    lines += ["DEPOT_SECTION", "3", "-1", "EOF"]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def cvrp_optimum() -> int:
+    """Brute force: every customer order, split optimally into capacity-feasible trips."""
+    depot = 2
+    customers = [i for i in range(len(CVRP_COORDS)) if i != depot]
+    d = {(a, b): nint_distance(CVRP_COORDS[a], CVRP_COORDS[b]) for a in range(6) for b in range(6)}
+    best = math.inf
+    for order in itertools.permutations(customers):
+        cost = [0.0] + [math.inf] * len(order)  # cost[k]: first k customers served
+        for k in range(1, len(order) + 1):
+            for j in range(k):
+                trip = order[j:k]
+                if sum(CVRP_DEMANDS[c] for c in trip) > CVRP_CAPACITY:
+                    continue
+                length = d[depot, trip[0]] + d[trip[-1], depot]
+                length += sum(d[a, b] for a, b in itertools.pairwise(trip))
+                cost[k] = min(cost[k], cost[j] + length)
+        best = min(best, cost[-1])
+    return int(best)
+
+
+def tsp_optimum() -> int:
+    d = [[nint_distance(a, b) for b in TSP_COORDS] for a in TSP_COORDS]
+    return min(
+        d[0][p[0]] + d[p[-1]][0] + sum(d[a][b] for a, b in itertools.pairwise(p))
+        for p in itertools.permutations(range(1, len(TSP_COORDS)))
+    )
+
+
+def test_a_vrplib_file_means_its_own_distances_and_depot(tmp_path):
+    write_vrp(tmp_path / "small.vrp")
+    inst = load_instance(tmp_path / "small.vrp")
+    assert isinstance(inst, CVRPInstance) and inst.capacity == CVRP_CAPACITY
+    assert tuple(inst.coords[0]) == CVRP_COORDS[2] and inst.demands[0] == 0
+    assert inst.distances[0, 1] == nint_distance(CVRP_COORDS[2], CVRP_COORDS[0])
+    solution = make_solver("pyvrp", iterations=500).solve(inst)
+    assert inst.evaluate(solution.routes).objective == cvrp_optimum()
+
+
+def test_rex_solve_and_annotate_read_vrplib_instances_and_solutions(tmp_path, capsys):
+    write_vrp(tmp_path / "small.vrp")
+    assert main(["solve", "--instance", str(tmp_path / "small.vrp"), "--solver", "pyvrp"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["objective"] == cvrp_optimum()
+    inst = load_instance(tmp_path / "small.vrp")
+    write_solution(report["routes"], tmp_path / "small.sol", cost=report["objective"])
+    assert read_solution(tmp_path / "small.sol", inst) == tuple(map(tuple, report["routes"]))
+    code = main(
+        [
+            "annotate",
+            "--instance",
+            str(tmp_path / "small.vrp"),
+            "--solution",
+            str(tmp_path / "small.sol"),
+            "--annotator",
+            "exact",
+        ]
+    )
+    assert code == 0
+    labels = json.loads(capsys.readouterr().out)["labels"]
+    assert [len(x) for x in labels] == [len(r) - 1 for r in report["routes"]]
+
+
+def test_a_tsplib_file_reaches_its_known_optimum(tmp_path):
+    lines = ["NAME : eight", "TYPE : TSP", f"DIMENSION : {len(TSP_COORDS)}"]
+    lines += ["EDGE_WEIGHT_TYPE : EUC_2D", "NODE_COORD_SECTION"]
+    lines += [f"{i + 1} {x} {y}" for i, (x, y) in enumerate(TSP_COORDS)] + ["EOF"]
+    (tmp_path / "eight.tsp").write_text("\n".join(lines) + "\n")
+    inst = load_instance(tmp_path / "eight.tsp")
+    assert isinstance(inst, TSPInstance)
+    route = make_solver("exact").solve(inst).route
+    assert inst.evaluate([route]).objective == tsp_optimum()
+
+
+@pytest.mark.parametrize("problem", ["tsp", "cvrp"])
+def test_written_files_read_back_to_the_same_optimal_routes(tmp_path, problem):
+    inst = (TSPInstance if problem == "tsp" else CVRPInstance).generate(7, seed=4)
+    path = save_instance(inst, tmp_path / f"x.{'tsp' if problem == 'tsp' else 'vrp'}")
+    back = load_instance(path)
+    assert np.allclose(back.distances, np.rint(inst.distances * 1e6))
+    solver = make_solver("exact") if problem == "tsp" else make_solver("pyvrp", iterations=300)
+    assert solver.solve(back).routes == solver.solve(inst).routes
+
+
+def test_unsupported_and_broken_files_are_named(tmp_path):
+    (tmp_path / "a.vrp").write_text("NAME : a\nTYPE : VRPTW\nDIMENSION : 2\nEOF\n")
+    with pytest.raises(InstanceError, match=r"a\.vrp"):
+        load_instance(tmp_path / "a.vrp")
+    write_vrp(tmp_path / "small.vrp")
+    (tmp_path / "bad.sol").write_text("Route #1: 1 1 2\n")
+    with pytest.raises(RouteError, match="visited twice"):
+        read_solution(tmp_path / "bad.sol", load_instance(tmp_path / "small.vrp"))
