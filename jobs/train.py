@@ -3,6 +3,8 @@
     python jobs/train.py --data data/tsptw20 --model configs/model/ec_scbce.yaml \
         trainer.max_epochs=2 output=runs/ec_scbce
 
+Rerunning the same command continues an interrupted run (SIGTERM, SIGKILL, a
+crash) from its last epoch in the same MLflow run; SIGTERM exits with 143.
 Overrides are OmegaConf dot-lists over the model config (``optim.lr=1e-4``,
 ``data.train_limit=20000``, ``tracking.uri=http://127.0.0.1:5000``). Prints a
 JSON summary (run directory, MLflow run, scores, throughput) on stdout.
@@ -26,6 +28,8 @@ def main(argv=None) -> int:
     parser.add_argument("--model", help="model config YAML (default: EC with step-wise CBCE)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_intermixed_args(argv)
+    from pipeline.training import TrainingInterrupted
+
     try:
         from pipeline.train_config import load_train_config
         from pipeline.training import train
@@ -34,6 +38,9 @@ def main(argv=None) -> int:
         # Lightning's progress bar writes to stdout; keep stdout for the JSON summary
         with contextlib.redirect_stdout(sys.stderr):
             result = train(config, args.data)
+    except TrainingInterrupted as exc:
+        print(f"train: stopped: {exc}", file=sys.stderr)
+        return 143  # as a process ended by SIGTERM
     except RexError as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

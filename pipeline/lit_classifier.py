@@ -39,7 +39,8 @@ class EdgeClassifierModule(L.LightningModule):
 
     def __init__(self, model: dict, loss: dict, lr: float = 1e-3) -> None:
         super().__init__()
-        self.save_hyperparameters()
+        # in the checkpoint, not in the logger: training logs its own flat parameters once
+        self.save_hyperparameters(logger=False)
         self.model_config = ClassifierConfig(**model)
         self.loss_config = LossConfig(**loss)
         self.model = EdgeClassifier(self.model_config)

@@ -22,12 +22,14 @@ from pathlib import Path
 import lightning as L
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
+from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
 from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.routes_data import RouteDataModule, dataset_problem
 from pipeline.tracking import artifact_location, register_checkpoint, tracking_uri
 from pipeline.train_config import TrainConfig
+from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
 
@@ -54,15 +56,85 @@ class TrainResult:
     epochs: int
 
 
+RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
+
+
 def _write_json(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(data, indent=1))
     os.replace(tmp, path)
 
 
+class TrainingInterrupted(RexError):
+    """Training was stopped by a signal; the run can be resumed by rerunning its command."""
+
+
+@dataclass(frozen=True)
+class ResumePoint:
+    """Where an interrupted run stopped: its last checkpoint and MLflow run."""
+
+    checkpoint: str
+    run_id: str
+
+
+def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
+    """The unfinished run in ``run_dir`` to continue, if any (None: start a new run).
+
+    Raises
+    ------
+    RexError
+        When ``run_dir`` holds an unfinished run of another config (only
+        ``trainer.max_epochs`` may change between the two, to train longer).
+    """
+    last, state = run_dir / "checkpoints" / "last.ckpt", run_dir / RUN_STATE
+    if (run_dir / "run.json").exists() or not last.exists() or not state.exists():
+        return None
+    saved = json.loads(state.read_text())
+    ours = _comparable(OmegaConf.to_container(OmegaConf.structured(config)))
+    if _comparable(saved["config"]) != ours:
+        raise RexError(
+            f"{run_dir} holds an unfinished run of another config; rerun it with that config "
+            "(see its config.yaml) or choose another output"
+        )
+    return ResumePoint(str(last), saved["run_id"])
+
+
+def _comparable(config: dict) -> dict:
+    config = json.loads(json.dumps(config))
+    config["trainer"].pop("max_epochs", None)
+    return config
+
+
+def check_tracking(uri: str, timeout: float = 5.0) -> None:
+    """Fail fast, naming the URI, when a tracking server does not answer."""
+    if not uri.startswith(("http://", "https://")):
+        return
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout):
+            return
+    except urllib.error.HTTPError:
+        return  # it answered (some servers have no /health)
+    except (urllib.error.URLError, OSError) as exc:
+        reason = getattr(exc, "reason", exc)
+        raise RexError(
+            f"MLflow tracking server {uri} does not answer ({reason}); start it or set "
+            "tracking.uri / MLFLOW_TRACKING_URI to a store that exists"
+        ) from None
+
+
 def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
-    """Train ``config``'s variant on ``data_dir`` (a dataset with train / val / test splits)."""
+    """Train ``config``'s variant on ``data_dir`` (a dataset with train / val / test splits).
+
+    Rerunning the same command on an interrupted run (SIGTERM, SIGKILL, a crash)
+    continues it from its last checkpoint (``checkpoints/last.ckpt``, written at
+    every epoch end) in the same MLflow run.
+    """
     config.check_hardware()
+    uri = tracking_uri(config.tracking.uri)
+    check_tracking(uri)
     L.seed_everything(config.seed, workers=True, verbose=False)
     if config.trainer.threads is not None:
         import torch
@@ -72,6 +144,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     problem, customers = dataset_problem(data_dir / "train")
     run_dir = Path(config.output)
     run_dir.mkdir(parents=True, exist_ok=True)
+    resume = resume_point(run_dir, config)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
 
     module = EdgeClassifierModule(
@@ -87,13 +160,37 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         val_limit=config.data.val_limit,
         test_limit=config.data.test_limit,
     )
-    uri = tracking_uri(config.tracking.uri)
     logger = MLFlowLogger(
         experiment_name=config.tracking.experiment,
         run_name=f"{config.name} {problem}{customers}",
         tracking_uri=uri,
         artifact_location=artifact_location(uri, config.tracking.experiment),
         tags={"problem": problem, "customers": str(customers), "variant": config.name},
+        run_id=resume.run_id if resume else None,
+    )
+    client, run_id = logger.experiment, logger.run_id
+    # the UI's "model training" view, not its GenAI one
+    client.set_experiment_tag(
+        logger.experiment_id, "mlflow.experimentKind", "custom_model_development"
+    )
+    if resume is None:
+        # parameters first: a run that crashes still says what it was
+        logger.log_hyperparams(
+            {
+                **module.describe(),
+                "batch_size": config.optim.batch_size,
+                "max_epochs": config.trainer.max_epochs,
+                "precision": config.trainer.precision,
+                "data": str(data_dir),
+                "train_limit": config.data.train_limit,
+                "seed": config.seed,
+            }
+        )
+    else:
+        client.set_tag(run_id, "resumed_from", resume.checkpoint)
+    _write_json(
+        run_dir / RUN_STATE,
+        {"run_id": run_id, "config": OmegaConf.to_container(OmegaConf.structured(config))},
     )
     best = ModelCheckpoint(
         dirpath=run_dir / "checkpoints",
@@ -101,6 +198,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         monitor="val_macro_f1",
         mode="max",
         save_top_k=1,
+        save_last=True,  # last.ckpt at every epoch end: what a rerun resumes from
         enable_version_counter=False,
     )
     trainer = L.Trainer(
@@ -116,7 +214,14 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         enable_model_summary=False,
     )
     started = time.perf_counter()
-    trainer.fit(module, datamodule=data)
+    try:
+        trainer.fit(module, datamodule=data, ckpt_path=resume.checkpoint if resume else None)
+    except SIGTERMException:
+        # Lightning stops at the next batch and marks the MLflow run failed; checkpoints stay
+        raise TrainingInterrupted(
+            "training stopped by SIGTERM; rerun the same command to resume from the last "
+            f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
+        ) from None
     fit_seconds = time.perf_counter() - started
     val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")
     trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
@@ -129,16 +234,6 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     routes_per_second = module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    client, run_id = logger.experiment, logger.run_id
-    params = {
-        **module.describe(),
-        "batch_size": config.optim.batch_size,
-        "data": str(data_dir),
-        "train_limit": config.data.train_limit,
-        "seed": config.seed,
-    }
-    logger.log_hyperparams(params)
-    client.log_metric(run_id, "test_macro_f1", test["macro_f1"])
     client.log_metric(run_id, "train_routes_per_second", routes_per_second)
     client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
     metrics_file = run_dir / "test_metrics.json"
@@ -188,8 +283,6 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
 
 def read_run(run_dir: str | os.PathLike) -> TrainResult:
     """The :class:`TrainResult` a finished run wrote into ``run_dir``."""
-    from rex.errors import RexError
-
     path = Path(run_dir) / "run.json"
     try:
         result = TrainResult(**json.loads(path.read_text()))

@@ -1,0 +1,108 @@
+"""Training under faults: killed runs resume to the same weights, SIGTERM says so, no server fails fast."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from mlflow.tracking import MlflowClient  # noqa: E402
+
+from pipeline.train_config import load_train_config  # noqa: E402
+from pipeline.training import train  # noqa: E402
+from rex.errors import RexError  # noqa: E402
+from rex.model import load_classifier  # noqa: E402
+from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+
+EPOCHS = 6
+SLOW_STEPS = [*TINY_MODEL, "optim.batch_size=1", f"trainer.max_epochs={EPOCHS}"]
+
+
+def command(data, out, uri):
+    return [
+        sys.executable,
+        "jobs/train.py",
+        "--data",
+        str(data),
+        "--model",
+        "configs/model/ec_ce.yaml",
+        *SLOW_STEPS,
+        f"output={out}",
+        f"tracking.uri={uri}",
+    ]
+
+
+def start_and_stop_after_first_epoch(args, sig) -> subprocess.CompletedProcess:
+    """Run ``args``, send ``sig`` once the first epoch's checkpoint exists, wait for the end."""
+    out = Path(args[[a.startswith("output=") for a in args].index(True)].split("=", 1)[1])
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while not (out / "checkpoints" / "last.ckpt").exists() and time.monotonic() < deadline:
+        if proc.poll() is not None:
+            break
+        time.sleep(0.01)
+    assert proc.poll() is None, "training ended before it could be interrupted"
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=240)
+    return subprocess.CompletedProcess(args, proc.returncode, stdout, stderr)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
+    tiny_dataset, tmp_path, sig
+):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    whole = train(
+        load_train_config(
+            "configs/model/ec_ce.yaml",
+            [*SLOW_STEPS, f"output={tmp_path}/whole", f"tracking.uri={uri}"],
+        ),
+        tiny_dataset,
+    )
+    args = command(tiny_dataset, tmp_path / "cut", uri)
+    stopped = start_and_stop_after_first_epoch(args, sig)
+    if sig == signal.SIGKILL:
+        assert stopped.returncode == -signal.SIGKILL
+    else:
+        assert stopped.returncode == 143 and "rerun the same command to resume" in stopped.stderr
+        assert "Traceback" not in stopped.stderr
+    run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
+    assert not (tmp_path / "cut" / "run.json").exists()
+    resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    summary = json.loads(resumed.stdout)
+    assert summary["run_id"] == run_id and summary["epochs"] == EPOCHS
+    assert MlflowClient(uri).get_run(run_id).info.status == "FINISHED"
+    ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
+    theirs = load_classifier(whole.classifier).state_dict()
+    assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+
+
+def test_an_unreachable_tracking_server_fails_fast_naming_it(tiny_dataset, tmp_path):
+    config = load_train_config(
+        None, [*TINY_MODEL, f"output={tmp_path}/run", "tracking.uri=http://127.0.0.1:9"]
+    )
+    started = time.monotonic()
+    with pytest.raises(RexError, match=r"http://127\.0\.0\.1:9 does not answer"):
+        train(config, tiny_dataset)
+    assert time.monotonic() - started < 30
+
+
+def test_an_unfinished_run_of_another_config_is_not_resumed(tiny_dataset, tmp_path):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = command(tiny_dataset, tmp_path / "cut", uri)
+    start_and_stop_after_first_epoch(args, signal.SIGKILL)
+    other = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*SLOW_STEPS, "optim.lr=0.01", f"output={tmp_path}/cut", f"tracking.uri={uri}"],
+    )
+    with pytest.raises(RexError, match="unfinished run of another config"):
+        train(other, tiny_dataset)
