@@ -111,7 +111,7 @@ def main() -> None:
         torch.manual_seed(0)
         model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
     started = time.perf_counter()
-    examples = [examples_from_routes(i, r, None) for i, r, _ in rows]
+    examples = [examples_from_routes(i, r) for i, r, _ in rows]
     features = time.perf_counter() - started
     routes = sum(len(e.tails) for e in examples)
     scale = 10_000 / routes

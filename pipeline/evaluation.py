@@ -77,7 +77,8 @@ def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row,
 def score_classifier(model, name: str, samples, split, batch_size: int = 512) -> tuple[Row, float]:
     """Score ``model`` on ``samples``; also returns feature-building s / 10K routes."""
     started = time.perf_counter()
-    examples = [examples_from_routes(s.instance, s.routes, None) for s in samples]
+    join = model.config.join_vehicles
+    examples = [examples_from_routes(s.instance, s.routes, join_vehicles=join) for s in samples]
     feature_seconds = time.perf_counter() - started
     started = time.perf_counter()
     predicted = classify(model, examples, batch_size=batch_size)

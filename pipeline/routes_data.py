@@ -71,6 +71,8 @@ class RouteShards(IterableDataset):
         Use only the first ``limit`` samples (in manifest order).
     buffer
         Samples held for shuffling.
+    join_vehicles
+        One sequence per instance for CVRP (see ``ClassifierConfig.join_vehicles``).
     cache
         A dict that keeps every shard's examples after its first read (keyed by
         shard path), so later epochs neither re-read nor rebuild them; shared
@@ -86,8 +88,10 @@ class RouteShards(IterableDataset):
         limit: int | None = None,
         buffer: int = 2048,
         cache: dict | None = None,
+        join_vehicles: bool = True,
     ) -> None:
         self.slices = shard_slices(directory, limit)
+        self.join_vehicles = join_vehicles
         self.shuffle, self.seed, self.buffer = shuffle, seed, buffer
         self.cache = cache
         self.epoch = 0
@@ -138,7 +142,9 @@ class RouteShards(IterableDataset):
         for i, sample in enumerate(iter_checked_shard(piece.path, piece.entry)):
             if i >= piece.take:
                 break
-            example = examples_from_routes(sample.instance, sample.routes, sample.labels)
+            example = examples_from_routes(
+                sample.instance, sample.routes, sample.labels, join_vehicles=self.join_vehicles
+            )
             made.append(example)
             yield example
         if self.cache is not None and len(made) == piece.take:
@@ -158,6 +164,7 @@ class RouteDataModule(L.LightningDataModule):
         val_limit: int | None = None,
         test_limit: int | None = None,
         cache: bool = True,
+        join_vehicles: bool = True,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -172,6 +179,7 @@ class RouteDataModule(L.LightningDataModule):
             seed=self.hparams.seed,
             limit=limit,
             cache=self._cache,
+            join_vehicles=self.hparams.join_vehicles,
         )
         if shuffle and self.trainer is not None:
             dataset.set_epoch(self.trainer.current_epoch)

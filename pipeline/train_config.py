@@ -27,6 +27,7 @@ class ModelSection:
     decoder: str = "transformer"
     encoder_mlp_layers: int = 2
     decoder_mlp_layers: int = 3
+    join_vehicles: bool = True  # CVRP: one sequence per instance (ClassifierConfig)
 
 
 @dataclass

@@ -155,6 +155,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         batch_size=config.optim.batch_size,
         num_workers=config.data.num_workers,
         cache=config.data.cache,
+        join_vehicles=config.model.join_vehicles,
         seed=config.seed,
         train_limit=config.data.train_limit,
         val_limit=config.data.val_limit,

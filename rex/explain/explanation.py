@@ -66,7 +66,8 @@ def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...]
     from rex.model import classify, examples_from_routes
 
     names = CLASS_NAMES[instance.problem]
-    found = classify(classifier, [examples_from_routes(instance, routes)])[0]
+    example = examples_from_routes(instance, routes, join_vehicles=classifier.config.join_vehicles)
+    found = classify(classifier, [example])[0]
     return tuple(
         tuple(
             EdgeIntention(t + 1, r[t], r[t + 1], names[int(p.argmax())], float(p.max()))

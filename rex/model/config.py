@@ -43,6 +43,11 @@ class ClassifierConfig:
         every edge classified on its own).
     encoder_mlp_layers, decoder_mlp_layers
         Depth of the ablations' MLPs (reference: 2 and 3).
+    join_vehicles
+        CVRP: classify an instance's vehicle routes as one sequence, so the
+        causal decoder sees the earlier vehicles' edges (which customers they
+        served: what a label's compared TSP depends on). False classifies each
+        vehicle route alone, as the reference. No effect on one-vehicle problems.
     """
 
     problem: str
@@ -55,6 +60,7 @@ class ClassifierConfig:
     decoder: str = "transformer"
     encoder_mlp_layers: int = 2
     decoder_mlp_layers: int = 3
+    join_vehicles: bool = True
 
     def __post_init__(self) -> None:
         if self.problem not in FEATURE_DIMS:

@@ -9,6 +9,7 @@ route or (as the reference did) once per step.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,14 +31,29 @@ class RouteExample:
     heads: tuple[np.ndarray, ...]  # per route (T,)
     states: tuple[np.ndarray, ...]  # per route (T, D_st)
     labels: tuple[np.ndarray, ...] | None = None  # per route (T,)
+    #: vehicle routes joined into one sequence: each vehicle's edge count, in order
+    pieces: tuple[int, ...] | None = None
+
+    def split(self, values: np.ndarray) -> list[np.ndarray]:
+        """Per-vehicle-route parts of one sequence's per-step ``values`` (joined or not)."""
+        if self.pieces is None:
+            return [values]
+        bounds = np.cumsum((0, *self.pieces))
+        return [values[a:b] for a, b in itertools.pairwise(bounds)]
 
 
 def examples_from_routes(
     instance: RoutingInstance,
     routes: Sequence[Sequence[int]],
     labels: Sequence[Sequence[int]] | None = None,
+    *,
+    join_vehicles: bool = True,
 ) -> RouteExample:
-    """Classifier inputs of ``routes`` on ``instance`` (one entry per vehicle route)."""
+    """Classifier inputs of ``routes`` on ``instance``.
+
+    One sequence per vehicle route, or (``join_vehicles``, several vehicles)
+    one sequence of all of them in order, the vehicles' lengths in ``pieces``.
+    """
     routes = [tuple(int(v) for v in r) for r in routes]
     if labels is not None and len(labels) != len(routes):
         raise RexError(f"{len(labels)} label sequences for {len(routes)} routes")
@@ -52,6 +68,15 @@ def examples_from_routes(
             if len(labels[i]) != len(route) - 1:
                 raise RexError(f"route {i} has {len(route) - 1} edges but {len(labels[i])} labels")
             label_arrays.append(np.asarray(labels[i], dtype=np.int64))
+    if join_vehicles and len(routes) > 1:
+        return RouteExample(
+            instance.node_features(),
+            (np.concatenate(tails),),
+            (np.concatenate(heads),),
+            (np.concatenate(states),),
+            (np.concatenate(label_arrays),) if labels is not None else None,
+            pieces=tuple(len(t) for t in tails),
+        )
     return RouteExample(
         instance.node_features(),
         tuple(tails),

@@ -57,9 +57,9 @@ def classify(
             for i in chosen:
                 labels, probs = [], []
                 for tails in examples[i].tails:
-                    p = probabilities[row, : len(tails)]
-                    probs.append(p)
-                    labels.append(p.argmax(axis=-1))
+                    for p in examples[i].split(probabilities[row, : len(tails)]):
+                        probs.append(p)
+                        labels.append(p.argmax(axis=-1))
                     row += 1
                 out[i] = Intentions(tuple(labels), tuple(probs))
     return out

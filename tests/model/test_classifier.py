@@ -94,12 +94,12 @@ def test_cvrp_routes_of_one_instance_share_one_encoded_graph():
     routes = OrToolsSolver(time_limit=None, solution_limit=50).solve(inst).routes
     assert len(routes) >= 2
     model = EdgeClassifier(ClassifierConfig("cvrp")).eval()
-    together = collate([examples_from_routes(inst, routes)])
+    together = collate([examples_from_routes(inst, routes, join_vehicles=False)])
     assert together.graphs.shape[0] == 1 and together.num_routes == len(routes)
     with torch.no_grad():
         logits = model(together)
         for i, route in enumerate(routes):
-            single = model(collate([examples_from_routes(inst, [route])]))
+            single = model(collate([examples_from_routes(inst, [route], join_vehicles=False)]))
             k = len(route) - 1
             assert torch.allclose(single[0, :k], logits[i, :k], atol=1e-5)
 
@@ -128,3 +128,26 @@ def test_fused_layers_compute_what_torch_transformer_layers_compute():
         assert torch.allclose(ours_causal, theirs_causal, atol=1e-5)
         real = ~padding
         assert torch.allclose(ours_padded[real], theirs_padded[real], atol=1e-5)
+
+
+def test_joined_cvrp_routes_let_later_vehicles_see_earlier_ones():
+    """One sequence per instance: vehicle 1 alone is unchanged (causal), later ones see more;
+    classify hands back one label sequence per vehicle route."""
+    from rex.model import classify
+
+    torch.manual_seed(0)
+    inst = generate("cvrp", 20, 3)
+    routes = OrToolsSolver(time_limit=None, solution_limit=50).solve(inst).routes
+    model = EdgeClassifier(ClassifierConfig("cvrp")).eval()
+    joined = examples_from_routes(inst, routes)
+    assert len(joined.tails) == 1 and joined.pieces == tuple(len(r) - 1 for r in routes)
+    with torch.no_grad():
+        logits = model(collate([joined]))[0]
+        first = model(collate([examples_from_routes(inst, [routes[0]])]))[0]
+        k = len(routes[0]) - 1
+        assert torch.allclose(first[:k], logits[:k], atol=1e-5)
+        second = model(collate([examples_from_routes(inst, [routes[1]])]))[0]
+        m = len(routes[1]) - 1
+        assert not torch.allclose(second[:m], logits[k : k + m], atol=1e-4)
+    predicted = classify(model, [joined])[0]
+    assert [len(x) for x in predicted.labels] == [len(r) - 1 for r in routes]
