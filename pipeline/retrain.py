@@ -75,9 +75,14 @@ def _trained_on(client, version) -> dict[str, str]:
 
 
 def _champion_model(version, into: Path):
-    """The registry version's classifier, downloaded into ``into``."""
+    """The registry version's classifier: its MLflow model, else (older versions) the
+    checkpoint its run logged, downloaded into ``into``."""
     from mlflow.artifacts import download_artifacts
 
+    from pipeline.registry import load_registered_classifier
+
+    if str(version.source).startswith("models:/"):
+        return load_registered_classifier(f"models:/{version.name}/{version.version}")
     local = download_artifacts(
         run_id=version.run_id, artifact_path="checkpoint/classifier.pt", dst_path=str(into)
     )

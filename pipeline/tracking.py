@@ -42,8 +42,8 @@ def experiment_id(client, name: str, uri: str) -> str:
     return client.create_experiment(name, artifact_location=artifact_location(uri, name))
 
 
-def register_checkpoint(client, name: str, run_id: str, artifact_path: str) -> str:
-    """Register the run's logged checkpoint as a new version of model ``name``; its version."""
+def register_model(client, name: str, run_id: str, model_uri: str) -> str:
+    """Register a logged MLflow model (``model_uri``) as a new version of ``name``; its version."""
     from mlflow.exceptions import MlflowException
 
     try:
@@ -51,9 +51,7 @@ def register_checkpoint(client, name: str, run_id: str, artifact_path: str) -> s
     except MlflowException as exc:
         if "already exists" not in str(exc) and "RESOURCE_ALREADY_EXISTS" not in str(exc):
             raise
-    source = f"{client.get_run(run_id).info.artifact_uri}/{artifact_path}"
-    version = client.create_model_version(name, source=source, run_id=run_id)
-    return version.version
+    return client.create_model_version(name, source=model_uri, run_id=run_id).version
 
 
 def ui_hint(uri: str) -> str:

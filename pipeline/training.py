@@ -26,8 +26,9 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
 from pipeline.lit_classifier import EdgeClassifierModule
+from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
-from pipeline.tracking import artifact_location, register_checkpoint, tracking_uri
+from pipeline.tracking import artifact_location, register_model, tracking_uri
 from pipeline.train_config import TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
@@ -257,7 +258,11 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
     client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
     registered = config.tracking.registered_model or f"ec-{problem}{customers}"
-    version = register_checkpoint(client, registered, run_id, "checkpoint")
+    import mlflow
+
+    mlflow.set_tracking_uri(uri)  # log_model is MLflow's fluent API
+    model_uri = log_classifier_model(run_id, run_dir / "classifier.pt", module.class_names)
+    version = register_model(client, registered, run_id, model_uri)
     client.set_terminated(run_id)
 
     result = TrainResult(

@@ -22,7 +22,9 @@ def register(sub) -> None:
     parser.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
     parser.add_argument("--step", type=int, help="1-based step of the actual edge")
     parser.add_argument("--node", type=int, help="the alternative next node")
-    parser.add_argument("--classifier", help="trained run directory or classifier.pt")
+    parser.add_argument(
+        "--classifier", help="trained run directory, classifier.pt, or an MLflow models:/ URI"
+    )
     parser.add_argument("--annotator", default="exact", choices=ANNOTATORS)
     parser.add_argument("--llm", action="store_true", help="write the text with the configured LLM")
     parser.add_argument("--json", action="store_true", help="print the explanation as JSON")
@@ -63,6 +65,14 @@ def _classifier(path: str | None):
     from rex.model import load_classifier
 
     target = Path(path)
+    if path.startswith("models:/"):
+        # the registry is the pipeline's (MLflow): it lends its loader through an entry point
+        from importlib.metadata import entry_points
+
+        loaders = list(entry_points(group="rex.model_loaders"))
+        if not loaders:
+            raise RexError(f"{path}: MLflow model URIs need rex's train extra (MLflow)")
+        return loaders[0].load()(path)
     return load_classifier(target / "classifier.pt" if target.is_dir() else target)
 
 

@@ -1,0 +1,95 @@
+"""The edge classifier as an MLflow Model: logged with each training run, loadable by URI.
+
+``mlflow.pyfunc.load_model("models:/ec-tsptw20@champion")`` gives a model whose
+``predict`` takes a table with one row per instance, columns ``instance``
+(the instance as rex's JSON dict, see :mod:`rex.problems.io`) and ``routes``
+(a JSON list of routes), and answers one JSON list of label sequences per
+row (one per vehicle route), with the class names in the model's metadata.
+:func:`load_registered_classifier` hands back the plain
+:class:`~rex.model.EdgeClassifier` inside (used by retraining and by
+``rex explain --classifier models:/...``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mlflow.pyfunc
+
+ARTIFACT = "classifier"
+
+
+class RexClassifierModel(mlflow.pyfunc.PythonModel):
+    """pyfunc wrapper of a saved rex classifier (``classifier.pt``)."""
+
+    def load_context(self, context) -> None:
+        from rex.model import load_classifier
+
+        self.classifier = load_classifier(context.artifacts[ARTIFACT])
+
+    def predict(self, context, model_input, params=None):
+        """Label sequences of every row's routes (JSON strings, one per row)."""
+        import numpy as np
+
+        from rex.model import classify, examples_from_routes
+        from rex.problems import instance_from_dict
+
+        rows = model_input.to_dict("records") if hasattr(model_input, "to_dict") else model_input
+        examples = []
+        for row in rows:
+            data = (
+                json.loads(row["instance"]) if isinstance(row["instance"], str) else row["instance"]
+            )
+            data = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()}
+            routes = json.loads(row["routes"]) if isinstance(row["routes"], str) else row["routes"]
+            examples.append(
+                examples_from_routes(
+                    instance_from_dict(data),
+                    routes,
+                    join_vehicles=self.classifier.config.join_vehicles,
+                )
+            )
+        found = classify(self.classifier, examples)
+        return [json.dumps([labels.tolist() for labels in f.labels]) for f in found]
+
+
+def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_path: str = "model"):
+    """Log ``classifier`` as a pyfunc model (with a signature) in run ``run_id``; its model URI."""
+    import torch
+    from mlflow.models import ModelSignature
+    from mlflow.types import ColSpec, Schema
+
+    signature = ModelSignature(
+        inputs=Schema([ColSpec("string", "instance"), ColSpec("string", "routes")]),
+        outputs=Schema([ColSpec("string")]),
+    )
+    with mlflow.start_run(run_id=run_id):
+        info = mlflow.pyfunc.log_model(
+            name=artifact_path,
+            python_model=RexClassifierModel(),
+            artifacts={ARTIFACT: str(classifier)},
+            signature=signature,
+            # pinned here: inferring requirements would import and probe the whole environment
+            pip_requirements=[f"torch=={torch.__version__.split('+')[0]}", "numpy", "rex"],
+            metadata={"class_names": list(class_names)},
+        )
+    return info.model_uri
+
+
+def load_registered_classifier(uri: str):
+    """The :class:`~rex.model.EdgeClassifier` of an MLflow model URI (``models:/name@alias``)."""
+    from mlflow.exceptions import MlflowException
+
+    from rex.errors import RexError
+
+    try:
+        model = mlflow.pyfunc.load_model(uri)
+    except (MlflowException, OSError) as exc:
+        raise RexError(
+            f"cannot load the MLflow model {uri!r}: {str(exc).splitlines()[0]}"
+        ) from None
+    inner = model.unwrap_python_model()
+    if not isinstance(inner, RexClassifierModel):
+        raise RexError(f"{uri!r} is not a rex classifier model")
+    return inner.classifier
