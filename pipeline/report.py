@@ -94,7 +94,7 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
     from mlflow.tracking import MlflowClient
 
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
-    uri = tracking_uri(tracking)
+    uri = tracking_uri(tracking, create=False)  # a report never creates a store
     client = MlflowClient(uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:

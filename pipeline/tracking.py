@@ -16,14 +16,28 @@ from pathlib import Path
 LOCAL_STORE = Path("mlruns")
 
 
-def tracking_uri(configured: str | None = None) -> str:
-    """The configured URI, else ``$MLFLOW_TRACKING_URI``, else the local SQLite store."""
+def tracking_uri(configured: str | None = None, *, create: bool = True) -> str:
+    """The configured URI, else ``$MLFLOW_TRACKING_URI``, else the local SQLite store.
+
+    With ``create=False`` (readers such as ``rex report``) a store that does not
+    exist yet is an error, and nothing is written.
+    """
+    from rex.errors import RexError
+
     if configured:
-        return configured
-    if os.environ.get("MLFLOW_TRACKING_URI"):
-        return os.environ["MLFLOW_TRACKING_URI"]
-    LOCAL_STORE.mkdir(parents=True, exist_ok=True)
-    return f"sqlite:///{(LOCAL_STORE / 'mlflow.db').resolve()}"
+        uri = configured
+    elif os.environ.get("MLFLOW_TRACKING_URI"):
+        uri = os.environ["MLFLOW_TRACKING_URI"]
+    else:
+        if create:
+            LOCAL_STORE.mkdir(parents=True, exist_ok=True)
+        uri = f"sqlite:///{(LOCAL_STORE / 'mlflow.db').resolve()}"
+    if not create and uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
+        raise RexError(
+            f"no MLflow store at {uri} (nothing has been tracked there); pass --tracking URI "
+            "or run from the directory that holds mlruns/"
+        )
+    return uri
 
 
 def artifact_location(uri: str, experiment: str) -> str | None:

@@ -60,3 +60,13 @@ def test_the_report_renders_in_headless_chromium(report):
         shot = SCREENSHOTS / "report.png"
         page.screenshot(path=str(shot), full_page=True)
     assert shot.stat().st_size > 10_000
+
+
+def test_a_report_without_a_store_fails_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from rex.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert main(["report", "--experiment", "nope", "--out", "report"]) == 2
+    assert "no MLflow store" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
