@@ -32,7 +32,11 @@ def tracking_uri(configured: str | None = None, *, create: bool = True) -> str:
         if create:
             LOCAL_STORE.mkdir(parents=True, exist_ok=True)
         uri = f"sqlite:///{(LOCAL_STORE / 'mlflow.db').resolve()}"
-    if not create and uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
+    if (
+        not create
+        and uri.startswith("sqlite:///")
+        and not Path(uri.removeprefix("sqlite:///")).is_file()
+    ):
         raise RexError(
             f"no MLflow store at {uri} (nothing has been tracked there); pass --tracking URI "
             "or run from the directory that holds mlruns/"

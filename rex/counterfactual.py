@@ -201,6 +201,8 @@ def counterfactual(
     solution: Solution | Sequence[Sequence[int]],
     question: WhyNotQuestion,
     solver: Solver | None = None,
+    *,
+    defer_solver: Solver | None = None,
 ) -> CounterfactualRoute:
     """Solve the counterfactual route of a why-not question (module docstring).
 
@@ -216,6 +218,9 @@ def counterfactual(
         Completes the route (OR-Tools with a deterministic limit by default).
         When it finds no completion that visits every required customer, an
         OR-Tools best-effort search visits as many as it can.
+    defer_solver : Solver, optional
+        Tries the "skip another customer instead of the displaced one" variants
+        (one solve per candidate, so it should be fast); ``solver`` by default.
 
     Raises
     ------
@@ -237,7 +242,7 @@ def counterfactual(
         cf_routes, skipped = _best_effort(instance, prefix, solver)
         displaced = routes[question.vehicle][question.step]
         cf_routes, skipped = _defer_displaced(
-            instance, prefix, solver, displaced, cf_routes, skipped
+            instance, prefix, defer_solver or solver, displaced, cf_routes, skipped
         )
         name = f"{solver.name} (best effort)"
     route = routes[question.vehicle]

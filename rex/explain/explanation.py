@@ -9,7 +9,7 @@ from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
 from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
-from rex.solvers import ExactTSPTWSolver, OrToolsSolver, Solution, Solver
+from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver, Solution, Solver
 from rex.solvers.chain import SolverChain
 
 
@@ -84,9 +84,14 @@ def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...]
 
 
 def default_solver() -> SolverChain:
-    """Exact TSPTW for small residuals (proves infeasibility at once), OR-Tools otherwise."""
+    """Exact TSPTW for small residuals (proves infeasibility at once), then PyVRP (TSPTW,
+    CVRP: fast, and finds feasible TSPTW completions OR-Tools misses), then OR-Tools."""
     return SolverChain(
-        [ExactTSPTWSolver(time_limit=10.0), OrToolsSolver(time_limit=None, solution_limit=200)]
+        [
+            ExactTSPTWSolver(time_limit=10.0),
+            PyVrpSolver(iterations=200),
+            OrToolsSolver(time_limit=None, solution_limit=200),
+        ]
     )
 
 
@@ -120,7 +125,15 @@ def explain(
         Node names for display.
     """
     routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
-    cf = counterfactual(instance, routes, question, solver or default_solver())
+    cf = counterfactual(
+        instance,
+        routes,
+        question,
+        solver or default_solver(),
+        # one solve per customer it could skip instead: exact when small, else PyVRP only
+        # (OR-Tools searching in vain for each took 20 s on TSPTW-20 seed 404531)
+        defer_solver=SolverChain([ExactTSPTWSolver(time_limit=10.0), PyVrpSolver(iterations=200)]),
+    )
     if classifier is not None:
         actual_intentions = _classified(instance, routes, classifier)
         cf_intentions = _classified(instance, cf.routes, classifier)

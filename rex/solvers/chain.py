@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from rex.errors import UnsupportedError
+from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.solvers.base import Solution, Solver
 
@@ -12,8 +12,10 @@ from rex.solvers.base import Solution, Solver
 class SolverChain:
     """Ask each solver in turn; one that refuses (``UnsupportedError``) passes to the next.
 
-    A ``SolveError`` is an answer (e.g. an exact solver proving there is no
-    completion) and is raised, not retried. Used for explanations: the exact
+    A ``SolveError`` of a solver that proves infeasibility (``proves_infeasibility``:
+    the exact solvers) is an answer and is raised; a heuristic's ``SolveError``
+    (it found nothing, which proves nothing) passes to the next solver, and the
+    last one's is raised. Used for explanations: the exact
     TSPTW solver for small residuals (fast, and proves infeasibility at once),
     OR-Tools for the rest.
     """
@@ -30,7 +32,7 @@ class SolverChain:
 
     def solve(self, instance: RoutingInstance, prefix: Sequence[int] = (0,)) -> Solution:
         """The first accepting solver's solution."""
-        reasons = []
+        reasons, failed = [], None
         for solver in self.solvers:
             if not solver.supports(instance):
                 continue
@@ -38,4 +40,11 @@ class SolverChain:
                 return solver.solve(instance, prefix)
             except UnsupportedError as exc:
                 reasons.append(f"{solver.name}: {exc}")
+            except SolveError as exc:
+                if getattr(solver, "proves_infeasibility", False):
+                    raise
+                failed = exc
+                reasons.append(f"{solver.name}: {exc}")
+        if failed is not None:
+            raise SolveError(f"no solver of the chain found a completion: {'; '.join(reasons)}")
         raise UnsupportedError(f"no solver of the chain serves this: {'; '.join(reasons)}")

@@ -181,6 +181,7 @@ class ExactSolver(Solver):
 
     name: ClassVar[str] = "exact"
     problems: ClassVar[frozenset[str]] = frozenset({"tsp"})
+    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof
 
     def __init__(self, options: ExactOptions | None = None, **overrides) -> None:
         self.options = merge_options(ExactOptions, options, overrides)

@@ -41,6 +41,7 @@ class ExactTSPTWSolver(Solver):
 
     name: ClassVar[str] = "exact_tsptw"
     problems: ClassVar[frozenset[str]] = frozenset({"tsptw"})
+    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof
 
     def __init__(self, options: ExactTSPTWOptions | None = None, **overrides) -> None:
         self.options = merge_options(ExactTSPTWOptions, options, overrides)

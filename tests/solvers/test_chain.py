@@ -46,3 +46,24 @@ def test_a_chain_nobody_serves_says_why():
         chain.solve(generate("cvrp", 5, 1))
     with pytest.raises(ValueError, match="at least one"):
         SolverChain([])
+
+
+def test_a_heuristic_that_finds_nothing_passes_to_the_next_solver():
+    """PyVRP's failure proves nothing: OR-Tools gets its turn; an exact failure is final."""
+    from rex.errors import SolveError
+    from rex.problems import TSPTWInstance
+    from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver
+    from rex.solvers.chain import SolverChain
+
+    inst = TSPTWInstance.generate(customers=8, seed=1)
+    chain = SolverChain(
+        [PyVrpSolver(iterations=1), OrToolsSolver(time_limit=None, solution_limit=50)]
+    )
+    assert chain.solve(inst).solver in ("pyvrp", "ortools")
+    impossible = TSPTWInstance(
+        travel_time=[[0, 5, 5], [5, 0, 5], [5, 5, 0]], windows=[[0, 100], [0, 6], [0, 6]]
+    )
+    with pytest.raises(SolveError):
+        SolverChain([ExactTSPTWSolver(), OrToolsSolver(time_limit=None, solution_limit=20)]).solve(
+            impossible
+        )
