@@ -21,8 +21,8 @@ FLAGS = [
 
 
 @contextlib.contextmanager
-def headless_page(width: int, height: int):
-    """A fresh page in headless Chromium; the browser closes on exit."""
+def headless_browser():
+    """Headless Chromium (new contexts are separate browsers: own cookies); closes on exit."""
     playwright = pytest.importorskip("playwright.sync_api")
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -30,6 +30,13 @@ def headless_page(width: int, height: int):
     with playwright.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=FLAGS)
         try:
-            yield browser.new_page(viewport={"width": width, "height": height})
+            yield browser
         finally:
             browser.close()
+
+
+@contextlib.contextmanager
+def headless_page(width: int, height: int):
+    """A fresh page in headless Chromium; the browser closes on exit."""
+    with headless_browser() as browser:
+        yield browser.new_page(viewport={"width": width, "height": height})

@@ -223,12 +223,23 @@ class Session:
         return self.state()
 
     def _route_view(self, tour: Tour, route, intentions) -> dict:
-        evaluation = tour.instance.evaluate([route])
+        """A route as the page shows it: stops with their itinerary, edge intentions, travel."""
+        inst = tour.instance
+        evaluation = inst.evaluate([route])
         states = evaluation.states[0]
+        windows, stay = inst.windows[list(route)], inst.service_time[list(route)]
+        late = [bool(a > w[1] + 1e-6) for a, w in zip(states.arrival, windows, strict=True)]
         return {
             "stops": [tour.names[v] for v in route],
             "arrivals": [tour.clock(a) for a in states.arrival],
             "starts": [tour.clock(t) for t in states.time],
+            "departures": [tour.clock(t + d) for t, d in zip(states.time, stay, strict=True)],
+            "waits": [
+                round(float(t - a) / 60) for t, a in zip(states.time, states.arrival, strict=True)
+            ],
+            "stays": [round(float(d) / 60) for d in stay],
+            "windows": [[tour.clock(w[0]), tour.clock(w[1])] for w in windows],
+            "late": late,
             "intentions": intentions,  # class names, or None before any question
             "travel": Units(tour.clock).duration(float(evaluation.length)),
         }

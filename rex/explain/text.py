@@ -54,6 +54,15 @@ def _window(explanation: Explanation, node: int, units: Units) -> str:
     return text
 
 
+# what each intention means, in the words of the person who drives the route
+PLAIN_INTENTIONS = {
+    "route_length": "keeps the route short",
+    "time_window": "is there to meet an opening time",
+    "prize_penalty": "collects prizes or avoids penalties",
+    "capacity": "follows from the vehicle's capacity",
+}
+
+
 def template_text(explanation: Explanation, units: Units | None = None) -> str:
     """Explain the actual edge against the counterfactual one in plain sentences (Markdown)."""
     e, units = explanation, units or Units()
@@ -65,16 +74,18 @@ def template_text(explanation: Explanation, units: Units | None = None) -> str:
     vehicle = f"vehicle {e.question.vehicle + 1}, " if e.instance.multi_vehicle else ""
 
     def intent(x):
-        return x.intention + (f" (p = {x.probability:.2f})" if x.probability is not None else "")
+        plain = PLAIN_INTENTIONS.get(x.intention, x.intention.replace("_", " "))
+        return plain + (f" (confidence {x.probability:.0%})" if x.probability is not None else "")
 
     lines = [
         f"**Why {e.name(head)} after {e.name(tail)} ({vehicle}step {e.question.step}), "
         f"and not {e.name(alternative)}?**",
         "",
-        f"- Actual edge {e.name(tail)} -> {e.name(head)}: intention {intent(actual_intent)}.",
-        f"- Counterfactual edge {e.name(tail)} -> {e.name(alternative)} (intention "
-        f"{intent(cf_intent)}), then the best completion {e.counterfactual.solver} finds.",
-        f"- Intentions from the {e.intention_source}.",
+        f"**In short.** {_summary(e, units)}",
+        "",
+        f"- Going {e.name(tail)} -> {e.name(head)} {intent(actual_intent)}.",
+        f"- Going {e.name(tail)} -> {e.name(alternative)} instead {intent(cf_intent)}; the rest "
+        "of that route is the best one from there.",
         "",
     ]
     # short term: right after the edge
@@ -124,15 +135,17 @@ def template_text(explanation: Explanation, units: Units | None = None) -> str:
     if c.newly_reached_if_cf:
         reached = "; ".join(e.name(v) for v in c.newly_reached_if_cf)
         lines.append(f"The counterfactual route also reaches {reached}, which the actual misses.")
-    lines.append(
-        f"Feasibility ratio after this edge: {100 * e.actual.feasibility_ratio:.0f} % (actual) vs "
-        f"{100 * e.cf.feasibility_ratio:.0f} % (counterfactual)."
-    )
-    lines.append(
-        f"Intentions of the later edges: actual {_ratio(e.actual.class_ratio)}; "
-        f"counterfactual {_ratio(e.cf.class_ratio)}."
-    )
-    lines += ["", f"**Summary.** {_summary(e, units)}"]
+    lines += [
+        "",
+        "#### Details",
+        "",
+        f"- Counterfactual completed by {e.counterfactual.solver}; intentions from the "
+        f"{e.intention_source} (classes {', '.join(e.actual.class_ratio) or 'none'}).",
+        f"- Feasibility ratio after this edge: {100 * e.actual.feasibility_ratio:.0f} % (actual) "
+        f"vs {100 * e.cf.feasibility_ratio:.0f} % (counterfactual).",
+        f"- Intentions of the later edges: actual {_ratio(e.actual.class_ratio)}; "
+        f"counterfactual {_ratio(e.cf.class_ratio)}.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -152,14 +165,19 @@ def _summary(e: Explanation, units: Units) -> str:
             if not e.actual.missed_windows and not e.actual.skipped
             else f"Going to {e.name(alternative)} instead of {e.name(head)} costs {names}{saving}."
         )
+    what = (
+        "travel"
+        if c.extra_objective_if_cf == c.extra_length_if_cf
+        else "cost (travel plus penalties)"
+    )
     if c.extra_objective_if_cf > 1e-9:
         return (
-            f"Both choices keep the same stops; the actual edge is better by "
-            f"{units.duration(c.extra_objective_if_cf)} of objective."
+            f"Both choices keep the same stops; the actual edge saves "
+            f"{units.duration(c.extra_objective_if_cf)} of {what}."
         )
     if c.extra_objective_if_cf < -1e-9:
         return (
-            f"The counterfactual edge is better by {units.duration(c.extra_objective_if_cf)} of "
-            "objective: the actual route is not optimal here."
+            f"The alternative saves {units.duration(c.extra_objective_if_cf)} of {what}: "
+            "the actual route is not the best one here."
         )
     return "Both choices are equally good: the actual edge is one of several optimal ones."
