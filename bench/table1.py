@@ -26,21 +26,7 @@ from pipeline.train_config import load_train_config  # noqa: E402
 from pipeline.training import train  # noqa: E402
 
 VARIANTS = ("ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce")
-# paper Table 1, actual routes, macro-F1 % (facts §8.3): (problem, N) -> variant -> value
-PAPER = {
-    ("tsptw", 20): {"ec_ce": 94.5, "ec_cbce": 94.5, "ec_scbce": 94.2, "ec_minus_enc_scbce": 93.1,
-                    "ec_minus_dec_cbce": 90.9, "ortools": 96.5, "concorde": 100.0},
-    ("tsptw", 50): {"ec_ce": 93.1, "ec_cbce": 93.1, "ec_scbce": 92.5, "ec_minus_enc_scbce": 92.0,
-                    "ec_minus_dec_cbce": 90.8, "ortools": 94.3, "concorde": 99.9},
-    ("pctsp", 20): {"ec_ce": 90.2, "ec_cbce": 89.9, "ec_scbce": 89.9, "ec_minus_enc_scbce": 78.4,
-                    "ec_minus_dec_cbce": 84.4, "ortools": 93.5, "concorde": 99.9},
-    ("pctsptw", 20): {"ec_ce": 78.4, "ec_cbce": 78.7, "ec_scbce": 76.6, "ec_minus_enc_scbce": 66.8,
-                      "ec_minus_dec_cbce": 76.1},
-    ("cvrp", 20): {"ec_ce": 91.1, "ec_cbce": 91.1, "ec_scbce": 90.5, "ec_minus_enc_scbce": 83.5,
-                   "ec_minus_dec_cbce": 88.6, "ortools": 93.5, "concorde": 90.5},
-    ("cvrp", 50): {"ec_ce": 88.9, "ec_cbce": 88.9, "ec_scbce": 88.2, "ec_minus_enc_scbce": 82.8,
-                   "ec_minus_dec_cbce": 87.1, "ortools": 89.1, "concorde": 96.3},
-}  # fmt: skip
+from pipeline.paper import PAPER  # noqa: E402
 
 
 def main() -> None:

@@ -221,7 +221,7 @@ def evaluate(
     """
     data_dir, output = Path(data_dir), Path(output)
     output.mkdir(parents=True, exist_ok=True)
-    rows, feature_costs, problem, customers, note = [], [], None, None, ""
+    rows, feature_costs, problem, customers, note, labels_by = [], [], None, None, "", None
     for split in SPLIT_NAMES:
         if not (data_dir / split / "manifest.json").exists():
             continue
@@ -229,6 +229,7 @@ def evaluate(
         if not samples:
             continue
         problem, customers = samples[0].instance.problem, samples[0].instance.num_nodes - 1
+        labels_by = samples[0].meta.get("annotator")
         num_classes = len(CLASS_NAMES[problem])
         if split == "cf":
             note = skipping_note(samples)
@@ -258,8 +259,18 @@ def evaluate(
         output / "results.json",
         json.dumps({"rows": [asdict(r) for r in rows], "feature_seconds_per_10k": feature}),
     )
+    context = {
+        "data": str(data_dir),
+        "limit": limit,
+        "baseline_limit": baseline_limit,
+        "annotators": ",".join(annotators),
+        "labels_by": labels_by,
+        "trained_runs": [read_run(r).run_id for r in run_dirs],
+    }
     run_id = (
-        None if tracking == "off" else _log(output, rows, problem, customers, tracking, experiment)
+        None
+        if tracking == "off"
+        else _log(output, rows, problem, customers, tracking, experiment, context)
     )
     return EvaluationResult(str(output), table, rows, feature, run_id)
 
@@ -274,16 +285,28 @@ def _say(progress, row: Row) -> None:
         )
 
 
-def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment) -> str:
+def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment, context) -> str:
     from mlflow.tracking import MlflowClient
 
     uri = tracking_uri(tracking)
     client = MlflowClient(uri)
+    trained = context.pop("trained_runs")
     run = client.create_run(
         experiment_id(client, experiment, uri),
         run_name=f"evaluate {problem}{customers}",
-        tags={"kind": "evaluation", "problem": problem, "customers": str(customers)},
+        tags={
+            "kind": "evaluation",
+            "problem": problem,
+            "customers": str(customers),
+            "labels_by": str(context["labels_by"]),
+            # the training runs it scored, for the UI and for the report
+            "trained_runs": ",".join(trained),
+        },
     )
+    for key, value in context.items():
+        client.log_param(run.info.run_id, key, value)
+    for i, trained_id in enumerate(trained):
+        client.log_param(run.info.run_id, f"classifier_run.{i}", trained_id)
     for r in rows:
         if not np.isnan(r.macro_f1):
             client.log_metric(run.info.run_id, f"macro_f1.{r.method}.{r.split}", r.macro_f1)

@@ -16,6 +16,8 @@ import json
 import os
 from pathlib import Path
 
+from pipeline.markdown_html import markdown_to_html
+from pipeline.paper import paper_f1
 from pipeline.tracking import tracking_uri
 from rex.errors import RexError
 
@@ -24,27 +26,30 @@ def _img(data: bytes, alt: str) -> str:
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{base64.b64encode(data).decode()}">'
 
 
+CURVES = (
+    ("loss", "loss", (("train_loss_epoch", "train"), ("val_loss", "validation"))),
+    ("macro-F1", "macro-F1 (%)", (("train_macro_f1", "train"), ("val_macro_f1", "validation"))),
+)
+
+
 def _curves(client, run) -> bytes:
+    """Loss and macro-F1 (in %) per epoch, train and validation."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3))
-    for key, ax in (
-        ("train_loss_epoch", left),
-        ("val_loss", left),
-        ("val_macro_f1", right),
-        ("train_macro_f1", right),
-    ):
-        history = client.get_metric_history(run.info.run_id, key)
-        if history:
-            ax.plot([m.step for m in history], [m.value for m in history], marker="o", label=key)
-    left.set_title("loss")
-    right.set_title("macro-F1")
-    for ax in (left, right):
-        ax.set_xlabel("step")
-        ax.legend(fontsize=7)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3))
+    for ax, (title, label, keys) in zip(axes, CURVES, strict=True):
+        for key, name in keys:
+            history = client.get_metric_history(run.info.run_id, key)
+            if history:
+                values = [m.value * (100 if "f1" in key else 1) for m in history]
+                ax.plot(range(1, len(values) + 1), values, marker="o", label=name)
+        ax.set_title(title)
+        ax.set_xlabel("epoch")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)
@@ -63,30 +68,55 @@ def _artifact(uri: str, run_id: str, path: str) -> bytes | None:
     return Path(local).read_bytes()
 
 
-def _table(rows: list[dict]) -> str:
-    splits = [s for s in ("test", "cf") if any(r["split"] == s for r in rows)]
-    names = {"test": "actual", "cf": "counterfactual"}
+COLUMNS = {
+    "test": "actual",
+    "cf": "counterfactual",
+    "cf_visits_all": "CF visiting all",
+    "cf_skips": "CF skipping customers",
+}
+
+
+def _table(rows: list[dict], problem: str | None, customers: int | None, truth: str | None) -> str:
+    """Table 1 of one evaluation run, with the paper's actual-route column and n per split."""
+    splits = [s for s in COLUMNS if any(r["split"] == s for r in rows)]
     head = "".join(
-        f"<th>{names[s]} macro-F1 (%)</th><th>{names[s]} s / 10K routes</th>" for s in splits
+        f"<th>{COLUMNS[s]} macro-F1 (%)</th><th>{COLUMNS[s]} s / 10K routes</th>" for s in splits
     )
     body = []
     for method in dict.fromkeys(r["method"] for r in rows):
-        cells = []
+        cells, notes = [], []
         for split in splits:
             found = [r for r in rows if r["method"] == method and r["split"] == split]
             ok = found and found[0]["macro_f1"] == found[0]["macro_f1"]  # not NaN
             cells += (
-                [f"{100 * found[0]['macro_f1']:.1f}", f"{found[0]['seconds_per_10k']:.2f}"]
+                [
+                    f"{100 * found[0]['macro_f1']:.1f} <small>(n = {found[0]['routes']})</small>",
+                    f"{found[0]['seconds_per_10k']:.2f}",
+                ]
                 if ok
                 else ["—", "—"]
             )
+            notes += [r["note"] for r in found if r.get("note")]
+        paper = paper_f1(problem, customers, method) if problem else None
+        if method == truth:
+            notes.insert(0, "made the labels: 100 % by construction")
         kind = next(r["kind"] for r in rows if r["method"] == method)
         body.append(
             f'<tr class="{kind}"><td>{html.escape(method)}</td>'
             + "".join(f"<td>{c}</td>" for c in cells)
-            + "</tr>"
+            + f"<td>{'—' if paper is None else f'{paper:.1f}'}</td>"
+            + f"<td>{html.escape('; '.join(dict.fromkeys(notes)))}</td></tr>"
         )
-    return f"<table><tr><th>method</th>{head}</tr>{''.join(body)}</table>"
+    return (
+        f"<table><tr><th>method</th>{head}<th>paper, actual (%)</th><th>notes</th></tr>"
+        f"{''.join(body)}</table><p><small>n: vehicle routes scored. Every row is scored "
+        "against the dataset's labels, so the annotator that made them is the ground truth; the "
+        "paper's PCTSPTW labels compare with PCTSP, rex's with TSPTW.</small></p>"
+    )
+
+
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}{'' if count == 1 else 's'}"
 
 
 def build_report(experiment: str, out: str | os.PathLike, tracking: str | None = None) -> Path:
@@ -104,9 +134,9 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
     evaluations = [r for r in runs if r.data.tags.get("kind") == "evaluation"]
     trainings = [r for r in runs if "model.hidden" in r.data.params]
     parts = [
-        f"<h1>rex experiment {html.escape(experiment)}</h1>",
-        f"<p>{len(trainings)} training runs, {len(evaluations)} evaluation runs; store "
-        f"<code>{html.escape(uri)}</code></p>",
+        f"<h1>rex report: experiment {html.escape(experiment)}</h1>",
+        f"<p>{_plural(len(trainings), 'training run')}, "
+        f"{_plural(len(evaluations), 'evaluation run')}; store <code>{html.escape(uri)}</code></p>",
         "<h2>Table 1: macro-F1 and time per 10K routes</h2>",
     ]
     if not evaluations:
@@ -116,7 +146,10 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
         if data is None:
             continue
         rows = json.loads(data)["rows"]
-        parts.append(f"<h3>{html.escape(run.info.run_name or run.info.run_id)}</h3>{_table(rows)}")
+        tags = run.data.tags
+        customers = int(tags["customers"]) if tags.get("customers", "").isdigit() else None
+        table = _table(rows, tags.get("problem"), customers, tags.get("labels_by"))
+        parts.append(f"<h3>{html.escape(run.info.run_name or run.info.run_id)}</h3>{table}")
     parts.append("<h2>Training runs</h2>")
     datasets = {}
     for run in trainings:
@@ -131,26 +164,48 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
             f"{m.get('train_routes_per_second', float('nan')):.0f} routes/s</p>"
         )
         parts.append(_img(_curves(client, run), "training curves"))
-        for name, alt in (("figures/confusion_test.png", "sequential confusion"),
-                          ("figures/class_ratio_train.png", "class ratio per step")):  # fmt: skip
+        routes = int(m["test_routes"]) if "test_routes" in m else None
+        figures = (
+            (
+                "figures/confusion_test.png",
+                "sequential confusion",
+                "Predicted against true class per step, test split"
+                + (f" (n = {routes} routes)" if routes else ""),
+            ),
+            (
+                "figures/class_ratio_train.png",
+                "class ratio per step",
+                "Class share per step, train split",
+            ),
+        )
+        for name, alt, caption in figures:
             data = _artifact(uri, run.info.run_id, name)
             if data is not None:
-                parts.append(_img(data, alt))
+                parts.append(
+                    f"<figure>{_img(data, alt)}<figcaption>{caption}</figcaption></figure>"
+                )
         if p.get("data"):
             datasets[p["data"]] = Path(p["data"]) / "README.md"
     parts.append("<h2>Dataset cards</h2>")
     for source, card in datasets.items():
-        text = card.read_text() if card.exists() else "(card not found on this machine)"
-        parts.append(f"<h3>{html.escape(source)}</h3><pre>{html.escape(text)}</pre>")
+        body = (
+            markdown_to_html(card.read_text(), card.parent)
+            if card.exists()
+            else "<p>(card not found on this machine)</p>"
+        )
+        parts.append(f'<h3>{html.escape(source)}</h3><div class="card">{body}</div>')
     style = (
         "body{font-family:system-ui,sans-serif;margin:24px;max-width:1100px}"
         "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px}"
         "tr.annotator td{color:#555}img{max-width:100%;display:block;margin:6px 0}"
         "pre{background:#f6f6f6;padding:8px;overflow:auto;font-size:12px}"
+        "figure{margin:8px 0}figcaption{font-size:12px;color:#555}"
+        ".card{border:1px solid #ddd;border-radius:6px;padding:4px 12px}"
     )
     page = (
-        f'<!doctype html><html lang="en"><head><meta charset="utf-8"><title>rex {html.escape(experiment)}'
-        f"</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
+        f'<!doctype html><html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>rex report: {html.escape(experiment)}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
     )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

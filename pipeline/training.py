@@ -237,6 +237,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
     client.log_metric(run_id, "train_routes_per_second", routes_per_second)
+    client.log_metric(run_id, "test_routes", test["routes"])
     client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
     metrics_file = run_dir / "test_metrics.json"
     _write_json(

@@ -42,6 +42,42 @@ def test_the_page_holds_table_curves_figures_and_cards(report):
     assert "tsptw-8 dataset" in page  # the dataset card's title
 
 
+def test_the_card_is_rendered_not_printed(report):
+    """Card markdown becomes headings and tables, its figure is embedded, nothing raw is left."""
+    path, _ = report
+    page = path.read_text()
+    card = page[page.index('<div class="card">') :]
+    assert "<table>" in card and "</h3>" in card or "</h4>" in card
+    assert "|---|" not in card and "```" not in card and "![" not in card
+    assert 'alt="class ratio per step" src="data:image/png;base64,' in card
+
+
+def test_table_one_says_what_each_row_is_compared_with(report):
+    path, _ = report
+    page = path.read_text()
+    assert "paper, actual (%)" in page and "(n = " in page
+    assert "made the labels: 100 % by construction" in page  # the exact row
+    assert "rex report: experiment report-test" in page and "2 training runs" in page
+    assert "rex rex" not in page and "1 training runs" not in page
+
+
+def test_the_evaluation_run_links_the_training_runs_it_scored(report):
+    from mlflow.tracking import MlflowClient
+
+    _, uri = report
+    client = MlflowClient(uri)
+    experiment = client.get_experiment_by_name("report-test")
+    runs = client.search_runs([experiment.experiment_id])
+    evaluation = next(r for r in runs if r.data.tags.get("kind") == "evaluation")
+    trained = {r.info.run_id for r in runs if "model.hidden" in r.data.params}
+    assert set(evaluation.data.tags["trained_runs"].split(",")) == trained
+    assert evaluation.data.params["labels_by"] == "exact"
+    training = next(r for r in runs if "model.hidden" in r.data.params)
+    assert "max_epochs" in training.data.params and "precision" in training.data.params
+    assert not any("/" in key for key in training.data.params)  # no loss/beta next to loss.beta
+    assert experiment.tags.get("mlflow.experimentKind") == "custom_model_development"
+
+
 def test_an_unknown_experiment_names_the_known_ones(report):
     _, uri = report
     with pytest.raises(RexError, match=r"no MLflow experiment 'nope'.*report-test"):

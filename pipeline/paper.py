@@ -1,0 +1,30 @@
+"""The paper's Table 1 (RouteExplainer, PAKDD 2024), as restated in the reference facts (§8.3).
+
+Macro-F1 in percent on actual routes, by (problem, N) and method (classifier
+variant names as in ``configs/model``, annotators by solver name). The paper's
+PCTSPTW labels compare with PCTSP where rex's compare with TSPTW (DESIGN.md),
+so its PCTSPTW row is a reference point, not the same task.
+"""
+
+from __future__ import annotations
+
+# paper Table 1, actual routes, macro-F1 % (facts §8.3): (problem, N) -> variant -> value
+PAPER = {
+    ("tsptw", 20): {"ec_ce": 94.5, "ec_cbce": 94.5, "ec_scbce": 94.2, "ec_minus_enc_scbce": 93.1,
+                    "ec_minus_dec_cbce": 90.9, "ortools": 96.5, "concorde": 100.0},
+    ("tsptw", 50): {"ec_ce": 93.1, "ec_cbce": 93.1, "ec_scbce": 92.5, "ec_minus_enc_scbce": 92.0,
+                    "ec_minus_dec_cbce": 90.8, "ortools": 94.3, "concorde": 99.9},
+    ("pctsp", 20): {"ec_ce": 90.2, "ec_cbce": 89.9, "ec_scbce": 89.9, "ec_minus_enc_scbce": 78.4,
+                    "ec_minus_dec_cbce": 84.4, "ortools": 93.5, "concorde": 99.9},
+    ("pctsptw", 20): {"ec_ce": 78.4, "ec_cbce": 78.7, "ec_scbce": 76.6, "ec_minus_enc_scbce": 66.8,
+                      "ec_minus_dec_cbce": 76.1},
+    ("cvrp", 20): {"ec_ce": 91.1, "ec_cbce": 91.1, "ec_scbce": 90.5, "ec_minus_enc_scbce": 83.5,
+                   "ec_minus_dec_cbce": 88.6, "ortools": 93.5, "concorde": 90.5},
+    ("cvrp", 50): {"ec_ce": 88.9, "ec_cbce": 88.9, "ec_scbce": 88.2, "ec_minus_enc_scbce": 82.8,
+                   "ec_minus_dec_cbce": 87.1, "ortools": 89.1, "concorde": 96.3},
+}  # fmt: skip
+
+
+def paper_f1(problem: str, customers: int, method: str) -> float | None:
+    """The paper's macro-F1 (%) of ``method`` on actual routes, or None where it has none."""
+    return PAPER.get((problem, customers), {}).get(method)
