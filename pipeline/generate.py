@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.config import ConfigError, DataConfig
-from pipeline.shards import Sample, read_manifest, shard_name, write_shard
+from pipeline.shards import Sample, ShardError, read_manifest, shard_name, write_shard
 from rex.annotate import CLASS_NAMES, annotate, annotate_visited, make_annotator
 from rex.counterfactual import counterfactual, sample_question
 from rex.errors import RexError
@@ -270,12 +270,16 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
 def save_shard(config: DataConfig, result: ShardResult) -> None:
     """Write a made shard and its rejections into ``output/<split>/``."""
     directory = Path(config.output) / result.split
-    directory.mkdir(parents=True, exist_ok=True)
     rejected = directory / f"{shard_name(result.index)}.rejected.json"
     tmp = rejected.with_name(f".{rejected.name}.tmp")
-    tmp.write_text(json.dumps([{"seed": s, "reason": r} for s, r in result.rejected], indent=1))
-    os.replace(tmp, rejected)
-    _write_timings(directory / f"{shard_name(result.index)}.timings.json", result.timings)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps([{"seed": s, "reason": r} for s, r in result.rejected], indent=1))
+        os.replace(tmp, rejected)
+        _write_timings(directory / f"{shard_name(result.index)}.timings.json", result.timings)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ShardError(f"cannot write into {directory}: {exc.strerror or exc}") from None
     write_shard(directory, result.index, result.samples, config.hash(), audit=result.audit)
 
 

@@ -77,9 +77,14 @@ def start_ray(num_cpus: int | None = None) -> None:
 def output_lock(output: str | os.PathLike):
     """Hold ``<output>/.lock`` while a job writes the dataset; a second job is refused."""
     root = Path(output)
-    root.mkdir(parents=True, exist_ok=True)
     path = root / ".lock"
-    handle = open(path, "a+")  # held for the whole job
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        handle = open(path, "a+")  # held for the whole job
+    except OSError as exc:
+        raise ConfigError(
+            f"output={str(root)!r} cannot be written: {exc.strerror or exc}"
+        ) from None
     try:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -117,11 +117,22 @@ def write_shard(
         What the manifest now says of the shard.
     """
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     if not samples:
         raise ShardError(f"shard {index} would be empty")
     name = shard_name(index)
     tmp = directory / f".{name}.tmp"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        return _write_shard(directory, name, tmp, samples, config_hash, audit)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)  # never leave a partial shard behind
+        raise ShardError(
+            f"cannot write {name} into {directory}: {exc.strerror or exc} "
+            "(the shards written before are intact; rerun to resume)"
+        ) from None
+
+
+def _write_shard(directory, name, tmp, samples, config_hash, audit) -> ShardEntry:
     digest = hashlib.sha256()
     with open(tmp, "wb") as raw:
         with tarfile.open(fileobj=raw, mode="w", format=tarfile.USTAR_FORMAT) as tar:

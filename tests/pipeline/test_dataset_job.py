@@ -98,3 +98,26 @@ def test_the_audit_gate_fails_below_the_threshold(tmp_path):
     path.write_text(json.dumps(manifest))
     message = audit_failure(config)
     assert message is not None and "below audit.min_agreement=99.50 %" in message
+
+
+def test_a_full_disk_is_one_line_and_leaves_no_partial_shard(tmp_path):
+    """ENOSPC while a shard is written (its temporary file is /dev/full): a clear error, no .tmp."""
+    from pipeline.generate import make_shard
+    from pipeline.shards import ShardError, shard_name, write_shard
+
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    result = make_shard(config, "val", 0)
+    (tmp_path / "val").mkdir()
+    tmp = tmp_path / "val" / f".{shard_name(0)}.tmp"
+    tmp.symlink_to("/dev/full")
+    with pytest.raises(ShardError, match="No space left on device"):
+        write_shard(tmp_path / "val", 0, result.samples, config.hash())
+    assert not tmp.exists() and not tmp.is_symlink()
+    assert not (tmp_path / "val" / shard_name(0)).exists()
+
+
+def test_an_output_that_cannot_be_written_is_one_line(tmp_path):
+    (tmp_path / "a-file").write_text("not a directory")
+    done = run_job(*SMALL, f"output={tmp_path}/a-file/dataset", "--no-ray")
+    assert done.returncode == 2 and "cannot be written" in done.stderr
+    assert "Traceback" not in done.stderr

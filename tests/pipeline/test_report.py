@@ -47,7 +47,7 @@ def test_the_card_is_rendered_not_printed(report):
     path, _ = report
     page = path.read_text()
     card = page[page.index('<div class="card">') :]
-    assert "<table>" in card and "</h3>" in card or "</h4>" in card
+    assert ("<table>" in card and "</h3>" in card) or "</h4>" in card
     assert "|---|" not in card and "```" not in card and "![" not in card
     assert 'alt="class ratio per step" src="data:image/png;base64,' in card
 
