@@ -47,9 +47,8 @@ from typing import ClassVar
 import numpy as np
 
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError
-from rex.problems import TSPInstance, TSPTWInstance
+from rex.problems import PROBLEMS, TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
-from rex.problems.timing import reachable_after
 from rex.solvers import (
     ExactSolver,
     ExactTSPTWSolver,
@@ -61,17 +60,12 @@ from rex.solvers import (
 )
 from rex.solvers.scaling import IntegerData
 
+# declared by each problem class (rex/problems): read here, never restated
 CLASS_NAMES: dict[str, tuple[str, ...]] = {
-    "tsptw": ("route_length", "time_window"),
-    "pctsp": ("route_length", "prize_penalty"),
-    "pctsptw": ("route_length", "time_window", "prize_penalty"),
-    "cvrp": ("route_length", "capacity"),
+    name: cls.class_names for name, cls in PROBLEMS.items() if cls.class_names
 }
 COMPARED: dict[str, tuple[str, ...]] = {
-    "tsptw": ("tsp",),
-    "pctsp": ("tsp",),
-    "pctsptw": ("tsp", "tsptw"),
-    "cvrp": ("tsp",),
+    name: cls.compared for name, cls in PROBLEMS.items() if cls.compared
 }
 STRATEGIES = ("fast", "per_step")
 _INFEASIBLE = None  # the value of a compared problem with no feasible completion
@@ -126,26 +120,13 @@ def kept_nodes(
     still be served: reachable in time (TSPTW, PCTSPTW), every node (PCTSP),
     not served by an earlier vehicle and fitting the remaining load (CVRP).
     """
-    route = routes[vehicle]
-    prefix = tuple(route[:step])
-    visited = set(prefix)
-    candidates = np.array(
-        [j for j in range(1, instance.num_nodes) if j not in visited], dtype=np.int64
-    )
-    problem = instance.problem
-    if problem in ("tsptw", "pctsptw") and candidates.size:
-        ok = reachable_after(instance, prefix, candidates)
-        candidates = candidates[ok]
-    elif problem == "cvrp" and candidates.size:
-        earlier = {v for r in routes[:vehicle] for v in r}
-        remaining = instance.capacity - int(instance.demands[list(prefix)].sum())
-        keep = [j not in earlier and instance.demands[j] <= remaining for j in candidates]
-        candidates = candidates[np.array(keep, dtype=bool)]
-    elif problem not in CLASS_NAMES:
+    if instance.problem not in CLASS_NAMES:
         raise UnsupportedError(
-            f"cannot annotate {problem!r}; annotatable problems: {sorted(CLASS_NAMES)}"
+            f"cannot annotate {instance.problem!r}; annotatable problems: {sorted(CLASS_NAMES)}"
         )
-    return np.array(sorted({0, *visited, *candidates.tolist()}), dtype=np.int64)
+    prefix = tuple(routes[vehicle][:step])
+    candidates = instance.open_customers(routes, vehicle, step)
+    return np.array(sorted({0, *prefix, *candidates.tolist()}), dtype=np.int64)
 
 
 def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) -> RoutingInstance:

@@ -100,17 +100,7 @@ def alternatives(
     (PCTSP, PCTSPTW, CVRP) and the actual edge does not already return.
     """
     route = tuple(routes[vehicle])
-    prefix = route[:step]
-    served = set(prefix) | {v for r in routes[:vehicle] for v in r}
-    candidates = np.array(
-        [j for j in range(1, instance.num_nodes) if j not in served], dtype=np.int64
-    )
-    if candidates.size and hasattr(instance, "windows"):
-        ok = reachable_after(instance, prefix, candidates)
-        candidates = candidates[ok]
-    if candidates.size and instance.problem == "cvrp":
-        remaining = instance.capacity - int(instance.demands[list(prefix)].sum())
-        candidates = candidates[instance.demands[candidates] <= remaining]
+    candidates = instance.open_customers(routes, vehicle, step)
     options = [int(j) for j in candidates if j != route[step]]
     if _may_return(instance, route, step):
         options.insert(0, 0)
@@ -172,7 +162,7 @@ def check_question(
     if any(node in r for r in routes[: q.vehicle]):
         raise QuestionError(f"customer {node} is served by an earlier vehicle")
     states, _ = instance.walk(prefix)
-    if hasattr(instance, "windows"):
+    if instance.has_windows:
         arrival = (
             states.time[-1]
             + instance.service_time[prefix[-1]]
@@ -182,7 +172,7 @@ def check_question(
             f"node {node} cannot be reached in time at step {q.step}: arrival {arrival:.6g} "
             f"after its window closes at {instance.windows[node, 1]:.6g}"
         )
-    if instance.problem == "cvrp":
+    if instance.has_capacity:
         raise QuestionError(
             f"customer {node}'s demand {int(instance.demands[node])} does not fit the remaining "
             f"capacity {int(states.remaining_capacity[-1])} at step {q.step}"
@@ -266,7 +256,11 @@ def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Sol
     only if that fails too an OR-Tools search maximises the visited count.
     """
     free = np.array([j for j in range(1, instance.num_nodes) if j not in prefix], dtype=np.int64)
-    ok = reachable_after(instance, prefix, free)
+    ok = (
+        reachable_after(instance, prefix, free)
+        if instance.has_windows
+        else np.ones(free.size, bool)
+    )
     keep = [0, *[v for v in prefix if v != 0], *free[ok].tolist()]
 
     def solve_or_visit_most(sub, sub_prefix):

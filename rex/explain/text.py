@@ -46,7 +46,7 @@ def _ratio(ratio: dict[str, float]) -> str:
 def _window(explanation: Explanation, node: int, units: Units) -> str:
     instance = explanation.instance
     text = explanation.name(node)
-    if hasattr(instance, "windows"):
+    if instance.has_windows:
         low, high = instance.windows[node]
         text += f" within its window {units.time(low)}-{units.time(high)}"
     if units.remarks and units.remarks[node]:

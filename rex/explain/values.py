@@ -118,7 +118,7 @@ def route_values(
         values["prize"] = float(states.prize[-1])
         values["penalty"] = float(states.penalty[-1])
         values["skipped"] = tuple(evaluation.unvisited)
-    if instance.problem == "cvrp":
+    if instance.has_capacity:
         values["trips"] = len(routes)
         values["loads"] = tuple(int(instance.demands[list(r)].sum()) for r in routes)
     return RouteValues(**values)

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rex.annotate import CLASS_NAMES
 from rex.errors import RexError
+from rex.problems import PROBLEMS
 
 # (node feature width D, state width D_st) per problem (facts §1.7)
+# (node, state) input widths, declared by each problem class
 FEATURE_DIMS: dict[str, tuple[int, int]] = {
-    "tsptw": (4, 1),
-    "pctsp": (4, 2),
-    "pctsptw": (6, 3),
-    "cvrp": (3, 1),
+    name: cls.feature_dims for name, cls in PROBLEMS.items() if cls.feature_dims
 }
 NODE_ENCODERS = ("transformer", "mlp")
 DECODERS = ("transformer", "mlp")
@@ -96,4 +94,4 @@ class ClassifierConfig:
     @property
     def num_classes(self) -> int:
         """Number of intentions C."""
-        return len(CLASS_NAMES[self.problem])
+        return len(PROBLEMS[self.problem].class_names)

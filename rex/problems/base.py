@@ -317,6 +317,19 @@ class RoutingInstance:
     multi_vehicle: ClassVar[bool] = False
     #: the per-node array fields of the subclass, for subsetting and serialisation
     node_fields: ClassVar[tuple[str, ...]] = ()
+    # ---- what the problem has, declared once (solvers, annotator, model read these)
+    #: time windows and service times (arrival by each close, waiting allowed)
+    has_windows: ClassVar[bool] = False
+    #: prizes, penalties and a prize target
+    has_prizes: ClassVar[bool] = False
+    #: demands and a vehicle capacity
+    has_capacity: ClassVar[bool] = False
+    #: edge intention classes, in label order (empty: the problem is not annotated)
+    class_names: ClassVar[tuple[str, ...]] = ()
+    #: the compared problems of the annotator, in label order (one per class but the last)
+    compared: ClassVar[tuple[str, ...]] = ()
+    #: classifier input widths: per node, per step (state)
+    feature_dims: ClassVar[tuple[int, int] | None] = None
     #: scalar or non-node fields of the subclass
     other_fields: ClassVar[tuple[str, ...]] = ()
 
@@ -549,6 +562,36 @@ class RoutingInstance:
             last = (0,)
         states, _ = self.walk(last)
         return states
+
+    def open_customers(
+        self, routes: Sequence[Sequence[int]], vehicle: int, step: int
+    ) -> np.ndarray:
+        """Customers still open to ``routes[vehicle]`` after its first ``step`` nodes.
+
+        Not in this vehicle's prefix; then, by what the problem has: not
+        served by an earlier vehicle and fitting the remaining load
+        (capacity), and reachable before their window closes by some order
+        (windows; the shortest-path relaxation of
+        :func:`rex.problems.timing.reachable`, true on any travel-time matrix).
+        The annotator's kept set, the counterfactual's alternatives and the
+        solvers' pre-checks all use this one rule.
+        """
+        route = tuple(routes[vehicle])
+        prefix = route[:step]
+        served = set(prefix)
+        if self.has_capacity:
+            served |= {v for r in routes[:vehicle] for v in r}
+        candidates = np.array(
+            [j for j in range(1, self.num_nodes) if j not in served], dtype=np.int64
+        )
+        if candidates.size and self.has_windows:
+            from rex.problems.timing import reachable_after
+
+            candidates = candidates[reachable_after(self, prefix, candidates)]
+        if candidates.size and self.has_capacity:
+            remaining = self.capacity - int(self.demands[list(prefix)].sum())
+            candidates = candidates[self.demands[candidates] <= remaining]
+        return candidates
 
     # ---- evaluation
 

@@ -41,6 +41,10 @@ class CVRPInstance(RoutingInstance):
     """
 
     problem: ClassVar[str] = "cvrp"
+    has_capacity: ClassVar[bool] = True
+    class_names: ClassVar[tuple[str, ...]] = ("route_length", "capacity")
+    compared: ClassVar[tuple[str, ...]] = ("tsp",)
+    feature_dims: ClassVar[tuple[int, int]] = (3, 1)  # x, y, q/Q / R
     multi_vehicle: ClassVar[bool] = True
     node_fields: ClassVar[tuple[str, ...]] = ("demands",)
 

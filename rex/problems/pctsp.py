@@ -36,6 +36,10 @@ class PCTSPInstance(RoutingInstance):
     """
 
     problem: ClassVar[str] = "pctsp"
+    has_prizes: ClassVar[bool] = True
+    class_names: ClassVar[tuple[str, ...]] = ("route_length", "prize_penalty")
+    compared: ClassVar[tuple[str, ...]] = ("tsp",)
+    feature_dims: ClassVar[tuple[int, int]] = (4, 2)  # x, y, prize, penalty / P, B
     visits_all: ClassVar[bool] = False
     node_fields: ClassVar[tuple[str, ...]] = ("prizes", "penalties")
 

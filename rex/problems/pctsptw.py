@@ -49,6 +49,11 @@ class PCTSPTWInstance(RoutingInstance):
     """
 
     problem: ClassVar[str] = "pctsptw"
+    has_windows: ClassVar[bool] = True
+    has_prizes: ClassVar[bool] = True
+    class_names: ClassVar[tuple[str, ...]] = ("route_length", "time_window", "prize_penalty")
+    compared: ClassVar[tuple[str, ...]] = ("tsp", "tsptw")
+    feature_dims: ClassVar[tuple[int, int]] = (6, 3)  # x, y, prize, penalty, e', l' / P, B, tau'
     visits_all: ClassVar[bool] = False
     node_fields: ClassVar[tuple[str, ...]] = ("prizes", "penalties", "windows", "service_time")
 

@@ -104,6 +104,10 @@ class TSPTWInstance(RoutingInstance):
     """
 
     problem: ClassVar[str] = "tsptw"
+    has_windows: ClassVar[bool] = True
+    class_names: ClassVar[tuple[str, ...]] = ("route_length", "time_window")
+    compared: ClassVar[tuple[str, ...]] = ("tsp",)
+    feature_dims: ClassVar[tuple[int, int]] = (4, 1)  # x, y, e', l' / tau'
     node_fields: ClassVar[tuple[str, ...]] = ("windows", "service_time")
 
     windows: np.ndarray

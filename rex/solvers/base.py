@@ -173,7 +173,7 @@ class Solver(abc.ABC):
     @staticmethod
     def _check_reachable(instance: RoutingInstance, prefix: tuple[int, ...]) -> None:
         """For problems that visit every node, fail fast when a window can no longer be met."""
-        if not instance.visits_all or getattr(instance, "windows", None) is None:
+        if not instance.visits_all or not instance.has_windows:
             return
         free = free_nodes(instance, prefix)
         ok = reachable_after(instance, prefix, free)

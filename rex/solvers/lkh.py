@@ -112,7 +112,7 @@ class LkhSolver(Solver):
                 f"LKH costs must stay below {_LKH_MAX_COST}; the largest is {int(cost.max())}: "
                 "pass a smaller scale"
             )
-        if instance.problem == "cvrp":
+        if instance.has_capacity:
             if len(prefix) > 1:
                 raise UnsupportedError(
                     f"LKH cannot fix a CVRP prefix ({list(prefix)}); use the ortools solver"

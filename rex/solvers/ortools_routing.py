@@ -200,8 +200,8 @@ class OrToolsSolver(Solver):
                 ends=[0],
                 locks=[list(prefix[1:])],
                 closed=[False],
-                start_times=[0] if hasattr(instance, "windows") else None,
-                prize_target=data.min_prize if hasattr(instance, "prizes") else None,
+                start_times=[0] if instance.has_windows else None,
+                prize_target=data.min_prize if instance.has_prizes else None,
             )
         segments = prefix_segments(prefix)
         locks = [[v for v in seg if v != 0] for seg in segments]
@@ -235,9 +235,9 @@ class OrToolsSolver(Solver):
                 closed=[False],
                 open_head=prefix,
             )
-            if hasattr(instance, "windows"):
+            if instance.has_windows:
                 model.start_times = [data.time(float(state.time[-1]))]
-            if hasattr(instance, "prizes"):
+            if instance.has_prizes:
                 collected = int(data.prizes[list(prefix)].sum())
                 model.prize_target = max(0, data.min_prize - collected)
             return model
@@ -274,7 +274,7 @@ class OrToolsSolver(Solver):
             model = self._locks_model(instance, prefix, data)
         # With windows, first-solution heuristics often find no complete route and,
         # without a time limit, search for one forever: start soft right away.
-        soft_first = instance.visits_all and hasattr(instance, "windows")
+        soft_first = instance.visits_all and instance.has_windows
         # Problems that must visit every node run "soft" (disjunctions of a prohibitive
         # penalty) when the first try finds nothing, or at once with windows. A
         # solution limit counts partial routes too, so a search can end with nodes
@@ -374,9 +374,9 @@ class OrToolsSolver(Solver):
                 if i not in is_start:
                     yield i, manager.NodeToIndex(i)
 
-        if hasattr(instance, "windows"):
+        if instance.has_windows:
             self._add_time(routing, manager, data, model, customer_indices())
-        if hasattr(instance, "prizes"):
+        if instance.has_prizes:
             self._add_prizes(routing, manager, data, model, customer_indices())
         if model.capacities is not None:
             demands = instance.demands[nodes].astype(np.int64)
@@ -426,7 +426,7 @@ class OrToolsSolver(Solver):
         ):
             return None  # the soft model still drops a node: no complete route was found
         routes = _assemble(instance, model, routes)
-        if hasattr(instance, "prizes"):
+        if instance.has_prizes:
             visited = sorted({v for r in routes for v in r})
             if int(data.prizes[visited].sum()) < data.min_prize:
                 return None  # the soft prize target is still missed

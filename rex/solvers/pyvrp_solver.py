@@ -177,7 +177,7 @@ class PyVrpSolver(Solver):
         nodes = np.asarray(res.nodes, dtype=np.int64)
         cost = data.cost[np.ix_(nodes, nodes)]
         duration = None
-        if instance.problem == "tsptw":
+        if instance.has_windows:
             duration = data.travel[np.ix_(nodes, nodes)].copy()  # service of i is in row i
             np.fill_diagonal(duration, 0)  # PyVRP requires it; a node never follows itself
         coords = (
@@ -190,7 +190,7 @@ class PyVrpSolver(Solver):
         start_depot = len(depots) - 1
         clients, vehicle_types = [], []
         dummy = None
-        if instance.problem == "tsptw":
+        if instance.has_windows:
             windows = data.windows[nodes]
             close = int(windows[0, 1])
             for loc in res.clients:

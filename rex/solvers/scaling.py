@@ -95,7 +95,7 @@ class IntegerData:
     def objective(self, routes) -> int:
         """Integer objective of a solution: route costs plus penalties of unvisited customers."""
         total = sum(self.route_cost(route) for route in routes)
-        if hasattr(self.instance, "penalties"):
+        if self.instance.has_prizes:
             visited = {int(v) for route in routes for v in route}
             total += int(
                 sum(
