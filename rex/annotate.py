@@ -219,10 +219,8 @@ class ExactAnnotator(Annotator):
         super().__init__(strategy)
         self.tsp = ExactSolver()
         self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
-        self.tsptw_large = ortools or OrToolsSolver(
-            first_solution_strategy="PARALLEL_CHEAPEST_INSERTION",
-            time_limit=None,
-            solution_limit=100,
+        self.tsptw_large = ortools or OrToolsSolver.deterministic(
+            100, first_solution_strategy="PARALLEL_CHEAPEST_INSERTION"
         )
 
     def solver_for(self, kind: str, free: int) -> Solver:
@@ -340,8 +338,8 @@ def make_annotator(name: str, strategy: str = "fast", **solver_options) -> Annot
         return ExactAnnotator(strategy, **solver_options)
     if name not in ANNOTATORS:
         raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
-    if name == "ortools":
-        solver_options = {"time_limit": None, "solution_limit": 100, **solver_options}
+    if name == "ortools":  # the deterministic preset unless told otherwise
+        return HeuristicAnnotator(OrToolsSolver.deterministic(**solver_options), strategy)
     return HeuristicAnnotator(make_solver(name, **solver_options), strategy)
 
 

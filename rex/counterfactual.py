@@ -221,7 +221,7 @@ def counterfactual(
     """
     routes = solution.routes if isinstance(solution, Solution) else solution
     routes = check_question(instance, routes, question)
-    solver = solver or OrToolsSolver(time_limit=None, solution_limit=100)
+    solver = solver or OrToolsSolver.deterministic(100)
     prefix = _cf_prefix(routes, question)
     try:
         cf = solver.solve(instance, prefix)
@@ -267,7 +267,10 @@ def _best_effort(instance: RoutingInstance, prefix: tuple[int, ...], solver: Sol
         try:
             return solver.solve(sub, sub_prefix).routes
         except SolveError:
-            best = OrToolsSolver(time_limit=2.0, solution_limit=200)
+            # a solver that declares best effort does it; else OR-Tools' bounded search
+            best = (
+                solver if solver.visits_most else OrToolsSolver(time_limit=2.0, solution_limit=200)
+            )
             return best.solve_visiting_most(sub, sub_prefix)[0]
 
     cf_routes = _solve_on(instance, keep, prefix, solve_or_visit_most)

@@ -90,7 +90,7 @@ def default_solver() -> SolverChain:
         [
             ExactTSPTWSolver(time_limit=10.0),
             PyVrpSolver(iterations=200),
-            OrToolsSolver(time_limit=None, solution_limit=200),
+            OrToolsSolver.deterministic(200),
         ]
     )
 

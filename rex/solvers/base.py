@@ -14,7 +14,7 @@ import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -72,6 +72,7 @@ class RawResult:
     routes: Sequence[Sequence[int]]
     scaled_objective: int | None = None
     proven_optimal: bool = False
+    solver: str | None = None  # who answered, when not this solver itself (chains, isolation)
 
 
 def merge_options(options_class, options, overrides: dict):
@@ -93,15 +94,37 @@ def prefix_is_complete(instance: RoutingInstance, prefix: tuple[int, ...]) -> bo
     return not instance.multi_vehicle and len(prefix) > 1 and prefix[-1] == 0
 
 
+@runtime_checkable
+class SolverProtocol(Protocol):
+    """What every solver is: a name, the problems it serves, ``solve(instance, prefix)``.
+
+    :class:`Solver` implements it as a checking template; the annotator,
+    counterfactuals and explanations accept anything that has this shape.
+    """
+
+    name: str
+
+    def supports(self, instance: RoutingInstance) -> bool: ...
+
+    def solve(self, instance: RoutingInstance, prefix: Sequence[int] = (0,)) -> Solution: ...
+
+
 class Solver(abc.ABC):
-    """Base class of the solver adapters.
+    """Base class of the solver adapters: the checking template of :class:`SolverProtocol`.
 
     Subclasses set :attr:`name` and :attr:`problems` and implement
-    :meth:`_solve`, which receives a validated, non-trivial prefix.
+    :meth:`_solve`, which receives a validated, non-trivial prefix. A solver
+    that can also *visit as many customers as possible* where no completion
+    visits them all sets :attr:`visits_most` and implements
+    :meth:`solve_visiting_most`.
     """
 
     name: ClassVar[str]
     problems: ClassVar[frozenset[str]]
+    #: offers :meth:`solve_visiting_most` (best effort for problems that visit every node)
+    visits_most: ClassVar[bool] = False
+    #: a ``SolveError`` of this solver proves that no completion exists
+    proves_infeasibility: ClassVar[bool] = False
 
     @property
     def scale(self) -> int:
@@ -154,6 +177,18 @@ class Solver(abc.ABC):
     def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
         """Solve a non-trivial completion of a validated prefix."""
 
+    def solve_visiting_most(
+        self, instance: RoutingInstance, prefix: Sequence[int] = (0,)
+    ) -> tuple[Routes, tuple[int, ...]]:
+        """Routes visiting as many customers as possible after ``prefix``, and the ones skipped.
+
+        Raises
+        ------
+        UnsupportedError
+            Unless the solver declares :attr:`visits_most`.
+        """
+        raise UnsupportedError(f"solver {self.name!r} cannot visit-as-many-as-possible")
+
     # ---- shared steps
 
     def _trivial(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult | None:
@@ -203,7 +238,7 @@ class Solver(abc.ABC):
             scaled = IntegerData(instance, self.scale).objective(routes)
         return Solution(
             routes=routes,
-            solver=self.name,
+            solver=raw.solver or self.name,
             seconds=seconds,
             scaled_objective=scaled,
             proven_optimal=raw.proven_optimal,

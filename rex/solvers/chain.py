@@ -6,10 +6,10 @@ from collections.abc import Sequence
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
-from rex.solvers.base import Solution, Solver
+from rex.solvers.base import RawResult, Solution, Solver
 
 
-class SolverChain:
+class SolverChain(Solver):
     """Ask each solver in turn; one that refuses (``UnsupportedError``) passes to the next.
 
     A ``SolveError`` of a solver that proves infeasibility (``proves_infeasibility``:
@@ -25,12 +25,27 @@ class SolverChain:
             raise ValueError("a solver chain needs at least one solver")
         self.solvers = tuple(solvers)
         self.name = "+".join(s.name for s in self.solvers)
+        self.problems = frozenset().union(*(s.problems for s in self.solvers))
+        self.visits_most = any(s.visits_most for s in self.solvers)
 
     def supports(self, instance: RoutingInstance) -> bool:
         """Whether any solver of the chain serves ``instance``."""
         return any(s.supports(instance) for s in self.solvers)
 
-    def solve(self, instance: RoutingInstance, prefix: Sequence[int] = (0,)) -> Solution:
+    def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
+        solution = self._first(instance, prefix)
+        return RawResult(
+            solution.routes, solution.scaled_objective, solution.proven_optimal, solution.solver
+        )
+
+    def solve_visiting_most(self, instance: RoutingInstance, prefix: Sequence[int] = (0,)):
+        """The first member that offers it (see :meth:`Solver.solve_visiting_most`)."""
+        for solver in self.solvers:
+            if solver.visits_most and solver.supports(instance):
+                return solver.solve_visiting_most(instance, prefix)
+        return super().solve_visiting_most(instance, prefix)
+
+    def _first(self, instance: RoutingInstance, prefix: Sequence[int]) -> Solution:
         """The first accepting solver's solution."""
         reasons, failed = [], None
         for solver in self.solvers:

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 from rex.errors import SolveError
 from rex.problems.base import RoutingInstance
-from rex.solvers.base import Solution, Solver
+from rex.solvers.base import RawResult, Solution, Solver
 
 
 def _solve_in_child(solver: Solver, instance: RoutingInstance, prefix) -> Solution:
@@ -43,8 +43,14 @@ class IsolatedSolver(Solver):
         """Whatever the inner solver supports."""
         return self.inner.supports(instance)
 
-    def solve(self, instance: RoutingInstance, prefix=(0,)) -> Solution:
+    def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
         """Solve in the child process; a dead child becomes a :class:`SolveError`."""
+        solution = self._in_child(instance, prefix)
+        return RawResult(
+            solution.routes, solution.scaled_objective, solution.proven_optimal, solution.solver
+        )
+
+    def _in_child(self, instance: RoutingInstance, prefix) -> Solution:
         if self._pool is None:
             self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
         future = self._pool.submit(_solve_in_child, self.inner, instance, tuple(prefix))
@@ -56,9 +62,6 @@ class IsolatedSolver(Solver):
                 f"the {self.inner.name} solver process died while solving prefix {list(prefix)} "
                 "(for LKH this means it rejected its input)"
             ) from None
-
-    def _solve(self, instance, prefix):  # pragma: no cover - solve() is overridden
-        raise NotImplementedError
 
     def close(self) -> None:
         """Stop the child process."""

@@ -172,6 +172,13 @@ class OrToolsSolver(Solver):
 
     name: ClassVar[str] = "ortools"
     problems: ClassVar[frozenset[str]] = frozenset({"tsp", "tsptw", "pctsp", "pctsptw", "cvrp"})
+    visits_most: ClassVar[bool] = True
+
+    @classmethod
+    def deterministic(cls, solutions: int = 100, **overrides) -> OrToolsSolver:
+        """The preset rex uses wherever answers must repeat: no clock, ``solutions`` limit
+        (``overrides`` may still set any option, a clock included)."""
+        return cls(**{"time_limit": None, "solution_limit": solutions, **overrides})
 
     def __init__(self, options: OrToolsOptions | None = None, **overrides) -> None:
         self.options = merge_options(OrToolsOptions, options, overrides)

@@ -29,3 +29,29 @@ def test_unknown_solver_and_option_are_named():
 def test_concorde_without_pyconcorde_names_the_extra():
     with pytest.raises(UnsupportedError, match=r"pyconcorde.*rex\[concorde\]"):
         make_solver("concorde")
+
+
+def test_chains_and_isolated_solvers_are_solvers_like_the_others():
+    """One interface: every adapter, a chain and an isolated solver satisfy SolverProtocol."""
+    from rex.problems import TSPInstance
+    from rex.solvers import IsolatedSolver, LkhSolver, OrToolsSolver, PyVrpSolver
+    from rex.solvers.base import Solver, SolverProtocol
+    from rex.solvers.chain import SolverChain
+
+    chain = SolverChain([PyVrpSolver(), OrToolsSolver.deterministic(30)])
+    with IsolatedSolver(LkhSolver()) as isolated:
+        for solver in (chain, isolated, OrToolsSolver(), PyVrpSolver()):
+            assert isinstance(solver, SolverProtocol) and isinstance(solver, Solver)
+        inst = TSPInstance.generate(customers=8, seed=2)
+        assert isolated.solve(inst, (0, 3)).route[:2] == (0, 3)  # validated, solved in a child
+    assert chain.problems == {"tsp", "tsptw", "pctsp", "pctsptw", "cvrp"}
+    assert chain.visits_most and not PyVrpSolver.visits_most and OrToolsSolver.visits_most
+
+
+def test_best_effort_is_a_declared_capability():
+    from rex.problems import TSPTWInstance
+    from rex.solvers import PyVrpSolver
+
+    inst = TSPTWInstance.generate(customers=6, seed=1)
+    with pytest.raises(UnsupportedError, match="cannot visit-as-many-as-possible"):
+        PyVrpSolver().solve_visiting_most(inst)
