@@ -43,8 +43,7 @@ def main(argv=None) -> int:
         f"splits.test={max(20, args.train // 10)}",
         f"splits.cf={max(10, args.train // 20)}",
         "shard_size=50",
-        "route_solver.options.solution_limit=100",
-        "annotator=exact",
+        "annotator=exact",  # a small demo set: exact labels cost little, and need no audit
         f"output={data}",
     ]
     code = annotate_job.main(
