@@ -74,20 +74,45 @@ def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row,
     return score_classifier(load_classifier(run.classifier), run.name, samples, split, batch_size)
 
 
+WARM_ROUTES = 1000  # classifier times come from at least this many routes after a warm-up
+
+
+def _timed_classify(model, examples, batch_size: int, dtype=None) -> tuple[list, float, int]:
+    """Predictions, and seconds per route over at least ``WARM_ROUTES`` warm routes.
+
+    One untimed pass warms up torch (first-call costs extrapolated to 10K
+    routes made a 10-route split look 100x slower); small splits are classified
+    again until enough routes were timed.
+    """
+    predicted = classify(model, examples, batch_size=batch_size, dtype=dtype)  # warm-up
+    routes = sum(len(p.labels) for p in predicted)
+    repeats = max(1, -(-WARM_ROUTES // max(1, routes)))
+    started = time.perf_counter()
+    for _ in range(repeats):
+        classify(model, examples, batch_size=batch_size, dtype=dtype)
+    return predicted, (time.perf_counter() - started) / (repeats * routes), repeats * routes
+
+
 def score_classifier(model, name: str, samples, split, batch_size: int = 512) -> tuple[Row, float]:
-    """Score ``model`` on ``samples``; also returns feature-building s / 10K routes."""
+    """Score ``model`` on ``samples``; also returns feature-building s / 10K routes.
+
+    Times are per 10K routes from at least ``WARM_ROUTES`` warm routes, fp32 in the
+    row and bf16 in its note, with the number of timed routes.
+    """
+    import torch
+
     started = time.perf_counter()
     join = model.config.join_vehicles
     examples = [examples_from_routes(s.instance, s.routes, join_vehicles=join) for s in samples]
     feature_seconds = time.perf_counter() - started
-    started = time.perf_counter()
-    predicted = classify(model, examples, batch_size=batch_size)
-    seconds = time.perf_counter() - started
+    predicted, per_route, timed = _timed_classify(model, examples, batch_size)
+    _, per_route_bf16, _ = _timed_classify(model, examples, batch_size, torch.bfloat16)
     truth = _flat(labels for s in samples for labels in s.labels)
     guess = _flat(route for p in predicted for route in p.labels)
     routes = route_count(samples)
     score = macro_f1(truth, guess, model.config.num_classes)
-    row = Row(name, "classifier", split, score, seconds * PER / routes, routes)
+    note = f"timed on {timed} warm routes; bf16 {per_route_bf16 * PER:.2f} s / 10K"
+    row = Row(name, "classifier", split, score, per_route * PER, routes, note)
     return row, feature_seconds * PER / routes
 
 

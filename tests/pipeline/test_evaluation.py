@@ -46,6 +46,16 @@ def test_rows_cover_every_method_on_both_splits(evaluated):
     assert ec.get("cf_skips", 0) + ec.get("cf_visits_all", 4 - ec.get("cf_skips", 0)) == 4
 
 
+def test_classifier_times_come_from_a_thousand_warm_routes(evaluated):
+    """A 4-route split is timed on >= 1,000 warm routes, fp32 and bf16 both, n stated."""
+    import re
+
+    _, _, result = evaluated
+    for row in (r for r in result.rows if r.kind == "classifier"):
+        timed = int(re.search(r"timed on (\d+) warm routes", row.note).group(1))
+        assert timed >= 1000 and "bf16" in row.note and row.seconds_per_10k > 0
+
+
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
