@@ -134,22 +134,33 @@ def make_shard(
     if split == "cf":
         result = _make_cf_shard(config, index, tools, on_sample)
     else:
-        samples, rejected, timings = [], [], []
-        reserve = reserve_seeds(config, split, index)
-        for seed in instance_seeds(config, split, index):
-            while True:
-                try:
-                    sample, timing = _actual_sample(config, seed, tools)
-                    samples.append(sample)
-                    timings.append(timing)
-                    break
-                except RexError as exc:
-                    rejected.append((seed, str(exc)))
-                    seed = next(reserve)
-            if on_sample is not None:
-                on_sample(len(samples))
+        samples, rejected, timings = _fill(
+            instance_seeds(config, split, index),
+            reserve_seeds(config, split, index),
+            lambda seed: _actual_sample(config, seed, tools),
+            on_sample,
+        )
         result = ShardResult(split, index, samples, rejected, timings)
     return _with_audit(config, result, tools)
+
+
+def _fill(seeds, reserve, make, on_sample):
+    """``make(seed) -> (sample, timing)`` for every seed; a seed that fails (``RexError``) is
+    recorded with its reason and replaced by the next seed of ``reserve``."""
+    samples, rejected, timings = [], [], []
+    for seed in seeds:
+        while True:
+            try:
+                sample, timing = make(seed)
+                samples.append(sample)
+                timings.append(timing)
+                break
+            except RexError as exc:
+                rejected.append((seed, str(exc)))
+                seed = next(reserve)
+        if on_sample is not None:
+            on_sample(len(samples))
+    return samples, rejected, timings
 
 
 def audit_size(config: DataConfig, split: str, shard_samples: int) -> int:
@@ -221,49 +232,34 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
     ]
     start = index * config.shard_size
     chosen = test_seeds[start : min(start + config.shard_size, config.splits.cf)]
-    samples, rejected, timings = [], [], []
-    reserve = reserve_seeds(config, "cf", index)
-    for seed in chosen:
-        while True:
-            try:
-                instance = generate(config.problem, config.customers, seed)
-                started = time.perf_counter()
-                actual = solver.solve(instance)
-                rng = np.random.default_rng([config.seed, seed])
-                question = sample_question(rng, instance, actual)
-                cf = counterfactual(instance, actual, question, cf_solver)
-                if cf.skipped and not keep_skipping:
-                    raise RexError(f"counterfactual skips customers {list(cf.skipped)}")
-                solved = time.perf_counter()
-                labels = annotate_visited(
-                    instance, cf.routes, annotator, instance_id=f"cf seed {seed}"
-                )
-                timings.append(
-                    SampleTiming(
-                        f"seed-{seed:010d}", solved - started, time.perf_counter() - solved
-                    )
-                )
-                meta = {
-                    "seed": seed,
-                    "solver": cf.solver,
-                    "annotator": labels.annotator,
-                    "objective": cf.evaluation.objective,
-                    "question": {
-                        "vehicle": question.vehicle,
-                        "step": question.step,
-                        "alternative": question.alternative,
-                    },
-                    "skipped": list(cf.skipped),
-                }
-                samples.append(
-                    Sample(f"seed-{seed:010d}", instance, cf.routes, labels.labels, meta)
-                )
-                break
-            except RexError as exc:
-                rejected.append((seed, str(exc)))
-                seed = next(reserve)
-        if on_sample is not None:
-            on_sample(len(samples))
+
+    def make(seed: int):
+        instance = generate(config.problem, config.customers, seed)
+        started = time.perf_counter()
+        actual = solver.solve(instance)
+        rng = np.random.default_rng([config.seed, seed])
+        question = sample_question(rng, instance, actual)
+        cf = counterfactual(instance, actual, question, cf_solver)
+        if cf.skipped and not keep_skipping:
+            raise RexError(f"counterfactual skips customers {list(cf.skipped)}")
+        solved = time.perf_counter()
+        labels = annotate_visited(instance, cf.routes, annotator, instance_id=f"cf seed {seed}")
+        timing = SampleTiming(f"seed-{seed:010d}", solved - started, time.perf_counter() - solved)
+        meta = {
+            "seed": seed,
+            "solver": cf.solver,
+            "annotator": labels.annotator,
+            "objective": cf.evaluation.objective,
+            "question": {
+                "vehicle": question.vehicle,
+                "step": question.step,
+                "alternative": question.alternative,
+            },
+            "skipped": list(cf.skipped),
+        }
+        return Sample(f"seed-{seed:010d}", instance, cf.routes, labels.labels, meta), timing
+
+    samples, rejected, timings = _fill(chosen, reserve_seeds(config, "cf", index), make, on_sample)
     return ShardResult("cf", index, samples, rejected, timings)
 
 

@@ -28,6 +28,18 @@ TINY = [
     "route_solver.options.solution_limit=30",
 ]
 
+# TSPTW-10 draws of which some counterfactuals must skip customers
+CF_TSPTW = [
+    "problem=tsptw",
+    "customers=10",
+    "splits.train=1",
+    "splits.val=1",
+    "splits.test=12",
+    "splits.cf=12",
+    "shard_size=12",
+    "route_solver.options.solution_limit=30",
+]
+
 # a classifier small enough to train in a second or two
 TINY_MODEL = ["model.hidden=16", "model.heads=2", "model.feedforward=16", "optim.batch_size=8"]
 

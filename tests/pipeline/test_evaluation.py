@@ -98,21 +98,9 @@ def test_cf_column_scores_skipping_and_complete_counterfactuals_apart(tmp_path):
     """Best-effort CF routes are scored on their visits, in their own column, and counted."""
     from pipeline.config import load_config
     from pipeline.generate import make_shard, save_shard
+    from tests.pipeline.conftest import CF_TSPTW
 
-    config = load_config(
-        None,
-        [
-            "problem=tsptw",
-            "customers=10",
-            "splits.train=1",
-            "splits.val=1",
-            "splits.test=12",
-            "splits.cf=12",
-            "shard_size=12",
-            "route_solver.options.solution_limit=30",
-            f"output={tmp_path}/data",
-        ],
-    )
+    config = load_config(None, [*CF_TSPTW, f"output={tmp_path}/data"])
     for split in ("test", "cf"):
         save_shard(config, make_shard(config, split, 0))
     result = evaluate(

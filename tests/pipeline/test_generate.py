@@ -12,6 +12,7 @@ import pytest
 from pipeline.config import ConfigError, load_config
 from pipeline.generate import instance_seeds, make_shard, missing_shards, save_shard
 from pipeline.shards import iter_dataset, read_manifest, shard_name, verify
+from tests.pipeline.conftest import CF_TSPTW
 
 SMALL = [
     "problem=cvrp",
@@ -116,18 +117,6 @@ def test_a_killed_driver_resumes_without_loss_or_duplicates(tmp_path):
     assert rerun["shards_made"] == 9 - made_before and all(rerun["verified"].values())
     keys = [s.key for s in iter_dataset(out / "train")]
     assert len(keys) == 12 and len(set(keys)) == 12
-
-
-CF_TSPTW = [
-    "problem=tsptw",
-    "customers=10",
-    "splits.train=1",
-    "splits.val=1",
-    "splits.test=12",
-    "splits.cf=12",
-    "shard_size=12",
-    "route_solver.options.solution_limit=30",
-]
 
 
 def test_cf_split_keeps_best_effort_counterfactuals_labelled_on_visited(tmp_path):
