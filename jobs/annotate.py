@@ -16,6 +16,7 @@ import sys
 import time
 
 from pipeline.card import audit_failure, audit_summary, write_card
+from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.config import load_config
 from pipeline.generate import missing_shards, shard_count
 from pipeline.ray_driver import ShardFailed, make_dataset
@@ -33,7 +34,6 @@ EMBEDDED_DEFAULTS = [
     "shard_size=4",
     "output=data/tsptw20",
 ]
-SPLITS = ("train", "val", "test", "cf")
 
 
 def main(argv=None) -> int:

@@ -10,12 +10,11 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.config import DataConfig
 from pipeline.generate import read_timings
 from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import CLASS_NAMES, class_ratio_per_step
-
-SPLITS = ("train", "val", "test", "cf")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.shards import MANIFEST, iter_dataset, verify
 from rex.errors import RexError
 
@@ -26,9 +27,6 @@ def register(subparsers) -> None:
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
     stats.add_argument("directory")
     stats.set_defaults(handler=_stats)
-
-
-SPLITS = ("train", "val", "test", "cf")
 
 
 def split_directories(directory: str) -> list[Path]:

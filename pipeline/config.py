@@ -25,6 +25,11 @@ class ConfigError(RexError):
     """A dataset config that cannot be used; names the key."""
 
 
+#: the splits of a dataset in the order they are made; ``cf`` is drawn from ``test``
+SPLIT_NAMES = ("train", "val", "test", "cf")
+ACTUAL_SPLITS = SPLIT_NAMES[:3]
+
+
 @dataclass
 class Splits:
     """Instances per split; ``cf`` counterfactual samples are made from the test split."""
@@ -115,7 +120,7 @@ class DataConfig:
             raise ConfigError(f"problem={self.problem!r}: expected one of {sorted(CLASS_NAMES)}")
         if self.customers < 1:
             raise ConfigError(f"customers={self.customers}: expected a positive integer")
-        for name in ("train", "val", "test", "cf"):
+        for name in SPLIT_NAMES:
             if getattr(self.splits, name) < 0:
                 raise ConfigError(f"splits.{name}={getattr(self.splits, name)}: expected >= 0")
         if self.splits.cf > self.splits.test:

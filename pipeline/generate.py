@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.config import ConfigError, DataConfig
+from pipeline.config import ACTUAL_SPLITS as SPLITS
+from pipeline.config import SPLIT_NAMES, ConfigError, DataConfig
 from pipeline.shards import Sample, ShardError, read_manifest, shard_name, write_shard
 from rex.annotate import CLASS_NAMES, annotate, annotate_visited, make_annotator
 from rex.counterfactual import counterfactual, sample_question
@@ -34,7 +35,6 @@ from rex.errors import RexError
 from rex.problems import generate
 from rex.solvers import make_solver
 
-SPLITS = ("train", "val", "test")
 # replacement seeds live far above the instance seeds, one block per split and shard
 _RESERVE = 1_000_000_000
 _RESERVE_BLOCK = 1_000
@@ -92,8 +92,7 @@ class ShardTools:
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
     """Instances per split (``cf`` last)."""
-    s = config.splits
-    return {"train": s.train, "val": s.val, "test": s.test, "cf": s.cf}
+    return {name: getattr(config.splits, name) for name in SPLIT_NAMES}
 
 
 def shard_count(config: DataConfig, split: str) -> int:
