@@ -363,18 +363,45 @@ class OrToolsSolver(Solver):
         solution_limit: int | None = None,
         allow_drops: bool = False,
     ):
+        """One OR-Tools search over ``model``: the routes, or None when it found none usable."""
+        routing, manager = self._routing_model(data, model)
+        self._add_constraints(routing, manager, instance, data, model, soft=soft)
+        params = self.options.search_parameters()
+        if strategy is not None:
+            params.first_solution_strategy = getattr(
+                routing_enums_pb2.FirstSolutionStrategy, strategy
+            )
+        if solution_limit is not None:
+            params.solution_limit = solution_limit
+        routing.CloseModelWithParameters(params)
+        self._apply_locks(routing, manager, model)
+        assignment = routing.SolveWithParameters(params)
+        if assignment is None:
+            return None
+        routes = self._read_routes(routing, manager, assignment, model)
+        return self._accepted(instance, data, model, routes, allow_drops=allow_drops)
+
+    # ---- the stages of a search
+
+    @staticmethod
+    def _routing_model(data: IntegerData, model: _Model):
+        """Index manager and routing model with the arc costs of ``model``'s nodes."""
         nodes = model.nodes
-        local = np.ix_(nodes, nodes)
-        vehicles = len(model.starts)
-        manager = pywrapcp.RoutingIndexManager(len(nodes), vehicles, model.starts, model.ends)
+        manager = pywrapcp.RoutingIndexManager(
+            len(nodes), len(model.starts), model.starts, model.ends
+        )
         routing = pywrapcp.RoutingModel(manager)
-        cost = routing.RegisterTransitMatrix(data.cost[local].tolist())
+        cost = routing.RegisterTransitMatrix(data.cost[np.ix_(nodes, nodes)].tolist())
         routing.SetArcCostEvaluatorOfAllVehicles(cost)
         if model.starts[0] != 0:
             # the open vehicle of a residual prefix must still drive home: OR-Tools would
             # otherwise count its "empty" route (start -> end) as free (STACK-NOTES)
             routing.SetVehicleUsedWhenEmpty(True, 0)
-        is_start = set(model.starts)
+        return routing, manager
+
+    def _add_constraints(self, routing, manager, instance, data, model: _Model, *, soft: bool):
+        """Windows, prizes, capacities, and (soft) a prohibitive penalty per dropped customer."""
+        nodes, is_start = model.nodes, set(model.starts)
 
         def customer_indices():
             for i in range(1, len(nodes)):
@@ -396,36 +423,39 @@ class OrToolsSolver(Solver):
             for _, index in customer_indices():
                 routing.AddDisjunction([index], big)
 
-        params = self.options.search_parameters()
-        if strategy is not None:
-            params.first_solution_strategy = getattr(
-                routing_enums_pb2.FirstSolutionStrategy, strategy
-            )
-        if solution_limit is not None:
-            params.solution_limit = solution_limit
-        routing.CloseModelWithParameters(params)
+    @staticmethod
+    def _apply_locks(routing, manager, model: _Model) -> None:
+        """Fix the prefix (locks mode); closed prefix routes end where they end."""
+        nodes = model.nodes
         locks = [
             [manager.NodeToIndex(int(np.flatnonzero(nodes == v)[0])) for v in lock]
             for lock in model.locks
         ]
-        if any(locks):
-            if not routing.ApplyLocksToAllVehicles(locks, False):
-                raise SolveError(f"OR-Tools rejected the prefix locks {model.locks}")
-            for v, (lock, closed) in enumerate(zip(locks, model.closed, strict=True)):
-                if closed and lock:
-                    routing.solver().Add(routing.NextVar(lock[-1]) == routing.End(v))
-        assignment = routing.SolveWithParameters(params)
-        if assignment is None:
-            return None
+        if not any(locks):
+            return
+        if not routing.ApplyLocksToAllVehicles(locks, False):
+            raise SolveError(f"OR-Tools rejected the prefix locks {model.locks}")
+        for v, (lock, closed) in enumerate(zip(locks, model.closed, strict=True)):
+            if closed and lock:
+                routing.solver().Add(routing.NextVar(lock[-1]) == routing.End(v))
+
+    @staticmethod
+    def _read_routes(routing, manager, assignment, model: _Model) -> list[list[int]]:
+        """Every vehicle's route of the assignment, in original node ids."""
         routes = []
-        for v in range(vehicles):
+        for v in range(len(model.starts)):
             index, route = routing.Start(v), []
             while True:
-                route.append(int(nodes[manager.IndexToNode(index)]))
+                route.append(int(model.nodes[manager.IndexToNode(index)]))
                 if routing.IsEnd(index):
                     break
                 index = assignment.Value(routing.NextVar(index))
             routes.append(route)
+        return routes
+
+    @staticmethod
+    def _accepted(instance, data, model: _Model, routes, *, allow_drops: bool):
+        """The assembled routes, or None when the soft model still drops or misses the prize."""
         if (
             not allow_drops
             and instance.visits_all
