@@ -17,6 +17,7 @@ def register(sub) -> None:
     parser = sub.add_parser("explain", help="explain an edge against a why-not alternative")
     parser.add_argument("question", nargs="?", help="a question in words (with --demo or names)")
     parser.add_argument("--demo", choices=("kyoto",), help="use a packaged tour")
+    _tour_args(parser)
     instance_args(parser)
     route_args(parser)
     parser.add_argument("--vehicle", type=int, default=0, help="vehicle index (CVRP)")
@@ -39,7 +40,30 @@ def register(sub) -> None:
     app.add_argument(
         "--llm", action="store_true", help="write explanations with the configured LLM"
     )
+    _tour_args(app)
     app.set_defaults(handler=run_app)
+
+
+def _tour_args(parser) -> None:
+    parser.add_argument(
+        "--tour",
+        help="your own tour: a destinations CSV (name, lat, lng, open, close, stay_hours[, "
+        "remarks]; the start first); needs --travel-time",
+    )
+    parser.add_argument(
+        "--travel-time", help="travel-time CSV (origin, <names>...; seconds) for --tour"
+    )
+
+
+def _tour(args):
+    """The tour --tour/--travel-time name, the Kyoto demo, or None."""
+    from rex.explain.kyoto import kyoto_tour, read_tour
+
+    if bool(args.tour) != bool(args.travel_time):
+        raise RexError("--tour and --travel-time go together (destinations and their travel times)")
+    if args.tour:
+        return read_tour(args.tour, args.travel_time)
+    return kyoto_tour() if getattr(args, "demo", None) == "kyoto" else None
 
 
 def run_app(args) -> None:
@@ -48,7 +72,7 @@ def run_app(args) -> None:
 
     if not 0 <= args.port <= 65535:
         raise RexError(f"--port {args.port}: expected 0..65535 (0: any free port)")
-    server = serve(args.port, use_llm=args.llm)
+    server = serve(args.port, use_llm=args.llm, tour=_tour(args))
     host, port = server.server_address[:2]
     print(f"rex app on http://{host}:{port}/ (Ctrl-C stops it)", flush=True)
     try:
@@ -85,10 +109,8 @@ def run(args) -> dict | None:
 
     solver = default_solver()
     names, units = None, Units()
-    if args.demo == "kyoto":
-        from rex.explain.kyoto import kyoto_tour
-
-        tour = kyoto_tour()
+    tour = _tour(args)
+    if tour is not None:
         instance, names, units = tour.instance, tour.names, Units(tour.clock, tour.remarks)
         routes = (
             solver.solve(instance).routes if not args.route else routes_from_args(args, instance)

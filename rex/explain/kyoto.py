@@ -52,33 +52,89 @@ def clock_seconds(clock: str) -> int:
     return hours * 3600 + minutes * 60
 
 
+TOUR_COLUMNS = ("name", "lat", "lng", "open", "close", "stay_hours")
+
+
 def _read(name: str) -> list[list[str]]:
     text = resources.files("rex.explain").joinpath("data", "kyoto", name).read_text("utf-8")
     return list(csv.reader(text.splitlines()))
 
 
+def _read_file(path) -> list[list[str]]:
+    from pathlib import Path
+
+    try:
+        return list(csv.reader(Path(path).read_text("utf-8").splitlines()))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RexError(f"cannot read {str(path)!r}: {exc}") from None
+
+
+def tour_from_tables(
+    destinations: list[list[str]], matrix: list[list[str]], what: str = "tour"
+) -> Tour:
+    """A :class:`Tour` from its two CSV tables (header rows included).
+
+    ``destinations``: one row per stop, the start first, columns ``name, lat, lng, open,
+    close, stay_hours`` (times ``HH:MM``; ``remarks`` optional). ``matrix``: a header row
+    ``origin, <name>, ...`` and one row per origin, travel times in seconds, in the same
+    order as the destinations (any matrix: asymmetric, triangle inequality not needed).
+    """
+    if not destinations or not matrix:
+        raise RexError(f"{what}: a destinations table and a travel-time table are needed")
+    header, *rows = destinations
+    column = {name.strip(): i for i, name in enumerate(header)}
+    missing = [c for c in TOUR_COLUMNS if c not in column]
+    if missing:
+        raise RexError(
+            f"{what}: destinations lack columns {missing}; expected {list(TOUR_COLUMNS)}"
+        )
+    if len(rows) < 2:
+        raise RexError(f"{what}: needs the start and at least one destination")
+    names = tuple(r[column["name"]].strip() for r in rows)
+    start = clock_seconds(rows[0][column["open"]])
+    try:
+        windows = np.array(
+            [
+                [
+                    max(0, clock_seconds(r[column["open"]]) - start),
+                    clock_seconds(r[column["close"]]) - start,
+                ]
+                for r in rows
+            ],
+            dtype=np.float64,
+        )
+        stay = np.array([float(r[column["stay_hours"]]) * 3600 for r in rows])
+        coords = np.array([[float(r[column["lng"]]), float(r[column["lat"]])] for r in rows])
+    except (ValueError, IndexError) as exc:
+        raise RexError(f"{what}: a destinations row is malformed: {exc}") from None
+    matrix_header, *matrix_rows = matrix
+    if (
+        tuple(h.strip() for h in matrix_header[1:]) != names
+        or tuple(r[0].strip() for r in matrix_rows) != names
+    ):
+        raise RexError(
+            f"{what}: the travel-time table's rows and columns must name the destinations in "
+            f"their order ({', '.join(names)})"
+        )
+    try:
+        times = np.array([[float(v) for v in r[1:]] for r in matrix_rows])
+    except ValueError as exc:
+        raise RexError(f"{what}: a travel time is not a number: {exc}") from None
+    instance = TSPTWInstance(coords=coords, travel_time=times, windows=windows, service_time=stay)
+    remarks = tuple(
+        r[column["remarks"]].strip() if "remarks" in column and len(r) > column["remarks"] else ""
+        for r in rows
+    )
+    return Tour(instance, names, remarks, start)
+
+
+def read_tour(destinations, travel_time) -> Tour:
+    """A tour from two CSV files (see :func:`tour_from_tables` for their columns)."""
+    return tour_from_tables(_read_file(destinations), _read_file(travel_time), str(destinations))
+
+
 def kyoto_tour() -> Tour:
     """The Kyoto tour: Kyoto Station (node 0) and eight destinations."""
-    header, *rows = _read("destinations.csv")
-    column = {name: i for i, name in enumerate(header)}
-    names = tuple(r[column["name"]] for r in rows)
-    start = clock_seconds(rows[0][column["open"]])
-    windows = np.array(
-        [
-            [
-                max(0, clock_seconds(r[column["open"]]) - start),
-                clock_seconds(r[column["close"]]) - start,
-            ]
-            for r in rows
-        ],
-        dtype=np.float64,
+    return tour_from_tables(
+        _read("destinations.csv"), _read("travel_time_matrix.csv"), "Kyoto tour"
     )
-    stay = np.array([float(r[column["stay_hours"]]) * 3600 for r in rows])
-    coords = np.array([[float(r[column["lng"]]), float(r[column["lat"]])] for r in rows])
-    matrix_header, *matrix_rows = _read("travel_time_matrix.csv")
-    if tuple(matrix_header[1:]) != names or tuple(r[0] for r in matrix_rows) != names:
-        raise ValueError("Kyoto travel-time matrix rows/columns do not match the destinations")
-    matrix = np.array([[float(v) for v in r[1:]] for r in matrix_rows])
-    instance = TSPTWInstance(coords=coords, travel_time=matrix, windows=windows, service_time=stay)
-    remarks = tuple(r[column["remarks"]].strip() for r in rows)
-    return Tour(instance, names, remarks, start)

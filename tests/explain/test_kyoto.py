@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from rex.counterfactual import QuestionError, WhyNotQuestion
@@ -67,3 +69,46 @@ def test_an_impossible_alternative_is_a_clear_error(tour, answer):
     fushimi = tour.names.index("Fushimi Inari-taisha Shrine")
     with pytest.raises(QuestionError):
         explain(tour.instance, answer.actual_routes, WhyNotQuestion(0, 3, fushimi), solver=SOLVER)
+
+
+def write_tour(tmp_path, matrix_rows=None):
+    """A four-stop tour whose road times break the triangle inequality (A -> C direct is slow)."""
+    (tmp_path / "stops.csv").write_text(
+        "name,lat,lng,open,close,stay_hours,remarks\n"
+        "Depot,35.00,135.70,08:00,20:00,0,start\nA,35.01,135.71,08:00,12:00,0.5,\n"
+        "B,35.02,135.72,08:00,12:00,0.5,\nC,35.03,135.73,09:00,09:50,0.25,lunch\n"
+    )
+    rows = matrix_rows or [
+        "Depot,0,600,900,7200",
+        "A,600,0,300,3600",
+        "B,900,300,0,300",
+        "C,7200,3600,300,0",
+    ]
+    (tmp_path / "times.csv").write_text("origin,Depot,A,B,C\n" + "\n".join(rows) + "\n")
+    return tmp_path / "stops.csv", tmp_path / "times.csv"
+
+
+def test_a_tour_of_your_own_from_csv_files(tmp_path, capsys):
+    from rex.cli import main
+    from rex.explain.kyoto import read_tour
+
+    stops, times = write_tour(tmp_path)
+    tour = read_tour(stops, times)
+    assert tour.names == ("Depot", "A", "B", "C") and tour.clock(0) == "08:00"
+    assert tour.instance.service_time[1] == 1800 and tour.instance.distances[0, 3] == 7200
+    # C closes at 09:50: never in time directly (2 h), in time through A and B (09:20)
+    code = main(["explain", "--tour", str(stops), "--travel-time", str(times), "--step", "1",
+                 "--node", "2", "--json", "--no-picture"])  # fmt: skip
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["actual_routes"] == [[0, 1, 2, 3, 0]]
+
+
+def test_malformed_tour_tables_are_one_line(tmp_path, capsys):
+    from rex.cli import main
+
+    stops, times = write_tour(tmp_path, ["Depot,0,1,2,3", "A,1,0,x,3", "B,1,1,0,3", "C,1,1,1,0"])
+    code = main(["explain", "--tour", str(stops), "--travel-time", str(times), "--step", "1",
+                 "--node", "2", "--no-picture"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "not a number" in err and err.count("\n") == 1
