@@ -80,7 +80,7 @@ def write_tour(tmp_path, matrix_rows=None):
     )
     rows = matrix_rows or [
         "Depot,0,600,900,7200",
-        "A,600,0,300,3600",
+        "A,600,0,300,4500",
         "B,900,300,0,300",
         "C,7200,3600,300,0",
     ]
