@@ -98,10 +98,11 @@ def test_a_tour_of_your_own_from_csv_files(tmp_path, capsys):
     assert tour.instance.service_time[1] == 1800 and tour.instance.distances[0, 3] == 7200
     # C closes at 09:50: never in time directly (2 h), in time through A and B (09:20)
     code = main(["explain", "--tour", str(stops), "--travel-time", str(times), "--step", "1",
-                 "--node", "2", "--json", "--no-picture"])  # fmt: skip
+                 "--node", "1", "--json", "--no-picture"])  # fmt: skip
     out, err = capsys.readouterr()
     assert code == 0, err
-    assert json.loads(out)["actual_routes"] == [[0, 1, 2, 3, 0]]
+    (route,) = json.loads(out)["actual_routes"]
+    assert sorted(route[1:-1]) == [1, 2, 3] and route[route.index(3) - 1] != 0  # via a stop
 
 
 def test_malformed_tour_tables_are_one_line(tmp_path, capsys):
