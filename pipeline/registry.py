@@ -55,7 +55,10 @@ class RexClassifierModel(mlflow.pyfunc.PythonModel):
 
 
 def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_path: str = "model"):
-    """Log ``classifier`` as a pyfunc model (with a signature) in run ``run_id``; its model URI."""
+    """Log ``classifier`` as a pyfunc model (with a signature) in run ``run_id``.
+
+    Returns its model URI and model id (a registry server needs both to register it).
+    """
     import torch
     from mlflow.models import ModelSignature
     from mlflow.types import ColSpec, Schema
@@ -74,7 +77,7 @@ def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_pa
             pip_requirements=[f"torch=={torch.__version__.split('+')[0]}", "numpy", "rex"],
             metadata={"class_names": list(class_names)},
         )
-    return info.model_uri
+    return info.model_uri, info.model_id
 
 
 def load_registered_classifier(uri: str):

@@ -60,7 +60,9 @@ def experiment_id(client, name: str, uri: str) -> str:
     return client.create_experiment(name, artifact_location=artifact_location(uri, name))
 
 
-def register_model(client, name: str, run_id: str, model_uri: str) -> str:
+def register_model(
+    client, name: str, run_id: str, model_uri: str, model_id: str | None = None
+) -> str:
     """Register a logged MLflow model (``model_uri``) as a new version of ``name``; its version."""
     from mlflow.exceptions import MlflowException
 
@@ -69,7 +71,9 @@ def register_model(client, name: str, run_id: str, model_uri: str) -> str:
     except MlflowException as exc:
         if "already exists" not in str(exc) and "RESOURCE_ALREADY_EXISTS" not in str(exc):
             raise
-    return client.create_model_version(name, source=model_uri, run_id=run_id).version
+    return client.create_model_version(
+        name, source=model_uri, run_id=run_id, model_id=model_id
+    ).version
 
 
 def ui_hint(uri: str) -> str:

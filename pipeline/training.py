@@ -262,8 +262,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     import mlflow
 
     mlflow.set_tracking_uri(uri)  # log_model is MLflow's fluent API
-    model_uri = log_classifier_model(run_id, run_dir / "classifier.pt", module.class_names)
-    version = register_model(client, registered, run_id, model_uri)
+    model_uri, model_id = log_classifier_model(
+        run_id, run_dir / "classifier.pt", module.class_names
+    )
+    version = register_model(client, registered, run_id, model_uri, model_id)
     client.set_terminated(run_id)
 
     result = TrainResult(
