@@ -141,6 +141,9 @@ def main() -> None:
     parser.add_argument("--reference-instances", type=int, default=4)
     parser.add_argument("--agreement-instances", type=int, default=40)
     parser.add_argument(
+        "--new-only", action="store_true", help="skip the previous and reference settings (N = 50)"
+    )
+    parser.add_argument(
         "--problems",
         nargs="+",
         default=["tsptw20", "pctsp20", "pctsptw20", "cvrp20"],
@@ -156,6 +159,14 @@ def main() -> None:
         new = shipped(name, args.instances, args.cf)
         agree, exact_cpu = agreement(new, args.agreement_instances)
         ours = cpu_per_instance(new) + audited_share(name) * exact_cpu
+        if args.new_only:
+            print(
+                f"{name}: new {ours:.3f} CPU-s/inst -> {ours * PAPER_INSTANCES / 3600:.1f} CPU-h "
+                f"(goal <= {GOALS_HOURS[name]:g}); label agreement with exact {100 * agree:.2f} % "
+                f"({new.route_solver.name} routes, {new.annotator} labels)",
+                flush=True,
+            )
+            continue
         before = cpu_per_instance(previous(new))
         ref, gap = reference(new, args.reference_instances)
         hours = {k: v * PAPER_INSTANCES / 3600 for k, v in (("new", ours), ("prev", before))}

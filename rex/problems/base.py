@@ -383,6 +383,13 @@ class RoutingInstance:
         return matrix
 
     @cached_property
+    def window_scale(self) -> tuple[float, float]:
+        """(low, high) of the min-max scaling of window features (computed once per instance)."""
+        from rex.problems.timing import window_feature_scale
+
+        return window_feature_scale(self.windows)
+
+    @cached_property
     def earliest_transit(self) -> np.ndarray:
         """Least time from leaving each node to reaching each other, through any nodes.
 

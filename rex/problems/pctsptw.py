@@ -25,7 +25,7 @@ from rex.problems.prizes import (
     prize_states,
     validate_prize_fields,
 )
-from rex.problems.timing import check_windows, walk_times, window_feature_scale
+from rex.problems.timing import check_windows, walk_times
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 
 # t_max per size (facts §1.3: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
@@ -131,7 +131,7 @@ class PCTSPTWInstance(RoutingInstance):
 
     def node_features(self) -> np.ndarray:
         """``[x, y, ρ, β, e', l']``: prizes raw, windows as for TSPTW."""
-        low, high = window_feature_scale(self.windows)
+        low, high = self.window_scale
         scaled = (np.clip(self.windows, 0.0, None) - low) / (high - low)
         return np.column_stack(
             [self._coords_for_features(), self.prizes, self.penalties, scaled]
@@ -139,7 +139,7 @@ class PCTSPTWInstance(RoutingInstance):
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:
         """``[P_t, B_t, τ']`` per edge."""
-        low, high = window_feature_scale(self.windows)
+        low, high = self.window_scale
         states, _ = self.walk(route)
         return np.column_stack(
             [states.prize[:-1], states.penalty[:-1], (states.time[:-1] - low) / (high - low)]

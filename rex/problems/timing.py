@@ -31,23 +31,28 @@ def walk_times(
     violation : Violation or None
         The first node reached after its window closed.
     """
-    count = len(route)
-    arrival = np.empty(count)
-    start = np.empty(count)
-    arrival[0] = start[0] = windows[route[0], 0]
+    # plain Python floats in the loop: the same IEEE arithmetic as numpy scalars, ~10x faster
+    nodes = np.asarray(route, dtype=np.int64)
+    legs = distances[nodes[:-1], nodes[1:]].tolist()
+    opens, closes = windows[nodes, 0].tolist(), windows[nodes, 1].tolist()
+    service = service_time[nodes].tolist()
+    count = len(nodes)
+    arrival_list, start_list = [opens[0]], [opens[0]]
     violation = None
     for i in range(1, count):
-        prev, node = route[i - 1], route[i]
-        arrival[i] = start[i - 1] + service_time[prev] + distances[prev, node]
-        start[i] = max(arrival[i], windows[node, 0])
-        if violation is None and arrival[i] > windows[node, 1] + FEASIBILITY_TOLERANCE:
+        arrived = start_list[-1] + service[i - 1] + legs[i - 1]
+        arrival_list.append(arrived)
+        start_list.append(max(arrived, opens[i]))
+        if violation is None and arrived > closes[i] + FEASIBILITY_TOLERANCE:
+            node = int(nodes[i])
             violation = Violation(
                 "time_window",
-                f"node {node} is reached at {arrival[i]:.6g}, after its window "
-                f"[{windows[node, 0]:.6g}, {windows[node, 1]:.6g}] closed",
+                f"node {node} is reached at {arrived:.6g}, after its window "
+                f"[{opens[i]:.6g}, {closes[i]:.6g}] closed",
                 position=i,
-                node=int(node),
+                node=node,
             )
+    arrival, start = np.array(arrival_list), np.array(start_list)
     return arrival, start, violation
 
 

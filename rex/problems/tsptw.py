@@ -18,7 +18,7 @@ from rex.problems.base import (
     euclidean_matrix,
     make_rng,
 )
-from rex.problems.timing import check_windows, walk_times, window_feature_scale
+from rex.problems.timing import check_windows, walk_times
 
 DISTRIBUTIONS = ("da_silva", "cappart")
 
@@ -160,12 +160,12 @@ class TSPTWInstance(RoutingInstance):
 
     def node_features(self) -> np.ndarray:
         """``[x, y, e', l']`` with windows clamped at 0 and min-max scaled over customers."""
-        low, high = window_feature_scale(self.windows)
+        low, high = self.window_scale
         scaled = (np.clip(self.windows, 0.0, None) - low) / (high - low)
         return np.column_stack([self._coords_for_features(), scaled]).astype(np.float32)
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:
         """``[τ']`` per edge: service-start time at the edge's tail, scaled like the windows."""
-        low, high = window_feature_scale(self.windows)
-        states, _ = self.walk(route)
-        return ((states.time[:-1] - low) / (high - low)).astype(np.float32)[:, None]
+        low, high = self.window_scale
+        _, start, _ = walk_times(route, self.distances, self.windows, self.service_time)
+        return ((start[:-1] - low) / (high - low)).astype(np.float32)[:, None]
