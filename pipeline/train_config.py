@@ -7,36 +7,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pipeline.config import ConfigError, load_structured
-from rex.model.config import DECODERS, NODE_ENCODERS
-from rex.model.losses import LOSSES, SCBCE_FORMS
+from rex.errors import RexError
+from rex.model.config import Architecture
+from rex.model.losses import LossConfig
 
 PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16-true", "16-mixed", "64-true")
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
-
-
-@dataclass
-class ModelSection:
-    """Architecture (see ``rex.model.ClassifierConfig``); the problem comes from the data."""
-
-    hidden: int = 128
-    heads: int = 8
-    layers: int = 2
-    feedforward: int = 128
-    dropout: float = 0.0
-    node_encoder: str = "transformer"
-    decoder: str = "transformer"
-    encoder_mlp_layers: int = 2
-    decoder_mlp_layers: int = 3
-    join_vehicles: bool = True  # CVRP: one sequence per instance (ClassifierConfig)
-
-
-@dataclass
-class LossSection:
-    """Loss and its class-balancing parameter."""
-
-    name: str = "scbce"
-    beta: float = 0.99
-    scbce_form: str = "paper"
 
 
 @dataclass
@@ -86,8 +62,9 @@ class TrainConfig:
     """One training run of one classifier variant."""
 
     name: str = "ec_scbce"
-    model: ModelSection = field(default_factory=ModelSection)
-    loss: LossSection = field(default_factory=LossSection)
+    # the model's and the loss's own schemas: their checks run when a config is loaded
+    model: Architecture = field(default_factory=Architecture)
+    loss: LossConfig = field(default_factory=LossConfig)
     optim: OptimSection = field(default_factory=OptimSection)
     trainer: TrainerSection = field(default_factory=TrainerSection)
     data: DataSection = field(default_factory=DataSection)
@@ -97,18 +74,6 @@ class TrainConfig:
 
     def check(self) -> TrainConfig:
         """Refuse values the schema's types cannot catch, naming them."""
-        if self.model.node_encoder not in NODE_ENCODERS:
-            raise ConfigError(
-                f"model.node_encoder {self.model.node_encoder!r}: expected one of {NODE_ENCODERS}"
-            )
-        if self.model.decoder not in DECODERS:
-            raise ConfigError(f"model.decoder {self.model.decoder!r}: expected one of {DECODERS}")
-        if self.loss.name not in LOSSES:
-            raise ConfigError(f"loss.name {self.loss.name!r}: expected one of {LOSSES}")
-        if self.loss.scbce_form not in SCBCE_FORMS:
-            raise ConfigError(
-                f"loss.scbce_form {self.loss.scbce_form!r}: expected one of {SCBCE_FORMS}"
-            )
         if self.loss.name == "scbce" and self.model.decoder != "transformer":
             raise ConfigError(
                 "loss.name 'scbce' needs the sequential decoder (model.decoder: transformer)"
@@ -160,5 +125,10 @@ class TrainConfig:
 
 def load_train_config(path: str | Path | None, overrides: list[str] | None = None) -> TrainConfig:
     """Load a model config YAML (defaults when ``path`` is None) with dot-list overrides."""
-    config: TrainConfig = load_structured(TrainConfig, path, overrides, "training")
+    try:
+        config: TrainConfig = load_structured(TrainConfig, path, overrides, "training")
+    except ConfigError:
+        raise
+    except RexError as exc:  # the model's or the loss's own check, naming the key
+        raise ConfigError(f"bad training config: {exc}") from None
     return config.check()

@@ -20,14 +20,12 @@ class ModelConfigError(RexError):
     """A classifier setting is out of range; names it."""
 
 
-@dataclass(frozen=True)
-class ClassifierConfig:
-    """Architecture of one edge classifier.
+@dataclass(frozen=True, kw_only=True)
+class Architecture:
+    """The edge classifier's architecture, whatever the problem (training configs hold this).
 
     Parameters
     ----------
-    problem
-        One of ``FEATURE_DIMS``; fixes the input widths and the class count.
     hidden
         Embedding width H (paper: 128).
     heads, layers, feedforward, dropout
@@ -48,7 +46,6 @@ class ClassifierConfig:
         vehicle route alone, as the reference. No effect on one-vehicle problems.
     """
 
-    problem: str
     hidden: int = 128
     heads: int = 8
     layers: int = 2
@@ -61,25 +58,41 @@ class ClassifierConfig:
     join_vehicles: bool = True
 
     def __post_init__(self) -> None:
+        if self.node_encoder not in NODE_ENCODERS:
+            raise ModelConfigError(
+                f"model.node_encoder {self.node_encoder!r}: expected one of {NODE_ENCODERS}"
+            )
+        if self.decoder not in DECODERS:
+            raise ModelConfigError(f"model.decoder {self.decoder!r}: expected one of {DECODERS}")
+        for name in ("hidden", "heads", "layers", "feedforward"):
+            if getattr(self, name) < 1:
+                raise ModelConfigError(f"model.{name} must be >= 1, got {getattr(self, name)}")
+        if self.hidden % self.heads:
+            raise ModelConfigError(
+                f"model.hidden ({self.hidden}) must be a multiple of model.heads ({self.heads})"
+            )
+        if not 0.0 <= self.dropout < 1.0:
+            raise ModelConfigError(f"model.dropout must lie in [0, 1), got {self.dropout}")
+
+
+@dataclass(frozen=True)
+class ClassifierConfig(Architecture):
+    """One edge classifier: an :class:`Architecture` for a problem.
+
+    Parameters
+    ----------
+    problem
+        One of ``FEATURE_DIMS``; fixes the input widths and the class count.
+    """
+
+    problem: str
+
+    def __post_init__(self) -> None:
         if self.problem not in FEATURE_DIMS:
             raise ModelConfigError(
                 f"no classifier for problem {self.problem!r}; expected one of {sorted(FEATURE_DIMS)}"
             )
-        if self.node_encoder not in NODE_ENCODERS:
-            raise ModelConfigError(
-                f"node_encoder {self.node_encoder!r}: expected one of {NODE_ENCODERS}"
-            )
-        if self.decoder not in DECODERS:
-            raise ModelConfigError(f"decoder {self.decoder!r}: expected one of {DECODERS}")
-        for name in ("hidden", "heads", "layers", "feedforward"):
-            if getattr(self, name) < 1:
-                raise ModelConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.hidden % self.heads:
-            raise ModelConfigError(
-                f"hidden ({self.hidden}) must be a multiple of heads ({self.heads})"
-            )
-        if not 0.0 <= self.dropout < 1.0:
-            raise ModelConfigError(f"dropout must lie in [0, 1), got {self.dropout}")
+        super().__post_init__()
 
     @property
     def node_dim(self) -> int:

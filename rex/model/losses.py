@@ -45,12 +45,12 @@ class LossConfig:
 
     def __post_init__(self) -> None:
         if self.name not in LOSSES:
-            raise LossConfigError(f"unknown loss {self.name!r}; expected one of {LOSSES}")
+            raise LossConfigError(f"loss.name {self.name!r}: expected one of {LOSSES}")
         if not 0.0 <= self.beta < 1.0:
-            raise LossConfigError(f"beta must lie in [0, 1), got {self.beta}")
+            raise LossConfigError(f"loss.beta must lie in [0, 1), got {self.beta}")
         if self.scbce_form not in SCBCE_FORMS:
             raise LossConfigError(
-                f"unknown scbce_form {self.scbce_form!r}; expected one of {SCBCE_FORMS}"
+                f"loss.scbce_form {self.scbce_form!r}: expected one of {SCBCE_FORMS}"
             )
 
 
