@@ -149,6 +149,11 @@ def main() -> None:
                 f"macro-F1 {name}: {100 * macro_f1(truth, guess, model.config.num_classes):.2f} %"
             )
     print(f"\nbest fp32 {best['fp32']:.2f} s, best bf16 {best['bf16']:.2f} s per 10K routes")
+    end_to_end = features * scale + min(best.values())
+    print(
+        f"end to end (inputs + best forward): {end_to_end:.2f} s per 10K routes "
+        f"(goal 1.5 s: {'met' if end_to_end <= 1.5 else 'missed'})"
+    )
 
 
 if __name__ == "__main__":
