@@ -71,6 +71,9 @@ def start_ray(num_cpus: int | None = None) -> None:
         ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
     else:  # "local": a new embedded Ray, never a cluster that happens to run on this machine
         ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+        from pipeline.ray_watchdog import watch
+
+        watch()  # a SIGKILLed driver would leave Ray's agents running
 
 
 @contextmanager

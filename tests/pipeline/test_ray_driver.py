@@ -162,3 +162,28 @@ def test_a_worker_killed_during_a_run_costs_no_data(tmp_path):
         assert len(read_timings(root / split)) == size
     expected = {f"seed-{s:010d}" for i in range(4) for s in instance_seeds(config, "train", i)}
     assert {sample.key for sample in iter_dataset(root / "train")} == expected
+
+
+def test_a_sigkilled_driver_leaves_no_ray_process_behind(tmp_path):
+    """The embedded Ray's agents used to outlive a SIGKILLed driver; the watchdog ends them."""
+    import subprocess
+    import sys
+
+    from pipeline.ray_watchdog import descendants
+
+    args = [sys.executable, "jobs/annotate.py", *SMALL, "splits.train=4000", "shard_size=50",
+            f"output={tmp_path}/ds"]  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    for line in proc.stderr:  # wait until shards are being made (Ray is up)
+        if line.startswith("[1/") or time.monotonic() > deadline:
+            break
+    started = descendants(proc.pid)
+    assert started, "the job started no Ray processes"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(pid_alive(p) for p in started):
+        time.sleep(0.5)
+    left = [p for p in started if pid_alive(p)]
+    assert not left, f"processes left behind: {left}"
