@@ -40,7 +40,10 @@ def plot_sequential_confusion(
     ax.set_xticks(range(steps))
     ax.set_xticklabels([str(t + 1) for t in range(steps)], fontsize=7)
     ax.set_xlabel("step")
-    ax.set_title("sequential confusion (truth -> prediction, share of the truth class)")
+    # two lines: one long line was cut at the figure's right edge
+    ax.set_title(
+        "sequential confusion\n(truth -> prediction, share of the truth class)", fontsize=10
+    )
     fig.colorbar(image, ax=ax, fraction=0.03)
     fig.tight_layout()
     path = Path(path)
