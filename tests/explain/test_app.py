@@ -3,26 +3,13 @@
 from __future__ import annotations
 
 import json
-import threading
 import urllib.error
 import urllib.request
 
 import pytest
 
-from rex.explain.app import serve
 from tests.browser import SCREENSHOTS, headless_page
-
-QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
-
-
-@pytest.fixture
-def app():
-    server = serve(0)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{server.server_address[1]}"
-    server.shutdown()
-    server.server_close()
+from tests.explain.conftest import QUESTION
 
 
 def post(url, body):

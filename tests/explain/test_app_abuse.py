@@ -4,24 +4,12 @@ from __future__ import annotations
 
 import http.client
 import json
-import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from rex.explain.app import MAX_BODY, serve
-
-QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
-
-
-@pytest.fixture
-def port():
-    server = serve(0)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield server.server_address[1]
-    server.shutdown()
-    server.server_close()
+from rex.explain.app import MAX_BODY
+from tests.explain.conftest import QUESTION
 
 
 def request(port, method, path, body=None, headers=None, raw=None):

@@ -3,30 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import threading
 
 import pytest
 
-from rex.explain.app import serve
 from rex.explain.kyoto import kyoto_tour
 from tests.browser import SCREENSHOTS, headless_browser
+from tests.explain.conftest import QUESTION, running_app
 
-QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"
 pytestmark = pytest.mark.slow
-
-
-def start(tour=None):
-    server = serve(0, tour=tour)
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    return server, f"http://127.0.0.1:{server.server_address[1]}"
-
-
-@pytest.fixture
-def app():
-    server, url = start()
-    yield url
-    server.shutdown()
-    server.server_close()
 
 
 def ask(page, question=QUESTION, expect="Geishinkan"):
@@ -99,22 +83,20 @@ def test_markdown_is_rendered_and_names_are_never_markup():
     tour = kyoto_tour()
     hostile = "<img src=x onerror=alert(1)>"
     names = (tour.names[0], hostile, *tour.names[2:])
-    server, url = start(dataclasses.replace(tour, names=names))
-    try:
-        with headless_browser() as browser:
-            page = browser.new_page(viewport={"width": 1366, "height": 900})
-            dialogs = []
-            page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
-            page.goto(url)
-            page.click("#generate")
-            page.wait_for_selector("#itinerary li")
-            ask(page)
-            assert page.locator("#chat strong").count() >= 1  # **bold** rendered, not printed
-            assert "**" not in page.locator("#chat").inner_text()
-            assert page.locator("#chat details summary").count() >= 1  # jargon behind a toggle
-            assert hostile in page.locator("#destinations").inner_text()  # shown as text
-            assert page.locator("img").count() == 0 and not dialogs
-            page.screenshot(path=str(SCREENSHOTS / "app-answer.png"), full_page=True)
-    finally:
-        server.shutdown()
-        server.server_close()
+    with (
+        running_app(dataclasses.replace(tour, names=names)) as (_, url),
+        headless_browser() as browser,
+    ):
+        page = browser.new_page(viewport={"width": 1366, "height": 900})
+        dialogs = []
+        page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+        page.goto(url)
+        page.click("#generate")
+        page.wait_for_selector("#itinerary li")
+        ask(page)
+        assert page.locator("#chat strong").count() >= 1  # **bold** rendered, not printed
+        assert "**" not in page.locator("#chat").inner_text()
+        assert page.locator("#chat details summary").count() >= 1  # jargon behind a toggle
+        assert hostile in page.locator("#destinations").inner_text()  # shown as text
+        assert page.locator("img").count() == 0 and not dialogs
+        page.screenshot(path=str(SCREENSHOTS / "app-answer.png"), full_page=True)
