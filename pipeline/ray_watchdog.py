@@ -42,12 +42,29 @@ def descendants(pid: int) -> list[int]:
     return found
 
 
+def _is_ray(pid: int) -> bool:
+    """Whether ``pid`` is one of Ray's processes (its command line names Ray)."""
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return b"ray" in command.lower()
+
+
 def watch(driver: int | None = None) -> subprocess.Popen | None:
-    """Start the watchdog for the processes ``driver`` (this process) has started so far."""
+    """Start the watchdog for the Ray processes ``driver`` (this process) has started so far.
+
+    Only processes whose command line names Ray are watched: other children of the
+    driver are none of its business.
+    """
     if not Path("/proc").is_dir():
         return None  # not Linux: nothing to snapshot
     driver = driver or os.getpid()
-    targets = [f"{pid}:{start}" for pid in descendants(driver) if (start := _start_time(pid))]
+    targets = [
+        f"{pid}:{start}"
+        for pid in descendants(driver)
+        if _is_ray(pid) and (start := _start_time(pid))
+    ]
     if not targets:
         return None
     return subprocess.Popen(

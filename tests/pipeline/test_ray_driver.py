@@ -187,3 +187,19 @@ def test_a_sigkilled_driver_leaves_no_ray_process_behind(tmp_path):
         time.sleep(0.5)
     left = [p for p in started if pid_alive(p)]
     assert not left, f"processes left behind: {left}"
+
+
+def test_the_watchdog_never_targets_processes_that_are_not_rays():
+    import subprocess
+
+    from pipeline.ray_watchdog import watch
+
+    bystander = subprocess.Popen(["sleep", "30"])
+    try:
+        watchdog = watch()  # this test process runs the module's embedded Ray too
+        assert watchdog is not None
+        targets = {int(t.split(":")[0]) for t in watchdog.args[4:]}
+        assert bystander.pid not in targets and targets
+        watchdog.kill()
+    finally:
+        bystander.kill()
