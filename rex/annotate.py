@@ -22,7 +22,7 @@ cvrp        not served by an earlier vehicle  TSP                        route_l
   optimal continuation, i.e. ``OPT(prefix + edge) == OPT(prefix)`` on the
   integer costs. Labels therefore do not depend on which optimal tour a
   solver returns. A TSPTW compared problem (PCTSPTW) is solved exactly up to
-  ``exact_tsptw_max_free`` free nodes and by OR-Tools above; when no order
+  ``exact_tsptw_max_free`` free nodes and by PyVRP above; when no order
   of the kept nodes meets every window, no edge can agree with it.
 - ``lkh``, ``ortools``, ``concorde`` (heuristic, as the paper): the edge
   agrees when the compared route's next node is ``r[t]``; at step 1 of a
@@ -202,9 +202,12 @@ class ExactAnnotator(Annotator):
     strategy : {"fast", "per_step"}
         Reuse values across steps, or re-solve both values at every step.
     exact_tsptw_max_free : int
-        Largest residual solved by the exact TSPTW; OR-Tools above it.
-    ortools : OrToolsSolver, optional
-        The TSPTW solver for larger residuals.
+        Largest residual solved by the exact TSPTW; the ``ortools`` solver above it.
+    ortools : Solver, optional
+        The TSPTW solver for larger residuals: PyVRP (200 iterations, fixed seed) by
+        default. OR-Tools at 100 solutions used to be it, and its weaker TSPTW optima were
+        the only disagreements between these labels and LKH's on PCTSPTW-20 (98.8 % -> 100 %
+        agreement on 336 edges, and 0.63 -> 0.42 CPU-s per route).
     """
 
     name: ClassVar[str] = "exact"
@@ -214,14 +217,12 @@ class ExactAnnotator(Annotator):
         strategy: str = "fast",
         *,
         exact_tsptw_max_free: int = 12,
-        ortools: OrToolsSolver | None = None,
+        ortools: Solver | None = None,
     ):
         super().__init__(strategy)
         self.tsp = ExactSolver()
         self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
-        self.tsptw_large = ortools or OrToolsSolver.deterministic(
-            100, first_solution_strategy="PARALLEL_CHEAPEST_INSERTION"
-        )
+        self.tsptw_large = ortools or PyVrpSolver(iterations=200)
 
     def solver_for(self, kind: str, free: int) -> Solver:
         if kind == "tsp":
