@@ -29,7 +29,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.config import ConfigError, DataConfig
-from pipeline.generate import ShardResult, ShardTools, make_shard, missing_shards, save_shard
+from pipeline.generate import (
+    ShardResult,
+    ShardTools,
+    make_shard,
+    missing_shards,
+    save_shard,
+    split_sizes,
+)
 
 ACTOR_OPTIONS = {"max_restarts": -1, "max_task_retries": 3}
 # a shard whose task still fails after Ray's own retries is resubmitted this often
@@ -250,10 +257,7 @@ def in_flight_line(flights: list[InFlight], config: DataConfig) -> str:
 
 
 def _shard_total(config: DataConfig, split: str, index: int) -> int:
-    from pipeline.generate import split_sizes
-
-    size = split_sizes(config)[split]
-    return min(config.shard_size, size - index * config.shard_size)
+    return min(config.shard_size, split_sizes(config)[split] - index * config.shard_size)
 
 
 def progress_line(
