@@ -89,6 +89,8 @@ def test_ray_resources_have_what_kuberay_requires():
                 assert group["minReplicas"] <= group["replicas"] <= group["maxReplicas"]
         if doc["kind"] == "RayJob":
             assert doc["spec"]["clusterSelector"]["ray.io/cluster"] == "rex"
+            # the head has num-cpus 0: an entrypoint without CPUs would run on the head
+            assert doc["spec"].get("entrypointNumCpus", 0) >= 1, doc["metadata"]
     assert len(kinds["RayCluster"]) == 1 and len(kinds["RayJob"]) == 3
 
 
