@@ -127,3 +127,22 @@ def test_unsupported_and_broken_files_are_named(tmp_path):
     (tmp_path / "bad.sol").write_text("Route #1: 1 1 2\n")
     with pytest.raises(RouteError, match="visited twice"):
         read_solution(tmp_path / "bad.sol", load_instance(tmp_path / "small.vrp"))
+
+
+def test_rex_explain_reads_vrplib_instance_and_solution(tmp_path, capsys):
+    write_vrp(tmp_path / "small.vrp")
+    inst = load_instance(tmp_path / "small.vrp")
+    solution = make_solver("pyvrp", iterations=300).solve(inst)
+    write_solution(solution.routes, tmp_path / "small.sol")
+    first = solution.routes[0]
+    alternative = first[2] if len(first) > 3 else solution.routes[1][1]  # not the first stop
+    code = main(
+        ["explain", "--instance", str(tmp_path / "small.vrp"), "--solution",
+         str(tmp_path / "small.sol"), "--vehicle", "0", "--step", "1", "--node", str(alternative),
+         "--json", "--no-picture"]
+    )  # fmt: skip
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    answer = json.loads(out)
+    assert answer["actual_routes"] == [list(r) for r in solution.routes]
+    assert answer["counterfactual_routes"][0][:2] == [0, alternative]
