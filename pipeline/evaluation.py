@@ -68,10 +68,22 @@ def route_count(samples: list[Sample]) -> int:
     return sum(len(s.routes) for s in samples)
 
 
-def classifier_row(run_dir, samples, split, batch_size: int = 512) -> tuple[Row, float]:
+def classifier_row(
+    run_dir, samples, split, batch_size: int = 512, name: str | None = None
+) -> tuple[Row, float]:
     """Score the classifier of training run ``run_dir`` (see :func:`score_classifier`)."""
     run = read_run(run_dir)
-    return score_classifier(load_classifier(run.classifier), run.name, samples, split, batch_size)
+    label = name or run.name
+    return score_classifier(load_classifier(run.classifier), label, samples, split, batch_size)
+
+
+def row_names(run_dirs) -> list[str]:
+    """One table name per run: its variant, with its directory where variants repeat."""
+    names = [read_run(r).name for r in run_dirs]
+    return [
+        f"{n} ({Path(r).name})" if names.count(n) > 1 else n
+        for n, r in zip(names, run_dirs, strict=True)
+    ]
 
 
 WARM_ROUTES = 1000  # classifier times come from at least this many routes after a warm-up
@@ -247,6 +259,7 @@ def evaluate(
     data_dir, output = Path(data_dir), Path(output)
     output.mkdir(parents=True, exist_ok=True)
     rows, feature_costs, problem, customers, note, labels_by = [], [], None, None, "", None
+    names = dict(zip(run_dirs, row_names(run_dirs), strict=True))  # two runs of one variant
     for split in SPLIT_NAMES:
         if not (data_dir / split / "manifest.json").exists():
             continue
@@ -260,7 +273,7 @@ def evaluate(
             note = skipping_note(samples)
         for part, part_samples in split_parts(split, samples).items():
             for run_dir in run_dirs:
-                row, feature_cost = classifier_row(run_dir, part_samples, part)
+                row, feature_cost = classifier_row(run_dir, part_samples, part, name=names[run_dir])
                 rows.append(row)
                 feature_costs.append(feature_cost)
                 _say(progress, row)

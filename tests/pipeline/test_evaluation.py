@@ -132,3 +132,11 @@ def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_datas
     (copy / "classifier.pt").write_bytes(b"garbage")
     with pytest.raises(RexError, match=r"cannot load a classifier from .*copied-run"):
         classifier_row(copy, samples, "test")
+
+
+def test_two_runs_of_one_variant_get_rows_of_their_own(evaluated):
+    from pipeline.evaluation import row_names
+
+    tmp, _, _ = evaluated
+    assert row_names([tmp / "run"]) == ["ec_ce"]
+    assert row_names([tmp / "run", tmp / "run"]) == ["ec_ce (run)", "ec_ce (run)"]
