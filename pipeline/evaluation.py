@@ -15,11 +15,12 @@ import io
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from pipeline.paper import LABELS_NOTE
 from pipeline.shards import Sample, iter_dataset
 from pipeline.tracking import experiment_id, tracking_uri
 from pipeline.training import read_run
@@ -279,6 +280,8 @@ def evaluate(
                 _say(progress, row)
             for name in annotators:
                 row = annotator_row(name, part_samples[:baseline_limit], part, num_classes)
+                if name == labels_by:  # the ground truth is this annotator's own output
+                    row = replace(row, note="; ".join(filter(None, [LABELS_NOTE, row.note])))
                 rows.append(row)
                 _say(progress, row)
     if not rows:

@@ -8,6 +8,10 @@ so its PCTSPTW row is a reference point, not the same task.
 
 from __future__ import annotations
 
+#: the note on the row of the annotator that made a dataset's labels (its F1 is 100 % by
+#: construction), shared by the evaluation's tables and the report
+LABELS_NOTE = "made the labels: 100 % by construction"
+
 # paper Table 1, actual routes, macro-F1 % (facts §8.3): (problem, N) -> variant -> value
 PAPER = {
     ("tsptw", 20): {"ec_ce": 94.5, "ec_cbce": 94.5, "ec_scbce": 94.2, "ec_minus_enc_scbce": 93.1,

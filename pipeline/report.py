@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from pipeline.markdown_html import markdown_to_html
-from pipeline.paper import paper_f1
+from pipeline.paper import LABELS_NOTE, paper_f1
 from pipeline.tracking import tracking_uri
 from rex.errors import RexError
 
@@ -98,8 +98,8 @@ def _table(rows: list[dict], problem: str | None, customers: int | None, truth: 
             )
             notes += [r["note"] for r in found if r.get("note")]
         paper = paper_f1(problem, customers, method) if problem else None
-        if method == truth:
-            notes.insert(0, "made the labels: 100 % by construction")
+        if method == truth and LABELS_NOTE not in notes:
+            notes.insert(0, LABELS_NOTE)
         kind = next(r["kind"] for r in rows if r["method"] == method)
         body.append(
             f'<tr class="{kind}"><td>{html.escape(method)}</td>'

@@ -110,7 +110,10 @@ def test_cf_column_scores_skipping_and_complete_counterfactuals_apart(tmp_path):
     skipping = by_split["cf_skips"].routes
     assert skipping >= 1 and by_split["cf_visits_all"].routes + skipping == by_split["cf"].routes
     # exact labels the dataset made: the exact annotator agrees on every kind, no failures
-    assert all(r.macro_f1 == 1.0 and not r.note for r in result.rows)
+    assert all(
+        r.macro_f1 == 1.0 and r.note == "made the labels: 100 % by construction"
+        for r in result.rows
+    )
     assert "CF skipping customers macro-F1 (%)" in result.table_markdown
     assert f"{skipping} of 12 counterfactual routes" in result.table_markdown
 
