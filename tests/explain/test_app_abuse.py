@@ -122,3 +122,44 @@ def test_an_unreachable_window_is_explained_in_clock_times(port):
         status == 400 and "Kinkaku-ji Temple cannot be reached before it closes" in answer["error"]
     )
     assert "infeasible prefix" not in answer["error"]
+
+
+def test_a_slow_llm_does_not_freeze_the_page(monkeypatch):
+    """While a question waits for a hanging LLM endpoint, the state still answers at once."""
+    import threading
+    import time
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    class Hanging(BaseHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+        def do_POST(self):
+            time.sleep(4)
+            self.send_response(500)
+            self.end_headers()
+
+    llm = ThreadingHTTPServer(("127.0.0.1", 0), Hanging)
+    threading.Thread(target=llm.serve_forever, daemon=True).start()
+    monkeypatch.setenv("REX_LLM_BASE_URL", f"http://127.0.0.1:{llm.server_address[1]}/v1")
+    monkeypatch.setenv("REX_LLM_MODEL", "slow")
+    from rex.explain.app import serve
+
+    server = serve(0, use_llm=True)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    port = server.server_address[1]
+    try:
+        assert request(port, "POST", "/api/generate", {})[0] == 200
+        asking = threading.Thread(
+            target=request, args=(port, "POST", "/api/ask", {"question": QUESTION})
+        )
+        asking.start()
+        time.sleep(1.0)  # the question is now waiting for the LLM
+        started = time.monotonic()
+        assert request(port, "GET", "/api/state")[0] == 200
+        assert time.monotonic() - started < 1.5
+        asking.join(timeout=60)
+    finally:
+        server.shutdown()
+        server.server_close()
+        llm.shutdown()
