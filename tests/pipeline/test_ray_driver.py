@@ -82,32 +82,19 @@ def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
     assert ray.get(maker.pid.remote(), timeout=60) != first_pid  # it really was a new process
 
 
-def parent_of(pid: int) -> int:
-    try:
-        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
-    except (OSError, ValueError, IndexError):
-        return 0
-
-
-def descends_from_this_test(pid: int) -> bool:
-    """Whether ``pid`` belongs to the Ray this test process started (not another Ray here)."""
-    while pid > 1:
-        if pid == os.getpid():
-            return True
-        pid = parent_of(pid)
-    return False
-
-
 def busy_shard_makers() -> list[int]:
-    """PIDs of this test's ShardMaker actors making a shard right now (Ray sets their title)."""
+    """PIDs of this test's ShardMaker actors making a shard right now (Ray sets their title);
+    only this test's Ray, never another Ray running on the machine."""
+    from pipeline.ray_watchdog import descendants
+
     found = []
-    for proc in Path("/proc").glob("[0-9]*"):
+    for pid in descendants(os.getpid()):
         try:
-            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
         except OSError:
             continue
-        if cmdline.startswith("ray::ShardMaker.make") and descends_from_this_test(int(proc.name)):
-            found.append(int(proc.name))
+        if cmdline.startswith("ray::ShardMaker.make"):
+            found.append(pid)
     return found
 
 
