@@ -35,6 +35,10 @@ class TrainerSection:
     # torch intra-op threads (None: torch's default); on a busy 2-core machine 1 thread ran
     # faster than 2, as OpenMP threads spin against other processes (bench/train.py)
     threads: int | None = None
+    # stop when validation macro-F1 has not improved by more than early_stop_min_delta for
+    # this many epochs ("trained to convergence"); None: always run max_epochs
+    early_stop_patience: int | None = None
+    early_stop_min_delta: float = 0.0
 
 
 @dataclass
@@ -95,6 +99,14 @@ class TrainConfig:
             )
         if self.trainer.threads is not None and self.trainer.threads < 1:
             raise ConfigError(f"trainer.threads must be >= 1 or null, got {self.trainer.threads}")
+        if self.trainer.early_stop_patience is not None and self.trainer.early_stop_patience < 1:
+            raise ConfigError(
+                "trainer.early_stop_patience must be >= 1 or null (no early stop), got "
+                f"{self.trainer.early_stop_patience}"
+            )
+        delta = self.trainer.early_stop_min_delta
+        if not math.isfinite(delta) or delta < 0:
+            raise ConfigError(f"trainer.early_stop_min_delta must be >= 0, got {delta}")
         for name in ("train_limit", "val_limit", "test_limit"):
             value = getattr(self.data, name)
             if value is not None and value < 1:

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import lightning as L
-from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
@@ -84,8 +84,8 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
     Raises
     ------
     RexError
-        When ``run_dir`` holds an unfinished run of another config (only
-        ``trainer.max_epochs`` may change between the two, to train longer).
+        When ``run_dir`` holds an unfinished run of another config (only when to stop
+        and how many threads to use may change between the two: see :data:`RESUMABLE_CHANGES`).
     """
     last, state = run_dir / "checkpoints" / "last.ckpt", run_dir / RUN_STATE
     if (run_dir / "run.json").exists() or not last.exists() or not state.exists():
@@ -100,9 +100,14 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
     return ResumePoint(str(last), saved["run_id"])
 
 
+# trainer settings a resumed run may change: when to stop, and the threads the machine has now
+RESUMABLE_CHANGES = ("max_epochs", "threads", "early_stop_patience", "early_stop_min_delta")
+
+
 def _comparable(config: dict) -> dict:
     config = json.loads(json.dumps(config))
-    config["trainer"].pop("max_epochs", None)
+    for key in RESUMABLE_CHANGES:
+        config["trainer"].pop(key, None)
     return config
 
 
@@ -203,13 +208,23 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         save_last=True,  # last.ckpt at every epoch end: what a rerun resumes from
         enable_version_counter=False,
     )
+    callbacks = [best]
+    if config.trainer.early_stop_patience is not None:
+        callbacks.append(
+            EarlyStopping(
+                monitor="val_macro_f1",
+                mode="max",
+                patience=config.trainer.early_stop_patience,
+                min_delta=config.trainer.early_stop_min_delta,
+            )
+        )
     trainer = L.Trainer(
         max_epochs=config.trainer.max_epochs,
         accelerator=config.trainer.accelerator,
         devices=config.trainer.devices,
         precision=config.trainer.precision,
         logger=logger,
-        callbacks=[best],
+        callbacks=callbacks,
         deterministic=True,
         reload_dataloaders_every_n_epochs=1,  # a new shuffle every epoch
         log_every_n_steps=config.trainer.log_every_n_steps,

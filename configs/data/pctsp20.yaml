@@ -1,6 +1,7 @@
 # pctsp with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 100 solutions: 0.04 % mean gap to
-# its own 5 s GLS on 8 instances (500: 0.00 %, 5x the time); labels by LKH, audited against exact.
+# Routes by PyVRP (100 iterations, fixed seed; the minimum prize modelled exactly by a skip vehicle):
+# 0.00 % mean gap to OR-Tools' 5 s GLS, 2.0 CPU-h for the dataset where OR-Tools at 100 solutions
+# was +0.48 % and 2.5 CPU-h (bench/pipeline.py); labels by LKH, audited against exact labels.
 problem: pctsp
 customers: 20
 splits:
@@ -10,10 +11,9 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 100
+    iterations: 100
 annotator: lkh
 audit:
   annotator: exact

@@ -1,7 +1,9 @@
 # pctsptw with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 500 solutions: 0.26 % mean gap to
-# its own 5 s GLS on 8 instances (200: 1.4 %); labels by LKH (TSP) and PyVRP (TSPTW), audited
-# against exact labels (they agreed on 336 of 336 edges of 30 PCTSPTW-20 routes).
+# Routes by PyVRP (100 iterations, fixed seed; the minimum prize modelled exactly by a skip vehicle):
+# +0.14 % mean gap to OR-Tools' 5 s GLS, 6.6 CPU-h for the dataset where OR-Tools at 500 solutions
+# was +2.67 % and 11.8 CPU-h (bench/pipeline.py); labels by LKH (TSP) and PyVRP (TSPTW), audited
+# against exact labels (100 % agreement on 40 routes; PyVRP at 30 iterations for the TSPTW labels
+# would save a third of the label time but agreed on only 99.56 % of 80 routes' edges).
 problem: pctsptw
 customers: 20
 splits:
@@ -11,10 +13,9 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 500
+    iterations: 100
 annotator: lkh
 audit:
   annotator: exact

@@ -1,6 +1,7 @@
 # pctsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by OR-Tools (PyVRP has no minimum-prize constraint) at 500 solutions.
-# Labels by LKH (TSP) and PyVRP (TSPTW), audited against exact labels.
+# Routes by PyVRP (500 iterations, fixed seed, skip-vehicle model of the minimum prize): -5.02 %
+# mean objective against OR-Tools at 500 solutions on 4 instances (from -19.0 % to +3.15 %), at
+# 0.22 vs 0.52 CPU-s; 1000 iterations changed one instance by 0.26 pp.
 problem: pctsptw
 customers: 50
 splits:
@@ -10,10 +11,9 @@ splits:
   cf: 10000
 seed: 1234
 route_solver:
-  name: ortools
+  name: pyvrp
   options:
-    time_limit: null
-    solution_limit: 500
+    iterations: 500
 annotator: lkh
 audit:
   annotator: exact

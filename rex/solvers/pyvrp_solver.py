@@ -1,4 +1,4 @@
-"""PyVRP adapter: TSPTW and CVRP by iterated local search, prefixes as residual problems.
+"""PyVRP adapter: TSPTW, CVRP, PCTSP and PCTSPTW by iterated local search, prefixes as residuals.
 
 A prefix is never modelled node by node: the vehicle starts at a depot placed
 on the prefix's last node, at the prefix's time (TSPTW) or with the capacity
@@ -16,6 +16,17 @@ Two facts of PyVRP shape this module (STACK-NOTES):
 - an unused vehicle costs nothing, while the open vehicle of a CVRP prefix
   must still return to the depot. It is therefore forced to serve a dummy
   client first, which only its own routing profile reaches for free.
+
+PyVRP has optional clients with prizes but no minimum-prize constraint. The
+prize-collecting problems are therefore modelled exactly with a second
+vehicle, the *skip vehicle*: every customer is a required client; the skip
+vehicle's own profile charges the penalty of each customer it enters
+(``cost[i, j] = penalty_j``) and nothing for travel or time; its capacity in
+a prize load dimension is the prize the route may leave behind (all prizes
+minus the target). Whatever the skip vehicle serves is what the route skips,
+so the objective is route length plus skipped penalties and the capacity is
+the minimum-prize constraint. The route vehicle must still return home when
+it skips everything, so it is anchored by a dummy client as above.
 
 Runs are deterministic: a fixed seed and an iteration limit, never a clock.
 """
@@ -86,10 +97,11 @@ class _Residual:
     open_capacity: int | None = None  # CVRP: capacity left to the open vehicle
     heads: tuple[tuple[int, ...], ...] = ()  # CVRP: closed prefix routes, kept as they are
     open_head: tuple[int, ...] = (0,)
+    prize_target: int | None = None  # prize problems: prize still to collect after the prefix
 
 
 class PyVrpSolver(Solver):
-    """PyVRP for TSPTW and CVRP with a prefix solved as a residual problem.
+    """PyVRP for TSPTW, CVRP, PCTSP and PCTSPTW with a prefix solved as a residual problem.
 
     Parameters
     ----------
@@ -98,7 +110,7 @@ class PyVrpSolver(Solver):
     """
 
     name: ClassVar[str] = "pyvrp"
-    problems: ClassVar[frozenset[str]] = frozenset({"tsptw", "cvrp"})
+    problems: ClassVar[frozenset[str]] = frozenset({"tsptw", "cvrp", "pctsp", "pctsptw"})
 
     def __init__(self, options: PyVrpOptions | None = None, **overrides) -> None:
         self.options = merge_options(PyVrpOptions, options, overrides)
@@ -119,12 +131,16 @@ class PyVrpSolver(Solver):
             current = prefix[-1]
             state = instance.prefix_state(prefix)
             nodes = [0, *([current] if current != 0 else []), *free]
+            target = None
+            if instance.has_prizes:
+                target = max(0, data.min_prize - int(data.prizes[list(prefix)].sum()))
             return _Residual(
                 nodes=nodes,
                 clients=list(range(len(nodes) - len(free), len(nodes))),
                 start_location=1 if current != 0 else 0,
-                start_time=data.time(float(state.time[-1])),
+                start_time=data.time(float(state.time[-1])) if instance.has_windows else 0,
                 open_head=prefix,
+                prize_target=target,
             )
         segments = prefix_segments(prefix)
         last = segments[-1]
@@ -147,7 +163,10 @@ class PyVrpSolver(Solver):
         import pyvrp
         from pyvrp.stop import MaxIterations
 
-        problem, dummy = self._problem_data(instance, data, res)
+        if instance.has_prizes:
+            problem, dummy = self._prize_problem_data(instance, data, res)
+        else:
+            problem, dummy = self._problem_data(instance, data, res)
         result = pyvrp.solve(
             problem,
             stop=MaxIterations(self.options.iterations),
@@ -165,6 +184,8 @@ class PyVrpSolver(Solver):
             client_location[len(res.clients)] = None
         routes = []
         for route in result.best.routes():
+            if instance.has_prizes and route.vehicle_type() == 1:
+                continue  # the skip vehicle: the customers the route leaves out
             visits = [client_location[a.idx] for a in route if a.is_client()]
             visits = [res.nodes[loc] for loc in visits if loc is not None]
             routes.append((route.vehicle_type(), visits))
@@ -251,6 +272,83 @@ class PyVrpSolver(Solver):
             locations, clients, depots, vehicle_types, [shared, own], [zeros, zeros]
         )
         return problem, dummy
+
+    def _prize_problem_data(self, instance: RoutingInstance, data: IntegerData, res: _Residual):
+        """The exact prize-collecting model: a route vehicle and a skip vehicle (module doc)."""
+        import pyvrp
+
+        nodes = np.asarray(res.nodes, dtype=np.int64)
+        n = len(nodes)
+        cost = data.cost[np.ix_(nodes, nodes)]
+        travel = np.zeros_like(cost)
+        if instance.has_windows:
+            travel = data.travel[np.ix_(nodes, nodes)].copy()
+            np.fill_diagonal(travel, 0)
+        prizes = data.prizes[nodes]
+        free_prize = int(prizes[res.clients].sum())
+        may_skip = free_prize - int(res.prize_target or 0)
+        if may_skip < 0:
+            raise SolveError(
+                f"prefix {list(res.open_head)} cannot reach the minimum prize: the customers "
+                f"left offer {free_prize} of the {res.prize_target} still needed (scaled)"
+            )
+        # location n: the dummy client anchoring the route vehicle (at its start), see module doc
+        big = int(cost.max(initial=0)) * (n + 2) + int(data.penalties.sum()) + 1
+        start = res.start_location
+        route_cost = np.pad(cost, ((0, 1), (0, 1)))
+        route_cost[n, :], route_cost[:, n] = big, big
+        route_cost[n, n], route_cost[start, n] = 0, 0
+        route_cost[n, :n] = cost[start]
+        route_time = np.pad(travel, ((0, 1), (0, 1)))
+        route_time[n, :n] = travel[start]
+        route_time[:, n] = 0
+        skip_cost = np.zeros_like(route_cost)
+        skip_cost[:, res.clients] = data.penalties[nodes[res.clients]][None, :]
+        skip_cost[:, n] = big  # the anchor belongs to the route vehicle
+        np.fill_diagonal(skip_cost, 0)
+        skip_time = np.zeros_like(route_cost)
+
+        coords = instance.coords[nodes] if instance.coords is not None else np.zeros((n, 2))
+        locations = [pyvrp.Location(float(x), float(y)) for x, y in coords]
+        locations.append(locations[start])
+        depots = [pyvrp.Depot(0)] + ([pyvrp.Depot(start)] if start else [])
+        if instance.has_windows:
+            windows = data.windows[nodes]
+            close, opens = int(windows[0, 1]), windows[:, 0]
+        else:
+            close, opens = None, np.zeros(n, dtype=np.int64)
+        window = (
+            (lambda loc: {"tw_early": int(windows[loc, 0]), "tw_late": int(windows[loc, 1])})
+            if instance.has_windows
+            else (lambda loc: {})
+        )
+        clients = [
+            pyvrp.Client(loc, delivery=[int(prizes[loc])], **window(loc)) for loc in res.clients
+        ]
+        anchor_window = {"tw_early": res.start_time, "tw_late": close} if close is not None else {}
+        clients.append(pyvrp.Client(n, delivery=[0], **anchor_window))
+        limits = {"tw_early": res.start_time, "tw_late": close} if close is not None else {}
+        skip_limits = {"tw_early": 0, "tw_late": max(close, int(opens.max()))} if close else {}
+        vehicle_types = [
+            pyvrp.VehicleType(
+                1,
+                capacity=[free_prize],
+                start_depot=len(depots) - 1,
+                end_depot=0,
+                profile=0,
+                **limits,
+            ),
+            pyvrp.VehicleType(1, capacity=[may_skip], profile=1, **skip_limits),
+        ]
+        problem = pyvrp.ProblemData(
+            locations,
+            clients,
+            depots,
+            vehicle_types,
+            [route_cost, skip_cost],
+            [route_time, skip_time],
+        )
+        return problem, clients[-1]
 
     @staticmethod
     def _assemble(instance: RoutingInstance, res: _Residual, routes):

@@ -110,11 +110,28 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["trainer.accelerator=tpu9"], "trainer.accelerator 'tpu9'"),
         (["data.train_limit=-1"], "data.train_limit must be >= 1"),
         (["trainer.threads=0"], "trainer.threads"),
+        (["trainer.early_stop_patience=0"], "trainer.early_stop_patience must be >= 1"),
+        (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
     with pytest.raises(ConfigError, match=message):
         load_train_config(None, overrides)
+
+
+def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, tmp_path):
+    """Patience 1 with an unreachable min_delta: epoch 2 cannot improve, so epoch 3 never runs."""
+    config = tiny_config(
+        tmp_path,
+        "early",
+        "trainer.max_epochs=6",
+        "trainer.early_stop_patience=1",
+        "trainer.early_stop_min_delta=1.0",
+    )
+    result = train(config, tiny_dataset)
+    assert result.epochs == 2
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
+    assert len(history) == 2
 
 
 def test_every_shipped_model_config_loads():

@@ -106,3 +106,22 @@ def test_an_unfinished_run_of_another_config_is_not_resumed(tiny_dataset, tmp_pa
     )
     with pytest.raises(RexError, match="unfinished run of another config"):
         train(other, tiny_dataset)
+
+
+def test_a_resumed_run_may_change_its_stopping_rule_and_threads(tiny_dataset, tmp_path):
+    """max_epochs, threads and early stopping are not the run's identity: it resumes."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = command(tiny_dataset, tmp_path / "cut", uri)
+    start_and_stop_after_first_epoch(args, signal.SIGKILL)
+    first_run = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
+    resumed = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [
+            *SLOW_STEPS,
+            f"output={tmp_path}/cut",
+            f"tracking.uri={uri}",
+            "trainer.threads=1",
+            "trainer.early_stop_patience=3",
+        ],
+    )
+    assert train(resumed, tiny_dataset).run_id == first_run

@@ -1,18 +1,29 @@
-"""PyVRP adapter: TSPTW and CVRP, prefixes as residual problems, deterministic answers."""
+"""PyVRP adapter: TSPTW, CVRP and the prize problems, prefixes as residuals, deterministic."""
 
 from __future__ import annotations
+
+import dataclasses
+import itertools
 
 import pytest
 
 from rex.errors import RouteError, UnsupportedError
-from rex.problems import CVRPInstance, TSPInstance, TSPTWInstance, generate
+from rex.problems import (
+    CVRPInstance,
+    PCTSPInstance,
+    PCTSPTWInstance,
+    TSPInstance,
+    TSPTWInstance,
+    generate,
+)
 from rex.solvers import ExactSolver, PyVrpSolver, make_solver
 from rex.solvers.exact_tsptw import ExactTSPTWSolver
+from rex.solvers.scaling import IntegerData
 from tests.conftest import completable_prefix
 from tests.solvers.helpers import assert_valid_completion
 
 
-@pytest.mark.parametrize("problem", ["tsptw", "cvrp"])
+@pytest.mark.parametrize("problem", ["tsptw", "cvrp", "pctsp", "pctsptw"])
 def test_random_prefixes_are_completed_feasibly(problem, rng):
     solver = PyVrpSolver(iterations=200)
     for seed in range(4):
@@ -60,9 +71,53 @@ def test_same_seed_and_iterations_give_the_same_routes():
     assert a.routes == b.routes
 
 
+def prize_brute_force(inst, prefix) -> int:
+    """Best integer objective over every feasible subset order that starts with ``prefix``."""
+    data, rest = IntegerData(inst), [j for j in range(1, inst.num_nodes) if j not in prefix]
+    best = None
+    for k in range(len(rest) + 1):
+        for chosen in itertools.permutations(rest, k):
+            route = (*prefix, *chosen, 0)
+            if inst.evaluate([route]).feasible:
+                value = data.objective([route])
+                best = value if best is None else min(best, value)
+    return best
+
+
+@pytest.mark.parametrize("cls", [PCTSPInstance, PCTSPTWInstance])
+@pytest.mark.parametrize("penalty_factor", [1.0, 0.05])
+def test_prize_problems_reach_the_brute_force_optimum(cls, penalty_factor, rng):
+    """N = 6, after any prefix: the skip-vehicle model's value is the optimum.
+
+    Penalties x0.05 make skipping cheap, so the minimum prize is what binds.
+    """
+    solver = PyVrpSolver(iterations=200)
+    bound = 0
+    for seed in range(5):
+        base = cls.generate(customers=6, seed=seed)
+        inst = dataclasses.replace(base, penalties=base.penalties * penalty_factor)
+        for prefix in [(0,), completable_prefix(inst, rng, seed)]:
+            ours = solver.solve(inst, prefix)
+            assert_valid_completion(inst, prefix, ours)
+            assert ours.scaled_objective == prize_brute_force(inst, prefix)
+            prize = inst.evaluate(ours.routes).extras["prize"]
+            bound += prize < inst.min_prize + 0.1
+    if penalty_factor < 1:
+        assert bound >= 3  # the test did exercise the minimum-prize constraint
+
+
+def test_skipping_everything_still_pays_the_way_home():
+    """Penalties of zero: the route goes home from the prefix's end, and pays for it."""
+    base = PCTSPInstance.generate(customers=8, seed=3)
+    inst = dataclasses.replace(base, penalties=base.penalties * 0, min_prize=0.0)
+    solution = PyVrpSolver(iterations=100).solve(inst, (0, 4))
+    assert solution.route == (0, 4, 0)
+    assert solution.scaled_objective == IntegerData(inst).objective([(0, 4, 0)])
+
+
 def test_tsp_is_refused_with_the_problems_it_serves():
     with pytest.raises(UnsupportedError, match="serves"):
-        PyVrpSolver().solve(generate("pctsp", 5, 0))
+        PyVrpSolver().solve(generate("tsp", 5, 0))
 
 
 @pytest.mark.parametrize(
