@@ -42,7 +42,10 @@ def main(argv=None) -> int:
     parser.add_argument("--config", help="dataset config YAML (default: embedded small config)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     parser.add_argument(
-        "--workers", type=int, default=2, help="Ray actors making shards (1 CPU each)"
+        "--workers",
+        type=int,
+        default=None,
+        help="Ray actors making shards, 1 CPU each (default: one per CPU of the cluster)",
     )
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_intermixed_args(argv)

@@ -190,7 +190,10 @@ class RayMakers:
     def __init__(self, config: DataConfig, workers: int, num_cpus: float = 1.0) -> None:
         maker = _maker_class(num_cpus)
         self.actors = [maker.remote(config) for _ in range(workers)]
-        self.free = list(range(workers))
+        # an actor gets work only once it runs: one that waits for a CPU (more workers than
+        # the cluster has, or a node still being added) must not sit on a shard meanwhile
+        self.starting = {actor.pid.remote(): i for i, actor in enumerate(self.actors)}
+        self.free: list[int] = []
         self.pending: dict = {}  # ref -> (actor index, InFlight)
 
     @property
@@ -201,6 +204,11 @@ class RayMakers:
     def busy(self) -> bool:
         return bool(self.pending)
 
+    @property
+    def waiting(self) -> int:
+        """Actors not running yet (waiting for a CPU)."""
+        return len(self.starting)
+
     def submit(self, split: str, index: int) -> None:
         actor = self.free.pop(0)
         ref = self.actors[actor].make.remote(split, index)
@@ -210,9 +218,19 @@ class RayMakers:
         """Finished shards within ``PROGRESS_SECONDS``; yields ``(flight, result, error)``."""
         import ray
 
-        ready, _ = ray.wait(list(self.pending), num_returns=1, timeout=PROGRESS_SECONDS)
+        ready, _ = ray.wait(
+            [*self.pending, *self.starting], num_returns=1, timeout=PROGRESS_SECONDS
+        )
         finished = []
         for ref in ready:
+            if ref in self.starting:
+                actor = self.starting.pop(ref)
+                try:
+                    ray.get(ref)
+                except ray.exceptions.RayError as exc:
+                    raise ShardFailed(f"shard worker {actor} could not start: {exc}") from exc
+                self.free.append(actor)
+                continue
             actor, flight = self.pending.pop(ref)
             self.free.append(actor)
             try:
@@ -271,8 +289,15 @@ def progress_line(
     )
 
 
+def cluster_workers() -> int:
+    """One worker per CPU of the (started) Ray cluster, at least one."""
+    import ray
+
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
 def make_dataset(
-    config: DataConfig, *, workers: int = 2, use_ray: bool = True, progress=sys.stderr
+    config: DataConfig, *, workers: int | None = None, use_ray: bool = True, progress=sys.stderr
 ) -> RunSummary:
     """Make every shard the manifests of ``config.output`` lack.
 
@@ -280,8 +305,10 @@ def make_dataset(
     ----------
     config : DataConfig
         The dataset.
-    workers : int
-        Ray actors (one CPU each); ignored without Ray.
+    workers : int, optional
+        Ray actors (one CPU each; default: one per CPU of the cluster). More than
+        the cluster has is allowed (an autoscaler may add nodes): an actor gets
+        work once it runs. Ignored without Ray.
     use_ray : bool
         Make shards on Ray actors (joining ``RAY_ADDRESS`` or a local Ray), or here.
 
@@ -296,7 +323,7 @@ def make_dataset(
     ShardFailed
         A shard failed on every attempt.
     """
-    if not isinstance(workers, int) or workers < 1:
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
     tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
     with output_lock(config.output):
@@ -304,6 +331,8 @@ def make_dataset(
         started = time.perf_counter()
         if use_ray and todo:
             start_ray()
+            workers = workers or cluster_workers()
+            print(f"{workers} shard workers (1 CPU each)", file=progress, flush=True)
             makers = RayMakers(config, workers)
         else:
             makers = LocalMakers(config, tools, progress)
@@ -352,12 +381,16 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
             last_report = time.perf_counter()
         if not finished or time.perf_counter() - last_report >= PROGRESS_SECONDS:
             flights = makers.in_flight()
-            if flights:
-                print(in_flight_line(flights, config), file=progress, flush=True)
+            waiting = getattr(makers, "waiting", 0)
+            if flights or waiting:
+                line = in_flight_line(flights, config) if flights else "  in flight: none"
+                if waiting:
+                    line += f"; {waiting} worker(s) waiting for a CPU"
+                print(line, file=progress, flush=True)
                 last_report = time.perf_counter()
     return RunSummary(done, instances, rejected, time.perf_counter() - started)
 
 
-def run_on_ray(config: DataConfig, workers: int = 2, progress=sys.stderr) -> RunSummary:
+def run_on_ray(config: DataConfig, workers: int | None = None, progress=sys.stderr) -> RunSummary:
     """Make every missing shard on ``workers`` Ray actors (:func:`make_dataset` with Ray)."""
     return make_dataset(config, workers=workers, use_ray=True, progress=progress)

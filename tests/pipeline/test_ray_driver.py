@@ -57,6 +57,24 @@ def test_one_or_two_workers_give_byte_identical_shards(tmp_path):
     assert run_on_ray(two, workers=2).shards == 0  # a rerun finds nothing missing
 
 
+def test_more_workers_than_cpus_finish_without_a_shard_stuck_on_a_waiting_actor(tmp_path):
+    """3 workers on 2 CPUs: the third actor never starts, so it must never be given a shard."""
+    config = load_config(None, [*SMALL, f"output={tmp_path}/many"])
+    outcome = {}
+    runner = threading.Thread(target=lambda: outcome.update(run=run_on_ray(config, workers=3)))
+    runner.start()
+    runner.join(timeout=300)
+    assert not runner.is_alive(), "a shard waited on an actor that never got a CPU"
+    assert outcome["run"].shards == 7
+
+
+def test_the_default_is_one_worker_per_cluster_cpu(tmp_path):
+    config = load_config(None, [*SMALL, f"output={tmp_path}/default"])
+    log = io.StringIO()
+    assert run_on_ray(config, progress=log).shards == 7
+    assert "2 shard workers (1 CPU each)" in log.getvalue()
+
+
 def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
     config = load_config(
         None,
