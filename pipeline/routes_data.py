@@ -194,6 +194,11 @@ class RouteDataModule(L.LightningDataModule):
     def transfer_batch_to_device(self, batch, device, dataloader_idx):
         return batch.to(device)
 
+    def train_size(self) -> int:
+        """Training instances used (``train_limit`` applied)."""
+        slices = shard_slices(self.root / "train", self.hparams.train_limit)
+        return sum(s.take for s in slices)
+
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", shuffle=True, limit=self.hparams.train_limit)
 

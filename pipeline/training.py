@@ -25,6 +25,7 @@ from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
+from pipeline.epoch_clock import EpochClock, hardware
 from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
@@ -55,6 +56,11 @@ class TrainResult:
     train_routes_per_second: float
     peak_rss_mb: float
     epochs: int
+    # added later: absent from older run.json files
+    train_routes: int | None = None  # training split size used (data.train_limit applied)
+    precision: str | None = None
+    hardware: str | None = None
+    train_seconds: float | None = None  # wall time of all epochs, across resumes
 
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
@@ -208,7 +214,8 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         save_last=True,  # last.ckpt at every epoch end: what a rerun resumes from
         enable_version_counter=False,
     )
-    callbacks = [best]
+    clock = EpochClock()
+    callbacks = [best, clock]
     if config.trainer.early_stop_patience is not None:
         callbacks.append(
             EarlyStopping(
@@ -300,6 +307,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         train_routes_per_second=routes_per_second,
         peak_rss_mb=peak_rss_mb,
         epochs=trainer.current_epoch,
+        train_routes=data.train_size(),
+        precision=config.trainer.precision,
+        hardware=hardware(config.trainer.threads),
+        train_seconds=clock.total if clock.seconds else None,
     )
     _write_json(run_dir / "run.json", asdict(result))
     return result

@@ -81,6 +81,16 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
 
 
+def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset):
+    """run.json: training size, precision, hardware and the wall time of its epochs."""
+    _, result = trained
+    shards = json.loads((Path(tiny_dataset) / "train" / "manifest.json").read_text())["shards"]
+    assert result.train_routes == sum(e["samples"] for e in shards)
+    assert result.precision == "32-true"
+    assert result.hardware.startswith(("CPU ", "GPU "))
+    assert result.train_seconds > 0
+
+
 def test_best_checkpoint_is_the_best_validation_epoch(trained):
     _, result = trained
     history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")

@@ -124,4 +124,8 @@ def test_a_resumed_run_may_change_its_stopping_rule_and_threads(tiny_dataset, tm
             "trainer.early_stop_patience=3",
         ],
     )
-    assert train(resumed, tiny_dataset).run_id == first_run
+    result = train(resumed, tiny_dataset)
+    assert result.run_id == first_run
+    # the epoch before the kill is counted too: its time came back with the checkpoint
+    clock = torch.load(result.best_checkpoint.replace("best", "last"), weights_only=False)
+    assert len(clock["callbacks"]["EpochClock"]["seconds"]) == result.epochs
