@@ -1,0 +1,66 @@
+"""Table 1 of one dataset: evaluate trained runs and annotators, write the table beside the paper's.
+
+Usage::
+
+    python jobs/table1.py --data data/tsptw20 --run runs/table1/tsptw20/ec_ce [--run ...] \
+        --out results/table1/tsptw20 [baseline_limit=1000] [limit=N] [tracking=URI]
+
+Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
+results.json) and ``OUT/table1.md`` (:mod:`pipeline.table1`). Exit 2 with one
+line on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from rex.errors import RexError
+
+
+def main(argv=None) -> int:
+    """Evaluate and write the table; exit 2 with one line on bad input."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="dataset directory")
+    parser.add_argument("--run", action="append", default=[], help="finished training run")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--annotators", nargs="*", default=["lkh", "exact", "ortools", "concorde"])
+    parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
+    args = parser.parse_intermixed_args(argv)
+    try:
+        from pipeline.evaluation import evaluate
+        from pipeline.routes_data import dataset_problem
+        from pipeline.table1 import table1_markdown
+
+        options = {}
+        for pair in args.overrides:
+            key, sep, value = pair.partition("=")
+            if not sep or key not in {"baseline_limit", "limit", "tracking"}:
+                raise RexError(
+                    f"bad override {pair!r}: expected baseline_limit=, limit= or tracking="
+                )
+            options[key] = value
+        out = Path(args.out)
+        problem, customers = dataset_problem(Path(args.data) / "test")
+        evaluate(
+            args.data,
+            args.run,
+            out / "evaluation",
+            annotators=tuple(args.annotators),
+            limit=int(options["limit"]) if "limit" in options else None,
+            baseline_limit=int(options.get("baseline_limit", 1000)),
+            tracking=options.get("tracking"),
+            progress=sys.stderr,
+        )
+        table = table1_markdown(problem, customers, out / "evaluation", args.run)
+        (out / "table1.md").write_text(table)
+    except (RexError, ValueError) as exc:
+        print(f"table1: error: {exc}", file=sys.stderr)
+        return 2
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Table 1 per problem: evaluation rows beside the paper's, with each run's training record."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+
+import pytest
+
+pytest.importorskip("torch")
+
+from jobs.table1 import main as table1_main
+from pipeline.evaluation import Row
+from pipeline.table1 import method_lines, table1_markdown
+from pipeline.train_config import load_train_config
+from pipeline.training import train
+from tests.pipeline.conftest import TINY_MODEL
+
+
+def test_rows_are_grouped_by_method_with_classifiers_first():
+    rows = [
+        Row("lkh", "annotator", "test", 1.0, 60.0, 200),
+        Row("ec_ce", "classifier", "test", 0.95, 1.0, 1000),
+        Row("ec_ce", "classifier", "cf", 0.9, 1.0, 1000),
+    ]
+    lines = method_lines(rows, [])
+    assert [line.method for line in lines] == ["ec_ce", "lkh"]
+    assert lines[0].counterfactual.macro_f1 == 0.9 and lines[1].counterfactual is None
+
+
+def test_the_table_puts_each_run_beside_the_paper(tmp_path):
+    """TSPTW-20 ec_ce at 95.0 % is +0.5 pp on the paper's 94.5; the run's record fills its row."""
+    evaluation = tmp_path / "evaluation"
+    evaluation.mkdir()
+    rows = [Row("ec_ce", "classifier", "test", 0.95, 1.25, 1000, "timed on 1000 warm routes")]
+    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
+    run = tmp_path / "run"
+    run.mkdir()
+    record = {
+        "run_dir": str(run), "run_id": "r", "tracking_uri": "u", "experiment": "e",
+        "problem": "tsptw", "customers": 20, "name": "ec_ce", "best_checkpoint": "b",
+        "classifier": "c", "val_macro_f1": 0.95, "test_macro_f1": 0.95,
+        "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
+        "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, "precision": "32-true",
+        "hardware": "CPU X, 1 torch thread(s) of 2 cores", "train_seconds": 7200.0,
+    }  # fmt: skip
+    (run / "run.json").write_text(json.dumps(record))
+    table = table1_markdown("tsptw", 20, evaluation, [run])
+    line = next(t for t in table.splitlines() if t.startswith("| ec_ce"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1:5] == ["95.0", "94.5", "+0.5", "—"]
+    assert cells[7:] == ["128,000", "31", "32-true", "2.0 h", "CPU X, 1 torch thread(s) of 2 cores"]
+    assert "timed on 1000 warm routes" in table
+
+
+def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, tmp_path, capsys):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=2", f"output={tmp_path}/ec_ce", f"tracking.uri={uri}"],
+    )
+    result = train(config, tiny_dataset)
+    code = table1_main(
+        ["--data", str(tiny_dataset), "--run", result.run_dir, "--out", str(tmp_path / "t1"),
+         "--annotators", "lkh", "baseline_limit=4", f"tracking={uri}"]
+    )  # fmt: skip
+    assert code == 0
+    table = (tmp_path / "t1" / "table1.md").read_text()
+    ours = next(t for t in table.splitlines() if t.startswith("| ec_ce"))
+    assert f"{100 * result.test_macro_f1:.1f}" in ours and "| 2 |" in ours
+    lkh = next(t for t in table.splitlines() if t.startswith("| lkh"))
+    assert "| 100.0 |" in lkh  # the dataset's own annotator
+    assert (tmp_path / "t1" / "evaluation" / "results.json").exists()
+
+
+def test_a_bad_override_is_named(capsys):
+    assert table1_main(["--data", "x", "--out", "y", "baseline=3"]) == 2
+    assert "bad override 'baseline=3'" in capsys.readouterr().err
