@@ -36,12 +36,22 @@ _run_lock = threading.Lock()  # one LKH run at a time per process (it holds the 
 _workdirs: dict[int, str] = {}
 
 
+def _memory_dir() -> str | None:
+    """Where LKH's files go: ``/dev/shm`` when writable, else the default temp directory.
+
+    LKHpy reads its input from files; in memory instead of on disk, TSPTW-20 labels cost
+    about 1.1x less CPU time (alternating A/B on 30 routes, 2 busy cores).
+    """
+    shm = "/dev/shm"
+    return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
+
+
 def _workdir() -> str:
-    """This process's LKH directory (created once; removed at exit)."""
+    """This process's LKH directory (created once, in memory when possible; removed at exit)."""
     pid = os.getpid()
     with _workdir_lock:
         if pid not in _workdirs:
-            path = tempfile.mkdtemp(prefix=f"rex-lkh-{pid}-")
+            path = tempfile.mkdtemp(prefix=f"rex-lkh-{pid}-", dir=_memory_dir())
             _workdirs[pid] = path
             atexit.register(shutil.rmtree, path, True)
         return _workdirs[pid]
