@@ -6,8 +6,9 @@ Usage::
         --out results/table1/tsptw20 [baseline_limit=1000] [limit=N] [tracking=URI]
 
 Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
-results.json) and ``OUT/table1.md`` (:mod:`pipeline.table1`). Exit 2 with one
-line on bad input.
+results.json), ``OUT/table1.md`` (:mod:`pipeline.table1`) and
+``OUT/learning_curves.png`` (validation macro-F1 per epoch of every run, the
+paper's test macro-F1 dashed). Exit 2 with one line on bad input.
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
     try:
         from pipeline.evaluation import evaluate
+        from pipeline.paper import paper_f1
         from pipeline.routes_data import dataset_problem
-        from pipeline.table1 import table1_markdown
+        from pipeline.table1 import table1_markdown, validation_curves
+        from pipeline.training import read_run
+        from rex.figures import plot_learning_curves
 
         options = {}
         for pair in args.overrides:
@@ -55,6 +59,19 @@ def main(argv=None) -> int:
         )
         table = table1_markdown(problem, customers, out / "evaluation", args.run)
         (out / "table1.md").write_text(table)
+        runs = [read_run(d) for d in args.run]
+        if runs:
+            reference = {
+                r.name: paper_f1(problem, customers, r.name)
+                for r in runs
+                if paper_f1(problem, customers, r.name) is not None
+            }
+            plot_learning_curves(
+                validation_curves(runs),
+                out / "learning_curves.png",
+                reference=reference,
+                title=f"{problem.upper()}-{customers}: validation macro-F1",
+            )
     except (RexError, ValueError) as exc:
         print(f"table1: error: {exc}", file=sys.stderr)
         return 2

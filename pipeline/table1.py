@@ -59,6 +59,22 @@ def method_lines(rows: list[Row], runs: list[TrainResult]) -> list[MethodLine]:
     return sorted(lines, key=lambda line: line.kind != "classifier")
 
 
+def validation_curves(runs: list[TrainResult]) -> dict[str, list[tuple[int, float]]]:
+    """Each run's validation macro-F1 per epoch, from its MLflow run (epoch 1 = first)."""
+    from mlflow.tracking import MlflowClient
+
+    curves = {}
+    for run in runs:
+        history = MlflowClient(run.tracking_uri).get_metric_history(run.run_id, "val_macro_f1")
+        # one point per epoch; a resumed run may log an epoch again: keep the last
+        by_epoch = {}
+        for metric in sorted(history, key=lambda m: (m.step, m.timestamp)):
+            by_epoch[metric.step] = metric.value
+        steps = sorted(by_epoch)
+        curves[run.name] = [(e + 1, by_epoch[s]) for e, s in enumerate(steps)]
+    return curves
+
+
 def _percent(value: float | None) -> str:
     return "—" if value is None or math.isnan(value) else f"{100 * value:.1f}"
 

@@ -1,4 +1,4 @@
-"""Figures of classifier results: the sequential confusion matrix (paper Fig. 6)."""
+"""Figures of classifier results: the sequential confusion matrix (paper Fig. 6), learning curves."""
 
 from __future__ import annotations
 
@@ -45,6 +45,51 @@ def plot_sequential_confusion(
         "sequential confusion\n(truth -> prediction, share of the truth class)", fontsize=10
     )
     fig.colorbar(image, ax=ax, fraction=0.03)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_learning_curves(
+    curves: dict[str, list[tuple[int, float]]],
+    path: str | Path,
+    *,
+    reference: dict[str, float] | None = None,
+    title: str = "validation macro-F1",
+) -> Path:
+    """Validation macro-F1 per epoch of several runs, with optional reference lines.
+
+    Parameters
+    ----------
+    curves
+        Run name -> ``(epoch, macro-F1 in [0, 1])`` points.
+    path
+        Output file (PNG or SVG by suffix).
+    reference
+        Run name -> a reference macro-F1 in percent (e.g. the paper's), drawn dashed.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    for i, (name, points) in enumerate(curves.items()):
+        color = f"C{i % 10}"
+        if points:
+            epochs, scores = zip(*sorted(points), strict=True)
+            ax.plot(epochs, [100 * s for s in scores], marker=".", color=color, label=name)
+        if reference and name in reference:
+            ax.axhline(reference[name], color=color, linestyle="--", linewidth=0.8)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("macro-F1 (%)")
+    ax.set_title(
+        title + ("\n(dashed: the paper's test macro-F1)" if reference else ""), fontsize=10
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

@@ -53,13 +53,20 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
     assert "timed on 1000 warm routes" in table
 
 
-def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def trained_tiny(tiny_dataset, tmp_path_factory):
+    """EC_ce trained for 2 epochs on the tiny dataset, tracked in its own SQLite store."""
+    tmp_path = tmp_path_factory.mktemp("table1")
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     config = load_train_config(
         "configs/model/ec_ce.yaml",
         [*TINY_MODEL, "trainer.max_epochs=2", f"output={tmp_path}/ec_ce", f"tracking.uri={uri}"],
     )
-    result = train(config, tiny_dataset)
+    return train(config, tiny_dataset)
+
+
+def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained_tiny, tmp_path):
+    result, uri = trained_tiny, trained_tiny.tracking_uri
     code = table1_main(
         ["--data", str(tiny_dataset), "--run", result.run_dir, "--out", str(tmp_path / "t1"),
          "--annotators", "lkh", "baseline_limit=4", f"tracking={uri}"]
@@ -71,6 +78,15 @@ def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, tmp_pat
     lkh = next(t for t in table.splitlines() if t.startswith("| lkh"))
     assert "| 100.0 |" in lkh  # the dataset's own annotator
     assert (tmp_path / "t1" / "evaluation" / "results.json").exists()
+    assert (tmp_path / "t1" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_validation_curves_have_one_point_per_epoch(trained_tiny):
+    from pipeline.table1 import validation_curves
+
+    curve = validation_curves([trained_tiny])["ec_ce"]
+    assert [e for e, _ in curve] == [1, 2]
+    assert all(0 <= f1 <= 1 for _, f1 in curve)
 
 
 def test_a_bad_override_is_named(capsys):
