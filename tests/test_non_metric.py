@@ -113,6 +113,17 @@ def test_pctsptw_labels_match_enumeration_and_both_strategies(seed):
     assert list(fast) == oracle_labels(inst, route)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_pyvrp_prize_model_is_optimal_on_road_like_matrices(seed):
+    """Asymmetric times, service times, a late depot opening: PyVRP's value is the optimum."""
+    from tests.solvers.test_pyvrp import prize_brute_force
+
+    inst = random_instance(300 + seed, prize_collecting=True)
+    solution = make_solver("pyvrp", iterations=200).solve(inst)
+    assert inst.evaluate(solution.routes).feasible
+    assert solution.scaled_objective == prize_brute_force(inst, (0,))
+
+
 @pytest.mark.parametrize("solver", ["exact_tsptw", "ortools", "pyvrp"])
 def test_solvers_never_refuse_an_instance_feasible_by_construction(solver):
     options = {"time_limit": None, "solution_limit": 100} if solver == "ortools" else {}
