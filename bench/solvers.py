@@ -9,7 +9,7 @@ Prints two tables:
    in the same run on the same instances;
 2. the objective gap to OR-Tools' own 5 s GLS result of OR-Tools at 0.1 / 0.5 /
    1 / 5 s time limits and at deterministic solution limits (20 / 100 / 500 /
-   1000), and of PyVRP (TSPTW, CVRP) at 50 ... 1000 iterations, so dataset
+   1000), and of PyVRP (TSPTW, CVRP, PCTSP, PCTSPTW) at 50 ... 1000 iterations, so dataset
    configs can choose a solver and a limit by evidence.
 
 Usage: ``python bench/solvers.py [--instances 5] [--sizes 20 50] [--skip-gap]``
@@ -42,7 +42,7 @@ def solvers_under_test():
             OrToolsSolver(time_limit=None, solution_limit=100, prefix_mode="residual"),
             PROBLEMS,
         ),
-        ("pyvrp it=100 residual", PyVrpSolver(iterations=100), ("tsptw", "cvrp")),
+        ("pyvrp it=100 residual", PyVrpSolver(iterations=100), tuple(sorted(PyVrpSolver.problems))),
         ("lkh", LkhSolver(), ("tsp", "cvrp")),
         ("exact", ExactSolver(), ("tsp",)),
     ]
