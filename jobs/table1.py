@@ -5,7 +5,9 @@ Usage::
     python jobs/table1.py --data data/tsptw20 --run runs/table1/tsptw20/ec_ce [--run ...] \
         --out results/table1/tsptw20 [baseline_limit=1000] [limit=N] [tracking=URI]
 
-Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
+Without ``--run`` it scores the annotators only; ``--reuse-annotators DIR`` later
+takes their rows from that evaluation (``OUT/evaluation`` of the first call), so
+the slow baselines run once, beside training. Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
 results.json), ``OUT/table1.md`` (:mod:`pipeline.table1`) and
 ``OUT/learning_curves.png`` (validation macro-F1 per epoch of every run, the
 paper's test macro-F1 dashed). Exit 2 with one line on bad input.
@@ -27,6 +29,12 @@ def main(argv=None) -> int:
     parser.add_argument("--run", action="append", default=[], help="finished training run")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--annotators", nargs="*", default=["lkh", "exact", "ortools", "concorde"])
+    parser.add_argument(
+        "--reuse-annotators",
+        metavar="EVALUATION",
+        help="take the annotator rows from an earlier evaluation directory (they do not "
+        "depend on the classifiers) instead of labelling again",
+    )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
     try:
@@ -47,17 +55,23 @@ def main(argv=None) -> int:
             options[key] = value
         out = Path(args.out)
         problem, customers = dataset_problem(Path(args.data) / "test")
+        reused = []
+        if args.reuse_annotators:
+            from pipeline.table1 import read_rows
+
+            reused = [args.reuse_annotators]
+            read_rows(args.reuse_annotators)  # fail now, not after the evaluation
         evaluate(
             args.data,
             args.run,
             out / "evaluation",
-            annotators=tuple(args.annotators),
+            annotators=() if reused else tuple(args.annotators),
             limit=int(options["limit"]) if "limit" in options else None,
             baseline_limit=int(options.get("baseline_limit", 1000)),
             tracking=options.get("tracking"),
             progress=sys.stderr,
         )
-        table = table1_markdown(problem, customers, out / "evaluation", args.run)
+        table = table1_markdown(problem, customers, [out / "evaluation", *reused], args.run)
         (out / "table1.md").write_text(table)
         runs = [read_run(d) for d in args.run]
         if runs:

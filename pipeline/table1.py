@@ -86,10 +86,19 @@ def _duration(seconds: float | None) -> str:
 
 
 def table1_markdown(
-    problem: str, customers: int, evaluation_dir: str | Path, run_dirs: list[str | Path]
+    problem: str,
+    customers: int,
+    evaluation_dirs: str | Path | list[str | Path],
+    run_dirs: list[str | Path],
 ) -> str:
-    """Markdown of one problem's Table 1 (see the module docstring)."""
-    rows = read_rows(evaluation_dir)
+    """Markdown of one problem's Table 1 (see the module docstring).
+
+    ``evaluation_dirs`` may name several evaluations (e.g. the classifiers now and the
+    annotator baselines of an earlier run); their rows are joined in order.
+    """
+    if isinstance(evaluation_dirs, (str, Path)):
+        evaluation_dirs = [evaluation_dirs]
+    rows = [row for d in evaluation_dirs for row in read_rows(d)]
     runs = [read_run(d) for d in run_dirs]
     lines = [
         f"### {problem.upper()}-{customers}: macro-F1 (%) on actual and counterfactual routes",

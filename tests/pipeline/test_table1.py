@@ -81,6 +81,24 @@ def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained
     assert (tmp_path / "t1" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, trained_tiny, tmp_path):
+    """Baselines first (no run), classifiers later: one table with both, LKH not relabelled."""
+    uri = trained_tiny.tracking_uri
+    base = tmp_path / "base"
+    assert table1_main(
+        ["--data", str(tiny_dataset), "--out", str(base), "--annotators", "lkh",
+         "baseline_limit=4", f"tracking={uri}"]
+    ) == 0  # fmt: skip
+    assert table1_main(
+        ["--data", str(tiny_dataset), "--run", trained_tiny.run_dir, "--out", str(tmp_path / "t"),
+         "--reuse-annotators", str(base / "evaluation"), f"tracking={uri}"]
+    ) == 0  # fmt: skip
+    table = (tmp_path / "t" / "table1.md").read_text()
+    assert table.count("| lkh |") == 1 and table.count("| ec_ce |") == 1
+    fresh = json.loads((tmp_path / "t" / "evaluation" / "results.json").read_text())["rows"]
+    assert {r["kind"] for r in fresh} == {"classifier"}
+
+
 def test_validation_curves_have_one_point_per_epoch(trained_tiny):
     from pipeline.table1 import validation_curves
 
