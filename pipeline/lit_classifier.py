@@ -25,7 +25,7 @@ def route_sequences(batch: RouteBatch, predicted: torch.Tensor) -> tuple[list, l
 
 
 class EdgeClassifierModule(L.LightningModule):
-    """Trains an :class:`~rex.model.EdgeClassifier` with the configured loss (Adam, constant lr).
+    """Trains an :class:`~rex.model.EdgeClassifier` with the configured loss (Adam).
 
     Parameters
     ----------
@@ -35,9 +35,14 @@ class EdgeClassifierModule(L.LightningModule):
         Keyword arguments of :class:`~rex.model.LossConfig`.
     lr
         Adam learning rate (paper: 1e-3; 1e-4 for CVRP-50).
+    schedule
+        Keyword arguments of :class:`~pipeline.train_config.OptimSection`'s
+        schedule fields (``schedule``, ``plateau_*``, ``min_lr``); None: constant.
     """
 
-    def __init__(self, model: dict, loss: dict, lr: float = 1e-3) -> None:
+    def __init__(
+        self, model: dict, loss: dict, lr: float = 1e-3, schedule: dict | None = None
+    ) -> None:
         super().__init__()
         # in the checkpoint, not in the logger: training logs its own flat parameters once
         self.save_hyperparameters(logger=False)
@@ -53,7 +58,23 @@ class EdgeClassifierModule(L.LightningModule):
         return self.model(batch)
 
     def configure_optimizers(self):
-        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        schedule = self.hparams.schedule or {}
+        if schedule.get("schedule", "constant") == "constant":
+            return optimizer
+        plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            optimizer,
+            mode="max",
+            factor=schedule["plateau_factor"],
+            patience=schedule["plateau_patience"],
+            threshold=schedule["plateau_threshold"],
+            threshold_mode="abs",  # macro-F1 points, not a share of the score
+            min_lr=schedule["min_lr"],
+        )
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": plateau, "monitor": "val_macro_f1", "interval": "epoch"},
+        }
 
     def _common_step(self, batch: RouteBatch, stage: str) -> torch.Tensor:
         logits = self.model(batch)

@@ -15,12 +15,26 @@ PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16-true", "16-mixed", "64-true")
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 
 
+SCHEDULES = ("constant", "plateau")
+SCHEDULE_KEYS = ("schedule", "plateau_factor", "plateau_patience", "plateau_threshold", "min_lr")
+
+
 @dataclass
 class OptimSection:
-    """Adam with a constant learning rate (paper: 1e-3, batch 256)."""
+    """Adam (paper: lr 1e-3 constant, batch 256), optionally decayed when validation is flat.
+
+    ``schedule: plateau`` multiplies the learning rate by ``plateau_factor`` once
+    validation macro-F1 has not gained more than ``plateau_threshold`` for
+    ``plateau_patience`` epochs, down to ``min_lr`` (torch's ``ReduceLROnPlateau``).
+    """
 
     lr: float = 1e-3
     batch_size: int = 256
+    schedule: str = "constant"
+    plateau_factor: float = 0.3
+    plateau_patience: int = 2
+    plateau_threshold: float = 0.001
+    min_lr: float = 1e-5
 
 
 @dataclass
@@ -87,6 +101,17 @@ class TrainConfig:
                 f"optim.lr ({self.optim.lr}) must be > 0 and optim.batch_size "
                 f"({self.optim.batch_size}) >= 1"
             )
+        o = self.optim
+        if o.schedule not in SCHEDULES:
+            raise ConfigError(f"optim.schedule {o.schedule!r}: expected one of {list(SCHEDULES)}")
+        if not 0 < o.plateau_factor < 1 or o.plateau_patience < 0 or o.plateau_threshold < 0:
+            raise ConfigError(
+                f"optim.plateau_factor ({o.plateau_factor}) must be in (0, 1), "
+                f"optim.plateau_patience ({o.plateau_patience}) and optim.plateau_threshold "
+                f"({o.plateau_threshold}) >= 0"
+            )
+        if not math.isfinite(o.min_lr) or o.min_lr < 0:
+            raise ConfigError(f"optim.min_lr must be >= 0, got {o.min_lr}")
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
         if self.trainer.precision not in PRECISIONS:
@@ -129,6 +154,10 @@ class TrainConfig:
     def model_kwargs(self, problem: str) -> dict:
         """Keyword arguments of ``ClassifierConfig`` for ``problem``."""
         return {"problem": problem, **asdict(self.model)}
+
+    def schedule_kwargs(self) -> dict:
+        """The learning-rate schedule fields of ``optim``."""
+        return {key: getattr(self.optim, key) for key in SCHEDULE_KEYS}
 
     def loss_kwargs(self) -> dict:
         """Keyword arguments of ``LossConfig``."""

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import lightning as L
-from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from lightning.pytorch.callbacks import EarlyStopping, LearningRateMonitor, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
@@ -30,7 +30,7 @@ from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
 from pipeline.tracking import artifact_location, register_model, tracking_uri
-from pipeline.train_config import TrainConfig
+from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
@@ -82,6 +82,7 @@ class ResumePoint:
 
     checkpoint: str
     run_id: str
+    config: dict  # the config the run was last started with
 
 
 def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
@@ -103,18 +104,29 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
             f"{run_dir} holds an unfinished run of another config; rerun it with that config "
             "(see its config.yaml) or choose another output"
         )
-    return ResumePoint(str(last), saved["run_id"])
+    return ResumePoint(str(last), saved["run_id"], saved["config"])
 
 
-# trainer settings a resumed run may change: when to stop, and the threads the machine has now
-RESUMABLE_CHANGES = ("max_epochs", "threads", "early_stop_patience", "early_stop_min_delta")
+# settings a resumed run may change: when to stop, the threads the machine has now, and the
+# learning-rate schedule from here on (a change is tagged on the MLflow run with its epoch)
+RESUMABLE_CHANGES = {
+    "trainer": ("max_epochs", "threads", "early_stop_patience", "early_stop_min_delta"),
+    "optim": SCHEDULE_KEYS,
+}
 
 
 def _comparable(config: dict) -> dict:
     config = json.loads(json.dumps(config))
-    for key in RESUMABLE_CHANGES:
-        config["trainer"].pop(key, None)
+    for section, keys in RESUMABLE_CHANGES.items():
+        for key in keys:
+            config[section].pop(key, None)
     return config
+
+
+def _schedule_of(config: dict) -> dict:
+    """The schedule fields of a saved config (defaults where an older run lacks them)."""
+    defaults = OmegaConf.to_container(OmegaConf.structured(TrainConfig()))["optim"]
+    return {key: config["optim"].get(key, defaults[key]) for key in SCHEDULE_KEYS}
 
 
 def check_tracking(uri: str, timeout: float = 5.0) -> None:
@@ -160,7 +172,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
 
     module = EdgeClassifierModule(
-        config.model_kwargs(problem), config.loss_kwargs(), lr=config.optim.lr
+        config.model_kwargs(problem),
+        config.loss_kwargs(),
+        lr=config.optim.lr,
+        schedule=config.schedule_kwargs(),
     )
     data = RouteDataModule(
         str(data_dir),
@@ -201,6 +216,20 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         )
     else:
         client.set_tag(run_id, "resumed_from", resume.checkpoint)
+        before = _schedule_of(resume.config)
+        now = config.schedule_kwargs()
+        if before != now:
+            import torch
+
+            epoch = int(
+                torch.load(resume.checkpoint, weights_only=False, map_location="cpu")["epoch"]
+            )
+            # from epoch (1-based) epoch + 2 on; the earlier epochs ran with `before`
+            client.set_tag(
+                run_id,
+                f"optim.schedule from epoch {epoch + 2}",
+                ", ".join(f"{k}={v}" for k, v in now.items()),
+            )
     _write_json(
         run_dir / RUN_STATE,
         {"run_id": run_id, "config": OmegaConf.to_container(OmegaConf.structured(config))},
@@ -215,7 +244,8 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         enable_version_counter=False,
     )
     clock = EpochClock()
-    callbacks = [best, clock]
+    # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
+    callbacks = [best, clock, LearningRateMonitor(logging_interval="epoch")]
     if config.trainer.early_stop_patience is not None:
         callbacks.append(
             EarlyStopping(

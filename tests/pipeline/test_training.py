@@ -121,6 +121,8 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["data.train_limit=-1"], "data.train_limit must be >= 1"),
         (["trainer.threads=0"], "trainer.threads"),
         (["trainer.early_stop_patience=0"], "trainer.early_stop_patience must be >= 1"),
+        (["optim.schedule=cosine"], "optim.schedule 'cosine'"),
+        (["optim.plateau_factor=1.5"], "optim.plateau_factor \\(1.5\\)"),
         (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
     ],
 )
@@ -142,6 +144,26 @@ def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, 
     assert result.epochs == 2
     history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
     assert len(history) == 2
+
+
+def test_a_plateau_schedule_lowers_the_learning_rate_when_validation_is_flat(
+    tiny_dataset, tmp_path
+):
+    """An unreachable threshold makes every epoch after the first flat: the rate halves each time."""
+    config = tiny_config(
+        tmp_path,
+        "plateau",
+        "trainer.max_epochs=4",
+        "optim.schedule=plateau",
+        "optim.plateau_patience=0",
+        "optim.plateau_factor=0.5",
+        "optim.plateau_threshold=1.0",
+    )
+    result = train(config, tiny_dataset)
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "lr-Adam")
+    rates = [m.value for m in sorted(history, key=lambda m: m.step)]
+    # logged at each epoch's start; epoch 1 sets the best score, so epoch 2 still runs at 1e-3
+    assert rates == pytest.approx([1e-3, 1e-3, 5e-4, 2.5e-4])
 
 
 def test_every_shipped_model_config_loads():

@@ -109,7 +109,7 @@ def test_an_unfinished_run_of_another_config_is_not_resumed(tiny_dataset, tmp_pa
 
 
 def test_a_resumed_run_may_change_its_stopping_rule_and_threads(tiny_dataset, tmp_path):
-    """max_epochs, threads and early stopping are not the run's identity: it resumes."""
+    """Stopping rule, threads and lr schedule are not the run's identity: it resumes, tagged."""
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     args = command(tiny_dataset, tmp_path / "cut", uri)
     start_and_stop_after_first_epoch(args, signal.SIGKILL)
@@ -122,10 +122,13 @@ def test_a_resumed_run_may_change_its_stopping_rule_and_threads(tiny_dataset, tm
             f"tracking.uri={uri}",
             "trainer.threads=1",
             "trainer.early_stop_patience=3",
+            "optim.schedule=plateau",
         ],
     )
     result = train(resumed, tiny_dataset)
     assert result.run_id == first_run
+    tags = MlflowClient(uri).get_run(first_run).data.tags
+    assert tags["optim.schedule from epoch 2"].startswith("schedule=plateau")
     # the epoch before the kill is counted too: its time came back with the checkpoint
     clock = torch.load(result.best_checkpoint.replace("best", "last"), weights_only=False)
     assert len(clock["callbacks"]["EpochClock"]["seconds"]) == result.epochs
