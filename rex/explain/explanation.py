@@ -85,7 +85,8 @@ def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...]
 
 def default_solver() -> SolverChain:
     """Exact TSPTW for small residuals (proves infeasibility at once), then PyVRP (TSPTW,
-    CVRP: fast, and finds feasible TSPTW completions OR-Tools misses), then OR-Tools."""
+    CVRP and the prize problems: fast, and finds feasible TSPTW completions OR-Tools misses),
+    then OR-Tools."""
     return SolverChain(
         [
             ExactTSPTWSolver(time_limit=10.0),
