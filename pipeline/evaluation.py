@@ -289,10 +289,13 @@ def evaluate(
     title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
     table = markdown_table(rows, title)
     feature = float(np.mean(feature_costs)) if feature_costs else float("nan")
-    table += (
-        f"\nClassifier features (state walk per route) cost {feature:.2f} s / 10K routes on top; "
-        f"annotators labelled the first {baseline_limit} instances of each split.\n"
+    features = (
+        f"Classifier features (state walk per route) cost {feature:.2f} s / 10K routes on top; "
+        if feature_costs
+        else ""
     )
+    labelled = f"annotators labelled the first {baseline_limit} instances of each split"
+    table += f"\n{features}{labelled if features else labelled.capitalize()}.\n"
     table += note
     _atomic_write(output / "table.md", table)
     _atomic_write(output / "table.csv", csv_table(rows))
