@@ -27,7 +27,7 @@ from rex.problems import (
     generate,
     split_flat_route,
 )
-from rex.solvers import OrToolsSolver
+from rex.solvers import OrToolsSolver, make_solver
 from rex.solvers.scaling import IntegerData
 
 ROUTE_SOLVER = OrToolsSolver(time_limit=None, solution_limit=60)
@@ -164,6 +164,19 @@ def test_heuristic_fast_path_equals_its_per_step_on_tsptw(name):
         fast = annotate(inst, sol, make_annotator(name, "fast"))
         slow = annotate(inst, sol, make_annotator(name, "per_step"))
         assert fast.labels == slow.labels and fast.solves < slow.solves
+
+
+def test_a_tsp_route_that_meets_the_windows_saves_the_tsptw_solve(monkeypatch):
+    """PCTSPTW: reusing a window-feasible TSP route as the TSPTW optimum changes no label."""
+    from rex.annotate import HeuristicAnnotator
+
+    cases = [generate("pctsptw", 20, seed) for seed in range(6)]
+    cases = [(inst, make_solver("pyvrp", iterations=100).solve(inst)) for inst in cases]
+    with_shortcut = [annotate(inst, sol, make_annotator("lkh")) for inst, sol in cases]
+    monkeypatch.setattr(HeuristicAnnotator, "_tsp_meets_windows", staticmethod(lambda *a: None))
+    without = [annotate(inst, sol, make_annotator("lkh")) for inst, sol in cases]
+    assert [a.labels for a in with_shortcut] == [b.labels for b in without]
+    assert sum(a.solves for a in with_shortcut) < sum(b.solves for b in without)
 
 
 def test_label_names_and_shapes():
