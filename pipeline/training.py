@@ -99,7 +99,11 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
         return None
     saved = json.loads(state.read_text())
     ours = _comparable(OmegaConf.to_container(OmegaConf.structured(config)))
-    if _comparable(saved["config"]) != ours:
+    # fields added since the run started take their defaults (an older run lacks them)
+    theirs = OmegaConf.to_container(
+        OmegaConf.merge(OmegaConf.structured(TrainConfig()), saved["config"])
+    )
+    if _comparable(theirs) != ours:
         raise RexError(
             f"{run_dir} holds an unfinished run of another config; rerun it with that config "
             "(see its config.yaml) or choose another output"

@@ -154,8 +154,10 @@ class EdgeClassifier(nn.Module):
         state = self.state_projection(batch.states)
         edges = self.edge_projection(torch.cat([tail, head, state], dim=-1))
         if self.decoder is not None:
-            for layer in self.decoder.layers:  # causal: step t attends to steps <= t only
-                edges = _encoder_layer(layer, edges, causal=True)
+            causal = self.config.decoder_causal  # causal: step t attends to steps <= t only
+            padding = None if causal or bool(batch.step_mask.all()) else ~batch.step_mask
+            for layer in self.decoder.layers:
+                edges = _encoder_layer(layer, edges, causal=causal, padding=padding)
         return self.head(edges)
 
     def parameter_count(self) -> int:

@@ -44,6 +44,11 @@ class Architecture:
         causal decoder sees the earlier vehicles' edges (which customers they
         served: what a label's compared TSP depends on). False classifies each
         vehicle route alone, as the reference. No effect on one-vehicle problems.
+    decoder_causal
+        True (the paper): step t attends to steps <= t only. False lets every
+        edge attend to the whole route (padding masked): legitimate when a
+        complete route is explained, and what the reference's evaluation did
+        in effect (facts §6.3: its fused path ignored the causal hint).
     """
 
     hidden: int = 128
@@ -56,6 +61,7 @@ class Architecture:
     encoder_mlp_layers: int = 2
     decoder_mlp_layers: int = 3
     join_vehicles: bool = True
+    decoder_causal: bool = True
 
     def __post_init__(self) -> None:
         if self.node_encoder not in NODE_ENCODERS:

@@ -73,10 +73,23 @@ def test_decoder_is_causal():
     assert not torch.allclose(before[0, 5:], after[0, 5:], atol=1e-3)
 
 
-def test_padding_never_changes_a_route_s_outputs():
+def test_a_whole_route_decoder_lets_early_steps_see_later_ones():
+    """decoder_causal=False: changing step 5 changes step 0's output too."""
+    torch.manual_seed(0)
+    model = EdgeClassifier(ClassifierConfig("tsptw", decoder_causal=False)).eval()
+    batch = collate(tsptw_examples(1))
+    with torch.no_grad():
+        before = model(batch)
+        batch.states[0, 5:] += 3.0
+        after = model(batch)
+    assert not torch.allclose(before[0, :5], after[0, :5], atol=1e-3)
+
+
+@pytest.mark.parametrize("causal", [True, False])
+def test_padding_never_changes_a_route_s_outputs(causal):
     """A short route batched with longer ones gives the logits it gives alone."""
     torch.manual_seed(0)
-    model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
+    model = EdgeClassifier(ClassifierConfig("tsptw", decoder_causal=causal)).eval()
     short = tsptw_examples(1, customers=5)[0]
     longer = tsptw_examples(2, customers=9)
     with torch.no_grad():
