@@ -245,8 +245,7 @@ class OrToolsSolver(Solver):
             if instance.has_windows:
                 model.start_times = [data.time(float(state.time[-1]))]
             if instance.has_prizes:
-                collected = int(data.prizes[list(prefix)].sum())
-                model.prize_target = max(0, data.min_prize - collected)
+                model.prize_target = data.prize_still_needed(prefix)
             return model
         segments = prefix_segments(prefix)
         open_segment = segments[-1] if segments[-1][-1] != 0 or len(segments[-1]) == 1 else None

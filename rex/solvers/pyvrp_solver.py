@@ -131,16 +131,13 @@ class PyVrpSolver(Solver):
             current = prefix[-1]
             state = instance.prefix_state(prefix)
             nodes = [0, *([current] if current != 0 else []), *free]
-            target = None
-            if instance.has_prizes:
-                target = max(0, data.min_prize - int(data.prizes[list(prefix)].sum()))
             return _Residual(
                 nodes=nodes,
                 clients=list(range(len(nodes) - len(free), len(nodes))),
                 start_location=1 if current != 0 else 0,
                 start_time=data.time(float(state.time[-1])) if instance.has_windows else 0,
                 open_head=prefix,
-                prize_target=target,
+                prize_target=data.prize_still_needed(prefix) if instance.has_prizes else None,
             )
         segments = prefix_segments(prefix)
         last = segments[-1]
@@ -246,13 +243,8 @@ class PyVrpSolver(Solver):
         big = int(cost.max(initial=0)) * (len(nodes) + 2) + 1
         locations.append(locations[res.start_location])
         d = len(locations) - 1
-        shared = np.pad(cost, ((0, 1), (0, 1)))
-        shared[d, :] = big
-        shared[:, d] = big
-        shared[d, d] = 0
-        own = shared.copy()
-        own[res.start_location, d] = 0
-        own[d, :-1] = cost[res.start_location]
+        shared = _with_anchor(cost, big)
+        own = _with_anchor(cost, big, res.start_location)
         dummy = pyvrp.Client(d, delivery=[0])
         clients.append(dummy)
         vehicle_types.append(
@@ -295,10 +287,7 @@ class PyVrpSolver(Solver):
         # location n: the dummy client anchoring the route vehicle (at its start), see module doc
         big = int(cost.max(initial=0)) * (n + 2) + int(data.penalties.sum()) + 1
         start = res.start_location
-        route_cost = np.pad(cost, ((0, 1), (0, 1)))
-        route_cost[n, :], route_cost[:, n] = big, big
-        route_cost[n, n], route_cost[start, n] = 0, 0
-        route_cost[n, :n] = cost[start]
+        route_cost = _with_anchor(cost, big, start)
         route_time = np.pad(travel, ((0, 1), (0, 1)))
         route_time[n, :n] = travel[start]
         route_time[:, n] = 0
@@ -364,6 +353,22 @@ class PyVrpSolver(Solver):
             first = [(*res.open_head, 0)]
         others = [(0, *visits, 0) for vt, visits in routes if not (vt == 0 and res.start_location)]
         return [*res.heads, *first, *[r for r in others if len(r) > 2]]
+
+
+def _with_anchor(cost: np.ndarray, big: int, start: int | None = None) -> np.ndarray:
+    """``cost`` with one more location, the anchor (a dummy client), as its last row/column.
+
+    Entering the anchor costs ``big``, except from ``start`` when given (the profile of
+    the vehicle it anchors, which then leaves it as it would leave ``start``).
+    """
+    anchored = np.pad(cost, ((0, 1), (0, 1)))
+    anchored[-1, :] = big
+    anchored[:, -1] = big
+    anchored[-1, -1] = 0
+    if start is not None:
+        anchored[start, -1] = 0
+        anchored[-1, :-1] = cost[start]
+    return anchored
 
 
 def _load_scale(cost: np.ndarray, demands: np.ndarray) -> int:

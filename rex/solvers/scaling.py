@@ -92,6 +92,10 @@ class IntegerData:
             return int(self.prizes.sum())
         return min(int(np.ceil(inst.min_prize * self.scale)), int(self.prizes.sum()))
 
+    def prize_still_needed(self, prefix) -> int:
+        """Scaled prize the route must still collect after visiting ``prefix``."""
+        return max(0, self.min_prize - int(self.prizes[list(prefix)].sum()))
+
     def objective(self, routes) -> int:
         """Integer objective of a solution: route costs plus penalties of unvisited customers."""
         total = sum(self.route_cost(route) for route in routes)
