@@ -130,6 +130,8 @@ class LocalMakers:
     def busy(self) -> bool:
         return bool(self.queue)
 
+    waiting = 0  # this process is the one worker, always running
+
     def submit(self, split: str, index: int) -> None:
         self.queue.append(InFlight(split, index, time.perf_counter()))
 
@@ -381,7 +383,7 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
             last_report = time.perf_counter()
         if not finished or time.perf_counter() - last_report >= PROGRESS_SECONDS:
             flights = makers.in_flight()
-            waiting = getattr(makers, "waiting", 0)
+            waiting = makers.waiting
             if flights or waiting:
                 line = in_flight_line(flights, config) if flights else "  in flight: none"
                 if waiting:

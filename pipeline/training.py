@@ -82,7 +82,7 @@ class ResumePoint:
 
     checkpoint: str
     run_id: str
-    config: dict  # the config the run was last started with
+    config: dict  # the config the run was last started with (fields added since: defaults)
 
 
 def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
@@ -108,7 +108,7 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
             f"{run_dir} holds an unfinished run of another config; rerun it with that config "
             "(see its config.yaml) or choose another output"
         )
-    return ResumePoint(str(last), saved["run_id"], saved["config"])
+    return ResumePoint(str(last), saved["run_id"], theirs)
 
 
 # settings a resumed run may change: when to stop, the threads the machine has now, and the
@@ -125,12 +125,6 @@ def _comparable(config: dict) -> dict:
         for key in keys:
             config[section].pop(key, None)
     return config
-
-
-def _schedule_of(config: dict) -> dict:
-    """The schedule fields of a saved config (defaults where an older run lacks them)."""
-    defaults = OmegaConf.to_container(OmegaConf.structured(TrainConfig()))["optim"]
-    return {key: config["optim"].get(key, defaults[key]) for key in SCHEDULE_KEYS}
 
 
 def check_tracking(uri: str, timeout: float = 5.0) -> None:
@@ -220,7 +214,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         )
     else:
         client.set_tag(run_id, "resumed_from", resume.checkpoint)
-        before = _schedule_of(resume.config)
+        before = {key: resume.config["optim"][key] for key in SCHEDULE_KEYS}
         now = config.schedule_kwargs()
         if before != now:
             import torch

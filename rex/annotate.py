@@ -331,12 +331,10 @@ class HeuristicAnnotator(Annotator):
                     and previous[1].route[:t] == prefix
                 ):
                     step = previous[1]
-                elif kind == "tsptw" and (
-                    step := self._tsp_meets_windows(instance, kept, prefix, carried)
-                ):
-                    pass
                 else:
-                    step = self._solve(instance, kept, kind, prefix)
+                    step = (
+                        kind == "tsptw" and self._tsp_meets_windows(instance, kept, prefix, carried)
+                    ) or self._solve(instance, kept, kind, prefix)
                 if step.route is None:
                     continue
                 candidate = step.route
