@@ -14,19 +14,6 @@ import sys
 from rex.errors import RexError
 
 
-def _overrides(pairs: list[str]) -> dict[str, str]:
-    out = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or key not in {"output", "limit", "baseline_limit", "tracking", "experiment"}:
-            raise RexError(
-                f"bad override {pair!r}: expected output=, limit=, baseline_limit=, "
-                "tracking= or experiment="
-            )
-        out[key] = value
-    return out
-
-
 def main(argv=None) -> int:
     """Evaluate; exit 2 with one line on bad input."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -41,9 +28,12 @@ def main(argv=None) -> int:
     parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
     args = parser.parse_intermixed_args(argv)
     try:
+        from pipeline.config import key_values
         from pipeline.evaluation import evaluate
 
-        options = _overrides(args.overrides)
+        options = key_values(
+            args.overrides, ("output", "limit", "baseline_limit", "tracking", "experiment")
+        )
         result = evaluate(
             args.data,
             args.run,

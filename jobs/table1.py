@@ -38,27 +38,19 @@ def main(argv=None) -> int:
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
     try:
+        from pipeline.config import key_values
         from pipeline.evaluation import evaluate
         from pipeline.paper import paper_f1
         from pipeline.routes_data import dataset_problem
-        from pipeline.table1 import table1_markdown, validation_curves
+        from pipeline.table1 import read_rows, table1_markdown, validation_curves
         from pipeline.training import read_run
         from rex.figures import plot_learning_curves
 
-        options = {}
-        for pair in args.overrides:
-            key, sep, value = pair.partition("=")
-            if not sep or key not in {"baseline_limit", "limit", "tracking"}:
-                raise RexError(
-                    f"bad override {pair!r}: expected baseline_limit=, limit= or tracking="
-                )
-            options[key] = value
+        options = key_values(args.overrides, ("baseline_limit", "limit", "tracking"))
         out = Path(args.out)
         problem, customers = dataset_problem(Path(args.data) / "test")
         reused = []
         if args.reuse_annotators:
-            from pipeline.table1 import read_rows
-
             reused = [args.reuse_annotators]
             read_rows(args.reuse_annotators)  # fail now, not after the evaluation
         evaluate(
@@ -76,9 +68,9 @@ def main(argv=None) -> int:
         runs = [read_run(d) for d in args.run]
         if runs:
             reference = {
-                r.name: paper_f1(problem, customers, r.name)
+                r.name: paper
                 for r in runs
-                if paper_f1(problem, customers, r.name) is not None
+                if (paper := paper_f1(problem, customers, r.name)) is not None
             }
             plot_learning_curves(
                 validation_curves(runs),

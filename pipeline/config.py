@@ -166,6 +166,19 @@ class DataConfig:
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def key_values(pairs: list[str], allowed: tuple[str, ...]) -> dict[str, str]:
+    """``KEY=VALUE`` arguments as a dict; a pair without ``=`` or with another key is refused."""
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or key not in allowed:
+            names = [f"{k}=" for k in allowed]
+            expected = f"{', '.join(names[:-1])} or {names[-1]}" if len(names) > 1 else names[0]
+            raise RexError(f"bad override {pair!r}: expected {expected}")
+        out[key] = value
+    return out
+
+
 def load_structured(schema, path, overrides, what: str):
     """Merge ``schema`` defaults, a YAML file and dot-list overrides into a ``schema`` object.
 
