@@ -44,6 +44,21 @@ CF_TSPTW = [
 TINY_MODEL = ["model.hidden=16", "model.heads=2", "model.feedforward=16", "optim.batch_size=8"]
 
 
+def train_tiny(dataset, directory: Path, epochs: int = 1, name: str = "run"):
+    """A tiny EC_ce trained on ``dataset`` into ``directory/name``, tracked in
+    ``directory/mlflow.db`` (its URI is the result's ``tracking_uri``)."""
+    from pipeline.train_config import load_train_config
+    from pipeline.training import train
+
+    uri = f"sqlite:///{directory}/mlflow.db"
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, f"trainer.max_epochs={epochs}", f"output={directory}/{name}",
+         f"tracking.uri={uri}"],
+    )  # fmt: skip
+    return train(config, dataset)
+
+
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory):
     """Directory of a verified 24/6/6/4 TSPTW-8 dataset."""

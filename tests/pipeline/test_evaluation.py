@@ -11,20 +11,14 @@ torch = pytest.importorskip("torch")
 from mlflow.tracking import MlflowClient  # noqa: E402
 
 from pipeline.evaluation import Row, evaluate, markdown_table  # noqa: E402
-from pipeline.train_config import load_train_config  # noqa: E402
-from pipeline.training import train  # noqa: E402
-from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+from tests.pipeline.conftest import train_tiny  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def evaluated(tiny_dataset, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("eval")
-    uri = f"sqlite:///{tmp}/mlflow.db"
-    config = load_train_config(
-        "configs/model/ec_ce.yaml",
-        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp}/run", f"tracking.uri={uri}"],
-    )
-    run = train(config, tiny_dataset)
+    run = train_tiny(tiny_dataset, tmp)
+    uri = run.tracking_uri
     result = evaluate(
         tiny_dataset,
         [run.run_dir],

@@ -13,22 +13,15 @@ from mlflow.tracking import MlflowClient  # noqa: E402
 
 from pipeline.registry import load_registered_classifier  # noqa: E402
 from pipeline.shards import iter_dataset  # noqa: E402
-from pipeline.train_config import load_train_config  # noqa: E402
-from pipeline.training import train  # noqa: E402
 from rex.errors import RexError  # noqa: E402
 from rex.model import classify, examples_from_routes, load_classifier  # noqa: E402
-from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+from tests.pipeline.conftest import train_tiny  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def registered(tiny_dataset, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("registry")
-    uri = f"sqlite:///{tmp}/mlflow.db"
-    config = load_train_config(
-        "configs/model/ec_ce.yaml",
-        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp}/run", f"tracking.uri={uri}"],
-    )
-    return train(config, tiny_dataset), uri
+    run = train_tiny(tiny_dataset, tmp_path_factory.mktemp("registry"))
+    return run, run.tracking_uri
 
 
 def test_pyfunc_loads_the_registered_model_and_classifies_routes(registered, tiny_dataset):

@@ -12,9 +12,7 @@ pytest.importorskip("torch")
 from jobs.table1 import main as table1_main
 from pipeline.evaluation import Row
 from pipeline.table1 import method_lines, table1_markdown
-from pipeline.train_config import load_train_config
-from pipeline.training import train
-from tests.pipeline.conftest import TINY_MODEL
+from tests.pipeline.conftest import train_tiny
 
 
 def test_rows_are_grouped_by_method_with_classifiers_first():
@@ -56,13 +54,7 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
 @pytest.fixture(scope="module")
 def trained_tiny(tiny_dataset, tmp_path_factory):
     """EC_ce trained for 2 epochs on the tiny dataset, tracked in its own SQLite store."""
-    tmp_path = tmp_path_factory.mktemp("table1")
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    config = load_train_config(
-        "configs/model/ec_ce.yaml",
-        [*TINY_MODEL, "trainer.max_epochs=2", f"output={tmp_path}/ec_ce", f"tracking.uri={uri}"],
-    )
-    return train(config, tiny_dataset)
+    return train_tiny(tiny_dataset, tmp_path_factory.mktemp("table1"), epochs=2, name="ec_ce")
 
 
 def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained_tiny, tmp_path):
