@@ -19,6 +19,7 @@ import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
 from pipeline.shards import ShardError, iter_checked_shard, read_manifest
+from rex.model.augment import augment_dihedral
 from rex.model.inputs import RouteExample, collate, examples_from_routes
 
 
@@ -165,6 +166,7 @@ class RouteDataModule(L.LightningDataModule):
         test_limit: int | None = None,
         cache: bool = True,
         join_vehicles: bool = True,
+        augment: str = "none",
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -193,6 +195,18 @@ class RouteDataModule(L.LightningDataModule):
 
     def transfer_batch_to_device(self, batch, device, dataloader_idx):
         return batch.to(device)
+
+    def on_after_batch_transfer(self, batch, dataloader_idx):
+        if (
+            self.hparams.augment == "dihedral"
+            and self.trainer is not None
+            and self.trainer.training
+        ):
+            # one generator per optimizer step: a resumed run draws the same symmetries
+            step = self.trainer.global_step
+            generator = torch.Generator().manual_seed(self.hparams.seed * 1_000_003 + step)
+            batch = augment_dihedral(batch, generator)
+        return batch
 
     def train_size(self) -> int:
         """Training instances used (``train_limit`` applied)."""

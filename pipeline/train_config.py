@@ -8,6 +8,7 @@ from pathlib import Path
 
 from pipeline.config import ConfigError, load_structured
 from rex.errors import RexError
+from rex.model.augment import AUGMENTATIONS
 from rex.model.config import Architecture
 from rex.model.losses import LossConfig
 
@@ -64,6 +65,9 @@ class DataSection:
     test_limit: int | None = None
     num_workers: int = 0
     cache: bool = True  # keep built examples in memory across epochs (without workers)
+    # "dihedral": each training instance seen under a random one of the unit square's eight
+    # symmetries (distances, so labels, unchanged; rex.model.augment); "none": as stored
+    augment: str = "none"
 
 
 @dataclass
@@ -136,6 +140,10 @@ class TrainConfig:
             value = getattr(self.data, name)
             if value is not None and value < 1:
                 raise ConfigError(f"data.{name} must be >= 1 or null (all), got {value}")
+        if self.data.augment not in AUGMENTATIONS:
+            raise ConfigError(
+                f"data.augment {self.data.augment!r}: expected one of {list(AUGMENTATIONS)}"
+            )
         if self.data.num_workers < 0:
             raise ConfigError(f"data.num_workers must be >= 0, got {self.data.num_workers}")
         return self

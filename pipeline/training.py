@@ -185,6 +185,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         train_limit=config.data.train_limit,
         val_limit=config.data.val_limit,
         test_limit=config.data.test_limit,
+        augment=config.data.augment,
     )
     logger = MLFlowLogger(
         experiment_name=config.tracking.experiment,
@@ -209,6 +210,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
                 "precision": config.trainer.precision,
                 "data": str(data_dir),
                 "train_limit": config.data.train_limit,
+                "augment": config.data.augment,
                 "seed": config.seed,
             }
         )

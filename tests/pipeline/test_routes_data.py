@@ -6,9 +6,11 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+import lightning as L  # noqa: E402
 from torch.utils.data import DataLoader  # noqa: E402
 
-from pipeline.routes_data import RouteShards, dataset_problem  # noqa: E402
+from pipeline.lit_classifier import EdgeClassifierModule  # noqa: E402
+from pipeline.routes_data import RouteDataModule, RouteShards, dataset_problem  # noqa: E402
 from pipeline.shards import ShardError  # noqa: E402
 
 
@@ -65,3 +67,52 @@ def test_a_corrupted_shard_is_a_clear_error_naming_it(tiny_dataset, tmp_path):
 def test_a_missing_split_is_named(tmp_path):
     with pytest.raises(ShardError, match="no shards"):
         RouteShards(tmp_path / "nothing")
+
+
+class BatchRecorder(L.Callback):
+    """Keeps the coordinates of every batch the model is given, per stage."""
+
+    def __init__(self):
+        self.seen = {"train": [], "val": []}
+
+    def on_train_batch_start(self, trainer, module, batch, batch_idx):
+        self.seen["train"].append(batch.graphs.clone())
+
+    def on_validation_batch_start(self, trainer, module, batch, batch_idx, dataloader_idx=0):
+        self.seen["val"].append(batch.graphs.clone())
+
+
+def batches_given(tiny_dataset, augment):
+    """What a real Lightning fit of one epoch hands the model, with ``augment``."""
+    data = RouteDataModule(str(tiny_dataset), batch_size=8, augment=augment, seed=7)
+    module = EdgeClassifierModule(
+        {"problem": "tsptw", "hidden": 8, "heads": 2, "feedforward": 8}, {"name": "ce"}
+    )
+    recorder = BatchRecorder()
+    trainer = L.Trainer(
+        max_epochs=1,
+        accelerator="cpu",
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        callbacks=[recorder],
+    )
+    trainer.fit(module, datamodule=data)
+    return recorder.seen
+
+
+def test_dihedral_augmentation_moves_training_inputs_only_and_repeats(tiny_dataset):
+    """Training batches moved (same distances), validation as stored, one seed one draw."""
+    plain = batches_given(tiny_dataset, "none")
+    moved = batches_given(tiny_dataset, "dihedral")
+    again = batches_given(tiny_dataset, "dihedral")
+    assert all(torch.equal(a, b) for a, b in zip(moved["train"], again["train"], strict=True))
+    assert all(torch.equal(a, b) for a, b in zip(moved["val"], plain["val"], strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(moved["train"], plain["train"], strict=True))
+    for a, b in zip(moved["train"], plain["train"], strict=True):
+        assert torch.equal(a[..., 2:], b[..., 2:])
+        assert torch.allclose(
+            torch.cdist(a[..., :2], a[..., :2]), torch.cdist(b[..., :2], b[..., :2]), atol=1e-5
+        )

@@ -58,6 +58,7 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     run = client.get_run(result.run_id)
     assert run.data.params["model.hidden"] == "16"
     assert run.data.params["loss.name"] == "scbce"
+    assert run.data.params["augment"] == "none"
     assert len(client.get_metric_history(result.run_id, "val_macro_f1")) == 2
     assert run.data.metrics["test_macro_f1"] == pytest.approx(result.test_macro_f1)
     files = {
@@ -124,6 +125,7 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["optim.schedule=cosine"], "optim.schedule 'cosine'"),
         (["optim.plateau_factor=1.5"], "optim.plateau_factor \\(1.5\\)"),
         (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
+        (["data.augment=rotate"], "data.augment 'rotate': expected one of"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
