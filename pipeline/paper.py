@@ -30,5 +30,9 @@ PAPER = {
 
 
 def paper_f1(problem: str, customers: int, method: str) -> float | None:
-    """The paper's macro-F1 (%) of ``method`` on actual routes, or None where it has none."""
-    return PAPER.get((problem, customers), {}).get(method)
+    """The paper's macro-F1 (%) of ``method`` on actual routes, or None where it has none.
+
+    A variant trained differently and named ``<variant>+<how>`` (``ec_ce+dihedral``)
+    is compared with the paper's ``<variant>``.
+    """
+    return PAPER.get((problem, customers), {}).get(method.split("+", 1)[0])

@@ -31,6 +31,15 @@ class MethodLine:
     run: TrainResult | None = None
 
 
+def _train_instances(run: TrainResult | None) -> str:
+    """Training instances, with the augmentation when there was one ("128,000 x8 dihedral")."""
+    if run is None or not run.train_routes:
+        return "—"
+    if run.augment and run.augment != "none":
+        return f"{run.train_routes:,} x8 {run.augment}"
+    return f"{run.train_routes:,}"
+
+
 def read_rows(evaluation_dir: str | Path) -> list[Row]:
     """The rows of an evaluation (``results.json`` written by ``jobs/evaluate.py``)."""
     path = Path(evaluation_dir) / "results.json"
@@ -130,7 +139,7 @@ def table1_markdown(
                     f"{line.actual.routes if line.actual else '—'} / "
                     f"{line.counterfactual.routes if line.counterfactual else '—'}",
                     "—" if speed is None or math.isnan(speed) else f"{speed:.2f}",
-                    f"{run.train_routes:,}" if run and run.train_routes else "—",
+                    _train_instances(run),
                     str(run.epochs) if run else "—",
                     (run.precision or "—") if run else "—",
                     _duration(run.train_seconds) if run else "—",

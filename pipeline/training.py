@@ -61,6 +61,7 @@ class TrainResult:
     precision: str | None = None
     hardware: str | None = None
     train_seconds: float | None = None  # wall time of all epochs, across resumes
+    augment: str | None = None  # data.augment of the run ("none", "dihedral")
 
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
@@ -341,6 +342,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         precision=config.trainer.precision,
         hardware=hardware(config.trainer.threads),
         train_seconds=clock.total if clock.seconds else None,
+        augment=config.data.augment,
     )
     _write_json(run_dir / "run.json", asdict(result))
     return result

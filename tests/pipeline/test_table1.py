@@ -51,6 +51,32 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
     assert "timed on 1000 warm routes" in table
 
 
+def test_an_augmented_variant_is_set_beside_the_paper_variant_it_trains(tmp_path):
+    """ec_ce+dihedral at 95.0 % is compared with the paper's ec_ce and says how it trained."""
+    evaluation = tmp_path / "evaluation"
+    evaluation.mkdir()
+    rows = [Row("ec_ce+dihedral", "classifier", "test", 0.95, 1.25, 1000, "")]
+    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
+    run = tmp_path / "run"
+    run.mkdir()
+    record = {
+        "run_dir": str(run), "run_id": "r", "tracking_uri": "u", "experiment": "e",
+        "problem": "tsptw", "customers": 20, "name": "ec_ce+dihedral", "best_checkpoint": "b",
+        "classifier": "c", "val_macro_f1": 0.95, "test_macro_f1": 0.95,
+        "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
+        "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, "augment": "dihedral",
+    }  # fmt: skip
+    (run / "run.json").write_text(json.dumps(record))
+    line = next(
+        t
+        for t in table1_markdown("tsptw", 20, evaluation, [run]).splitlines()
+        if t.startswith("| ec_ce+dihedral")
+    )
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1:4] == ["95.0", "94.5", "+0.5"]
+    assert cells[7] == "128,000 x8 dihedral"
+
+
 @pytest.fixture(scope="module")
 def trained_tiny(tiny_dataset, tmp_path_factory):
     """EC_ce trained for 2 epochs on the tiny dataset, tracked in its own SQLite store."""
