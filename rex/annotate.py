@@ -169,8 +169,12 @@ class Annotator:
         """The solver of compared problem ``kind`` with ``free`` free customers."""
         raise NotImplementedError
 
-    def _solve(self, instance, kept, kind, prefix) -> _Step:
-        """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids)."""
+    def _solve(self, instance, kept, kind, prefix, hint=None) -> _Step:
+        """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids).
+
+        ``hint``: a route of the same compared problem (original ids) the solver may
+        start from, when it is a :class:`~rex.solvers.Solver` that uses hints.
+        """
         if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
             if set(kept.tolist()) <= set(prefix):
                 return _Step(IntegerData(instance).route_cost(prefix), tuple(prefix))
@@ -180,8 +184,14 @@ class Annotator:
         free = len(kept) - len(set(prefix))
         solver = self.solver_for(kind, free)
         self.solves += 1
+        local_prefix = tuple(local[v] for v in prefix)
         try:
-            solution: Solution = solver.solve(sub, tuple(local[v] for v in prefix))
+            if hint is not None and isinstance(solver, Solver) and solver.uses_hints:
+                solution: Solution = solver.solve(
+                    sub, local_prefix, hint=tuple(local[v] for v in hint if v in local)
+                )
+            else:
+                solution = solver.solve(sub, local_prefix)
         except SolveError:
             if kind == "tsptw":
                 return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
@@ -279,7 +289,8 @@ class HeuristicAnnotator(Annotator):
     tsptw_solver : Solver, optional
         Solves the TSPTW compared problem (PCTSPTW); PyVRP by default (100
         iterations, fixed seed: faster than OR-Tools at 100 solutions, and
-        closer to the optimum, bench/solvers.py).
+        closer to the optimum, bench/solvers.py; 30 iterations when started
+        from the last compared route, ``hinted_iterations``).
     """
 
     def __init__(
@@ -288,7 +299,9 @@ class HeuristicAnnotator(Annotator):
         super().__init__(strategy)
         self.solver = solver
         self.name = solver.name
-        self.tsptw_solver = tsptw_solver or PyVrpSolver(iterations=100)
+        # a solve started from the last compared route: 30 iterations agreed with exact labels
+        # as often as 100 from scratch (PCTSPTW-20, 658 edges: 99.85 %), in half the time
+        self.tsptw_solver = tsptw_solver or PyVrpSolver(iterations=100, hinted_iterations=30)
 
     def solver_for(self, kind: str, free: int) -> Solver:
         return self.solver if kind == "tsp" else self.tsptw_solver
@@ -314,38 +327,45 @@ class HeuristicAnnotator(Annotator):
 
     def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
         route = tuple(routes[vehicle])
-        carried: dict[str, tuple[tuple, _Step]] = {}
+        fast = self.strategy == "fast"
+        carried: dict[str, tuple[tuple, _Step]] = {}  # per compared problem: (kept, route)
         labels = []
         for t in range(1, len(route)):
             self.step = t
             kept = kept_nodes(instance, routes, vehicle, t)
+            kept_key = tuple(kept.tolist())
             prefix = route[:t]
             label = len(compared)
             for k, kind in enumerate(compared):
                 previous = carried.get(kind)
-                if (
-                    self.strategy == "fast"
-                    and previous is not None
-                    and previous[0] == tuple(kept.tolist())
-                    and previous[1].route is not None
-                    and previous[1].route[:t] == prefix
-                ):
+                same_set = previous is not None and previous[0] == kept_key
+                if fast and same_set and previous[1].route[:t] == prefix:
                     step = previous[1]
                 else:
                     step = (
                         kind == "tsptw" and self._tsp_meets_windows(instance, kept, prefix, carried)
-                    ) or self._solve(instance, kept, kind, prefix)
+                    ) or self._solve(instance, kept, kind, prefix, self._hint(carried, kind))
                 if step.route is None:
                     continue
                 candidate = step.route
                 if t == 1 and candidate[1] != route[1] and kind == "tsp" and instance.symmetric:
                     candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)
-                carried[kind] = (tuple(kept.tolist()), _Step(step.value, candidate))
+                carried[kind] = (kept_key, _Step(step.value, candidate))
                 if candidate[t] == route[t]:
                     label = k
                     break
             labels.append(label)
         return tuple(labels)
+
+    def _hint(self, carried, kind) -> tuple[int, ...] | None:
+        """The last route of ``kind`` (fast strategy): one fixed node away from the answer, so a solver that starts from it needs fewer iterations. (The TSP
+        route was tried as the first TSPTW hint too: where it broke windows, PyVRP kept a
+        worse TSPTW optimum from it than from scratch, PCTSPTW-20 seed 305, 5,107,015 vs
+        5,100,444.)"""
+        found = carried.get(kind)
+        if self.strategy != "fast" or found is None:
+            return None
+        return found[1].route  # on a smaller kept set, the nodes left out are dropped
 
 
 ANNOTATORS = ("exact", "lkh", "ortools", "concorde")

@@ -179,6 +179,18 @@ def test_a_tsp_route_that_meets_the_windows_saves_the_tsptw_solve(monkeypatch):
     assert sum(a.solves for a in with_shortcut) < sum(b.solves for b in without)
 
 
+def test_pctsptw_heuristic_labels_with_warm_started_tsptw_solves_agree_with_exact():
+    """LKH + hinted PyVRP (the datasets' labels) on PCTSPTW-20 routes: >= 99.5 % of exact."""
+    cases = [generate("pctsptw", 20, 300 + seed) for seed in range(8)]
+    cases = [(inst, make_solver("pyvrp", iterations=100).solve(inst)) for inst in cases]
+    heuristic = [annotate(inst, sol, make_annotator("lkh")) for inst, sol in cases]
+    exact = [annotate(inst, sol, "exact") for inst, sol in cases]
+    flat = lambda labels: np.concatenate([np.concatenate(x.labels) for x in labels])  # noqa: E731
+    a, b = flat(heuristic), flat(exact)
+    assert len(set(b.tolist())) == 3  # all three classes occur
+    assert np.mean(a == b) >= 0.995
+
+
 def test_label_names_and_shapes():
     inst = generate("cvrp", 10, 1)
     sol = ROUTE_SOLVER.solve(inst)

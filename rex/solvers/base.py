@@ -125,6 +125,8 @@ class Solver(abc.ABC):
     visits_most: ClassVar[bool] = False
     #: a ``SolveError`` of this solver proves that no completion exists
     proves_infeasibility: ClassVar[bool] = False
+    #: :meth:`solve` starts its search from a ``hint`` route when given one
+    uses_hints: ClassVar[bool] = False
 
     @property
     def scale(self) -> int:
@@ -135,7 +137,13 @@ class Solver(abc.ABC):
         """Whether this solver serves the instance's problem."""
         return instance.problem in self.problems
 
-    def solve(self, instance: RoutingInstance, prefix: Sequence[int] = (0,)) -> Solution:
+    def solve(
+        self,
+        instance: RoutingInstance,
+        prefix: Sequence[int] = (0,),
+        *,
+        hint: Sequence[int] | None = None,
+    ) -> Solution:
         """Solve the rest of the route(s) after ``prefix``.
 
         Parameters
@@ -144,6 +152,11 @@ class Solver(abc.ABC):
             The problem instance.
         prefix : sequence of int
             The fixed beginning of the (flat) route, starting at the depot 0.
+        hint : sequence of int, optional
+            A route of ``instance`` believed good (e.g. the last answer before
+            the prefix grew): a solver that can start a search from a solution
+            does (see :attr:`uses_hints`); the others ignore it. The answer is
+            checked as always; a hint never has to be feasible.
 
         Returns
         -------
@@ -169,13 +182,23 @@ class Solver(abc.ABC):
         raw = self._trivial(instance, prefix)
         if raw is None:
             self._check_reachable(instance, prefix)
-            raw = self._solve(instance, prefix)
+            raw = (
+                self._solve(instance, prefix)
+                if hint is None or not self.uses_hints
+                else self._solve_hinted(instance, prefix, tuple(int(v) for v in hint))
+            )
         seconds = time.perf_counter() - started
         return self._finalize(instance, prefix, raw, seconds)
 
     @abc.abstractmethod
     def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
         """Solve a non-trivial completion of a validated prefix."""
+
+    def _solve_hinted(
+        self, instance: RoutingInstance, prefix: tuple[int, ...], hint: tuple[int, ...]
+    ) -> RawResult:
+        """:meth:`_solve` starting from ``hint`` (only called when :attr:`uses_hints`)."""
+        return self._solve(instance, prefix)
 
     def solve_visiting_most(
         self, instance: RoutingInstance, prefix: Sequence[int] = (0,)

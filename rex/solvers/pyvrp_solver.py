@@ -52,6 +52,9 @@ class PyVrpOptions:
     ----------
     iterations : int
         Iterated-local-search iterations (``pyvrp.stop.MaxIterations``).
+    hinted_iterations : int or None
+        Iterations when :meth:`~rex.solvers.base.Solver.solve` is given a
+        ``hint`` (a TSPTW route to start from; None: ``iterations``).
     seed : int
         PyVRP's random seed; with ``iterations`` it makes runs repeatable.
     load_scale : int or None
@@ -66,15 +69,17 @@ class PyVrpOptions:
     """
 
     iterations: int = 1000
+    #: iterations of a search started from a hint route (None: ``iterations``); TSPTW only
+    hinted_iterations: int | None = None
     seed: int = 1234
     load_scale: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "load_scale"):
+        for name in ("iterations", "load_scale", "hinted_iterations"):
             value = getattr(self, name)
-            if name == "load_scale" and value is None:
+            if name != "iterations" and value is None:
                 continue
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise UnsupportedError(f"pyvrp {name} must be a positive integer, got {value!r}")
@@ -115,10 +120,21 @@ class PyVrpSolver(Solver):
     def __init__(self, options: PyVrpOptions | None = None, **overrides) -> None:
         self.options = merge_options(PyVrpOptions, options, overrides)
 
+    #: TSPTW searches start from a hint route: the annotator's next compared solve differs
+    #: from its last one by one fixed node, so its last route is nearly the answer
+    uses_hints: ClassVar[bool] = True
+
     def _solve(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> RawResult:
+        return self._solve_hinted(instance, prefix, None)
+
+    def _solve_hinted(
+        self, instance: RoutingInstance, prefix: tuple[int, ...], hint: tuple[int, ...] | None
+    ) -> RawResult:
         data = IntegerData(instance, self.options.scale)
         residual = self._residual(instance, prefix, data)
-        routes = self._run(instance, data, residual)
+        if instance.has_prizes or instance.multi_vehicle:
+            hint = None  # the skip-vehicle and fleet models start from their own solutions
+        routes = self._run(instance, data, residual, hint)
         return RawResult(routes, scaled_objective=data.objective(routes))
 
     # ---- the residual problem
@@ -156,7 +172,13 @@ class PyVrpSolver(Solver):
 
     # ---- solving
 
-    def _run(self, instance: RoutingInstance, data: IntegerData, res: _Residual):
+    def _run(
+        self,
+        instance: RoutingInstance,
+        data: IntegerData,
+        res: _Residual,
+        hint: tuple[int, ...] | None = None,
+    ):
         import pyvrp
         from pyvrp.stop import MaxIterations
 
@@ -164,17 +186,22 @@ class PyVrpSolver(Solver):
             problem, dummy = self._prize_problem_data(instance, data, res)
         else:
             problem, dummy = self._problem_data(instance, data, res)
+        iterations, start = self.options.iterations, None
+        if hint is not None:
+            start = pyvrp.Solution(problem, [_hint_visits(res, hint)])
+            iterations = self.options.hinted_iterations or iterations
         result = pyvrp.solve(
             problem,
-            stop=MaxIterations(self.options.iterations),
+            stop=MaxIterations(iterations),
             seed=self.options.seed,
             collect_stats=False,
             display=False,
+            initial_solution=start,
         )
         if not result.is_feasible():
             raise SolveError(
                 f"PyVRP found no feasible completion of prefix {list(res.open_head)} "
-                f"in {self.options.iterations} iterations (seed {self.options.seed})"
+                f"in {iterations} iterations (seed {self.options.seed})"
             )
         client_location = {i: loc for i, loc in enumerate(res.clients)}
         if dummy is not None:
@@ -377,3 +404,15 @@ def _load_scale(cost: np.ndarray, demands: np.ndarray) -> int:
     typical = float(np.median(arcs)) if arcs.size else 1.0
     load = float(np.mean(demands[1:])) if demands.size > 1 and demands[1:].any() else 1.0
     return int(10 ** max(0, round(np.log10(max(typical / max(load, 1.0), 1.0)))))
+
+
+def _hint_visits(res: _Residual, hint: tuple[int, ...]) -> list[int]:
+    """The residual's clients (PyVRP client indices) in the order ``hint`` visits them.
+
+    Clients the hint does not visit follow in their own order, so any route
+    (even one of another prefix) gives a complete starting solution.
+    """
+    index = {res.nodes[loc]: i for i, loc in enumerate(res.clients)}
+    order = list(dict.fromkeys(index[v] for v in hint if v in index))
+    placed = set(order)
+    return order + [i for i in range(len(res.clients)) if i not in placed]

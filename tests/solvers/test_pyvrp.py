@@ -48,6 +48,28 @@ def test_tsptw_reaches_the_proven_optimum_after_any_prefix(rng):
             )
 
 
+def test_a_search_started_from_the_optimum_keeps_it_in_one_iteration(rng):
+    """TSPTW-12: hinted with the exact optimal route, one iteration returns an optimum."""
+    solver, exact = PyVrpSolver(iterations=300, hinted_iterations=1), ExactTSPTWSolver()
+    for seed in range(4):
+        inst = TSPTWInstance.generate(customers=12, seed=seed)
+        prefix = completable_prefix(inst, rng, seed)
+        best = exact.solve(inst, prefix)
+        hinted = solver.solve(inst, prefix, hint=best.route)
+        assert hinted.scaled_objective == best.scaled_objective
+        assert hinted.route[: len(prefix)] == prefix
+
+
+def test_any_hint_gives_a_complete_feasible_answer(rng):
+    """A hint that misses customers, repeats some or names prefix nodes is only a start."""
+    solver = PyVrpSolver(iterations=50, hinted_iterations=5)
+    for seed in range(4):
+        inst, tour = TSPTWInstance.generate(customers=10, seed=seed, with_tour=True)
+        prefix = completable_prefix(inst, rng, seed)
+        for hint in [tour, tour[::-1], (0, 3, 3, 1, 0), (), tuple(range(11))]:
+            assert_valid_completion(inst, prefix, solver.solve(inst, prefix, hint=hint))
+
+
 def test_cvrp_open_vehicle_still_drives_home_and_matches_locks():
     """Residual CVRP: the open vehicle pays its way back; the value equals OR-Tools' locks at N = 7."""
     pyvrp = PyVrpSolver(iterations=300)
@@ -122,7 +144,12 @@ def test_tsp_is_refused_with_the_problems_it_serves():
 
 @pytest.mark.parametrize(
     ("option", "message"),
-    [({"iterations": 0}, "iterations"), ({"seed": -1}, "seed"), ({"vehicles": 0}, "vehicles")],
+    [
+        ({"iterations": 0}, "iterations"),
+        ({"seed": -1}, "seed"),
+        ({"vehicles": 0}, "vehicles"),
+        ({"hinted_iterations": 0}, "hinted_iterations"),
+    ],
 )
 def test_bad_options_name_the_option(option, message):
     with pytest.raises(UnsupportedError, match=message):
