@@ -24,6 +24,7 @@ import fcntl
 import os
 import sys
 import time
+from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,6 +78,9 @@ def start_ray(num_cpus: int | None = None) -> None:
     if os.environ.get("RAY_ADDRESS"):
         ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
     else:  # "local": a new embedded Ray, never a cluster that happens to run on this machine
+        # its workers are this job's own: Ray's default nice 15 would let any other busy
+        # process on the machine starve them (CVRP-20 shards fell from 17 to 0.3 instances/s)
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
         from pipeline.ray_watchdog import watch
 
@@ -115,6 +119,19 @@ def output_lock(output: str | os.PathLike):
 # --------------------------------------------------------------------------- makers
 
 
+def niceness_hint(niceness: Sequence[int]) -> str | None:
+    """A warning when shard workers run niced (Ray's default is 15), else None."""
+    worst = max(niceness, default=0)
+    if worst <= 0:
+        return None
+    return (
+        f"note: shard workers run at nice {worst} (Ray's default for its workers): beside "
+        "other busy processes on the same node they get little CPU; start the cluster with "
+        "RAY_worker_niceness=0 (e.g. RAY_worker_niceness=0 ray start --head ...) if the node "
+        "is shared"
+    )
+
+
 class LocalMakers:
     """Makes one shard at a time in this process (``--no-ray``)."""
 
@@ -131,6 +148,11 @@ class LocalMakers:
         return bool(self.queue)
 
     waiting = 0  # this process is the one worker, always running
+
+    @property
+    def niceness(self) -> dict[int, int]:
+        """None to report: this process runs at the nice it was started with."""
+        return {}
 
     def submit(self, split: str, index: int) -> None:
         self.queue.append(InFlight(split, index, time.perf_counter()))
@@ -180,8 +202,9 @@ def _maker_class(num_cpus: float = 1.0):
         def progress(self) -> int:
             return self.done
 
-        def pid(self) -> int:
-            return os.getpid()
+        def identity(self) -> tuple[int, int]:
+            """(process id, niceness): answered once the actor runs."""
+            return os.getpid(), os.nice(0)
 
     return ShardMaker
 
@@ -194,7 +217,8 @@ class RayMakers:
         self.actors = [maker.remote(config) for _ in range(workers)]
         # an actor gets work only once it runs: one that waits for a CPU (more workers than
         # the cluster has, or a node still being added) must not sit on a shard meanwhile
-        self.starting = {actor.pid.remote(): i for i, actor in enumerate(self.actors)}
+        self.starting = {actor.identity.remote(): i for i, actor in enumerate(self.actors)}
+        self.niceness: dict[int, int] = {}  # actor -> its process's niceness, once it runs
         self.free: list[int] = []
         self.pending: dict = {}  # ref -> (actor index, InFlight)
 
@@ -228,7 +252,7 @@ class RayMakers:
             if ref in self.starting:
                 actor = self.starting.pop(ref)
                 try:
-                    ray.get(ref)
+                    _, self.niceness[actor] = ray.get(ref)
                 except ray.exceptions.RayError as exc:
                     raise ShardFailed(f"shard worker {actor} could not start: {exc}") from exc
                 self.free.append(actor)
@@ -349,12 +373,16 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
     attempts: dict[tuple[str, int], int] = {}
     done = instances = rejected = 0
     last_report = time.perf_counter()
+    hinted = False
     while queue or makers.busy:
         while queue and makers.idle:
             split, index = queue.pop(0)
             attempts[split, index] = attempts.get((split, index), 0) + 1
             makers.submit(split, index)
         finished = makers.wait()
+        if not hinted and (hint := niceness_hint(makers.niceness.values())):
+            print(hint, file=progress, flush=True)
+            hinted = True
         for flight, result, error in finished:
             key = (flight.split, flight.index)
             if error is not None:

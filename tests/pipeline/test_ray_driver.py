@@ -68,11 +68,33 @@ def test_more_workers_than_cpus_finish_without_a_shard_stuck_on_a_waiting_actor(
     assert outcome["run"].shards == 7
 
 
+def test_a_local_ray_runs_its_shard_workers_at_normal_priority(tmp_path):
+    """Ray nices its workers to 15; the job's own local Ray does not, and the run says nothing."""
+    from pipeline.ray_driver import RayMakers
+
+    config = load_config(None, [*SMALL, f"output={tmp_path}/nice"])
+    makers = RayMakers(config, workers=1)
+    try:
+        while makers.waiting:
+            makers.wait()
+        assert list(makers.niceness.values()) == [os.nice(0)]
+    finally:
+        makers.close()
+
+
+def test_niced_workers_are_named_with_the_setting_that_fixes_it():
+    from pipeline.ray_driver import niceness_hint
+
+    assert niceness_hint([0, 0]) is None and niceness_hint([]) is None
+    assert "nice 15" in niceness_hint([0, 15]) and "RAY_worker_niceness=0" in niceness_hint([15])
+
+
 def test_the_default_is_one_worker_per_cluster_cpu(tmp_path):
     config = load_config(None, [*SMALL, f"output={tmp_path}/default"])
     log = io.StringIO()
     assert run_on_ray(config, progress=log).shards == 7
     assert "2 shard workers (1 CPU each)" in log.getvalue()
+    assert "note: shard workers run at nice" not in log.getvalue()
 
 
 def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
@@ -87,7 +109,7 @@ def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
         ],
     )
     maker = _maker_class().remote(config)
-    first_pid = ray.get(maker.pid.remote(), timeout=60)
+    first_pid, _ = ray.get(maker.identity.remote(), timeout=60)
     ref = maker.make.remote("train", 1)
     time.sleep(0.5)  # the shard is being made (it takes several seconds)
     ready, _ = ray.wait([ref], timeout=0)
@@ -97,7 +119,9 @@ def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
     expected = make_shard(config, "train", 1)
     assert [s.key for s in result.samples] == [s.key for s in expected.samples]
     assert [s.routes for s in result.samples] == [s.routes for s in expected.samples]
-    assert ray.get(maker.pid.remote(), timeout=60) != first_pid  # it really was a new process
+    assert (
+        ray.get(maker.identity.remote(), timeout=60)[0] != first_pid
+    )  # it really was a new process
 
 
 def busy_shard_makers() -> list[int]:
