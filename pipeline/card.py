@@ -174,7 +174,15 @@ def audit_failure(config: DataConfig) -> str | None:
 
 def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
     """The card's label-quality section: agreement of the labels with the audit annotator."""
-    lines = ["", "## Label quality", ""]
+    from rex.annotate import make_annotator
+
+    lines = [
+        "",
+        "## Label quality",
+        "",
+        f"Annotator: {make_annotator(config.annotator).describe()}.",
+        "",
+    ]
     if config.annotator == config.audit.annotator:
         return [
             *lines,

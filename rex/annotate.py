@@ -39,6 +39,7 @@ paper's method), kept as the baseline the fast path is checked against.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -169,6 +170,10 @@ class Annotator:
         """The solver of compared problem ``kind`` with ``free`` free customers."""
         raise NotImplementedError
 
+    def describe(self) -> str:
+        """One line saying which solvers, with which settings, make the labels (dataset cards)."""
+        raise NotImplementedError
+
     def _solve(self, instance, kept, kind, prefix, hint=None) -> _Step:
         """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids).
 
@@ -239,6 +244,13 @@ class ExactAnnotator(Annotator):
             return self.tsp
         return self.tsptw_small if free <= self.tsptw_small.options.max_free else self.tsptw_large
 
+    def describe(self) -> str:
+        return (
+            f"exact ({self.strategy}): TSP compared problems by {self.tsp.name}; TSPTW by "
+            f"{self.tsptw_small.name} up to {self.tsptw_small.options.max_free} free customers, "
+            f"{_settings(self.tsptw_large)} above"
+        )
+
     def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
         route = tuple(routes[vehicle])
         cache: dict[tuple, _Step] = {}
@@ -306,6 +318,12 @@ class HeuristicAnnotator(Annotator):
     def solver_for(self, kind: str, free: int) -> Solver:
         return self.solver if kind == "tsp" else self.tsptw_solver
 
+    def describe(self) -> str:
+        return (
+            f"{self.name} ({self.strategy}): TSP compared problems by {_settings(self.solver)}; "
+            f"TSPTW by {_settings(self.tsptw_solver)}"
+        )
+
     @staticmethod
     def _tsp_meets_windows(instance, kept, prefix, carried) -> _Step | None:
         """This step's TSP route when it also meets every window: then it is a TSPTW optimum
@@ -366,6 +384,15 @@ class HeuristicAnnotator(Annotator):
         if self.strategy != "fast" or found is None:
             return None
         return found[1].route  # on a smaller kept set, the nodes left out are dropped
+
+
+def _settings(solver: Solver) -> str:
+    """``name (option=value, ...)`` of a solver, its options as configured."""
+    options = getattr(solver, "options", None)
+    if options is None or not dataclasses.is_dataclass(options):
+        return solver.name
+    values = ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(options).items())
+    return f"{solver.name} ({values})"
 
 
 ANNOTATORS = ("exact", "lkh", "ortools", "concorde")
