@@ -33,8 +33,10 @@ cvrp        not served by an earlier vehicle  TSP                        route_l
 that contains the actual edge is optimal for the longer prefix too
 (principle of optimality), so while the kept set is unchanged the next step
 reuses it, and a value computed for step ``t + 1`` is the one step ``t``
-needed. ``strategy="per_step"`` re-solves everything at every step (the
-paper's method), kept as the baseline the fast path is checked against.
+needed. A heuristic annotator's new solve starts from its last compared route
+when the solver can use one (PyVRP for TSPTW: fewer iterations for the same
+labels). ``strategy="per_step"`` re-solves everything from scratch at every step
+(the paper's method), kept as the baseline the fast path is checked against.
 """
 
 from __future__ import annotations
@@ -376,10 +378,13 @@ class HeuristicAnnotator(Annotator):
         return tuple(labels)
 
     def _hint(self, carried, kind) -> tuple[int, ...] | None:
-        """The last route of ``kind`` (fast strategy): one fixed node away from the answer, so a solver that starts from it needs fewer iterations. (The TSP
-        route was tried as the first TSPTW hint too: where it broke windows, PyVRP kept a
-        worse TSPTW optimum from it than from scratch, PCTSPTW-20 seed 305, 5,107,015 vs
-        5,100,444.)"""
+        """The last route of ``kind`` (fast strategy): one fixed node away from the answer,
+        so a solver that starts from it needs fewer iterations.
+
+        The step's TSP route was tried as the first TSPTW hint too and dropped: where it
+        broke windows PyVRP kept a worse TSPTW optimum from it than from scratch
+        (PCTSPTW-20 seed 305: 5,107,015 against 5,100,444).
+        """
         found = carried.get(kind)
         if self.strategy != "fast" or found is None:
             return None
