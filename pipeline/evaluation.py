@@ -14,6 +14,7 @@ import csv
 import io
 import json
 import os
+import re
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -48,6 +49,12 @@ class Row:
     seconds_per_10k: float
     routes: int
     note: str = ""
+
+
+def metric_safe(method: str) -> str:
+    """``method`` as MLflow accepts in a metric name: ``ec_ce+dihedral`` -> ``ec_ce-dihedral``
+    (MLflow allows letters, digits, ``_ - . / :`` and spaces only)."""
+    return re.sub(r"[^\w\-. :/]", "-", method)
 
 
 def load_split(directory: Path, limit: int | None) -> list[Sample]:
@@ -353,8 +360,9 @@ def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment
         client.log_param(run.info.run_id, f"classifier_run.{i}", trained_id)
     for r in rows:
         if not np.isnan(r.macro_f1):
-            client.log_metric(run.info.run_id, f"macro_f1.{r.method}.{r.split}", r.macro_f1)
-            client.log_metric(run.info.run_id, f"s_per_10k.{r.method}.{r.split}", r.seconds_per_10k)
+            key = f"{metric_safe(r.method)}.{r.split}"
+            client.log_metric(run.info.run_id, f"macro_f1.{key}", r.macro_f1)
+            client.log_metric(run.info.run_id, f"s_per_10k.{key}", r.seconds_per_10k)
     for name in ("table.md", "table.csv", "results.json"):
         client.log_artifact(run.info.run_id, str(output / name))
     client.set_terminated(run.info.run_id)

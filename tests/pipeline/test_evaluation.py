@@ -137,3 +137,17 @@ def test_two_runs_of_one_variant_get_rows_of_their_own(evaluated):
     tmp, _, _ = evaluated
     assert row_names([tmp / "run"]) == ["ec_ce"]
     assert row_names([tmp / "run", tmp / "run"]) == ["ec_ce (run)", "ec_ce (run)"]
+
+
+def test_a_variant_named_with_a_plus_gets_mlflow_safe_metric_names(tmp_path):
+    """'ec_ce+dihedral' cannot be part of an MLflow metric name; its safe form can, and is logged."""
+    from mlflow.tracking import MlflowClient
+
+    from pipeline.evaluation import metric_safe
+
+    assert metric_safe("ec_ce+whole_route+dihedral") == "ec_ce-whole_route-dihedral"
+    assert metric_safe("ec_ce") == "ec_ce"
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    run = client.create_run(client.create_experiment("names"))
+    client.log_metric(run.info.run_id, f"macro_f1.{metric_safe('ec_ce+dihedral')}.test", 0.9)
+    assert client.get_run(run.info.run_id).data.metrics == {"macro_f1.ec_ce-dihedral.test": 0.9}
