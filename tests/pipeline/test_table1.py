@@ -26,26 +26,37 @@ def test_rows_are_grouped_by_method_with_classifiers_first():
     assert lines[0].counterfactual.macro_f1 == 0.9 and lines[1].counterfactual is None
 
 
-def test_the_table_puts_each_run_beside_the_paper(tmp_path):
-    """TSPTW-20 ec_ce at 95.0 % is +0.5 pp on the paper's 94.5; the run's record fills its row."""
+def table_of_one_run(tmp_path, name: str, note: str, **record) -> tuple[list[str], str]:
+    """(cells of its row, whole table) for one TSPTW-20 classifier at 95.0 % with ``record``."""
     evaluation = tmp_path / "evaluation"
     evaluation.mkdir()
-    rows = [Row("ec_ce", "classifier", "test", 0.95, 1.25, 1000, "timed on 1000 warm routes")]
+    rows = [Row(name, "classifier", "test", 0.95, 1.25, 1000, note)]
     (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
     run = tmp_path / "run"
     run.mkdir()
     record = {
         "run_dir": str(run), "run_id": "r", "tracking_uri": "u", "experiment": "e",
-        "problem": "tsptw", "customers": 20, "name": "ec_ce", "best_checkpoint": "b",
+        "problem": "tsptw", "customers": 20, "name": name, "best_checkpoint": "b",
         "classifier": "c", "val_macro_f1": 0.95, "test_macro_f1": 0.95,
         "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
-        "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, "precision": "32-true",
-        "hardware": "CPU X, 1 torch thread(s) of 2 cores", "train_seconds": 7200.0,
+        "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, **record,
     }  # fmt: skip
     (run / "run.json").write_text(json.dumps(record))
     table = table1_markdown("tsptw", 20, evaluation, [run])
-    line = next(t for t in table.splitlines() if t.startswith("| ec_ce"))
-    cells = [c.strip() for c in line.strip("|").split("|")]
+    line = next(t for t in table.splitlines() if t.startswith(f"| {name} "))
+    return [c.strip() for c in line.strip("|").split("|")], table
+
+
+def test_the_table_puts_each_run_beside_the_paper(tmp_path):
+    """TSPTW-20 ec_ce at 95.0 % is +0.5 pp on the paper's 94.5; the run's record fills its row."""
+    cells, table = table_of_one_run(
+        tmp_path,
+        "ec_ce",
+        "timed on 1000 warm routes",
+        precision="32-true",
+        hardware="CPU X, 1 torch thread(s) of 2 cores",
+        train_seconds=7200.0,
+    )
     assert cells[1:5] == ["95.0", "94.5", "+0.5", "—"]
     assert cells[7:] == ["128,000", "31", "32-true", "2.0 h", "CPU X, 1 torch thread(s) of 2 cores"]
     assert "timed on 1000 warm routes" in table
@@ -53,26 +64,7 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
 
 def test_an_augmented_variant_is_set_beside_the_paper_variant_it_trains(tmp_path):
     """ec_ce+dihedral at 95.0 % is compared with the paper's ec_ce and says how it trained."""
-    evaluation = tmp_path / "evaluation"
-    evaluation.mkdir()
-    rows = [Row("ec_ce+dihedral", "classifier", "test", 0.95, 1.25, 1000, "")]
-    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
-    run = tmp_path / "run"
-    run.mkdir()
-    record = {
-        "run_dir": str(run), "run_id": "r", "tracking_uri": "u", "experiment": "e",
-        "problem": "tsptw", "customers": 20, "name": "ec_ce+dihedral", "best_checkpoint": "b",
-        "classifier": "c", "val_macro_f1": 0.95, "test_macro_f1": 0.95,
-        "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
-        "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, "augment": "dihedral",
-    }  # fmt: skip
-    (run / "run.json").write_text(json.dumps(record))
-    line = next(
-        t
-        for t in table1_markdown("tsptw", 20, evaluation, [run]).splitlines()
-        if t.startswith("| ec_ce+dihedral")
-    )
-    cells = [c.strip() for c in line.strip("|").split("|")]
+    cells, _ = table_of_one_run(tmp_path, "ec_ce+dihedral", "", augment="dihedral")
     assert cells[1:4] == ["95.0", "94.5", "+0.5"]
     assert cells[7] == "128,000 x8 dihedral"
 
