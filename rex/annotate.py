@@ -193,7 +193,9 @@ class Annotator:
         self.solves += 1
         local_prefix = tuple(local[v] for v in prefix)
         try:
-            if hint is not None and isinstance(solver, Solver) and solver.uses_hints:
+            # Solver.solve itself ignores a hint its solver cannot use; a protocol-only
+            # solver has no hint argument at all
+            if hint is not None and isinstance(solver, Solver):
                 solution: Solution = solver.solve(
                     sub, local_prefix, hint=tuple(local[v] for v in hint if v in local)
                 )
