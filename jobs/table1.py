@@ -37,6 +37,9 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
+    # ``--annotators lkh exact baseline_limit=500``: the greedy list swallows the override
+    args.overrides += [a for a in args.annotators if "=" in a]
+    args.annotators = [a for a in args.annotators if "=" not in a]
     try:
         from pipeline.config import key_values
         from pipeline.evaluation import evaluate

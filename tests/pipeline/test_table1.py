@@ -87,7 +87,10 @@ def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained
     assert f"{100 * result.test_macro_f1:.1f}" in ours and "| 2 |" in ours
     lkh = next(t for t in table.splitlines() if t.startswith("| lkh"))
     assert "| 100.0 |" in lkh  # the dataset's own annotator
-    assert (tmp_path / "t1" / "evaluation" / "results.json").exists()
+    rows = json.loads((tmp_path / "t1" / "evaluation" / "results.json").read_text())["rows"]
+    # baseline_limit=4 after --annotators is an override, not an annotator named so
+    assert {r["method"] for r in rows} == {"ec_ce", "lkh"}
+    assert all(r["routes"] <= 4 for r in rows if r["method"] == "lkh")
     assert (tmp_path / "t1" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -120,3 +123,13 @@ def test_validation_curves_have_one_point_per_epoch(trained_tiny):
 def test_a_bad_override_is_named(capsys):
     assert table1_main(["--data", "x", "--out", "y", "baseline=3"]) == 2
     assert "bad override 'baseline=3'" in capsys.readouterr().err
+
+
+def test_an_unknown_annotator_is_refused_before_any_work(tiny_dataset, tmp_path, capsys):
+    """A misspelt annotator is one line and exit 2, and nothing is evaluated."""
+    code = table1_main(
+        ["--data", str(tiny_dataset), "--out", str(tmp_path / "t"), "--annotators", "lkh", "exakt"]
+    )
+    assert code == 2
+    assert "unknown annotator 'exakt'" in capsys.readouterr().err
+    assert not (tmp_path / "t" / "evaluation").exists()
