@@ -55,11 +55,29 @@ def _encoder_layer(
     q, k, v = qkv.view(b, t, 3, heads, h // heads).permute(2, 0, 3, 1, 4).unbind(0)
     mask = None if padding is None else ~padding[:, None, None, :]
     dropout = attention.dropout if layer.training else 0.0
-    out = F.scaled_dot_product_attention(
-        q, k, v, attn_mask=mask, dropout_p=dropout, is_causal=causal
-    )
+    out = _attention(q, k, v, mask, dropout, causal)
     x = layer.norm1(x + layer.dropout1(attention.out_proj(out.transpose(1, 2).reshape(b, t, h))))
     return layer.norm2(x + layer.dropout2(layer.linear2(layer.dropout(F.relu(layer.linear1(x))))))
+
+
+def _attention(q, k, v, mask, dropout: float, causal: bool) -> torch.Tensor:
+    """Fused attention; on CPU in fp32 even under bf16 autocast.
+
+    torch's CPU flash kernel in bf16 took ~10x longer than in fp32 for these
+    short sequences (21 nodes, 16-wide heads), backward most of all, which made
+    bf16-mixed training 3x slower than fp32; with attention in fp32 and the
+    linear layers in bf16 (AMX) a training step was 1.8x faster than fp32
+    (bench/train.py).
+    """
+    if q.dtype == torch.bfloat16 and q.device.type == "cpu":
+        with torch.autocast("cpu", enabled=False):
+            out = F.scaled_dot_product_attention(
+                q.float(), k.float(), v.float(), attn_mask=mask, dropout_p=dropout, is_causal=causal
+            )
+        return out.to(torch.bfloat16)
+    return F.scaled_dot_product_attention(
+        q, k, v, attn_mask=mask, dropout_p=dropout, is_causal=causal
+    )
 
 
 def _mlp(width: int, layers: int, *, relu_after_last: bool) -> nn.Sequential:

@@ -164,3 +164,34 @@ def test_joined_cvrp_routes_let_later_vehicles_see_earlier_ones():
         assert not torch.allclose(second[:m], logits[k : k + m], atol=1e-4)
     predicted = classify(model, [joined])[0]
     assert [len(x) for x in predicted.labels] == [len(r) - 1 for r in routes]
+
+
+def test_attention_runs_in_fp32_under_cpu_bf16_autocast():
+    """Under bf16 autocast on CPU, attention is fp32 SDPA of the upcast inputs; gradients flow."""
+    import torch.nn.functional as F
+
+    from rex.model.classifier import _attention
+
+    torch.manual_seed(0)
+    q, k, v = (torch.randn(2, 4, 9, 8).to(torch.bfloat16).requires_grad_() for _ in range(3))
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        ours = _attention(q, k, v, None, 0.0, True)
+    expected = F.scaled_dot_product_attention(q.float(), k.float(), v.float(), is_causal=True)
+    assert ours.dtype == torch.bfloat16
+    assert torch.equal(ours, expected.to(torch.bfloat16))
+    ours.float().sum().backward()
+    assert all(t.grad is not None and torch.isfinite(t.grad).all() for t in (q, k, v))
+
+
+def test_bf16_autocast_logits_stay_close_to_fp32():
+    """The mixed-precision forward of a whole classifier is within bf16 rounding of fp32."""
+    instance = generate("tsptw", 12, seed=4)
+    route = OrToolsSolver(time_limit=None, solution_limit=20).solve(instance).route
+    batch = collate([examples_from_routes(instance, [route])])
+    torch.manual_seed(0)
+    model = EdgeClassifier(ClassifierConfig(problem="tsptw")).eval()
+    with torch.no_grad():
+        full = model(batch)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            mixed = model(batch).float()
+    assert (mixed - full).abs().max() < 0.05 * full.abs().max()
