@@ -26,6 +26,7 @@ import numpy as np
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, split_flat_route
 from rex.solvers.base import RawResult, Solver, merge_options
+from rex.solvers.exact import ExactSolver
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 # LKH multiplies costs by PRECISION (100) in an int: keep cost * 100 below 2**31.
@@ -102,6 +103,12 @@ class LkhSolver(Solver):
     ----------
     options : LkhOptions, optional
         LKH parameters; keyword arguments override single fields.
+
+    Notes
+    -----
+    LKH-3 occasionally returns a TSP tour that breaks the fixed prefix edges;
+    that prefix is then completed by :class:`~rex.solvers.exact.ExactSolver`
+    (counted in ``prefix_fallbacks``) instead of failing the solve.
     """
 
     name: ClassVar[str] = "lkh"
@@ -109,6 +116,8 @@ class LkhSolver(Solver):
 
     def __init__(self, options: LkhOptions | None = None, **overrides) -> None:
         self.options = merge_options(LkhOptions, options, overrides)
+        #: prefixes LKH broke and the exact solver completed instead
+        self.prefix_fallbacks = 0
 
     def supports(self, instance: RoutingInstance) -> bool:
         """TSP and CVRP with symmetric distances (LKHpy cannot run ATSP)."""
@@ -135,6 +144,11 @@ class LkhSolver(Solver):
             route = _rotate_to_depot(tour.tolist())
             if len(prefix) > 1 and route[1] != prefix[1]:
                 route = route[::-1]
+            if tuple(route[: len(prefix)]) != prefix:
+                # LKH-3 now and then returns a tour that breaks FIXED_EDGES (5 of 158K CVRP-20
+                # instances' compared TSPs, all with <= 10 free nodes): complete exactly instead
+                self.prefix_fallbacks += 1
+                return ExactSolver(scale=self.options.scale)._solve(instance, prefix)
             routes = (tuple(route),)
         return RawResult(routes, scaled_objective=data.objective(routes))
 

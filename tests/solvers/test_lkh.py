@@ -9,7 +9,7 @@ import pytest
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems import TSPInstance, generate
-from rex.solvers import IsolatedSolver, LkhSolver, Solver
+from rex.solvers import IsolatedSolver, LkhSolver, Solver, make_solver
 from tests.conftest import completable_prefix
 from tests.solvers.helpers import assert_valid_completion
 
@@ -77,3 +77,15 @@ def test_a_dying_solver_costs_one_error_not_the_process():
 def test_bad_lkh_options_are_named(name):
     with pytest.raises(UnsupportedError, match=f"LKH {name} must be a positive integer"):
         LkhSolver(**{name: 0})
+
+
+def test_a_prefix_lkh_breaks_is_completed_exactly():
+    """CVRP-20 seed 52504: LKH broke a compared TSP's fixed edges; the labels now equal exact's."""
+    from rex.annotate import annotate, make_annotator
+
+    instance = generate("cvrp", 20, 52504)
+    solution = make_solver("pyvrp", iterations=100).solve(instance)
+    annotator = make_annotator("lkh")
+    labels = annotate(instance, solution, annotator).labels
+    assert annotator.solver.prefix_fallbacks >= 1
+    assert labels == annotate(instance, solution, make_annotator("exact")).labels
