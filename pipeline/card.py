@@ -31,6 +31,8 @@ class AuditSummary:
         ``confusion[dataset label, audit label]`` edge counts.
     classes : tuple of str
         Class names.
+    failed : tuple of (key, reason)
+        Samples the audit annotator could not label (skipped, the next one audited).
     """
 
     annotator: str
@@ -38,6 +40,7 @@ class AuditSummary:
     edges: int
     confusion: np.ndarray
     classes: tuple[str, ...]
+    failed: tuple[tuple[str, str], ...] = ()
 
     @property
     def agreement(self) -> float:
@@ -54,7 +57,7 @@ class AuditSummary:
 
 def audit_summary(config: DataConfig, splits=SPLITS) -> AuditSummary | None:
     """The audit of every shard of ``splits`` added up (None when no shard was audited)."""
-    root, total, annotator, routes = Path(config.output), None, None, 0
+    root, total, annotator, routes, failed = Path(config.output), None, None, 0, []
     for split in splits:
         for entry in read_manifest(root / split).values():
             if not entry.audit:
@@ -62,9 +65,12 @@ def audit_summary(config: DataConfig, splits=SPLITS) -> AuditSummary | None:
             confusion = np.asarray(entry.audit["confusion"], dtype=np.int64)
             total = confusion if total is None else total + confusion
             annotator, routes = entry.audit["annotator"], routes + entry.audit["routes"]
+            failed += [(f["key"], f["reason"]) for f in entry.audit.get("failed", [])]
     if total is None:
         return None
-    return AuditSummary(annotator, routes, int(total.sum()), total, CLASS_NAMES[config.problem])
+    return AuditSummary(
+        annotator, routes, int(total.sum()), total, CLASS_NAMES[config.problem], tuple(failed)
+    )
 
 
 def class_ratios(directory: Path, num_classes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -215,6 +221,19 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         + " | macro-F1 |",
         "|---|---|---|---|" + "---|" * (len(names) + 1),
         *rows,
+        *_audit_failure_lines(overall),
+    ]
+
+
+def _audit_failure_lines(audit: AuditSummary) -> list[str]:
+    """The samples the audit annotator could not label, with the first reason."""
+    if not audit.failed:
+        return []
+    key, reason = audit.failed[0]
+    return [
+        "",
+        f"{len(audit.failed)} sample(s) could not be labelled by `{audit.annotator}` and were "
+        f"replaced in the audit by the shard's next sample; the first: {key}: {reason}",
     ]
 
 

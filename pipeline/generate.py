@@ -186,15 +186,26 @@ def _with_audit(config: DataConfig, result: ShardResult, tools: ShardTools) -> S
     if count == 0 or tools.auditor is None:
         return result  # nothing asked, or the labels are the audit annotator's own
     auditor = tools.auditor
-    names, pairs, routes = CLASS_NAMES[config.problem], [], 0
-    for sample in result.samples[:count]:
-        theirs = annotate_visited(
-            sample.instance, sample.routes, auditor, instance_id=f"audit {sample.key}"
-        ).labels
+    names, pairs, routes, audited, failed = CLASS_NAMES[config.problem], [], 0, 0, []
+    for sample in result.samples:
+        if audited == count:
+            break
+        try:
+            theirs = annotate_visited(
+                sample.instance, sample.routes, auditor, instance_id=f"audit {sample.key}"
+            ).labels
+        except RexError as exc:
+            # the audit checks the labels, it does not make them: a sample whose exact labels
+            # cannot be proven (CP-SAT out of time) is recorded and the next one audited
+            failed.append({"key": sample.key, "reason": str(exc)})
+            continue
+        audited += 1
         routes += len(sample.routes)
         for a, b in zip(sample.labels, theirs, strict=True):
             pairs.extend(zip(a, b, strict=True))
-    audit = {"annotator": auditor.name, "samples": count, "routes": routes}
+    audit = {"annotator": auditor.name, "samples": audited, "routes": routes}
+    if failed:
+        audit["failed"] = failed
     audit.update(audit_counts(names, pairs))
     return dataclasses.replace(result, audit=audit)
 
