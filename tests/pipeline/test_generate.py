@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pipeline.config import ConfigError, load_config
@@ -197,3 +198,40 @@ def test_an_output_holding_another_config_is_refused(tmp_path):
     other = load_config(None, [*SMALL, "seed=99", f"output={tmp_path}"])
     with pytest.raises(ConfigError, match="holds shards of config hash"):
         missing_shards(other)
+
+
+def test_a_sample_the_audit_cannot_label_is_recorded_and_the_next_audited(tmp_path):
+    """An audit solve that fails names its sample and reason; the shard's next sample is audited."""
+    import dataclasses
+
+    from pipeline.card import AuditSummary, _audit_failure_lines
+    from pipeline.generate import ShardTools, _with_audit
+    from rex.annotate import make_annotator
+    from rex.solvers import ExactSolver
+
+    def config(customers):
+        return load_config(
+            None,
+            [*SMALL[:-1], "problem=tsptw", f"customers={customers}", "annotator=lkh",
+             "audit.fraction=0.5", "audit.min_routes=0", "route_solver.options.solution_limit=30",
+             f"output={tmp_path / str(customers)}"],
+        )  # fmt: skip
+
+    small, big = config(5), config(10)
+    small_samples = make_shard(small, "train", 0).samples
+    hard = make_shard(big, "train", 0).samples[0]
+    shard = dataclasses.replace(
+        make_shard(small, "train", 0), samples=[hard, *small_samples[:2]], audit=None
+    )
+    auditor = make_annotator("exact")
+    # brute force up to 6 free customers, CP-SAT above with no time to prove: 10 customers fail
+    auditor.tsp = ExactSolver(brute_force_max=6, dp_max=0, time_limit=1e-6)
+    tools = dataclasses.replace(ShardTools.for_config(small), auditor=auditor)
+    audit = _with_audit(small, shard, tools).audit
+    assert audit["samples"] == 2 and audit["routes"] == 2  # ceil(0.5 * 3), the two small ones
+    assert [f["key"] for f in audit["failed"]] == [hard.key]
+    assert "exact failed" in audit["failed"][0]["reason"]
+    summary = AuditSummary("exact", 2, 12, np.eye(2, dtype=int) * 6, ("a", "b"),
+                           ((hard.key, audit["failed"][0]["reason"]),))  # fmt: skip
+    (line,) = [text for text in _audit_failure_lines(summary) if text]
+    assert line.startswith("1 sample(s) could not be labelled by `exact`") and hard.key in line
