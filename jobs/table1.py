@@ -7,7 +7,9 @@ Usage::
 
 Without ``--run`` it scores the annotators only; ``--reuse-annotators DIR`` later
 takes their rows from that evaluation (``OUT/evaluation`` of the first call), so
-the slow baselines run once, beside training. Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
+the slow baselines run once, beside training; ``--reuse-classifiers`` keeps the rows of
+runs ``OUT/evaluation`` already scored (the same MLflow run id) and scores only the new ones.
+Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
 results.json), ``OUT/table1.md`` (:mod:`pipeline.table1`) and
 ``OUT/learning_curves.png`` (validation macro-F1 per epoch of every run, the
 paper's test macro-F1 dashed). Exit 2 with one line on bad input.
@@ -35,6 +37,12 @@ def main(argv=None) -> int:
         help="take the annotator rows from an earlier evaluation directory (they do not "
         "depend on the classifiers) instead of labelling again",
     )
+    parser.add_argument(
+        "--reuse-classifiers",
+        action="store_true",
+        help="keep the rows of runs OUT/evaluation already scored (same run id) and score only "
+        "the new runs",
+    )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
     # ``--annotators lkh exact baseline_limit=500``: the greedy list swallows the override
@@ -45,7 +53,13 @@ def main(argv=None) -> int:
         from pipeline.evaluation import evaluate
         from pipeline.paper import paper_f1
         from pipeline.routes_data import dataset_problem
-        from pipeline.table1 import read_rows, table1_markdown, validation_curves
+        from pipeline.table1 import (
+            merge_evaluation,
+            read_rows,
+            scored_rows,
+            table1_markdown,
+            validation_curves,
+        )
         from pipeline.training import read_run
         from rex.figures import plot_learning_curves
 
@@ -56,16 +70,22 @@ def main(argv=None) -> int:
         if args.reuse_annotators:
             reused = [args.reuse_annotators]
             read_rows(args.reuse_annotators)  # fail now, not after the evaluation
-        evaluate(
-            args.data,
-            args.run,
-            out / "evaluation",
-            annotators=() if reused else tuple(args.annotators),
-            limit=int(options["limit"]) if "limit" in options else None,
-            baseline_limit=int(options.get("baseline_limit", 1000)),
-            tracking=options.get("tracking"),
-            progress=sys.stderr,
-        )
+        annotators = () if reused else tuple(args.annotators)
+        kept = scored_rows(out / "evaluation", args.run) if args.reuse_classifiers else {}
+        fresh = [d for d in args.run if d not in kept]
+        if fresh or annotators or not kept:
+            evaluate(
+                args.data,
+                fresh,
+                out / "evaluation.new",
+                annotators=annotators,
+                limit=int(options["limit"]) if "limit" in options else None,
+                baseline_limit=int(options.get("baseline_limit", 1000)),
+                tracking=options.get("tracking"),
+                progress=sys.stderr,
+            )
+        title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
+        merge_evaluation(out / "evaluation", out / "evaluation.new", args.run, kept, title)
         table = table1_markdown(problem, customers, [out / "evaluation", *reused], args.run)
         (out / "table1.md").write_text(table)
         runs = [read_run(d) for d in args.run]

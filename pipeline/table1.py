@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from pipeline.evaluation import Row
@@ -47,6 +47,64 @@ def read_rows(evaluation_dir: str | Path) -> list[Row]:
         return [Row(**r) for r in json.loads(path.read_text())["rows"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise RexError(f"{str(path)!r} is not an evaluation's results.json: {exc}") from None
+
+
+SCORED_RUNS = "scored_runs.json"  # beside results.json: table name -> training run id
+
+
+def scored_rows(evaluation_dir: str | Path, run_dirs) -> dict[str, list[Row]]:
+    """Rows of ``evaluation_dir`` for the runs it scored already, by run directory.
+
+    A run counts as scored when the evaluation recorded the same training run id
+    under its table name; the others (new, retrained, renamed) are not returned.
+    """
+    from pipeline.evaluation import row_names
+
+    path = Path(evaluation_dir) / SCORED_RUNS
+    if not path.exists() or not (Path(evaluation_dir) / "results.json").exists():
+        return {}
+    scored = json.loads(path.read_text())
+    rows = read_rows(evaluation_dir)
+    kept = {}
+    for run_dir, name in zip(run_dirs, row_names(run_dirs), strict=True):
+        mine = [r for r in rows if r.kind == "classifier" and r.method == name]
+        if mine and scored.get(name) == read_run(run_dir).run_id:
+            kept[run_dir] = mine
+    return kept
+
+
+def merge_evaluation(evaluation_dir, new_dir, run_dirs, kept: dict[str, list[Row]], title: str):
+    """``evaluation_dir`` := the ``kept`` rows, then the rows just scored in ``new_dir``.
+
+    Without kept rows ``new_dir`` simply replaces ``evaluation_dir`` (evaluate's own
+    table.md with its notes); with some, results.json, table.md and table.csv are
+    rewritten from both, atomically. Either way :data:`SCORED_RUNS` records the run
+    id of every run in the table, and ``new_dir`` is gone afterwards.
+    """
+    import shutil
+
+    from pipeline.evaluation import _atomic_write, csv_table, markdown_table, row_names
+
+    evaluation_dir, new_dir = Path(evaluation_dir), Path(new_dir)
+    if not kept:
+        if evaluation_dir.exists():
+            shutil.rmtree(evaluation_dir)
+        new_dir.rename(evaluation_dir)
+    else:
+        new = json.loads((new_dir / "results.json").read_text()) if new_dir.exists() else {}
+        rows = [r for d in run_dirs for r in kept.get(d, [])]
+        rows += [Row(**r) for r in new.get("rows", [])]
+        feature = new.get("feature_seconds_per_10k", float("nan"))
+        note = f"\nRows of {len(kept)} run(s) kept from the previous evaluation (same run id).\n"
+        _atomic_write(evaluation_dir / "table.md", markdown_table(rows, title) + note)
+        _atomic_write(evaluation_dir / "table.csv", csv_table(rows))
+        _atomic_write(
+            evaluation_dir / "results.json",
+            json.dumps({"rows": [asdict(r) for r in rows], "feature_seconds_per_10k": feature}),
+        )
+        shutil.rmtree(new_dir, ignore_errors=True)
+    ids = {name: read_run(d).run_id for d, name in zip(run_dirs, row_names(run_dirs), strict=True)}
+    _atomic_write(evaluation_dir / SCORED_RUNS, json.dumps(ids, indent=1))
 
 
 def method_lines(rows: list[Row], runs: list[TrainResult]) -> list[MethodLine]:

@@ -133,3 +133,37 @@ def test_an_unknown_annotator_is_refused_before_any_work(tiny_dataset, tmp_path,
     assert code == 2
     assert "unknown annotator 'exakt'" in capsys.readouterr().err
     assert not (tmp_path / "t" / "evaluation").exists()
+
+
+def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
+    tiny_dataset, trained_tiny, tmp_path
+):
+    """--reuse-classifiers keeps an already scored run's rows as they were and scores a new run."""
+    uri, out = trained_tiny.tracking_uri, tmp_path / "t"
+    common = ["--data", str(tiny_dataset), "--out", str(out), "--annotators", f"tracking={uri}"]
+    assert table1_main([*common, "--run", trained_tiny.run_dir]) == 0
+    results = out / "evaluation" / "results.json"
+    before = json.loads(results.read_text())["rows"]
+    scored = json.loads((out / "evaluation" / "scored_runs.json").read_text())
+    assert scored == {"ec_ce": trained_tiny.run_id}
+
+    from pipeline.train_config import load_train_config
+    from pipeline.training import train
+    from tests.pipeline.conftest import TINY_MODEL
+
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp_path}/other", "name=ec_cbce",
+         f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"],
+    )  # fmt: skip
+    other = train(config, tiny_dataset)
+    runs = ["--run", trained_tiny.run_dir, "--run", other.run_dir]
+    assert table1_main([*common, *runs, "--reuse-classifiers"]) == 0
+    after = json.loads(results.read_text())["rows"]
+    # timings differ run to run: equal floats mean the rows were kept, not scored again
+    # (as JSON text: a split with no routes scores nan, and nan != nan)
+    assert json.dumps([r for r in after if r["method"] == "ec_ce"]) == json.dumps(before)
+    assert {r["split"] for r in after if r["method"] == "ec_cbce"} == {r["split"] for r in before}
+    assert not (out / "evaluation.new").exists()
+    table = (out / "table1.md").read_text()
+    assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
