@@ -40,8 +40,8 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--reuse-classifiers",
         action="store_true",
-        help="keep the rows of runs OUT/evaluation already scored (same run id) and score only "
-        "the new runs",
+        help="keep the classifier rows of runs OUT/evaluation already scored (same run id) and "
+        "score only the new runs; annotator rows come from --annotators or --reuse-annotators",
     )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
