@@ -25,7 +25,7 @@ from pipeline.paper import LABELS_NOTE
 from pipeline.shards import Sample, iter_dataset
 from pipeline.tracking import experiment_id, tracking_uri
 from pipeline.training import read_run
-from rex.annotate import ANNOTATORS, CLASS_NAMES, annotate_visited, make_annotator
+from rex.annotate import CLASS_NAMES, annotate_visited, check_annotator_name, make_annotator
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_routes, load_classifier
@@ -264,9 +264,8 @@ def evaluate(
     tracking, experiment
         MLflow tracking URI (default as in training) and experiment; ``tracking="off"`` logs nothing.
     """
-    unknown = [name for name in annotators if name not in ANNOTATORS]
-    if unknown:  # before any split is loaded: a typo must not cost a run of the others
-        raise RexError(f"unknown annotator {unknown[0]!r}; expected one of {list(ANNOTATORS)}")
+    for name in annotators:  # before any split is loaded: a typo must not cost a run of the others
+        check_annotator_name(name)
     data_dir, output = Path(data_dir), Path(output)
     output.mkdir(parents=True, exist_ok=True)
     rows, feature_costs, problem, customers, note, labels_by = [], [], None, None, "", None

@@ -405,15 +405,20 @@ def _settings(solver: Solver) -> str:
 ANNOTATORS = ("exact", "lkh", "ortools", "concorde")
 
 
+def check_annotator_name(name: str) -> None:
+    """Raise :class:`UnsupportedError` naming ``name`` unless it is one of :data:`ANNOTATORS`."""
+    if name not in ANNOTATORS:
+        raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
+
+
 def make_annotator(name: str, strategy: str = "fast", **solver_options) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
 
     For ``ortools`` the default is deterministic: 100 solutions, no time limit.
     """
+    check_annotator_name(name)
     if name == "exact":
         return ExactAnnotator(strategy, **solver_options)
-    if name not in ANNOTATORS:
-        raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
     if name == "ortools":  # the deterministic preset unless told otherwise
         return HeuristicAnnotator(OrToolsSolver.deterministic(**solver_options), strategy)
     return HeuristicAnnotator(make_solver(name, **solver_options), strategy)
