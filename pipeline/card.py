@@ -186,7 +186,7 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         "",
         "## Label quality",
         "",
-        f"Annotator: {make_annotator(config.annotator).describe()}.",
+        f"Annotator: {make_annotator(config.annotator, kept_rule=config.cvrp_kept).describe()}.",
         "",
     ]
     if config.annotator == config.audit.annotator:

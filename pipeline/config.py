@@ -16,7 +16,7 @@ from typing import Any
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES
+from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES
 from rex.errors import RexError
 from rex.solvers import SOLVERS
 
@@ -109,6 +109,9 @@ class DataConfig:
     seed: int = 1234
     route_solver: SolverConfig = field(default_factory=SolverConfig)
     annotator: str = "exact"
+    # the CVRP kept set of the labels (rex.annotate.kept_nodes): "unserved" (rex's) or
+    # "reference" (the reference code's, to compare with the paper's CVRP task)
+    cvrp_kept: str = "unserved"
     audit: AuditConfig = field(default_factory=AuditConfig)
     counterfactual: CounterfactualConfig = field(default_factory=CounterfactualConfig)
     shard_size: int = 100
@@ -132,6 +135,8 @@ class DataConfig:
         self.route_solver.check("route_solver")
         if self.annotator not in ANNOTATORS:
             raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
+        if self.cvrp_kept not in KEPT_RULES:
+            raise ConfigError(f"cvrp_kept={self.cvrp_kept!r}: expected one of {list(KEPT_RULES)}")
         if self.audit.annotator not in ANNOTATORS:
             raise ConfigError(
                 f"audit.annotator={self.audit.annotator!r}: expected one of {list(ANNOTATORS)}"
@@ -163,6 +168,9 @@ class DataConfig:
         """Hash of everything that determines the data (not the output location)."""
         data = OmegaConf.to_container(OmegaConf.structured(self), resolve=True)
         data.pop("output")
+        if data["cvrp_kept"] == "unserved":
+            # added after datasets were made: the default leaves their hashes (and resumes) as they were
+            data.pop("cvrp_kept")
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 

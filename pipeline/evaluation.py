@@ -137,9 +137,13 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
 
 
 def annotator_row(name: str, samples, split, num_classes: int) -> Row:
-    """Score annotator ``name`` on ``samples``; a row noting why when it cannot run here."""
+    """Score annotator ``name`` on ``samples``; a row noting why when it cannot run here.
+
+    It labels by the samples' own CVRP kept rule (their ``cvrp_kept`` record, else rex's).
+    """
+    kept = samples[0].meta.get("cvrp_kept", "unserved") if samples else "unserved"
     try:
-        annotator = make_annotator(name)
+        annotator = make_annotator(name, kept_rule=kept)
     except RexError as exc:
         reason = str(exc).split(";")[0].split(",")[0]
         return Row(

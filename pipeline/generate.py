@@ -84,10 +84,10 @@ class ShardTools:
         solver = make_solver(config.route_solver.name, **config.route_solver.options)
         cf = config.counterfactual.solver
         cf_solver = solver if cf is None else make_solver(cf.name, **cf.options)
-        auditor = None
+        auditor, kept = None, config.cvrp_kept
         if config.audit.annotator != config.annotator and config.audit.fraction > 0:
-            auditor = make_annotator(config.audit.annotator)
-        return cls(solver, make_annotator(config.annotator), cf_solver, auditor)
+            auditor = make_annotator(config.audit.annotator, kept_rule=kept)
+        return cls(solver, make_annotator(config.annotator, kept_rule=kept), cf_solver, auditor)
 
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
@@ -210,6 +210,12 @@ def _with_audit(config: DataConfig, result: ShardResult, tools: ShardTools) -> S
     return dataclasses.replace(result, audit=audit)
 
 
+def _kept_meta(annotator) -> dict:
+    """``{"cvrp_kept": rule}`` for a non-default kept rule (evaluation labels baselines by it);
+    nothing for the default, so records made before the rule existed stay byte-identical."""
+    return {} if annotator.kept_rule == "unserved" else {"cvrp_kept": annotator.kept_rule}
+
+
 def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
     instance = generate(config.problem, config.customers, seed)
     started = time.perf_counter()
@@ -223,6 +229,7 @@ def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
         "solver": solution.solver,
         "annotator": labels.annotator,
         "objective": instance.evaluate(solution.routes).objective,
+        **_kept_meta(tools.annotator),
     }
     return Sample(f"seed-{seed:010d}", instance, solution.routes, labels.labels, meta), timing
 
@@ -259,6 +266,7 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
             "seed": seed,
             "solver": cf.solver,
             "annotator": labels.annotator,
+            **_kept_meta(annotator),
             "objective": cf.evaluation.objective,
             "question": {
                 "vehicle": question.vehicle,

@@ -16,6 +16,12 @@ cvrp        not served by an earlier vehicle  TSP                        route_l
             and fitting the remaining load
 ==========  ================================  =========================  ==========================================
 
+The CVRP row is rex's rule (``kept_rule="unserved"``). The reference code
+keeps the customers *other* vehicles served too, when they fit the remaining
+load (``kept_rule="reference"``, facts §3): each vehicle is then labelled as
+if it were alone, and the class ratio moves from 70.9 : 29.1 to 51.7 : 48.3
+(paper Table 2: 56.1 : 43.9; LKH labels of 150 CVRP-20 PyVRP routes).
+
 *Agrees* depends on the annotator:
 
 - ``exact`` (tie-aware, DESIGN.md): the edge agrees when it lies on *some*
@@ -114,21 +120,42 @@ class EdgeLabels:
 # --------------------------------------------------------------------------- kept nodes
 
 
+#: how a CVRP vehicle's kept set treats the other vehicles' customers (module docstring)
+KEPT_RULES = ("unserved", "reference")
+
+
+def check_kept_rule(rule: str) -> None:
+    """Raise :class:`UnsupportedError` naming ``rule`` unless it is one of :data:`KEPT_RULES`."""
+    if rule not in KEPT_RULES:
+        raise UnsupportedError(f"unknown kept rule {rule!r}; expected one of {list(KEPT_RULES)}")
+
+
 def kept_nodes(
-    instance: RoutingInstance, routes: Sequence[Sequence[int]], vehicle: int, step: int
+    instance: RoutingInstance,
+    routes: Sequence[Sequence[int]],
+    vehicle: int,
+    step: int,
+    rule: str = "unserved",
 ) -> np.ndarray:
     """The nodes the compared problems of ``step`` are solved on (sorted, depot first).
 
     Always the prefix ``route[:step]``, plus the unvisited nodes that can
     still be served: reachable in time (TSPTW, PCTSPTW), every node (PCTSP),
-    not served by an earlier vehicle and fitting the remaining load (CVRP).
+    fitting the remaining load and, by ``rule``, not served by an earlier
+    vehicle (``"unserved"``, rex's CVRP rule) or served by any vehicle but this
+    one's prefix (``"reference"``, the reference code's). One-vehicle problems
+    are the same under both rules.
     """
     if instance.problem not in CLASS_NAMES:
         raise UnsupportedError(
             f"cannot annotate {instance.problem!r}; annotatable problems: {sorted(CLASS_NAMES)}"
         )
+    check_kept_rule(rule)
     prefix = tuple(routes[vehicle][:step])
-    candidates = instance.open_customers(routes, vehicle, step)
+    if rule == "reference":  # the vehicle as if alone: no earlier vehicle's customers go
+        candidates = instance.open_customers([routes[vehicle]], 0, step)
+    else:
+        candidates = instance.open_customers(routes, vehicle, step)
     return np.array(sorted({0, *prefix, *candidates.tolist()}), dtype=np.int64)
 
 
@@ -161,10 +188,12 @@ class Annotator:
 
     name: ClassVar[str] = "annotator"
 
-    def __init__(self, strategy: str = "fast") -> None:
+    def __init__(self, strategy: str = "fast", kept_rule: str = "unserved") -> None:
         if strategy not in STRATEGIES:
             raise UnsupportedError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
+        check_kept_rule(kept_rule)
         self.strategy = strategy
+        self.kept_rule = kept_rule
         self.solves = 0
         self.step = 0  # the step being labelled, named in errors
 
@@ -175,6 +204,12 @@ class Annotator:
     def describe(self) -> str:
         """One line saying which solvers, with which settings, make the labels (dataset cards)."""
         raise NotImplementedError
+
+    def _kept_note(self) -> str:
+        """The describe() suffix naming a non-default kept rule."""
+        if self.kept_rule == "unserved":
+            return ""
+        return "; CVRP kept set: the reference code's (other vehicles' customers stay)"
 
     def _solve(self, instance, kept, kind, prefix, hint=None) -> _Step:
         """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids).
@@ -220,6 +255,8 @@ class ExactAnnotator(Annotator):
     ----------
     strategy : {"fast", "per_step"}
         Reuse values across steps, or re-solve both values at every step.
+    kept_rule : {"unserved", "reference"}
+        The CVRP kept set (:func:`kept_nodes`).
     exact_tsptw_max_free : int
         Largest residual solved by the exact TSPTW; the ``ortools`` solver above it.
     ortools : Solver, optional
@@ -235,10 +272,11 @@ class ExactAnnotator(Annotator):
         self,
         strategy: str = "fast",
         *,
+        kept_rule: str = "unserved",
         exact_tsptw_max_free: int = 12,
         ortools: Solver | None = None,
     ):
-        super().__init__(strategy)
+        super().__init__(strategy, kept_rule)
         self.tsp = ExactSolver()
         self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
         self.tsptw_large = ortools or PyVrpSolver(iterations=200)
@@ -252,7 +290,7 @@ class ExactAnnotator(Annotator):
         return (
             f"exact ({self.strategy}): TSP compared problems by {self.tsp.name}; TSPTW by "
             f"{self.tsptw_small.name} up to {self.tsptw_small.options.max_free} free customers, "
-            f"{_settings(self.tsptw_large)} above"
+            f"{_settings(self.tsptw_large)} above{self._kept_note()}"
         )
 
     def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
@@ -272,7 +310,7 @@ class ExactAnnotator(Annotator):
         labels = []
         for t in range(1, len(route)):
             self.step = t
-            kept = kept_nodes(instance, routes, vehicle, t)
+            kept = kept_nodes(instance, routes, vehicle, t, self.kept_rule)
             prefix, extended = route[:t], route[: t + 1]
             label = len(compared)
             for k, kind in enumerate(compared):
@@ -302,6 +340,8 @@ class HeuristicAnnotator(Annotator):
     strategy : {"fast", "per_step"}
         Reuse an agreeing compared route while the kept set is unchanged, or
         re-solve at every step.
+    kept_rule : {"unserved", "reference"}
+        The CVRP kept set (:func:`kept_nodes`).
     tsptw_solver : Solver, optional
         Solves the TSPTW compared problem (PCTSPTW); PyVRP by default (100
         iterations, fixed seed: faster than OR-Tools at 100 solutions, and
@@ -310,9 +350,14 @@ class HeuristicAnnotator(Annotator):
     """
 
     def __init__(
-        self, solver: Solver, strategy: str = "fast", *, tsptw_solver: Solver | None = None
+        self,
+        solver: Solver,
+        strategy: str = "fast",
+        *,
+        kept_rule: str = "unserved",
+        tsptw_solver: Solver | None = None,
     ):
-        super().__init__(strategy)
+        super().__init__(strategy, kept_rule)
         self.solver = solver
         self.name = solver.name
         # a solve started from the last compared route: 30 iterations agreed with exact labels
@@ -325,7 +370,7 @@ class HeuristicAnnotator(Annotator):
     def describe(self) -> str:
         return (
             f"{self.name} ({self.strategy}): TSP compared problems by {_settings(self.solver)}; "
-            f"TSPTW by {_settings(self.tsptw_solver)}"
+            f"TSPTW by {_settings(self.tsptw_solver)}{self._kept_note()}"
         )
 
     @staticmethod
@@ -354,7 +399,7 @@ class HeuristicAnnotator(Annotator):
         labels = []
         for t in range(1, len(route)):
             self.step = t
-            kept = kept_nodes(instance, routes, vehicle, t)
+            kept = kept_nodes(instance, routes, vehicle, t, self.kept_rule)
             kept_key = tuple(kept.tolist())
             prefix = route[:t]
             label = len(compared)
@@ -411,17 +456,23 @@ def check_annotator_name(name: str) -> None:
         raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
 
 
-def make_annotator(name: str, strategy: str = "fast", **solver_options) -> Annotator:
+def make_annotator(
+    name: str, strategy: str = "fast", *, kept_rule: str = "unserved", **solver_options
+) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
 
     For ``ortools`` the default is deterministic: 100 solutions, no time limit.
+    ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`).
     """
     check_annotator_name(name)
+    check_kept_rule(kept_rule)
     if name == "exact":
-        return ExactAnnotator(strategy, **solver_options)
+        return ExactAnnotator(strategy, kept_rule=kept_rule, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
-        return HeuristicAnnotator(OrToolsSolver.deterministic(**solver_options), strategy)
-    return HeuristicAnnotator(make_solver(name, **solver_options), strategy)
+        solver = OrToolsSolver.deterministic(**solver_options)
+    else:
+        solver = make_solver(name, **solver_options)
+    return HeuristicAnnotator(solver, strategy, kept_rule=kept_rule)
 
 
 # --------------------------------------------------------------------------- entry point

@@ -100,13 +100,49 @@ def test_kept_nodes_follow_each_problem():
     assert kept_nodes(tw, [(0, 1, 2, 3, 4, 0)], 0, 2).tolist() == [0, 1, 3, 4]  # 2 unreachable
 
 
-def oracle_labels(inst, routes, vehicle) -> tuple[int, ...]:
+def test_reference_kept_rule_keeps_other_vehicles_customers_that_fit():
+    """The reference code's CVRP kept set: customers of earlier vehicles stay when they fit."""
+    inst = CVRPInstance(coords=SQUARE, demands=[0, 5, 5, 4, 2], capacity=10)
+    routes = split_flat_route((0, 4, 3, 0, 2, 1, 0))
+    assert kept_nodes(inst, routes, 1, 1, "reference").tolist() == [0, 1, 2, 3, 4]
+    assert kept_nodes(inst, routes, 1, 2, "reference").tolist() == [0, 1, 2, 3, 4]  # 5 left >= 5
+    assert kept_nodes(inst, routes, 1, 3, "reference").tolist() == [0, 1, 2]  # 0 left: none fit
+    tw = TSPTWInstance(coords=SQUARE, windows=[[0, 100], [0, 100], [0, 1.5], [0, 100], [0, 100]])
+    route = [(0, 1, 2, 3, 4, 0)]
+    assert kept_nodes(tw, route, 0, 2, "reference").tolist() == kept_nodes(tw, route, 0, 2).tolist()
+    with pytest.raises(UnsupportedError, match="unknown kept rule 'others'; expected one of"):
+        kept_nodes(inst, routes, 1, 1, "others")
+    with pytest.raises(UnsupportedError, match="unknown kept rule 'others'"):
+        make_annotator("lkh", kept_rule="others")
+
+
+def test_reference_labels_of_a_vehicle_do_not_depend_on_the_other_vehicles():
+    """Under the reference rule each vehicle is labelled as if alone: reordering vehicles
+    permutes the labels; under rex's rule a later vehicle's labels change with the order."""
+    changed = 0
+    for seed in range(6):
+        inst = generate("cvrp", 12, 700 + seed)
+        routes = ROUTE_SOLVER.solve(inst).routes
+        if len(routes) < 2:
+            continue
+        flipped = routes[::-1]
+        for rule in ("reference", "unserved"):
+            a = annotate(inst, routes, make_annotator("exact", kept_rule=rule)).labels
+            b = annotate(inst, flipped, make_annotator("exact", kept_rule=rule)).labels
+            if rule == "reference":
+                assert a == b[::-1], seed
+            else:
+                changed += a != b[::-1]
+    assert changed > 0  # the two rules are different tasks
+
+
+def oracle_labels(inst, routes, vehicle, rule="unserved") -> tuple[int, ...]:
     """Independent labels: enumerate every completion on the kept nodes."""
     cost = IntegerData(inst).cost
     route = routes[vehicle]
     labels = []
     for t in range(1, len(route)):
-        kept = kept_nodes(inst, routes, vehicle, t).tolist()
+        kept = kept_nodes(inst, routes, vehicle, t, rule).tolist()
         prefix = route[:t]
         free = [j for j in kept if j not in prefix]
         label = len(COMPARED[inst.problem])
@@ -138,6 +174,16 @@ def test_exact_labels_equal_brute_force_enumeration(problem):
         labels = annotate(inst, sol, "exact")
         for v in range(len(sol.routes)):
             assert labels.labels[v] == oracle_labels(inst, sol.routes, v), (problem, seed, v)
+
+
+def test_exact_labels_under_the_reference_rule_equal_brute_force_enumeration():
+    for seed in range(8):
+        inst = generate("cvrp", 7, seed)
+        sol = ROUTE_SOLVER.solve(inst)
+        labels = annotate(inst, sol, make_annotator("exact", kept_rule="reference"))
+        for v in range(len(sol.routes)):
+            expected = oracle_labels(inst, sol.routes, v, "reference")
+            assert labels.labels[v] == expected, (seed, v)
 
 
 EQUIVALENCE_ROUTES = int(os.environ.get("REX_EQUIVALENCE_ROUTES", "12"))

@@ -29,8 +29,10 @@ SMALL = [
 
 @pytest.mark.parametrize("path", sorted(Path("configs/data").glob("*.yaml")))
 def test_shipped_configs_load(path):
+    """Paper-size training splits, except the 32K comparison sets of another label rule."""
     config = load_config(path)
-    assert config.splits.train == 128000 and config.problem in path.stem
+    assert config.splits.train == (32000 if path.stem.endswith("_reference") else 128000)
+    assert config.problem in path.stem and config.check() is config
 
 
 @pytest.mark.parametrize(
@@ -41,6 +43,7 @@ def test_shipped_configs_load(path):
         (["problem=tsptw", "customers=abc"], "key 'customers'"),
         (["problem=tsptw", "splits.cf=500"], "splits.cf=500: at most splits.test=100"),
         (["problem=tsptw", "annotator=magic"], "annotator='magic'"),
+        (["problem=cvrp", "cvrp_kept=all"], "cvrp_kept='all': expected one of"),
         (["problem=tsptw", "route_solver.name=gurobi"], "route_solver.name='gurobi'"),
         ([], "problem"),
     ],
@@ -167,6 +170,50 @@ def test_audit_counts_agreement_with_exact_labels_in_manifest_and_card(tmp_path)
     assert 0.9 <= summary.agreement <= 1.0
     card = write_card(config).read_text()
     assert "## Label quality" in card and "re-labelled by `exact`" in card
+
+
+def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_path):
+    """Datasets made before ``cvrp_kept`` existed still resume: the default is not hashed."""
+    import hashlib
+
+    from omegaconf import OmegaConf
+
+    config = load_config(None, SMALL)
+    data = OmegaConf.to_container(OmegaConf.structured(config), resolve=True)
+    data.pop("output"), data.pop("cvrp_kept")
+    before = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+    assert config.hash() == before
+    assert load_config(None, [*SMALL, "cvrp_kept=reference"]).hash() != before
+
+
+def test_reference_kept_rule_labels_records_and_cards_the_dataset(tmp_path):
+    """A cvrp_kept=reference dataset: its labels are the reference rule's, each record says so,
+    the card names it, and the annotator baselines of evaluation label by it too."""
+    from pipeline.card import write_card
+    from pipeline.evaluation import annotator_row
+    from rex.annotate import annotate, make_annotator
+
+    config = load_config(
+        None, [*SMALL, "cvrp_kept=reference", "annotator=exact", f"output={tmp_path}"]
+    )
+    for split, index in missing_shards(config):
+        save_shard(config, make_shard(config, split, index))
+    samples = [s for split in ("train", "val", "test") for s in iter_dataset(tmp_path / split)]
+    reference = make_annotator("exact", kept_rule="reference")
+    differs = []
+    for sample in samples:
+        assert sample.meta["cvrp_kept"] == "reference"
+        assert sample.labels == annotate(sample.instance, sample.routes, reference).labels
+        differs.append(sample.labels != annotate(sample.instance, sample.routes, "exact").labels)
+    assert any(differs)  # rex's rule would have labelled some of these routes otherwise
+    cf = list(iter_dataset(tmp_path / "cf"))
+    assert all(s.meta["cvrp_kept"] == "reference" for s in cf)
+    assert "CVRP kept set: the reference code's" in write_card(config).read_text()
+    row = annotator_row("exact", samples, "test", 2)
+    assert row.macro_f1 == pytest.approx(1.0)  # the baseline labels by the samples' rule
+    plain = load_config(None, [*SMALL, "annotator=exact", f"output={tmp_path / 'plain'}"])
+    shard = make_shard(plain, "test", 0)
+    assert all("cvrp_kept" not in s.meta for s in shard.samples)
 
 
 def test_audit_size_covers_one_percent_and_the_minimum_routes():
