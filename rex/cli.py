@@ -14,6 +14,7 @@ from importlib.metadata import entry_points
 from rex.annotate import (
     ANNOTATORS,
     CLASS_NAMES,
+    KEPT_RULES,
     STRATEGIES,
     annotate,
     annotate_visited,
@@ -49,12 +50,14 @@ class _Parser(argparse.ArgumentParser):
 def _annotate(args) -> dict:
     instance = instance_from_args(args)
     routes = routes_from_args(args, instance)
-    labels = annotate(instance, routes, make_annotator(args.annotator, args.strategy))
+    annotator = make_annotator(args.annotator, args.strategy, kept_rule=args.kept_rule)
+    labels = annotate(instance, routes, annotator)
     report = describe(instance, routes, {"seed": None if args.instance else args.seed})
     report.pop("states")
     report.update(
         annotator=labels.annotator,
         strategy=labels.strategy,
+        kept_rule=args.kept_rule,
         class_names=list(labels.class_names),
         labels=[list(x) for x in labels.labels],
         label_names=labels.named(),
@@ -125,6 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
     route_args(annotate)
     annotate.add_argument("--annotator", default="exact", choices=ANNOTATORS)
     annotate.add_argument("--strategy", default="fast", choices=STRATEGIES)
+    annotate.add_argument(
+        "--kept-rule",
+        default="unserved",
+        choices=KEPT_RULES,
+        help="CVRP compared TSP: without the customers earlier vehicles served (rex's), or "
+        "with every customer that fits the load (the reference code's)",
+    )
 
     whynot = sub.add_parser("whynot", help="counterfactual route of a why-not question")
     instance_args(whynot)

@@ -110,6 +110,24 @@ def test_usage_errors_exit_2_without_traceback():
     assert "invalid choice: 'vrptw'" in proc.stderr and proc.stderr.count("\n") == 1
 
 
+def test_annotate_kept_rule_follows_the_reference_code_on_cvrp(capsys):
+    """--kept-rule reference labels a later vehicle as if alone: its labels change."""
+    args = ["annotate", "--problem", "cvrp", "--customers", "12", "--annotator", "exact"]
+    reports = {}
+    for rule in ("unserved", "reference"):
+        for seed in range(4):
+            code, out, _ = run_cli(capsys, *args, "--seed", str(700 + seed), "--kept-rule", rule)
+            assert code == 0
+            reports[rule, seed] = json.loads(out)
+    assert all(r["kept_rule"] == rule for (rule, _), r in reports.items())
+    assert any(
+        reports["unserved", s]["labels"] != reports["reference", s]["labels"] for s in range(4)
+    )
+    with pytest.raises(SystemExit) as exited:
+        main([*args, "--kept-rule", "others"])
+    assert exited.value.code == 2 and "invalid choice: 'others'" in capsys.readouterr().err
+
+
 def test_annotate_and_whynot_commands(capsys):
     code, out, _ = run_cli(
         capsys,
