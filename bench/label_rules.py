@@ -1,0 +1,121 @@
+"""Class ratios under rex's label rules and the reference code's, next to the paper's Table 2.
+
+Two problems whose labels the reference code makes differently from rex (facts §3):
+
+- CVRP: rex's compared TSP leaves out the customers earlier vehicles served
+  (``cvrp_kept="unserved"``); the reference keeps every customer that still fits
+  (``cvrp_kept="reference"``). Both are rex annotators (LKH labels).
+- PCTSPTW: rex compares with the TSP, then the TSPTW (the paper's text); the reference
+  code with the TSP, then the PCTSP over the time-reachable nodes (windows removed). Class
+  0 (TSP agrees) is the same under both; every other edge is re-checked here against a
+  PCTSP solve with the prefix fixed (PyVRP, heuristic, as the reference's OR-Tools):
+  agrees -> class 1, else class 2. rex has no PCTSP-compared annotator; this is the
+  measurement of how far apart the two tasks are.
+
+The baseline of each line is rex's rule, measured on the same routes in the same run.
+
+Usage: ``python bench/label_rules.py [--instances 150] [--customers 20]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
+
+import numpy as np  # noqa: E402
+
+from rex.annotate import annotate, kept_nodes, make_annotator  # noqa: E402
+from rex.problems import PCTSPInstance, generate  # noqa: E402
+from rex.solvers import PyVrpSolver  # noqa: E402
+
+PAPER = {"cvrp": (56.1, 43.9), "pctsptw": (43.8, 33.6, 22.6)}  # paper Table 2, N = 20
+
+
+def ratio(labels: np.ndarray, classes: int) -> str:
+    """``a : b : ...`` percentages of each class."""
+    return " : ".join(f"{100 * np.mean(labels == c):.1f}" for c in range(classes))
+
+
+def flat(labels) -> np.ndarray:
+    return np.concatenate([np.asarray(route) for route in labels.labels])
+
+
+def cvrp_rules(data) -> tuple[np.ndarray, np.ndarray]:
+    """LKH labels of every route under the two kept rules."""
+    ours = [flat(annotate(i, s, make_annotator("lkh"))) for i, s in data]
+    reference = [
+        flat(annotate(i, s, make_annotator("lkh", kept_rule="reference"))) for i, s in data
+    ]
+    return np.concatenate(ours), np.concatenate(reference)
+
+
+def pctsp_compared(instance, route: tuple[int, ...], labels, solver) -> list[int]:
+    """The reference code's PCTSPTW labels of ``route`` from rex's (class 0 kept as is)."""
+    out = []
+    for t in range(1, len(route)):
+        if labels[t - 1] == 0:
+            out.append(0)
+            continue
+        kept = kept_nodes(instance, [route], 0, t)
+        local = {int(v): j for j, v in enumerate(kept)}
+        prizes = instance.prizes[kept]
+        sub = PCTSPInstance(
+            coords=instance.coords[kept],
+            prizes=prizes,
+            penalties=instance.penalties[kept],
+            min_prize=min(float(instance.min_prize), float(prizes[1:].sum())),
+        )
+        answer = solver.solve(sub, tuple(local[v] for v in route[:t]))
+        out.append(1 if int(kept[answer.routes[0][t]]) == route[t] else 2)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--instances", type=int, default=150)
+    parser.add_argument("--customers", type=int, default=20)
+    args = parser.parse_args()
+    routes = PyVrpSolver(iterations=100)
+    n = args.instances
+
+    cvrp = [
+        (i, routes.solve(i))
+        for i in (generate("cvrp", args.customers, 40_000 + s) for s in range(n))
+    ]
+    ours, reference = cvrp_rules(cvrp)
+    print(
+        f"## CVRP-{args.customers}: {n} PyVRP routes, {ours.size} edges (route_length : capacity)"
+    )
+    print(f"rex (earlier vehicles' customers left out)   {ratio(ours, 2)}")
+    print(f"reference (every customer that still fits)   {ratio(reference, 2)}")
+    print(f"paper Table 2                                {' : '.join(map(str, PAPER['cvrp']))}")
+    moved = np.mean(ours != reference)
+    print(f"labels that differ between the rules: {100 * moved:.1f} % of edges\n")
+
+    solver = PyVrpSolver(iterations=200)
+    ours, reference = [], []
+    for seed in range(n):
+        instance = generate("pctsptw", args.customers, 45_000 + seed)
+        solution = routes.solve(instance)
+        labels = annotate(instance, solution, make_annotator("lkh")).labels[0]
+        ours.extend(labels)
+        reference.extend(pctsp_compared(instance, tuple(solution.routes[0]), labels, solver))
+    ours, reference = np.asarray(ours), np.asarray(reference)
+    print(f"## PCTSPTW-{args.customers}: {n} PyVRP routes, {ours.size} edges")
+    print(f"rex (TSP, then TSPTW: route_length : time_window : prize_penalty)  {ratio(ours, 3)}")
+    print(
+        f"reference (TSP, then PCTSP: route_length : agrees with PCTSP : neither)  {ratio(reference, 3)}"
+    )
+    print(
+        f"paper Table 2 (route_length : time_window : prize)  {' : '.join(map(str, PAPER['pctsptw']))}"
+    )
+    print(
+        f"labels that differ between the rules: {100 * np.mean(ours != reference):.1f} % of edges"
+    )
+
+
+if __name__ == "__main__":
+    main()
