@@ -31,7 +31,19 @@ from rex.annotate import annotate, kept_nodes, make_annotator  # noqa: E402
 from rex.problems import PCTSPInstance, generate  # noqa: E402
 from rex.solvers import PyVrpSolver  # noqa: E402
 
-PAPER = {"cvrp": (56.1, 43.9), "pctsptw": (43.8, 33.6, 22.6)}  # paper Table 2, N = 20
+# paper Table 2 (facts §1.8 item 6), by problem and N
+PAPER = {
+    ("cvrp", 20): (56.1, 43.9),
+    ("cvrp", 50): (48.3, 51.7),
+    ("pctsptw", 20): (43.8, 33.6, 22.6),
+    ("pctsptw", 50): (47.5, 35.7, 16.8),
+}
+
+
+def paper(problem: str, customers: int) -> str:
+    """The paper's ratio for ``problem`` at ``customers``, or a dash where it has none."""
+    ratio = PAPER.get((problem, customers))
+    return " : ".join(map(str, ratio)) if ratio else "—"
 
 
 def ratio(labels: np.ndarray, classes: int) -> str:
@@ -91,7 +103,7 @@ def main() -> None:
     )
     print(f"rex (earlier vehicles' customers left out)   {ratio(ours, 2)}")
     print(f"reference (every customer that still fits)   {ratio(reference, 2)}")
-    print(f"paper Table 2                                {' : '.join(map(str, PAPER['cvrp']))}")
+    print(f"paper Table 2                                {paper('cvrp', args.customers)}")
     moved = np.mean(ours != reference)
     print(f"labels that differ between the rules: {100 * moved:.1f} % of edges\n")
 
@@ -109,9 +121,7 @@ def main() -> None:
     print(
         f"reference (TSP, then PCTSP: route_length : agrees with PCTSP : neither)  {ratio(reference, 3)}"
     )
-    print(
-        f"paper Table 2 (route_length : time_window : prize)  {' : '.join(map(str, PAPER['pctsptw']))}"
-    )
+    print(f"paper Table 2 (route_length : time_window : prize)  {paper('pctsptw', args.customers)}")
     print(
         f"labels that differ between the rules: {100 * np.mean(ours != reference):.1f} % of edges"
     )
