@@ -73,12 +73,13 @@ def pctsp_compared(instance, route: tuple[int, ...], labels, solver) -> list[int
             continue
         kept = kept_nodes(instance, [route], 0, t)
         local = {int(v): j for j, v in enumerate(kept)}
-        prizes = instance.prizes[kept]
-        sub = PCTSPInstance(
-            coords=instance.coords[kept],
-            prizes=prizes,
-            penalties=instance.penalties[kept],
-            min_prize=min(float(instance.min_prize), float(prizes[1:].sum())),
+        part = instance.subset(kept)  # renumbered, min_prize capped at what the kept offer
+        sub = PCTSPInstance(  # the same without the windows
+            coords=part.coords,
+            travel_time=part.travel_time,
+            prizes=part.prizes,
+            penalties=part.penalties,
+            min_prize=part.min_prize,
         )
         answer = solver.solve(sub, tuple(local[v] for v in route[:t]))
         out.append(1 if int(kept[answer.routes[0][t]]) == route[t] else 2)

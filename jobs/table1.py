@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     args.annotators = [a for a in args.annotators if "=" not in a]
     try:
         from pipeline.config import key_values
-        from pipeline.evaluation import evaluate
+        from pipeline.evaluation import evaluate, table_title
         from pipeline.paper import paper_f1
         from pipeline.routes_data import dataset_problem
         from pipeline.table1 import (
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
                 tracking=options.get("tracking"),
                 progress=sys.stderr,
             )
-        title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
+        title = table_title(problem, customers)
         merge_evaluation(out / "evaluation", out / "evaluation.new", args.run, kept, title)
         table = table1_markdown(problem, customers, [out / "evaluation", *reused], args.run)
         (out / "table1.md").write_text(table)

@@ -136,6 +136,11 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
     return row, feature_seconds * PER / routes
 
 
+def table_title(problem: str, customers: int) -> str:
+    """The heading of an evaluation's table.md."""
+    return f"{problem}-{customers}: macro-F1 and time per 10K routes"
+
+
 def annotator_row(name: str, samples, split, num_classes: int) -> Row:
     """Score annotator ``name`` on ``samples``; a row noting why when it cannot run here.
 
@@ -299,7 +304,7 @@ def evaluate(
                 _say(progress, row)
     if not rows:
         raise RexError(f"{str(data_dir)!r} has no test or cf split to evaluate")
-    title = f"{problem}-{customers}: macro-F1 and time per 10K routes"
+    title = table_title(problem, customers)
     table = markdown_table(rows, title)
     feature = float(np.mean(feature_costs)) if feature_costs else float("nan")
     features = (

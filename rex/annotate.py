@@ -464,8 +464,7 @@ def make_annotator(
     For ``ortools`` the default is deterministic: 100 solutions, no time limit.
     ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`).
     """
-    check_annotator_name(name)
-    check_kept_rule(kept_rule)
+    check_annotator_name(name)  # the kept rule is checked by the annotator itself
     if name == "exact":
         return ExactAnnotator(strategy, kept_rule=kept_rule, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
