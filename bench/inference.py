@@ -8,6 +8,10 @@ autocast, and prints each time next to two baselines measured in the same run:
 - the fastest annotator (LKH, fast path) on a sample of the same routes, scaled
   to 10K routes: the "at least 100x faster" goal.
 
+Inputs are built both ways, one time walk per route (``examples_from_routes``)
+and one vectorised walk for all (``examples_from_many``), checked identical;
+the end-to-end figure uses the latter.
+
 With ``--run RUN_DIR --data DIR`` it uses the trained weights and the dataset's
 test routes and prints macro-F1 in fp32 and bf16 (lower precision is only worth
 it if macro-F1 is unchanged). Without them: random weights on generated
@@ -20,6 +24,7 @@ Usage: ``python bench/inference.py [--routes 10000] [--batches 128 512 2048]
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 import time
 from functools import partial
@@ -37,6 +42,7 @@ from rex.model import (  # noqa: E402
     EdgeClassifier,
     classify,
     collate,
+    examples_from_many,
     examples_from_routes,
     load_classifier,
 )
@@ -110,13 +116,27 @@ def main() -> None:
     else:
         torch.manual_seed(0)
         model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
+    # each builder on fresh copies: instances cache their window scale, and both would share it
+    fresh = [copy.deepcopy([i for i, _, _ in rows]) for _ in range(2)]
     started = time.perf_counter()
-    examples = [examples_from_routes(i, r) for i, r, _ in rows]
+    per_route = [examples_from_routes(i, r) for i, (_, r, _) in zip(fresh[0], rows, strict=True)]
+    per_route_seconds = time.perf_counter() - started
+    started = time.perf_counter()
+    examples = examples_from_many(fresh[1], [r for _, r, _ in rows])
     features = time.perf_counter() - started
+    same = all(
+        np.array_equal(a.node_features, b.node_features)
+        and all(np.array_equal(x, y) for x, y in zip(a.states, b.states, strict=True))
+        for a, b in zip(per_route, examples, strict=True)
+    )
     routes = sum(len(e.tails) for e in examples)
     scale = 10_000 / routes
     print(f"{routes} TSPTW routes, {args.threads} threads, torch {torch.__version__}")
-    print(f"feature building (state walk per route): {features * scale:.2f} s / 10K routes")
+    print(
+        f"inputs, one walk per route (examples_from_routes): {per_route_seconds * scale:.2f} s"
+        f" / 10K routes\ninputs, one walk for all (examples_from_many): {features * scale:.2f} s"
+        f" / 10K routes ({per_route_seconds / features:.1f}x, identical: {same})"
+    )
 
     plain = per_step_forward(model, examples) * scale
     print(f"plain (graph encoded per step, fp32, batch 256): {plain:.2f} s / 10K routes")
@@ -152,7 +172,8 @@ def main() -> None:
     end_to_end = features * scale + min(best.values())
     print(
         f"end to end (inputs + best forward): {end_to_end:.2f} s per 10K routes "
-        f"(goal 1.5 s: {'met' if end_to_end <= 1.5 else 'missed'})"
+        f"(goal 1.5 s: {'met' if end_to_end <= 1.5 else 'missed'}); with one walk per route: "
+        f"{per_route_seconds * scale + min(best.values()):.2f} s"
     )
 
 

@@ -28,7 +28,7 @@ from pipeline.training import read_run
 from rex.annotate import CLASS_NAMES, annotate_visited, check_annotator_name, make_annotator
 from rex.errors import RexError
 from rex.metrics import macro_f1
-from rex.model import classify, examples_from_routes, load_classifier
+from rex.model import classify, examples_from_many, load_classifier
 
 SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
 # the CF split again, by whether the counterfactual could still visit every customer
@@ -123,7 +123,9 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
 
     started = time.perf_counter()
     join = model.config.join_vehicles
-    examples = [examples_from_routes(s.instance, s.routes, join_vehicles=join) for s in samples]
+    examples = examples_from_many(
+        [s.instance for s in samples], [s.routes for s in samples], join_vehicles=join
+    )
     feature_seconds = time.perf_counter() - started
     predicted, per_route, timed = _timed_classify(model, examples, batch_size)
     _, per_route_bf16, _ = _timed_classify(model, examples, batch_size, torch.bfloat16)

@@ -32,24 +32,23 @@ class RexClassifierModel(mlflow.pyfunc.PythonModel):
         """Label sequences of every row's routes (JSON strings, one per row)."""
         import numpy as np
 
-        from rex.model import classify, examples_from_routes
+        from rex.model import classify, examples_from_many
         from rex.problems import instance_from_dict
 
         rows = model_input.to_dict("records") if hasattr(model_input, "to_dict") else model_input
-        examples = []
+        instances, route_sets = [], []
         for row in rows:
             data = (
                 json.loads(row["instance"]) if isinstance(row["instance"], str) else row["instance"]
             )
             data = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()}
-            routes = json.loads(row["routes"]) if isinstance(row["routes"], str) else row["routes"]
-            examples.append(
-                examples_from_routes(
-                    instance_from_dict(data),
-                    routes,
-                    join_vehicles=self.classifier.config.join_vehicles,
-                )
+            instances.append(instance_from_dict(data))
+            route_sets.append(
+                json.loads(row["routes"]) if isinstance(row["routes"], str) else row["routes"]
             )
+        examples = examples_from_many(
+            instances, route_sets, join_vehicles=self.classifier.config.join_vehicles
+        )
         found = classify(self.classifier, examples)
         return [json.dumps([labels.tolist() for labels in f.labels]) for f in found]
 

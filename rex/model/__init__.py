@@ -3,6 +3,7 @@
 Importing this package needs the ``train`` extra (torch); the rest of rex does not.
 """
 
+from rex.model.bulk_inputs import examples_from_many
 from rex.model.classifier import EdgeClassifier, load_classifier, save_classifier
 from rex.model.config import FEATURE_DIMS, ClassifierConfig
 from rex.model.inputs import RouteBatch, RouteExample, collate, examples_from_routes
@@ -21,6 +22,7 @@ __all__ = [
     "classify",
     "collate",
     "edge_loss",
+    "examples_from_many",
     "examples_from_routes",
     "load_classifier",
     "save_classifier",

@@ -664,6 +664,39 @@ class RoutingInstance:
         """Per-step state features ``(T, D_st)`` for the ``T`` edges of one vehicle route."""
         raise NotImplementedError(f"{self.problem} has no classifier features")
 
+    @classmethod
+    def features_of_many(
+        cls, instances: Sequence[RoutingInstance], routes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Classifier features of many instances of one size, one route of equal length each.
+
+        Parameters
+        ----------
+        instances
+            ``B`` instances of this class with the same number of nodes.
+        routes
+            ``(B, T + 1)`` node ids, row ``b`` a route on ``instances[b]``.
+
+        Returns
+        -------
+        nodes : numpy.ndarray
+            ``(B, n, D)`` float32, row ``b`` equal to ``instances[b].node_features()``.
+        states : numpy.ndarray
+            ``(B, T, D_st)`` float32, row ``b`` equal to
+            ``instances[b].state_features(routes[b])``.
+
+        Problems whose walk vectorises over instances override this; the default
+        stacks the one-instance features.
+        """
+        nodes = np.stack([instance.node_features() for instance in instances])
+        states = np.stack(
+            [
+                instance.state_features(route)
+                for instance, route in zip(instances, routes, strict=True)
+            ]
+        )
+        return nodes, states
+
     def _coords_for_features(self) -> np.ndarray:
         if self.coords is None:
             raise InstanceError(

@@ -169,3 +169,39 @@ class TSPTWInstance(RoutingInstance):
         low, high = self.window_scale
         _, start, _ = walk_times(route, self.distances, self.windows, self.service_time)
         return ((start[:-1] - low) / (high - low)).astype(np.float32)[:, None]
+
+    @classmethod
+    def features_of_many(
+        cls, instances: Sequence[TSPTWInstance], routes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`node_features` and :meth:`state_features` of many routes, one walk for all.
+
+        The time walk steps through the ``T`` positions once, each step a numpy
+        operation over all ``B`` routes (the same float operations in the same
+        order as :func:`~rex.problems.timing.walk_times`, so the same values).
+        """
+        if any(instance.coords is None for instance in instances):
+            return super().features_of_many(instances, routes)
+        rows = np.arange(len(instances))[:, None]
+        coords = np.stack([instance.coords for instance in instances])
+        windows = np.stack([instance.windows for instance in instances])
+        clipped = np.clip(windows, 0.0, None)
+        # window_feature_scale of every instance at once: min and max over customer windows
+        low = clipped[:, 1:].min(axis=(1, 2))[:, None, None]
+        high = clipped[:, 1:].max(axis=(1, 2))[:, None, None]
+        span = np.where(high > low, high, low + 1.0) - low
+        scaled = (clipped - low) / span
+        nodes = np.concatenate([coords, scaled], axis=2).astype(np.float32)
+        distances = np.stack([instance.distances for instance in instances])
+        service = np.stack([instance.service_time for instance in instances])
+        legs = distances[rows, routes[:, :-1], routes[:, 1:]]
+        opens = windows[rows, routes, 0]
+        served = service[rows, routes]
+        start = np.empty(routes.shape)
+        start[:, 0] = opens[:, 0]
+        for i in range(1, routes.shape[1] - 1):  # the last start (back at the depot) is unused
+            start[:, i] = np.maximum(
+                start[:, i - 1] + served[:, i - 1] + legs[:, i - 1], opens[:, i]
+            )
+        states = ((start[:, :-1] - low[:, :, 0]) / span[:, :, 0]).astype(np.float32)[:, :, None]
+        return nodes, states
