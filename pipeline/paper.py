@@ -29,10 +29,55 @@ PAPER = {
 }  # fmt: skip
 
 
+def paper_size(problem: str, customers: int) -> int:
+    """The N of the paper's table that a dataset of ``customers`` customers is compared with.
+
+    The paper's TSPTW-N has N - 1 customers and the depot (the reference code counts the
+    depot in N for TSPTW only, facts §1.0), so 19 TSPTW customers are its TSPTW-20; every
+    other dataset, rex's 20-customer TSPTW included, is compared with N = ``customers``.
+    """
+    if problem == "tsptw" and (problem, customers + 1) in PAPER:
+        return customers + 1
+    return customers
+
+
 def paper_f1(problem: str, customers: int, method: str) -> float | None:
     """The paper's macro-F1 (%) of ``method`` on actual routes, or None where it has none.
 
     A variant trained differently and named ``<variant>+<how>`` (``ec_ce+dihedral``)
     is compared with the paper's ``<variant>``.
     """
-    return PAPER.get((problem, customers), {}).get(method.split("+", 1)[0])
+    size = paper_size(problem, customers)
+    return PAPER.get((problem, size), {}).get(method.split("+", 1)[0])
+
+
+def task_difference(problem: str, customers: int, cvrp_kept: str = "unserved") -> str | None:
+    """How a dataset's labelling task differs from the one the paper scored, or None if it does not.
+
+    Parameters
+    ----------
+    problem, customers
+        The dataset's problem and number of customers.
+    cvrp_kept
+        The CVRP kept rule its labels were made with (``rex.annotate.KEPT_RULES``).
+    """
+    size = paper_size(problem, customers)
+    if (problem, size) not in PAPER:
+        return None
+    if problem == "tsptw" and size == customers:
+        return (
+            f"the paper's TSPTW-{size} has {size - 1} customers and the depot (its N counts the "
+            f"depot), this dataset {customers}: one decision more per route"
+        )
+    if problem == "pctsptw":
+        return (
+            "the paper's PCTSPTW labels (the reference code's) compare with the PCTSP, rex's with "
+            "the TSPTW (the paper's text): class 1 means another thing and the class ratios "
+            "differ, so the paper's figures are a reference point, not the same task"
+        )
+    if problem == "cvrp" and cvrp_kept != "reference":
+        return (
+            "rex's CVRP labels leave out the customers earlier vehicles served; the paper's (the "
+            "reference code's) keep them when they fit the load (cvrp_kept: reference makes those)"
+        )
+    return None

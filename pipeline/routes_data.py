@@ -50,10 +50,15 @@ def shard_slices(directory: str | Path, limit: int | None = None) -> list[ShardS
     return slices
 
 
+def first_sample(directory: str | Path):
+    """The first sample of a dataset split (checked against its manifest)."""
+    first = shard_slices(directory, limit=1)[0]
+    return next(iter_checked_shard(first.path, first.entry))
+
+
 def dataset_problem(directory: str | Path) -> tuple[str, int]:
     """(problem, customers) of a dataset split, read from its first sample."""
-    first = shard_slices(directory, limit=1)[0]
-    sample = next(iter_checked_shard(first.path, first.entry))
+    sample = first_sample(directory)
     return sample.instance.problem, sample.instance.num_nodes - 1
 
 

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from pipeline.evaluation import Row
-from pipeline.paper import paper_f1
+from pipeline.paper import paper_f1, paper_size, task_difference
 from pipeline.training import TrainResult, read_run
 from rex.errors import RexError
 
@@ -95,6 +95,10 @@ def merge_evaluation(evaluation_dir, new_dir, run_dirs, kept: dict[str, list[Row
         rows = [r for d in run_dirs for r in kept.get(d, [])]
         rows += [Row(**r) for r in new.get("rows", [])]
         feature = new.get("feature_seconds_per_10k", float("nan"))
+        if math.isnan(feature) and (evaluation_dir / "results.json").exists():
+            # nothing scored now: the input-building cost measured last time still stands
+            old = json.loads((evaluation_dir / "results.json").read_text())
+            feature = old.get("feature_seconds_per_10k", feature)
         note = f"\nRows of {len(kept)} run(s) kept from the previous evaluation (same run id).\n"
         _atomic_write(evaluation_dir / "table.md", markdown_table(rows, title) + note)
         _atomic_write(evaluation_dir / "table.csv", csv_table(rows))
@@ -157,18 +161,28 @@ def table1_markdown(
     customers: int,
     evaluation_dirs: str | Path | list[str | Path],
     run_dirs: list[str | Path],
+    *,
+    cvrp_kept: str = "unserved",
 ) -> str:
     """Markdown of one problem's Table 1 (see the module docstring).
 
     ``evaluation_dirs`` may name several evaluations (e.g. the classifiers now and the
-    annotator baselines of an earlier run); their rows are joined in order.
+    annotator baselines of an earlier run); their rows are joined in order. The
+    paper column is the paper's table at :func:`pipeline.paper.paper_size`; where the
+    dataset's task is not the paper's (:func:`pipeline.paper.task_difference`, with the
+    labels' ``cvrp_kept`` rule), a line under the title says how.
     """
     if isinstance(evaluation_dirs, (str, Path)):
         evaluation_dirs = [evaluation_dirs]
     rows = [row for d in evaluation_dirs for row in read_rows(d)]
     runs = [read_run(d) for d in run_dirs]
+    size = paper_size(problem, customers)
+    difference = task_difference(problem, customers, cvrp_kept)
     lines = [
         f"### {problem.upper()}-{customers}: macro-F1 (%) on actual and counterfactual routes",
+        "",
+        f"Paper column: the paper's {problem.upper()}-{size}. "
+        + (f"Not the paper's task: {difference}." if difference else "The paper's task."),
         "",
         "| method | actual | paper | vs paper (pp) | counterfactual | routes scored (actual / CF) "
         "| s / 10K actual routes | train instances | epochs | precision | train wall time "

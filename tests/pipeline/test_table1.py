@@ -62,6 +62,13 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
     assert "timed on 1000 warm routes" in table
 
 
+def test_the_table_says_when_the_task_is_not_the_papers(tmp_path):
+    """rex's 20-customer TSPTW is named as one customer more than the paper's TSPTW-20."""
+    _, table = table_of_one_run(tmp_path, "ec_ce", "")
+    assert "Paper column: the paper's TSPTW-20. Not the paper's task:" in table
+    assert "19 customers and the depot" in table
+
+
 def test_an_augmented_variant_is_set_beside_the_paper_variant_it_trains(tmp_path):
     """ec_ce+dihedral at 95.0 % is compared with the paper's ec_ce and says how it trained."""
     cells, _ = table_of_one_run(tmp_path, "ec_ce+dihedral", "", augment="dihedral")
@@ -167,3 +174,9 @@ def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     assert not (out / "evaluation.new").exists()
     table = (out / "table1.md").read_text()
     assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
+    # a third call scores nothing: the rows and the input-building cost measured before stay
+    feature = json.loads(results.read_text())["feature_seconds_per_10k"]
+    assert table1_main([*common, *runs, "--reuse-classifiers"]) == 0
+    again = json.loads(results.read_text())
+    assert json.dumps(again["rows"]) == json.dumps(after)
+    assert again["feature_seconds_per_10k"] == feature > 0
