@@ -14,6 +14,7 @@ from rex.problems.prizes import (
     draw_prizes,
     prize_objective,
     prize_states,
+    prize_states_many,
     validate_prize_fields,
 )
 
@@ -93,3 +94,18 @@ class PCTSPInstance(RoutingInstance):
         """``[P_t, B_t]`` per edge: prize collected and penalty still open at the edge's tail."""
         states, _ = self.walk(route)
         return np.column_stack([states.prize[:-1], states.penalty[:-1]]).astype(np.float32)
+
+    @classmethod
+    def features_of_many(
+        cls, instances: Sequence[PCTSPInstance], routes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`node_features` and :meth:`state_features` of many routes, prizes summed at once."""
+        if any(instance.coords is None for instance in instances):
+            return super().features_of_many(instances, routes)
+        prizes = np.stack([instance.prizes for instance in instances])
+        penalties = np.stack([instance.penalties for instance in instances])
+        coords = np.stack([instance.coords for instance in instances])
+        nodes = np.concatenate([coords, prizes[:, :, None], penalties[:, :, None]], axis=2)
+        collected, remaining = prize_states_many(routes, prizes, penalties)
+        states = np.stack([collected[:, :-1], remaining[:, :-1]], axis=2)
+        return nodes.astype(np.float32), states.astype(np.float32)

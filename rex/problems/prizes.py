@@ -78,6 +78,24 @@ def prize_states(
     return collected, remaining
 
 
+def prize_states_many(
+    routes: np.ndarray, prizes: np.ndarray, penalties: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`prize_states` of ``B`` routes ``(B, T + 1)`` on stacked ``(B, n)`` prizes, penalties.
+
+    The same cumulative sums row by row, so the same values.
+    """
+    prizes, penalties = np.array(prizes, dtype=np.float64), np.array(penalties, dtype=np.float64)
+    prizes[:, 0] = penalties[:, 0] = 0.0
+    rows = np.arange(routes.shape[0])[:, None]
+    collected = np.cumsum(prizes[rows, routes], axis=1)
+    first_visit = np.ones(routes.shape, dtype=bool)
+    first_visit[:, -1] = (routes[:, :-1] != routes[:, -1:]).all(axis=1)
+    visited_penalty = np.where(first_visit, penalties[rows, routes], 0.0)
+    remaining = penalties.sum(axis=1)[:, None] - np.cumsum(visited_penalty, axis=1)
+    return collected, remaining
+
+
 def prize_objective(
     length: float,
     unvisited: tuple[int, ...],

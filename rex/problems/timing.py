@@ -123,3 +123,39 @@ def window_feature_scale(windows: np.ndarray) -> tuple[float, float]:
     customer = np.clip(windows[1:], 0.0, None)
     low, high = float(customer.min()), float(customer.max())
     return low, (high if high > low else low + 1.0)
+
+
+def start_times_many(
+    routes: np.ndarray, distances: np.ndarray, windows: np.ndarray, service_time: np.ndarray
+) -> np.ndarray:
+    """Service-start times of ``B`` routes of equal length on ``B`` instances of one size.
+
+    ``routes`` is ``(B, T + 1)``, the arrays are stacked per instance (``(B, n, n)``,
+    ``(B, n, 2)``, ``(B, n)``). Returns ``(B, T)``: the start at every position but the
+    last (the return, which no feature uses). The walk steps through the positions once,
+    each step one numpy operation over all routes, with the float operations of
+    :func:`walk_times` in its order, so the values are the same.
+    """
+    rows = np.arange(routes.shape[0])[:, None]
+    legs = distances[rows, routes[:, :-1], routes[:, 1:]]
+    opens = windows[rows, routes, 0]
+    served = service_time[rows, routes]
+    start = np.empty((routes.shape[0], routes.shape[1] - 1))
+    start[:, 0] = opens[:, 0]
+    for i in range(1, start.shape[1]):
+        start[:, i] = np.maximum(start[:, i - 1] + served[:, i - 1] + legs[:, i - 1], opens[:, i])
+    return start
+
+
+def window_features_many(windows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled window features of stacked ``(B, n, 2)`` windows, and each instance's scale.
+
+    Returns ``(scaled, low, span)``: ``scaled`` as every instance's own
+    ``(clip(windows, 0) - low) / (high - low)`` with :func:`window_feature_scale`'s
+    ``(low, high)``; ``low`` and ``span`` shaped ``(B, 1)`` to scale times the same way.
+    """
+    clipped = np.clip(windows, 0.0, None)
+    low = clipped[:, 1:].min(axis=(1, 2))[:, None]
+    high = clipped[:, 1:].max(axis=(1, 2))[:, None]
+    span = np.where(high > low, high, low + 1.0) - low
+    return (clipped - low[:, :, None]) / span[:, :, None], low, span

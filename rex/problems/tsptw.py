@@ -18,7 +18,12 @@ from rex.problems.base import (
     euclidean_matrix,
     make_rng,
 )
-from rex.problems.timing import check_windows, walk_times
+from rex.problems.timing import (
+    check_windows,
+    start_times_many,
+    walk_times,
+    window_features_many,
+)
 
 DISTRIBUTIONS = ("da_silva", "cappart")
 
@@ -176,32 +181,20 @@ class TSPTWInstance(RoutingInstance):
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`node_features` and :meth:`state_features` of many routes, one walk for all.
 
-        The time walk steps through the ``T`` positions once, each step a numpy
-        operation over all ``B`` routes (the same float operations in the same
-        order as :func:`~rex.problems.timing.walk_times`, so the same values).
+        One time walk for all routes (:func:`~rex.problems.timing.start_times_many`),
+        the same values as the one-route walk.
         """
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
-        rows = np.arange(len(instances))[:, None]
-        coords = np.stack([instance.coords for instance in instances])
         windows = np.stack([instance.windows for instance in instances])
-        clipped = np.clip(windows, 0.0, None)
-        # window_feature_scale of every instance at once: min and max over customer windows
-        low = clipped[:, 1:].min(axis=(1, 2))[:, None, None]
-        high = clipped[:, 1:].max(axis=(1, 2))[:, None, None]
-        span = np.where(high > low, high, low + 1.0) - low
-        scaled = (clipped - low) / span
+        scaled, low, span = window_features_many(windows)
+        coords = np.stack([instance.coords for instance in instances])
         nodes = np.concatenate([coords, scaled], axis=2).astype(np.float32)
-        distances = np.stack([instance.distances for instance in instances])
-        service = np.stack([instance.service_time for instance in instances])
-        legs = distances[rows, routes[:, :-1], routes[:, 1:]]
-        opens = windows[rows, routes, 0]
-        served = service[rows, routes]
-        start = np.empty(routes.shape)
-        start[:, 0] = opens[:, 0]
-        for i in range(1, routes.shape[1] - 1):  # the last start (back at the depot) is unused
-            start[:, i] = np.maximum(
-                start[:, i - 1] + served[:, i - 1] + legs[:, i - 1], opens[:, i]
-            )
-        states = ((start[:, :-1] - low[:, :, 0]) / span[:, :, 0]).astype(np.float32)[:, :, None]
+        start = start_times_many(
+            routes,
+            np.stack([instance.distances for instance in instances]),
+            windows,
+            np.stack([instance.service_time for instance in instances]),
+        )
+        states = ((start - low) / span).astype(np.float32)[:, :, None]
         return nodes, states

@@ -57,8 +57,27 @@ def test_tsptw_features_equal_the_one_route_walk_bit_for_bit():
     _assert_same(examples_from_many(instances, routes, labels), expected)
 
 
+@pytest.mark.parametrize("problem", ["pctsp", "pctsptw"])
+def test_prize_collecting_features_equal_the_one_route_walk_bit_for_bit(problem):
+    """Subset tours of many lengths (a depot-only return included): prizes, penalties, times exact."""
+    rng = np.random.default_rng(7)
+    instances, routes = [], []
+    for seed in range(40):
+        instance = generate(problem, int(rng.integers(3, 9)), seed)
+        if problem == "pctsptw":  # service times make the walk wait and carry on differently
+            data = instance.to_dict() | {"service_time": rng.uniform(0, 0.3, instance.num_nodes)}
+            instance = type(instance).from_dict(data)
+        visited = rng.permutation(instance.num_nodes - 1)[
+            : int(rng.integers(0, instance.num_nodes))
+        ]
+        instances.append(instance)
+        routes.append([(0, *(visited + 1).tolist(), 0)])
+    expected = [examples_from_routes(i, r) for i, r in zip(instances, routes, strict=True)]
+    _assert_same(examples_from_many(instances, routes), expected)
+
+
 def test_other_problems_and_several_vehicles_keep_their_one_instance_inputs():
-    """PCTSP (default stacking) and multi-vehicle CVRP (joined or not) come back in order."""
+    """PCTSP and multi-vehicle CVRP (the one-instance path, joined or not) come back in order."""
     pctsp = [generate("pctsp", 6, seed) for seed in range(3)]
     cvrp = generate("cvrp", 8, 4)
     vehicles = [(0, 1, 2, 3, 0), (0, 4, 5, 0), (0, 6, 7, 8, 0)]
