@@ -52,7 +52,7 @@ def main(argv=None) -> int:
         from pipeline.config import key_values
         from pipeline.evaluation import evaluate, table_title
         from pipeline.paper import paper_f1
-        from pipeline.routes_data import dataset_problem, first_sample
+        from pipeline.routes_data import first_sample, sample_problem
         from pipeline.table1 import (
             merge_evaluation,
             read_rows,
@@ -65,8 +65,8 @@ def main(argv=None) -> int:
 
         options = key_values(args.overrides, ("baseline_limit", "limit", "tracking"))
         out = Path(args.out)
-        problem, customers = dataset_problem(Path(args.data) / "test")
-        cvrp_kept = first_sample(Path(args.data) / "test").meta.get("cvrp_kept", "unserved")
+        first = first_sample(Path(args.data) / "test")
+        problem, customers = sample_problem(first)
         reused = []
         if args.reuse_annotators:
             reused = [args.reuse_annotators]
@@ -88,7 +88,7 @@ def main(argv=None) -> int:
         title = table_title(problem, customers)
         merge_evaluation(out / "evaluation", out / "evaluation.new", args.run, kept, title)
         table = table1_markdown(
-            problem, customers, [out / "evaluation", *reused], args.run, cvrp_kept=cvrp_kept
+            problem, customers, [out / "evaluation", *reused], args.run, cvrp_kept=first.cvrp_kept
         )
         (out / "table1.md").write_text(table)
         runs = [read_run(d) for d in args.run]

@@ -148,7 +148,7 @@ def annotator_row(name: str, samples, split, num_classes: int) -> Row:
 
     It labels by the samples' own CVRP kept rule (their ``cvrp_kept`` record, else rex's).
     """
-    kept = samples[0].meta.get("cvrp_kept", "unserved") if samples else "unserved"
+    kept = samples[0].cvrp_kept if samples else "unserved"
     try:
         annotator = make_annotator(name, kept_rule=kept)
     except RexError as exc:

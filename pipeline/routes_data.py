@@ -56,10 +56,14 @@ def first_sample(directory: str | Path):
     return next(iter_checked_shard(first.path, first.entry))
 
 
+def sample_problem(sample) -> tuple[str, int]:
+    """(problem, customers) of a sample's instance."""
+    return sample.instance.problem, sample.instance.num_nodes - 1
+
+
 def dataset_problem(directory: str | Path) -> tuple[str, int]:
     """(problem, customers) of a dataset split, read from its first sample."""
-    sample = first_sample(directory)
-    return sample.instance.problem, sample.instance.num_nodes - 1
+    return sample_problem(first_sample(directory))
 
 
 class RouteShards(IterableDataset):

@@ -47,6 +47,11 @@ class Sample:
     labels: tuple[tuple[int, ...], ...]
     meta: dict = field(default_factory=dict)
 
+    @property
+    def cvrp_kept(self) -> str:
+        """The CVRP kept rule its labels were made by (recorded only when not rex's own)."""
+        return self.meta.get("cvrp_kept", "unserved")
+
 
 @dataclass(frozen=True)
 class ShardEntry:

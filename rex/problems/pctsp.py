@@ -12,9 +12,9 @@ from rex.problems.base import RouteStates, RoutingInstance, Violation, check_cus
 from rex.problems.prizes import (
     cap_min_prize,
     draw_prizes,
+    prize_features_many,
     prize_objective,
     prize_states,
-    prize_states_many,
     validate_prize_fields,
 )
 
@@ -102,10 +102,7 @@ class PCTSPInstance(RoutingInstance):
         """:meth:`node_features` and :meth:`state_features` of many routes, prizes summed at once."""
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
-        prizes = np.stack([instance.prizes for instance in instances])
-        penalties = np.stack([instance.penalties for instance in instances])
+        prize_nodes, prize_steps = prize_features_many(instances, routes)
         coords = np.stack([instance.coords for instance in instances])
-        nodes = np.concatenate([coords, prizes[:, :, None], penalties[:, :, None]], axis=2)
-        collected, remaining = prize_states_many(routes, prizes, penalties)
-        states = np.stack([collected[:, :-1], remaining[:, :-1]], axis=2)
-        return nodes.astype(np.float32), states.astype(np.float32)
+        nodes = np.concatenate([coords, prize_nodes], axis=2)
+        return nodes.astype(np.float32), prize_steps.astype(np.float32)

@@ -21,17 +21,12 @@ from rex.problems.base import (
 from rex.problems.prizes import (
     cap_min_prize,
     draw_prizes,
+    prize_features_many,
     prize_objective,
     prize_states,
-    prize_states_many,
     validate_prize_fields,
 )
-from rex.problems.timing import (
-    check_windows,
-    start_times_many,
-    walk_times,
-    window_features_many,
-)
+from rex.problems.timing import check_windows, time_features_many, walk_times
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 
 # t_max per size (facts §1.3: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
@@ -158,18 +153,9 @@ class PCTSPTWInstance(RoutingInstance):
         """:meth:`node_features` and :meth:`state_features` of many routes, one walk for all."""
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
-        prizes = np.stack([instance.prizes for instance in instances])
-        penalties = np.stack([instance.penalties for instance in instances])
-        windows = np.stack([instance.windows for instance in instances])
-        scaled, low, span = window_features_many(windows)
+        prize_nodes, prize_steps = prize_features_many(instances, routes)
+        windows, times = time_features_many(instances, routes)
         coords = np.stack([instance.coords for instance in instances])
-        nodes = np.concatenate([coords, prizes[:, :, None], penalties[:, :, None], scaled], axis=2)
-        collected, remaining = prize_states_many(routes, prizes, penalties)
-        start = start_times_many(
-            routes,
-            np.stack([instance.distances for instance in instances]),
-            windows,
-            np.stack([instance.service_time for instance in instances]),
-        )
-        states = np.stack([collected[:, :-1], remaining[:, :-1], (start - low) / span], axis=2)
+        nodes = np.concatenate([coords, prize_nodes, windows], axis=2)
+        states = np.concatenate([prize_steps, times[:, :, None]], axis=2)
         return nodes.astype(np.float32), states.astype(np.float32)

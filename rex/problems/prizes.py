@@ -96,6 +96,18 @@ def prize_states_many(
     return collected, remaining
 
 
+def prize_features_many(instances: Sequence, routes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Prizes and penalties per node ``(B, n, 2)`` and ``[P_t, B_t]`` per step ``(B, T, 2)``.
+
+    The node and state columns PCTSP and PCTSPTW share, for instances of one size.
+    """
+    prizes = np.stack([instance.prizes for instance in instances])
+    penalties = np.stack([instance.penalties for instance in instances])
+    collected, remaining = prize_states_many(routes, prizes, penalties)
+    nodes = np.stack([prizes, penalties], axis=2)
+    return nodes, np.stack([collected[:, :-1], remaining[:, :-1]], axis=2)
+
+
 def prize_objective(
     length: float,
     unvisited: tuple[int, ...],

@@ -147,6 +147,23 @@ def start_times_many(
     return start
 
 
+def time_features_many(instances: Sequence, routes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Scaled windows ``(B, n, 2)`` and scaled service starts ``(B, T)`` of many routes.
+
+    The node and state columns TSPTW and PCTSPTW share (``e', l'`` and ``τ'``), for
+    instances of one size with ``windows``, ``distances`` and ``service_time``.
+    """
+    windows = np.stack([instance.windows for instance in instances])
+    scaled, low, span = window_features_many(windows)
+    start = start_times_many(
+        routes,
+        np.stack([instance.distances for instance in instances]),
+        windows,
+        np.stack([instance.service_time for instance in instances]),
+    )
+    return scaled, (start - low) / span
+
+
 def window_features_many(windows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scaled window features of stacked ``(B, n, 2)`` windows, and each instance's scale.
 

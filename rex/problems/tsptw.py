@@ -18,12 +18,7 @@ from rex.problems.base import (
     euclidean_matrix,
     make_rng,
 )
-from rex.problems.timing import (
-    check_windows,
-    start_times_many,
-    walk_times,
-    window_features_many,
-)
+from rex.problems.timing import check_windows, time_features_many, walk_times
 
 DISTRIBUTIONS = ("da_silva", "cappart")
 
@@ -181,20 +176,12 @@ class TSPTWInstance(RoutingInstance):
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`node_features` and :meth:`state_features` of many routes, one walk for all.
 
-        One time walk for all routes (:func:`~rex.problems.timing.start_times_many`),
+        One time walk for all routes (:func:`~rex.problems.timing.time_features_many`),
         the same values as the one-route walk.
         """
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
-        windows = np.stack([instance.windows for instance in instances])
-        scaled, low, span = window_features_many(windows)
+        windows, times = time_features_many(instances, routes)
         coords = np.stack([instance.coords for instance in instances])
-        nodes = np.concatenate([coords, scaled], axis=2).astype(np.float32)
-        start = start_times_many(
-            routes,
-            np.stack([instance.distances for instance in instances]),
-            windows,
-            np.stack([instance.service_time for instance in instances]),
-        )
-        states = ((start - low) / span).astype(np.float32)[:, :, None]
-        return nodes, states
+        nodes = np.concatenate([coords, windows], axis=2).astype(np.float32)
+        return nodes, times.astype(np.float32)[:, :, None]
