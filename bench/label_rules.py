@@ -5,12 +5,12 @@ Two problems whose labels the reference code makes differently from rex (facts ย
 - CVRP: rex's compared TSP leaves out the customers earlier vehicles served
   (``cvrp_kept="unserved"``); the reference keeps every customer that still fits
   (``cvrp_kept="reference"``). Both are rex annotators (LKH labels).
-- PCTSPTW: rex compares with the TSP, then the TSPTW (the paper's text); the reference
-  code with the TSP, then the PCTSP over the time-reachable nodes (windows removed). Class
-  0 (TSP agrees) is the same under both; every other edge is re-checked here against a
-  PCTSP solve with the prefix fixed (PyVRP, heuristic, as the reference's OR-Tools):
-  agrees -> class 1, else class 2. rex has no PCTSP-compared annotator; this is the
-  measurement of how far apart the two tasks are.
+- PCTSPTW: rex compares with the TSP, then the TSPTW (the paper's text,
+  ``pctsptw_compared="tsptw"``); the reference code with the TSP, then the PCTSP over
+  the time-reachable nodes, windows removed (``pctsptw_compared="pctsp"``). Both are rex
+  annotators (LKH for the TSP; PyVRP for the TSPTW and the PCTSP). Under both rules rex
+  numbers the classes route_length : time_window : prize_penalty (the code's class 1,
+  "agrees with the PCTSP", is rex's prize_penalty).
 
 The baseline of each line is rex's rule, measured on the same routes in the same run.
 
@@ -27,8 +27,8 @@ sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve()
 
 import numpy as np  # noqa: E402
 
-from rex.annotate import annotate, kept_nodes, make_annotator  # noqa: E402
-from rex.problems import PCTSPInstance, generate  # noqa: E402
+from rex.annotate import annotate, make_annotator  # noqa: E402
+from rex.problems import generate  # noqa: E402
 from rex.solvers import PyVrpSolver  # noqa: E402
 
 # paper Table 2 (facts ยง1.8 item 6), by problem and N
@@ -64,28 +64,6 @@ def cvrp_rules(data) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(ours), np.concatenate(reference)
 
 
-def pctsp_compared(instance, route: tuple[int, ...], labels, solver) -> list[int]:
-    """The reference code's PCTSPTW labels of ``route`` from rex's (class 0 kept as is)."""
-    out = []
-    for t in range(1, len(route)):
-        if labels[t - 1] == 0:
-            out.append(0)
-            continue
-        kept = kept_nodes(instance, [route], 0, t)
-        local = {int(v): j for j, v in enumerate(kept)}
-        part = instance.subset(kept)  # renumbered, min_prize capped at what the kept offer
-        sub = PCTSPInstance(  # the same without the windows
-            coords=part.coords,
-            travel_time=part.travel_time,
-            prizes=part.prizes,
-            penalties=part.penalties,
-            min_prize=part.min_prize,
-        )
-        answer = solver.solve(sub, tuple(local[v] for v in route[:t]))
-        out.append(1 if int(kept[answer.routes[0][t]]) == route[t] else 2)
-    return out
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=150)
@@ -108,19 +86,18 @@ def main() -> None:
     moved = np.mean(ours != reference)
     print(f"labels that differ between the rules: {100 * moved:.1f} % of edges\n")
 
-    solver = PyVrpSolver(iterations=200)
     ours, reference = [], []
     for seed in range(n):
         instance = generate("pctsptw", args.customers, 45_000 + seed)
         solution = routes.solve(instance)
-        labels = annotate(instance, solution, make_annotator("lkh")).labels[0]
-        ours.extend(labels)
-        reference.extend(pctsp_compared(instance, tuple(solution.routes[0]), labels, solver))
+        ours.extend(flat(annotate(instance, solution, make_annotator("lkh"))))
+        pctsp = make_annotator("lkh", pctsptw_compared="pctsp")
+        reference.extend(flat(annotate(instance, solution, pctsp)))
     ours, reference = np.asarray(ours), np.asarray(reference)
     print(f"## PCTSPTW-{args.customers}: {n} PyVRP routes, {ours.size} edges")
     print(f"rex (TSP, then TSPTW: route_length : time_window : prize_penalty)  {ratio(ours, 3)}")
     print(
-        f"reference (TSP, then PCTSP: route_length : agrees with PCTSP : neither)  {ratio(reference, 3)}"
+        f"reference (TSP, then PCTSP: route_length : neither : agrees with PCTSP)  {ratio(reference, 3)}"
     )
     print(f"paper Table 2 (route_length : time_window : prize)  {paper('pctsptw', args.customers)}")
     print(

@@ -88,7 +88,12 @@ def main(argv=None) -> int:
         title = table_title(problem, customers)
         merge_evaluation(out / "evaluation", out / "evaluation.new", args.run, kept, title)
         table = table1_markdown(
-            problem, customers, [out / "evaluation", *reused], args.run, cvrp_kept=first.cvrp_kept
+            problem,
+            customers,
+            [out / "evaluation", *reused],
+            args.run,
+            cvrp_kept=first.cvrp_kept,
+            pctsptw_compared=first.pctsptw_compared,
         )
         (out / "table1.md").write_text(table)
         runs = [read_run(d) for d in args.run]

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 
 from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.config import DataConfig
-from pipeline.generate import read_timings
+from pipeline.generate import label_rules, read_timings
 from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import CLASS_NAMES, class_ratio_per_step
 
@@ -186,7 +186,7 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         "",
         "## Label quality",
         "",
-        f"Annotator: {make_annotator(config.annotator, kept_rule=config.cvrp_kept).describe()}.",
+        f"Annotator: {make_annotator(config.annotator, **label_rules(config)).describe()}.",
         "",
     ]
     if config.annotator == config.audit.annotator:

@@ -16,7 +16,7 @@ from typing import Any
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES
+from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES, PCTSPTW_COMPARED
 from rex.errors import RexError
 from rex.solvers import SOLVERS
 
@@ -112,6 +112,9 @@ class DataConfig:
     # the CVRP kept set of the labels (rex.annotate.kept_nodes): "unserved" (rex's) or
     # "reference" (the reference code's, to compare with the paper's CVRP task)
     cvrp_kept: str = "unserved"
+    # PCTSPTW's second compared problem (rex.annotate.comparison): "tsptw" (the paper's text)
+    # or "pctsp" (the reference code's, to compare with the paper's PCTSPTW figures)
+    pctsptw_compared: str = "tsptw"
     audit: AuditConfig = field(default_factory=AuditConfig)
     counterfactual: CounterfactualConfig = field(default_factory=CounterfactualConfig)
     shard_size: int = 100
@@ -137,6 +140,11 @@ class DataConfig:
             raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
         if self.cvrp_kept not in KEPT_RULES:
             raise ConfigError(f"cvrp_kept={self.cvrp_kept!r}: expected one of {list(KEPT_RULES)}")
+        if self.pctsptw_compared not in PCTSPTW_COMPARED:
+            raise ConfigError(
+                f"pctsptw_compared={self.pctsptw_compared!r}: expected one of "
+                f"{list(PCTSPTW_COMPARED)}"
+            )
         if self.audit.annotator not in ANNOTATORS:
             raise ConfigError(
                 f"audit.annotator={self.audit.annotator!r}: expected one of {list(ANNOTATORS)}"
@@ -168,9 +176,11 @@ class DataConfig:
         """Hash of everything that determines the data (not the output location)."""
         data = OmegaConf.to_container(OmegaConf.structured(self), resolve=True)
         data.pop("output")
-        if data["cvrp_kept"] == "unserved":
-            # added after datasets were made: the default leaves their hashes (and resumes) as they were
-            data.pop("cvrp_kept")
+        # label rules added after datasets were made: their defaults leave those hashes (and
+        # resumes) as they were
+        for key, default in (("cvrp_kept", "unserved"), ("pctsptw_compared", "tsptw")):
+            if data[key] == default:
+                data.pop(key)
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 

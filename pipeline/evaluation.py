@@ -146,11 +146,12 @@ def table_title(problem: str, customers: int) -> str:
 def annotator_row(name: str, samples, split, num_classes: int) -> Row:
     """Score annotator ``name`` on ``samples``; a row noting why when it cannot run here.
 
-    It labels by the samples' own CVRP kept rule (their ``cvrp_kept`` record, else rex's).
+    It labels by the samples' own label rules (their ``cvrp_kept`` and ``pctsptw_compared``
+    records, else rex's).
     """
-    kept = samples[0].cvrp_kept if samples else "unserved"
+    rules = samples[0].label_rules if samples else {}
     try:
-        annotator = make_annotator(name, kept_rule=kept)
+        annotator = make_annotator(name, **rules)
     except RexError as exc:
         reason = str(exc).split(";")[0].split(",")[0]
         return Row(

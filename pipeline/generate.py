@@ -84,10 +84,10 @@ class ShardTools:
         solver = make_solver(config.route_solver.name, **config.route_solver.options)
         cf = config.counterfactual.solver
         cf_solver = solver if cf is None else make_solver(cf.name, **cf.options)
-        auditor, kept = None, config.cvrp_kept
+        auditor, rules = None, label_rules(config)
         if config.audit.annotator != config.annotator and config.audit.fraction > 0:
-            auditor = make_annotator(config.audit.annotator, kept_rule=kept)
-        return cls(solver, make_annotator(config.annotator, kept_rule=kept), cf_solver, auditor)
+            auditor = make_annotator(config.audit.annotator, **rules)
+        return cls(solver, make_annotator(config.annotator, **rules), cf_solver, auditor)
 
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
@@ -210,10 +210,21 @@ def _with_audit(config: DataConfig, result: ShardResult, tools: ShardTools) -> S
     return dataclasses.replace(result, audit=audit)
 
 
+def label_rules(config: DataConfig) -> dict[str, str]:
+    """The config's label rules as :func:`~rex.annotate.make_annotator` keywords."""
+    return {"kept_rule": config.cvrp_kept, "pctsptw_compared": config.pctsptw_compared}
+
+
 def _kept_meta(annotator) -> dict:
-    """``{"cvrp_kept": rule}`` for a non-default kept rule (evaluation labels baselines by it);
-    nothing for the default, so records made before the rule existed stay byte-identical."""
-    return {} if annotator.kept_rule == "unserved" else {"cvrp_kept": annotator.kept_rule}
+    """The non-default label rules of ``annotator`` (``cvrp_kept``, ``pctsptw_compared``) for a
+    sample's record (evaluation labels baselines by them); nothing for the defaults, so records
+    made before the rules existed stay byte-identical."""
+    meta = {}
+    if annotator.kept_rule != "unserved":
+        meta["cvrp_kept"] = annotator.kept_rule
+    if annotator.pctsptw_compared != "tsptw":
+        meta["pctsptw_compared"] = annotator.pctsptw_compared
+    return meta
 
 
 def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):

@@ -51,7 +51,9 @@ def paper_f1(problem: str, customers: int, method: str) -> float | None:
     return PAPER.get((problem, size), {}).get(method.split("+", 1)[0])
 
 
-def task_difference(problem: str, customers: int, cvrp_kept: str = "unserved") -> str | None:
+def task_difference(
+    problem: str, customers: int, cvrp_kept: str = "unserved", pctsptw_compared: str = "tsptw"
+) -> str | None:
     """How a dataset's labelling task differs from the one the paper scored, or None if it does not.
 
     Parameters
@@ -60,6 +62,10 @@ def task_difference(problem: str, customers: int, cvrp_kept: str = "unserved") -
         The dataset's problem and number of customers.
     cvrp_kept
         The CVRP kept rule its labels were made with (``rex.annotate.KEPT_RULES``).
+    pctsptw_compared
+        PCTSPTW's second compared problem (``rex.annotate.PCTSPTW_COMPARED``). With
+        ``pctsp`` the task is the reference code's; rex numbers its classes 0 / 2 / 1
+        where the code has 0 / 1 / 2, which macro-F1 does not see.
     """
     size = paper_size(problem, customers)
     if (problem, size) not in PAPER:
@@ -69,11 +75,12 @@ def task_difference(problem: str, customers: int, cvrp_kept: str = "unserved") -
             f"the paper's TSPTW-{size} has {size - 1} customers and the depot (its N counts the "
             f"depot), this dataset {customers}: one decision more per route"
         )
-    if problem == "pctsptw":
+    if problem == "pctsptw" and pctsptw_compared != "pctsp":
         return (
             "the paper's PCTSPTW labels (the reference code's) compare with the PCTSP, rex's with "
             "the TSPTW (the paper's text): class 1 means another thing and the class ratios "
-            "differ, so the paper's figures are a reference point, not the same task"
+            "differ, so the paper's figures are a reference point, not the same task "
+            "(pctsptw_compared: pctsp makes the paper's)"
         )
     if problem == "cvrp" and cvrp_kept != "reference":
         return (

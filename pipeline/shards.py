@@ -52,6 +52,16 @@ class Sample:
         """The CVRP kept rule its labels were made by (recorded only when not rex's own)."""
         return self.meta.get("cvrp_kept", "unserved")
 
+    @property
+    def pctsptw_compared(self) -> str:
+        """PCTSPTW's second compared problem its labels were made by (recorded when not rex's)."""
+        return self.meta.get("pctsptw_compared", "tsptw")
+
+    @property
+    def label_rules(self) -> dict[str, str]:
+        """Its label rules as :func:`rex.annotate.make_annotator` keywords."""
+        return {"kept_rule": self.cvrp_kept, "pctsptw_compared": self.pctsptw_compared}
+
 
 @dataclass(frozen=True)
 class ShardEntry:

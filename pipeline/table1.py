@@ -163,6 +163,7 @@ def table1_markdown(
     run_dirs: list[str | Path],
     *,
     cvrp_kept: str = "unserved",
+    pctsptw_compared: str = "tsptw",
 ) -> str:
     """Markdown of one problem's Table 1 (see the module docstring).
 
@@ -170,14 +171,14 @@ def table1_markdown(
     annotator baselines of an earlier run); their rows are joined in order. The
     paper column is the paper's table at :func:`pipeline.paper.paper_size`; where the
     dataset's task is not the paper's (:func:`pipeline.paper.task_difference`, with the
-    labels' ``cvrp_kept`` rule), a line under the title says how.
+    labels' ``cvrp_kept`` and ``pctsptw_compared`` rules), a line under the title says how.
     """
     if isinstance(evaluation_dirs, (str, Path)):
         evaluation_dirs = [evaluation_dirs]
     rows = [row for d in evaluation_dirs for row in read_rows(d)]
     runs = [read_run(d) for d in run_dirs]
     size = paper_size(problem, customers)
-    difference = task_difference(problem, customers, cvrp_kept)
+    difference = task_difference(problem, customers, cvrp_kept, pctsptw_compared)
     lines = [
         f"### {problem.upper()}-{customers}: macro-F1 (%) on actual and counterfactual routes",
         "",

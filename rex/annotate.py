@@ -22,6 +22,13 @@ load (``kept_rule="reference"``, facts §3): each vehicle is then labelled as
 if it were alone, and the class ratio moves from 70.9 : 29.1 to 51.7 : 48.3
 (paper Table 2: 56.1 : 43.9; LKH labels of 150 CVRP-20 PyVRP routes).
 
+The PCTSPTW row is the paper's text (``pctsptw_compared="tsptw"``). The
+reference code compares with the TSP, then a PCTSP over the reachable nodes
+with the windows removed (``pctsptw_compared="pctsp"``, facts §3): an edge that
+agrees with that PCTSP is ``prize_penalty``, one that agrees with neither is
+``time_window`` (only the windows explain it), so the class names keep their
+meaning under both rules.
+
 *Agrees* depends on the annotator:
 
 - ``exact`` (tie-aware, DESIGN.md): the edge agrees when it lies on *some*
@@ -56,9 +63,10 @@ from typing import ClassVar
 import numpy as np
 
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError
-from rex.problems import PROBLEMS, TSPInstance, TSPTWInstance
+from rex.problems import PROBLEMS, PCTSPInstance, TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
 from rex.solvers import (
+    ExactPCTSPSolver,
     ExactSolver,
     ExactTSPTWSolver,
     OrToolsSolver,
@@ -130,6 +138,51 @@ def check_kept_rule(rule: str) -> None:
         raise UnsupportedError(f"unknown kept rule {rule!r}; expected one of {list(KEPT_RULES)}")
 
 
+#: what a PCTSPTW edge is compared with after the TSP (module docstring)
+PCTSPTW_COMPARED = ("tsptw", "pctsp")
+
+
+def check_pctsptw_compared(kind: str) -> None:
+    """Raise :class:`UnsupportedError` naming ``kind`` unless it is one of :data:`PCTSPTW_COMPARED`."""
+    if kind not in PCTSPTW_COMPARED:
+        raise UnsupportedError(
+            f"unknown PCTSPTW compared problem {kind!r}; expected one of {list(PCTSPTW_COMPARED)}"
+        )
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The compared problems of one problem's edges and the label each agreement gives.
+
+    Attributes
+    ----------
+    kinds : tuple of str
+        Compared problems in the order they are tried (``tsp``, ``tsptw``, ``pctsp``).
+    labels : tuple of int
+        The label of an edge that agrees with ``kinds[k]`` (and with none before it).
+    otherwise : int
+        The label of an edge that agrees with none of them.
+    """
+
+    kinds: tuple[str, ...]
+    labels: tuple[int, ...]
+    otherwise: int
+
+
+def comparison(problem: str, pctsptw_compared: str = "tsptw") -> Comparison:
+    """The compared problems of ``problem``'s edges under the chosen PCTSPTW rule."""
+    check_pctsptw_compared(pctsptw_compared)
+    if problem == "pctsptw" and pctsptw_compared == "pctsp":
+        names = CLASS_NAMES[problem]
+        return Comparison(
+            ("tsp", "pctsp"),
+            (names.index("route_length"), names.index("prize_penalty")),
+            names.index("time_window"),
+        )
+    kinds = COMPARED[problem]
+    return Comparison(kinds, tuple(range(len(kinds))), len(kinds))
+
+
 def kept_nodes(
     instance: RoutingInstance,
     routes: Sequence[Sequence[int]],
@@ -160,12 +213,24 @@ def kept_nodes(
 
 
 def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) -> RoutingInstance:
-    """The compared problem ``kind`` (``tsp`` or ``tsptw``) on the kept nodes, renumbered."""
+    """The compared problem ``kind`` (``tsp``, ``tsptw``, ``pctsp``) on the kept nodes, renumbered.
+
+    The ``pctsp`` of a PCTSPTW instance drops the windows and keeps prizes,
+    penalties and the minimum prize (capped at what the kept nodes offer).
+    """
     sub = {"coords": None if instance.coords is None else instance.coords[kept]}
     if instance.travel_time is not None:
         sub["travel_time"] = instance.travel_time[np.ix_(kept, kept)]
     if kind == "tsp":
         return TSPInstance(**sub)
+    if kind == "pctsp":
+        offered = float(instance.prizes[kept].sum())
+        return PCTSPInstance(
+            **sub,
+            prizes=instance.prizes[kept],
+            penalties=instance.penalties[kept],
+            min_prize=min(float(instance.min_prize), offered),
+        )
     return TSPTWInstance(
         **sub, windows=instance.windows[kept], service_time=instance.service_time[kept]
     )
@@ -188,12 +253,16 @@ class Annotator:
 
     name: ClassVar[str] = "annotator"
 
-    def __init__(self, strategy: str = "fast", kept_rule: str = "unserved") -> None:
+    def __init__(
+        self, strategy: str = "fast", kept_rule: str = "unserved", pctsptw_compared: str = "tsptw"
+    ) -> None:
         if strategy not in STRATEGIES:
             raise UnsupportedError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
         check_kept_rule(kept_rule)
+        check_pctsptw_compared(pctsptw_compared)
         self.strategy = strategy
         self.kept_rule = kept_rule
+        self.pctsptw_compared = pctsptw_compared
         self.solves = 0
         self.step = 0  # the step being labelled, named in errors
 
@@ -205,11 +274,21 @@ class Annotator:
         """One line saying which solvers, with which settings, make the labels (dataset cards)."""
         raise NotImplementedError
 
+    @property
+    def rules(self) -> dict[str, str]:
+        """The label rules as :func:`make_annotator` keywords (``kept_rule``, ``pctsptw_compared``)."""
+        return {"kept_rule": self.kept_rule, "pctsptw_compared": self.pctsptw_compared}
+
     def _kept_note(self) -> str:
-        """The describe() suffix naming a non-default kept rule."""
-        if self.kept_rule == "unserved":
-            return ""
-        return "; CVRP kept set: the reference code's (other vehicles' customers stay)"
+        """The describe() suffix naming the non-default label rules."""
+        note = ""
+        if self.kept_rule != "unserved":
+            note += "; CVRP kept set: the reference code's (other vehicles' customers stay)"
+        if self.pctsptw_compared != "tsptw":
+            note += (
+                "; PCTSPTW compared with the PCTSP over the reachable nodes (the reference code's)"
+            )
+        return note
 
     def _solve(self, instance, kept, kind, prefix, hint=None) -> _Step:
         """Solve compared problem ``kind`` on ``kept`` after ``prefix`` (original ids).
@@ -218,6 +297,13 @@ class Annotator:
         start from, when it is a :class:`~rex.solvers.Solver` that uses hints.
         """
         if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
+            if kind == "pctsp":  # skipping is allowed: feasible once the prize target is met
+                local = {int(node): i for i, node in enumerate(kept)}
+                closed = tuple(local[v] for v in prefix)
+                data = IntegerData(compared_instance(instance, kept, kind))
+                if data.prize_still_needed(closed) > 0:
+                    return _Step(_INFEASIBLE, None)
+                return _Step(data.objective([closed]), tuple(prefix))
             if set(kept.tolist()) <= set(prefix):
                 return _Step(IntegerData(instance).route_cost(prefix), tuple(prefix))
             return _Step(_INFEASIBLE, None)
@@ -243,7 +329,7 @@ class Annotator:
         route = tuple(int(kept[i]) for i in solution.route)
         return _Step(solution.scaled_objective, route, solution.proven_optimal)
 
-    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+    def label_route(self, instance, routes, vehicle, compared: Comparison) -> tuple[int, ...]:
         """Labels of every step of ``routes[vehicle]``."""
         raise NotImplementedError
 
@@ -257,6 +343,9 @@ class ExactAnnotator(Annotator):
         Reuse values across steps, or re-solve both values at every step.
     kept_rule : {"unserved", "reference"}
         The CVRP kept set (:func:`kept_nodes`).
+    pctsptw_compared : {"tsptw", "pctsp"}
+        PCTSPTW's second compared problem (module docstring); a PCTSP is solved by
+        :class:`~rex.solvers.ExactPCTSPSolver`.
     exact_tsptw_max_free : int
         Largest residual solved by the exact TSPTW; the ``ortools`` solver above it.
     ortools : Solver, optional
@@ -273,17 +362,21 @@ class ExactAnnotator(Annotator):
         strategy: str = "fast",
         *,
         kept_rule: str = "unserved",
+        pctsptw_compared: str = "tsptw",
         exact_tsptw_max_free: int = 12,
         ortools: Solver | None = None,
     ):
-        super().__init__(strategy, kept_rule)
+        super().__init__(strategy, kept_rule, pctsptw_compared)
         self.tsp = ExactSolver()
+        self.pctsp = ExactPCTSPSolver()
         self.tsptw_small = ExactTSPTWSolver(max_free=exact_tsptw_max_free)
         self.tsptw_large = ortools or PyVrpSolver(iterations=200)
 
     def solver_for(self, kind: str, free: int) -> Solver:
         if kind == "tsp":
             return self.tsp
+        if kind == "pctsp":
+            return self.pctsp
         return self.tsptw_small if free <= self.tsptw_small.options.max_free else self.tsptw_large
 
     def describe(self) -> str:
@@ -293,7 +386,7 @@ class ExactAnnotator(Annotator):
             f"{_settings(self.tsptw_large)} above{self._kept_note()}"
         )
 
-    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+    def label_route(self, instance, routes, vehicle, compared: Comparison) -> tuple[int, ...]:
         route = tuple(routes[vehicle])
         cache: dict[tuple, _Step] = {}
         fast = self.strategy == "fast"
@@ -312,19 +405,19 @@ class ExactAnnotator(Annotator):
             self.step = t
             kept = kept_nodes(instance, routes, vehicle, t, self.kept_rule)
             prefix, extended = route[:t], route[: t + 1]
-            label = len(compared)
-            for k, kind in enumerate(compared):
+            label = compared.otherwise
+            for kind, agreeing in zip(compared.kinds, compared.labels, strict=True):
                 before = value(kept, kind, prefix)
                 if before.value is _INFEASIBLE:
                     continue
                 if fast and before.proven and before.route[: t + 1] == extended:
                     # the optimal route takes this edge: optimal for the longer prefix too
                     cache.setdefault((kind, tuple(kept.tolist()), extended), before)
-                    label = k
+                    label = agreeing
                     break
                 after = value(kept, kind, extended)
                 if after.value is not _INFEASIBLE and after.value == before.value:
-                    label = k
+                    label = agreeing
                     break
             labels.append(label)
         return tuple(labels)
@@ -342,6 +435,8 @@ class HeuristicAnnotator(Annotator):
         re-solve at every step.
     kept_rule : {"unserved", "reference"}
         The CVRP kept set (:func:`kept_nodes`).
+    pctsptw_compared : {"tsptw", "pctsp"}
+        PCTSPTW's second compared problem (module docstring).
     tsptw_solver : Solver, optional
         Solves the TSPTW compared problem (PCTSPTW); PyVRP by default (100
         iterations, fixed seed: faster than OR-Tools at 100 solutions, and
@@ -355,22 +450,31 @@ class HeuristicAnnotator(Annotator):
         strategy: str = "fast",
         *,
         kept_rule: str = "unserved",
+        pctsptw_compared: str = "tsptw",
         tsptw_solver: Solver | None = None,
+        pctsp_solver: Solver | None = None,
     ):
-        super().__init__(strategy, kept_rule)
+        super().__init__(strategy, kept_rule, pctsptw_compared)
         self.solver = solver
         self.name = solver.name
         # a solve started from the last compared route: 30 iterations agreed with exact labels
         # as often as 100 from scratch (PCTSPTW-20, 658 edges: 99.85 %), in half the time
         self.tsptw_solver = tsptw_solver or PyVrpSolver(iterations=100, hinted_iterations=30)
+        # the reference code's PCTSP (OR-Tools there); PyVRP keeps the minimum prize exactly
+        self.pctsp_solver = pctsp_solver or PyVrpSolver(iterations=200)
 
     def solver_for(self, kind: str, free: int) -> Solver:
-        return self.solver if kind == "tsp" else self.tsptw_solver
+        return {"tsp": self.solver, "pctsp": self.pctsp_solver}.get(kind, self.tsptw_solver)
 
     def describe(self) -> str:
+        second = (
+            f"PCTSP by {_settings(self.pctsp_solver)}"
+            if self.pctsptw_compared == "pctsp"
+            else f"TSPTW by {_settings(self.tsptw_solver)}"
+        )
         return (
             f"{self.name} ({self.strategy}): TSP compared problems by {_settings(self.solver)}; "
-            f"TSPTW by {_settings(self.tsptw_solver)}{self._kept_note()}"
+            f"{second}{self._kept_note()}"
         )
 
     @staticmethod
@@ -392,7 +496,7 @@ class HeuristicAnnotator(Annotator):
             return None
         return tsp[1]
 
-    def label_route(self, instance, routes, vehicle, compared) -> tuple[int, ...]:
+    def label_route(self, instance, routes, vehicle, compared: Comparison) -> tuple[int, ...]:
         route = tuple(routes[vehicle])
         fast = self.strategy == "fast"
         carried: dict[str, tuple[tuple, _Step]] = {}  # per compared problem: (kept, route)
@@ -402,8 +506,8 @@ class HeuristicAnnotator(Annotator):
             kept = kept_nodes(instance, routes, vehicle, t, self.kept_rule)
             kept_key = tuple(kept.tolist())
             prefix = route[:t]
-            label = len(compared)
-            for k, kind in enumerate(compared):
+            label = compared.otherwise
+            for kind, agreeing in zip(compared.kinds, compared.labels, strict=True):
                 previous = carried.get(kind)
                 same_set = previous is not None and previous[0] == kept_key
                 if fast and same_set and previous[1].route[:t] == prefix:
@@ -415,11 +519,11 @@ class HeuristicAnnotator(Annotator):
                 if step.route is None:
                     continue
                 candidate = step.route
-                if t == 1 and candidate[1] != route[1] and kind == "tsp" and instance.symmetric:
+                if t == 1 and candidate[1] != route[1] and kind != "tsptw" and instance.symmetric:
                     candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)
                 carried[kind] = (kept_key, _Step(step.value, candidate))
                 if candidate[t] == route[t]:
-                    label = k
+                    label = agreeing
                     break
             labels.append(label)
         return tuple(labels)
@@ -457,21 +561,28 @@ def check_annotator_name(name: str) -> None:
 
 
 def make_annotator(
-    name: str, strategy: str = "fast", *, kept_rule: str = "unserved", **solver_options
+    name: str,
+    strategy: str = "fast",
+    *,
+    kept_rule: str = "unserved",
+    pctsptw_compared: str = "tsptw",
+    **solver_options,
 ) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
 
     For ``ortools`` the default is deterministic: 100 solutions, no time limit.
-    ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`).
+    ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`), ``pctsptw_compared``
+    PCTSPTW's second compared problem (:func:`comparison`).
     """
-    check_annotator_name(name)  # the kept rule is checked by the annotator itself
+    check_annotator_name(name)  # the rules are checked by the annotator itself
+    rules = {"kept_rule": kept_rule, "pctsptw_compared": pctsptw_compared}
     if name == "exact":
-        return ExactAnnotator(strategy, kept_rule=kept_rule, **solver_options)
+        return ExactAnnotator(strategy, **rules, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
         solver = OrToolsSolver.deterministic(**solver_options)
     else:
         solver = make_solver(name, **solver_options)
-    return HeuristicAnnotator(solver, strategy, kept_rule=kept_rule)
+    return HeuristicAnnotator(solver, strategy, **rules)
 
 
 # --------------------------------------------------------------------------- entry point
@@ -521,7 +632,7 @@ def annotate(
     evaluation = instance.evaluate(routes)
     if not evaluation.feasible:
         raise RouteError(f"cannot annotate an infeasible solution: {evaluation.violation.message}")
-    compared = COMPARED[instance.problem]
+    compared = comparison(instance.problem, annotator.pctsptw_compared)
     started, solves_before = time.perf_counter(), annotator.solves
     labels = []
     for vehicle in range(len(routes)):

@@ -15,6 +15,7 @@ from rex.annotate import (
     ANNOTATORS,
     CLASS_NAMES,
     KEPT_RULES,
+    PCTSPTW_COMPARED,
     STRATEGIES,
     annotate,
     annotate_visited,
@@ -50,7 +51,12 @@ class _Parser(argparse.ArgumentParser):
 def _annotate(args) -> dict:
     instance = instance_from_args(args)
     routes = routes_from_args(args, instance)
-    annotator = make_annotator(args.annotator, args.strategy, kept_rule=args.kept_rule)
+    annotator = make_annotator(
+        args.annotator,
+        args.strategy,
+        kept_rule=args.kept_rule,
+        pctsptw_compared=args.pctsptw_compared,
+    )
     labels = annotate(instance, routes, annotator)
     report = describe(instance, routes, {"seed": None if args.instance else args.seed})
     report.pop("states")
@@ -58,6 +64,7 @@ def _annotate(args) -> dict:
         annotator=labels.annotator,
         strategy=labels.strategy,
         kept_rule=args.kept_rule,
+        pctsptw_compared=args.pctsptw_compared,
         class_names=list(labels.class_names),
         labels=[list(x) for x in labels.labels],
         label_names=labels.named(),
@@ -134,6 +141,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=KEPT_RULES,
         help="CVRP compared TSP: without the customers earlier vehicles served (rex's), or "
         "with every customer that fits the load (the reference code's)",
+    )
+    annotate.add_argument(
+        "--pctsptw-compared",
+        default="tsptw",
+        choices=PCTSPTW_COMPARED,
+        help="PCTSPTW's compared problem after the TSP: the TSPTW (the paper's text) or the "
+        "PCTSP over the reachable nodes (the reference code's)",
     )
 
     whynot = sub.add_parser("whynot", help="counterfactual route of a why-not question")

@@ -64,15 +64,20 @@ def test_pctsp_skipping_a_cheap_far_node_is_prize_penalty_priority():
     assert annotate(inst, sol, "exact").labels[0] == (0, 0, 1, 1)
 
 
-def test_pctsptw_edges_of_each_class():
-    """A TSP-optimal edge is 0, an early-closing detour 1, a prize-driven skip 2."""
-    inst = PCTSPTWInstance(
+def square_pctsptw() -> PCTSPTWInstance:
+    """The square with corner 2 closing early and node 3 cheap to skip."""
+    return PCTSPTWInstance(
         coords=SQUARE,
         prizes=[0, 0.3, 0.3, 0.01, 0.3],
         penalties=[0, 5, 5, 0.001, 5],
         min_prize=0.5,
         windows=[[0, 100], [0, 100], [0, 1.5], [0, 100], [0, 100]],
     )
+
+
+def test_pctsptw_edges_of_each_class():
+    """A TSP-optimal edge is 0, an early-closing detour 1, a prize-driven skip 2."""
+    inst = square_pctsptw()
     route = (0, 2, 1, 4, 0)
     assert inst.evaluate([route]).feasible
     labels = annotate(inst, [route], "exact").labels[0]
@@ -184,6 +189,97 @@ def test_exact_labels_under_the_reference_rule_equal_brute_force_enumeration():
         for v in range(len(sol.routes)):
             expected = oracle_labels(inst, sol.routes, v, "reference")
             assert labels.labels[v] == expected, (seed, v)
+
+
+def oracle_reference_pctsptw(inst, route) -> tuple[int, ...]:
+    """Independent labels under the reference code's PCTSPTW rule: TSP, then PCTSP over the
+    reachable nodes, each by enumerating every subset and order of the free kept nodes."""
+    names = CLASS_NAMES["pctsptw"]
+    labels = []
+    for t in range(1, len(route)):
+        kept = kept_nodes(inst, [route], 0, t)
+        local = {int(v): i for i, v in enumerate(kept)}
+        prefix, edge_head = tuple(local[v] for v in route[:t]), local[route[t]]
+        label = names.index("time_window")  # explained by neither: only the windows
+        for kind, agreeing in (("tsp", "route_length"), ("pctsp", "prize_penalty")):
+            sub = compared_instance(inst, kept, kind)
+            data = IntegerData(sub)
+            free = [j for j in range(1, sub.num_nodes) if j not in prefix]
+            sizes = [len(free)] if kind == "tsp" else range(len(free) + 1)
+            need = data.prize_still_needed(prefix) if kind == "pctsp" else 0
+            best, best_with_edge = None, None
+            for size in sizes:
+                for subset in itertools.combinations(free, size):
+                    if kind == "pctsp" and data.prizes[list(subset)].sum() < need:
+                        continue
+                    for order in itertools.permutations(subset):
+                        tour = (*prefix, *order, 0)
+                        value = data.objective([tour])
+                        best = value if best is None else min(best, value)
+                        if tour[t] == edge_head:
+                            best_with_edge = (
+                                value if best_with_edge is None else min(best_with_edge, value)
+                            )
+            if best is not None and best_with_edge == best:
+                label = names.index(agreeing)
+                break
+        labels.append(label)
+    return tuple(labels)
+
+
+def test_exact_labels_under_the_reference_pctsptw_rule_equal_brute_force_enumeration():
+    """pctsptw_compared="pctsp": every exact label is the enumeration's; all three classes
+    occur, and some edges are labelled otherwise than by rex's TSPTW rule."""
+    reference = make_annotator("exact", pctsptw_compared="pctsp")
+    seen, differs = set(), 0
+    for seed in range(10):
+        inst = generate("pctsptw", 7, seed)
+        sol = ROUTE_SOLVER.solve(inst)
+        labels = annotate(inst, sol, reference).labels[0]
+        assert labels == oracle_reference_pctsptw(inst, sol.route), seed
+        seen.update(labels)
+        differs += sum(
+            a != b for a, b in zip(labels, annotate(inst, sol, "exact").labels[0], strict=True)
+        )
+    assert seen == {0, 1, 2} and differs > 0
+
+
+def test_reference_pctsptw_rule_on_the_square():
+    """The window-driven first edge agrees with neither (time_window); the return that skips
+    the cheap node 3 agrees with the PCTSP (prize_penalty), as under rex's rule."""
+    inst = square_pctsptw()
+    names = CLASS_NAMES["pctsptw"]
+    for name in ("exact", "lkh"):
+        labels = annotate(inst, [(0, 2, 1, 4, 0)], make_annotator(name, pctsptw_compared="pctsp"))
+        named = labels.named()[0]
+        assert named[0] == "time_window" and named[-1] == "prize_penalty", name
+        assert labels.class_names == names
+
+
+def test_heuristic_reference_pctsptw_labels_agree_with_exact_and_fast_equals_per_step():
+    """LKH + PyVRP PCTSP labels equal the exact ones on PCTSPTW-12 routes; the fast path
+    changes no exact label and saves solves."""
+    lkh = make_annotator("lkh", pctsptw_compared="pctsp")
+    fast = make_annotator("exact", "fast", pctsptw_compared="pctsp")
+    per_step = make_annotator("exact", "per_step", pctsptw_compared="pctsp")
+    for seed in range(5):
+        inst = generate("pctsptw", 12, 700 + seed)
+        sol = make_solver("pyvrp", iterations=100).solve(inst)
+        exact = annotate(inst, sol, fast)
+        slow = annotate(inst, sol, per_step)
+        assert annotate(inst, sol, lkh).labels == exact.labels == slow.labels, seed
+        assert exact.solves <= slow.solves
+
+
+def test_an_unknown_pctsptw_compared_problem_is_refused_by_name():
+    """A bad rule names itself and the choices; the describe line names the reference rule."""
+    with pytest.raises(UnsupportedError, match=r"'cvrp'.*expected one of \['tsptw', 'pctsp'\]"):
+        make_annotator("lkh", pctsptw_compared="cvrp")
+    assert (
+        "PCTSPTW compared with the PCTSP"
+        in make_annotator("exact", pctsptw_compared="pctsp").describe()
+    )
+    assert "PCTSP by pyvrp" in make_annotator("lkh", pctsptw_compared="pctsp").describe()
 
 
 EQUIVALENCE_ROUTES = int(os.environ.get("REX_EQUIVALENCE_ROUTES", "12"))

@@ -128,6 +128,24 @@ def test_annotate_kept_rule_follows_the_reference_code_on_cvrp(capsys):
     assert exited.value.code == 2 and "invalid choice: 'others'" in capsys.readouterr().err
 
 
+def test_annotate_pctsptw_compared_follows_the_reference_code(capsys):
+    """--pctsptw-compared pctsp labels by the reference code's PCTSP: some labels change."""
+    args = ["annotate", "--problem", "pctsptw", "--customers", "14", "--annotator", "lkh"]
+    reports = {}
+    for kind in ("tsptw", "pctsp"):
+        for seed in range(2):
+            code, out, _ = run_cli(
+                capsys, *args, "--seed", str(900 + seed), "--pctsptw-compared", kind
+            )
+            assert code == 0
+            reports[kind, seed] = json.loads(out)
+    assert all(r["pctsptw_compared"] == kind for (kind, _), r in reports.items())
+    assert any(reports["tsptw", s]["labels"] != reports["pctsp", s]["labels"] for s in range(2))
+    with pytest.raises(SystemExit) as exited:
+        main([*args, "--pctsptw-compared", "cvrp"])
+    assert exited.value.code == 2 and "invalid choice: 'cvrp'" in capsys.readouterr().err
+
+
 def test_annotate_and_whynot_commands(capsys):
     code, out, _ = run_cli(
         capsys,

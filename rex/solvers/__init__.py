@@ -10,6 +10,7 @@ from rex.errors import UnsupportedError
 from rex.solvers.base import RawResult, Solution, Solver
 from rex.solvers.concorde import ConcordeSolver, concorde_available
 from rex.solvers.exact import ExactOptions, ExactSolver
+from rex.solvers.exact_pctsp import ExactPCTSPOptions, ExactPCTSPSolver
 from rex.solvers.exact_tsptw import ExactTSPTWSolver
 from rex.solvers.isolated import IsolatedSolver
 from rex.solvers.lkh import LkhOptions, LkhSolver
@@ -21,6 +22,7 @@ SOLVERS: dict[str, type[Solver]] = {
     "lkh": LkhSolver,
     "exact": ExactSolver,
     "exact_tsptw": ExactTSPTWSolver,
+    "exact_pctsp": ExactPCTSPSolver,
     "concorde": ConcordeSolver,
     "pyvrp": PyVrpSolver,
 }
@@ -31,7 +33,7 @@ CAPABILITIES: dict[str, frozenset[str]] = {name: cls.problems for name, cls in S
 
 
 def make_solver(name: str, **options) -> Solver:
-    """Build solver ``name`` (``ortools``, ``pyvrp``, ``lkh``, ``exact``, ``exact_tsptw``, ``concorde``) with ``options``.
+    """Build solver ``name`` (``ortools``, ``pyvrp``, ``lkh``, ``exact``, ``exact_tsptw``, ``exact_pctsp``, ``concorde``) with ``options``.
 
     Raises
     ------
@@ -60,6 +62,8 @@ __all__ = [
     "SOLVERS",
     "ConcordeSolver",
     "ExactOptions",
+    "ExactPCTSPOptions",
+    "ExactPCTSPSolver",
     "ExactSolver",
     "ExactTSPTWSolver",
     "IsolatedSolver",

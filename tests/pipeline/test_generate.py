@@ -44,6 +44,7 @@ def test_shipped_configs_load(path):
         (["problem=tsptw", "splits.cf=500"], "splits.cf=500: at most splits.test=100"),
         (["problem=tsptw", "annotator=magic"], "annotator='magic'"),
         (["problem=cvrp", "cvrp_kept=all"], "cvrp_kept='all': expected one of"),
+        (["problem=pctsptw", "pctsptw_compared=cvrp"], "pctsptw_compared='cvrp': expected one of"),
         (["problem=tsptw", "route_solver.name=gurobi"], "route_solver.name='gurobi'"),
         ([], "problem"),
     ],
@@ -180,10 +181,50 @@ def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_pat
 
     config = load_config(None, SMALL)
     data = OmegaConf.to_container(OmegaConf.structured(config), resolve=True)
-    data.pop("output"), data.pop("cvrp_kept")
+    data.pop("output"), data.pop("cvrp_kept"), data.pop("pctsptw_compared")
     before = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
     assert config.hash() == before
     assert load_config(None, [*SMALL, "cvrp_kept=reference"]).hash() != before
+    assert load_config(None, [*SMALL, "pctsptw_compared=pctsp"]).hash() != before
+
+
+def test_reference_pctsptw_rule_labels_records_and_cards_the_dataset(tmp_path):
+    """A pctsptw_compared=pctsp dataset: LKH + PyVRP labels audited by the exact PCTSP, each
+    record names the rule, the card says it, and the exact baseline labels by it too."""
+    from pipeline.card import audit_summary, write_card
+    from pipeline.evaluation import annotator_row
+    from rex.annotate import annotate, make_annotator
+
+    overrides = [
+        "problem=pctsptw",
+        "customers=8",
+        "splits.train=3",
+        "splits.val=0",
+        "splits.test=3",
+        "splits.cf=0",
+        "shard_size=3",
+        "route_solver.name=pyvrp",
+        "route_solver.options={iterations: 50}",
+        "annotator=lkh",
+        "audit.annotator=exact",
+        "audit.fraction=1.0",
+        "pctsptw_compared=pctsp",
+        f"output={tmp_path}",
+    ]
+    config = load_config(None, overrides)
+    for split, index in missing_shards(config):
+        save_shard(config, make_shard(config, split, index))
+    samples = [s for split in ("train", "test") for s in iter_dataset(tmp_path / split)]
+    reference = make_annotator("exact", pctsptw_compared="pctsp")
+    for sample in samples:
+        assert sample.meta["pctsptw_compared"] == "pctsp"
+        assert sample.labels == annotate(sample.instance, sample.routes, reference).labels
+    entry = read_manifest(tmp_path / "train")[shard_name(0)]
+    assert entry.audit["annotator"] == "exact" and entry.audit["samples"] == 3
+    assert audit_summary(config).agreement == pytest.approx(1.0)
+    assert "PCTSPTW compared with the PCTSP" in write_card(config).read_text()
+    test = [s for s in samples if s.meta["seed"] >= config.seed + 3]
+    assert annotator_row("exact", test, "test", 3).macro_f1 == pytest.approx(1.0)
 
 
 def test_reference_kept_rule_labels_records_and_cards_the_dataset(tmp_path):

@@ -22,6 +22,7 @@ def test_nineteen_tsptw_customers_are_the_papers_tsptw_20():
         ("tsptw", 19, "unserved", None),
         ("pctsp", 20, "unserved", None),
         ("pctsptw", 20, "unserved", "compare with the PCTSP"),
+        ("pctsptw", 20, "pctsp", None),  # the reference code's rule: the paper's task
         ("cvrp", 20, "unserved", "leave out the customers earlier vehicles served"),
         ("cvrp", 20, "reference", None),
         ("tsptw", 30, "unserved", None),  # the paper has no TSPTW-30 or -31 to differ from
@@ -29,5 +30,6 @@ def test_nineteen_tsptw_customers_are_the_papers_tsptw_20():
 )
 def test_the_task_difference_is_named_where_there_is_one(problem, customers, kept, says):
     """Each way rex's task differs from the paper's is said; the same task says nothing."""
-    found = task_difference(problem, customers, kept)
+    rules = {"pctsptw_compared": kept} if problem == "pctsptw" and kept == "pctsp" else {}
+    found = task_difference(problem, customers, "unserved" if rules else kept, **rules)
     assert found is None if says is None else says in found
