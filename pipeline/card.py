@@ -186,7 +186,7 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         "",
         "## Label quality",
         "",
-        f"Annotator: {make_annotator(config.annotator, **label_rules(config)).describe()}.",
+        f"Annotator: {make_annotator(config.annotator, **label_rules(config)).describe(config.problem)}.",
         "",
     ]
     if config.annotator == config.audit.annotator:

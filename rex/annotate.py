@@ -270,8 +270,23 @@ class Annotator:
         """The solver of compared problem ``kind`` with ``free`` free customers."""
         raise NotImplementedError
 
-    def describe(self) -> str:
-        """One line saying which solvers, with which settings, make the labels (dataset cards)."""
+    def describe(self, problem: str | None = None) -> str:
+        """One line saying which solvers, with which settings, make the labels (dataset cards).
+
+        With ``problem``, only the solvers of that problem's compared problems are named.
+        """
+        if problem is None:
+            kinds = ("tsp", "pctsp" if self.pctsptw_compared == "pctsp" else "tsptw")
+        else:
+            kinds = comparison(problem, self.pctsptw_compared).kinds
+        parts = [
+            f"{'TSP compared problems' if kind == 'tsp' else kind.upper()} by {self._solver_text(kind)}"
+            for kind in kinds
+        ]
+        return f"{self.name} ({self.strategy}): " + "; ".join(parts) + self._kept_note()
+
+    def _solver_text(self, kind: str) -> str:
+        """The solver (and settings) that solve compared problem ``kind``."""
         raise NotImplementedError
 
     @property
@@ -379,11 +394,14 @@ class ExactAnnotator(Annotator):
             return self.pctsp
         return self.tsptw_small if free <= self.tsptw_small.options.max_free else self.tsptw_large
 
-    def describe(self) -> str:
+    def _solver_text(self, kind: str) -> str:
+        if kind == "tsp":
+            return self.tsp.name
+        if kind == "pctsp":
+            return _settings(self.pctsp)
         return (
-            f"exact ({self.strategy}): TSP compared problems by {self.tsp.name}; TSPTW by "
             f"{self.tsptw_small.name} up to {self.tsptw_small.options.max_free} free customers, "
-            f"{_settings(self.tsptw_large)} above{self._kept_note()}"
+            f"{_settings(self.tsptw_large)} above"
         )
 
     def label_route(self, instance, routes, vehicle, compared: Comparison) -> tuple[int, ...]:
@@ -466,16 +484,8 @@ class HeuristicAnnotator(Annotator):
     def solver_for(self, kind: str, free: int) -> Solver:
         return {"tsp": self.solver, "pctsp": self.pctsp_solver}.get(kind, self.tsptw_solver)
 
-    def describe(self) -> str:
-        second = (
-            f"PCTSP by {_settings(self.pctsp_solver)}"
-            if self.pctsptw_compared == "pctsp"
-            else f"TSPTW by {_settings(self.tsptw_solver)}"
-        )
-        return (
-            f"{self.name} ({self.strategy}): TSP compared problems by {_settings(self.solver)}; "
-            f"{second}{self._kept_note()}"
-        )
+    def _solver_text(self, kind: str) -> str:
+        return _settings(self.solver_for(kind, 0))
 
     @staticmethod
     def _tsp_meets_windows(instance, kept, prefix, carried) -> _Step | None:

@@ -282,6 +282,17 @@ def test_an_unknown_pctsptw_compared_problem_is_refused_by_name():
     assert "PCTSP by pyvrp" in make_annotator("lkh", pctsptw_compared="pctsp").describe()
 
 
+def test_describe_names_the_solvers_of_the_problems_compared():
+    """A card's annotator line names only what its problem solves: no TSPTW solver for TSPTW
+    (compared with the TSP alone), the exact PCTSP under the reference PCTSPTW rule."""
+    tsptw = make_annotator("lkh").describe("tsptw")
+    assert tsptw.startswith("lkh (fast): TSP compared problems by lkh (") and "TSPTW" not in tsptw
+    assert "TSPTW by pyvrp" in make_annotator("lkh").describe("pctsptw")
+    exact = make_annotator("exact", pctsptw_compared="pctsp").describe("pctsptw")
+    assert "PCTSP by exact_pctsp (dp_max=12" in exact and "exact_tsptw" not in exact
+    assert "exact_tsptw up to 12 free customers" in make_annotator("exact").describe("pctsptw")
+
+
 EQUIVALENCE_ROUTES = int(os.environ.get("REX_EQUIVALENCE_ROUTES", "12"))
 
 

@@ -82,7 +82,7 @@ def test_the_job_reports_label_agreement_and_passes_the_gate(tmp_path):
     assert 0.995 <= summary["label_agreement"] <= 1.0
     card = (tmp_path / "README.md").read_text()
     assert "Annotator: lkh (fast): TSP compared problems by lkh (runs=1, max_trials=10" in card
-    assert "TSPTW by pyvrp (iterations=100, hinted_iterations=30" in card
+    assert "TSPTW by" not in card  # a TSPTW edge is compared with the TSP alone
 
 
 def test_the_audit_gate_fails_below_the_threshold(tmp_path):
