@@ -215,7 +215,7 @@ def label_rules(config: DataConfig) -> dict[str, str]:
     return {"kept_rule": config.cvrp_kept, "pctsptw_compared": config.pctsptw_compared}
 
 
-def _kept_meta(annotator) -> dict:
+def _rules_meta(annotator) -> dict:
     """The non-default label rules of ``annotator`` (``cvrp_kept``, ``pctsptw_compared``) for a
     sample's record (evaluation labels baselines by them); nothing for the defaults, so records
     made before the rules existed stay byte-identical."""
@@ -240,7 +240,7 @@ def _actual_sample(config: DataConfig, seed: int, tools: ShardTools):
         "solver": solution.solver,
         "annotator": labels.annotator,
         "objective": instance.evaluate(solution.routes).objective,
-        **_kept_meta(tools.annotator),
+        **_rules_meta(tools.annotator),
     }
     return Sample(f"seed-{seed:010d}", instance, solution.routes, labels.labels, meta), timing
 
@@ -277,7 +277,7 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
             "seed": seed,
             "solver": cf.solver,
             "annotator": labels.annotator,
-            **_kept_meta(annotator),
+            **_rules_meta(annotator),
             "objective": cf.evaluation.objective,
             "question": {
                 "vehicle": question.vehicle,

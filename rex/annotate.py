@@ -65,6 +65,7 @@ import numpy as np
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError
 from rex.problems import PROBLEMS, PCTSPInstance, TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
+from rex.problems.prizes import cap_min_prize
 from rex.solvers import (
     ExactPCTSPSolver,
     ExactSolver,
@@ -224,13 +225,8 @@ def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) ->
     if kind == "tsp":
         return TSPInstance(**sub)
     if kind == "pctsp":
-        offered = float(instance.prizes[kept].sum())
-        return PCTSPInstance(
-            **sub,
-            prizes=instance.prizes[kept],
-            penalties=instance.penalties[kept],
-            min_prize=min(float(instance.min_prize), offered),
-        )
+        prizes = {"prizes": instance.prizes[kept], "penalties": instance.penalties[kept]}
+        return PCTSPInstance(**cap_min_prize({**sub, **prizes, "min_prize": instance.min_prize}))
     return TSPTWInstance(
         **sub, windows=instance.windows[kept], service_time=instance.service_time[kept]
     )
@@ -288,11 +284,6 @@ class Annotator:
     def _solver_text(self, kind: str) -> str:
         """The solver (and settings) that solve compared problem ``kind``."""
         raise NotImplementedError
-
-    @property
-    def rules(self) -> dict[str, str]:
-        """The label rules as :func:`make_annotator` keywords (``kept_rule``, ``pctsptw_compared``)."""
-        return {"kept_rule": self.kept_rule, "pctsptw_compared": self.pctsptw_compared}
 
     def _kept_note(self) -> str:
         """The describe() suffix naming the non-default label rules."""

@@ -85,15 +85,16 @@ def brute_force_path(cost: np.ndarray, start: int, free: np.ndarray, end: int = 
     return PathResult(tuple(orders[best].tolist()), int(total[best]), "brute_force")
 
 
-def held_karp_path(cost: np.ndarray, start: int, free: np.ndarray, end: int = 0) -> PathResult:
-    """Cheapest ``start -> (all of free) -> end`` path by dynamic programming over subsets.
+def held_karp_table(
+    cost: np.ndarray, start: int, free: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Held-Karp over subsets of ``free`` (at least one customer): ``best``, ``parent``.
 
-    ``best[mask, j]`` is the cheapest path from ``start`` that visits exactly
-    the free customers in ``mask`` and ends at free customer ``j``.
+    ``best[mask, j]`` is the cheapest path from ``start`` that visits exactly the
+    free customers in ``mask`` and ends at free customer ``j``; ``parent[mask, j]``
+    the customer before ``j`` on it (-1 for the first). Both have shape ``(2**k, k)``.
     """
     k = int(free.size)
-    if k == 0:
-        return PathResult((), int(cost[start, end]), "held_karp")
     local = cost[np.ix_(free, free)]
     masks = np.arange(1 << k)
     best = np.full((1 << k, k), _INF, dtype=np.int64)
@@ -109,25 +110,41 @@ def held_karp_path(cost: np.ndarray, start: int, free: np.ndarray, end: int = 0)
             choice = np.argmin(previous, axis=1)
             best[with_j, j] = previous[np.arange(with_j.size), choice]
             parent[with_j, j] = choice
-    full = (1 << k) - 1
-    closing = best[full] + cost[free, end]
-    last = int(np.argmin(closing))
-    order, mask, j = [], full, last
+    return best, parent
+
+
+def held_karp_order(parent: np.ndarray, free: np.ndarray, mask: int, last: int) -> tuple[int, ...]:
+    """The free customers, in visiting order, of the table's path through ``mask`` ending at
+    ``free[last]`` (``last`` -1: the empty path)."""
+    order, j = [], last
     while j >= 0:
         order.append(int(free[j]))
         mask, j = mask ^ (1 << j), int(parent[mask, j])
-    return PathResult(tuple(reversed(order)), int(closing[last]), "held_karp")
+    return tuple(reversed(order))
 
 
-def cp_sat_path(
-    cost: np.ndarray, start: int, free: np.ndarray, end: int = 0, *, time_limit: float = 120.0
-) -> PathResult:
-    """Cheapest path by CP-SAT ``AddCircuit``; the prefix is contracted into the arc end -> start."""
-    from ortools.sat.python import cp_model
+def held_karp_path(cost: np.ndarray, start: int, free: np.ndarray, end: int = 0) -> PathResult:
+    """Cheapest ``start -> (all of free) -> end`` path by dynamic programming over subsets
+    (:func:`held_karp_table`)."""
+    k = int(free.size)
+    if k == 0:
+        return PathResult((), int(cost[start, end]), "held_karp")
+    best, parent = held_karp_table(cost, start, free)
+    full = (1 << k) - 1
+    closing = best[full] + cost[free, end]
+    last = int(np.argmin(closing))
+    return PathResult(held_karp_order(parent, free, full, last), int(closing[last]), "held_karp")
 
+
+def circuit_arcs(model, cost: np.ndarray, start: int, free: np.ndarray, end: int = 0):
+    """The arc literals of a CP-SAT ``AddCircuit`` path ``start -> free -> end``.
+
+    Returns ``(index, arcs, terms)``: node -> circuit index, the ``(i, j, literal)``
+    arcs, and ``(cost, literal, a, b)`` per arc. Nothing enters ``start`` or leaves
+    ``end`` (when they differ): the caller adds the contracted prefix arc end -> start.
+    """
     nodes = [end, *([start] if start != end else []), *free.tolist()]
     index = {node: i for i, node in enumerate(nodes)}
-    model = cp_model.CpModel()
     arcs, terms = [], []
     for a in nodes:
         for b in nodes:
@@ -136,30 +153,53 @@ def cp_sat_path(
             literal = model.NewBoolVar(f"x{a}_{b}")
             arcs.append((index[a], index[b], literal))
             terms.append((int(cost[a, b]), literal, a, b))
+    return index, arcs, terms
+
+
+def solve_circuit(model, time_limit: float):
+    """Solve ``model`` with this module's CP-SAT settings (one worker, linearization 2):
+    ``(solver, status)``."""
+    from ortools.sat.python import cp_model
+
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.linearization_level = 2
+    solver.parameters.max_time_in_seconds = float(time_limit)
+    return solver, solver.Solve(model)
+
+
+def circuit_order(solver, terms, start: int, end: int = 0) -> tuple[int, ...]:
+    """The nodes a solved circuit visits after ``start`` and before ``end``."""
+    successor = {a: b for _, lit, a, b in terms if solver.BooleanValue(lit)}
+    order, node = [], start
+    while node in successor and successor[node] != end:
+        node = successor[node]
+        order.append(node)
+    return tuple(order)
+
+
+def cp_sat_path(
+    cost: np.ndarray, start: int, free: np.ndarray, end: int = 0, *, time_limit: float = 120.0
+) -> PathResult:
+    """Cheapest path by CP-SAT ``AddCircuit``; the prefix is contracted into the arc end -> start."""
+    from ortools.sat.python import cp_model
+
+    model = cp_model.CpModel()
+    index, arcs, terms = circuit_arcs(model, cost, start, free, end)
     if start != end:
         fixed = model.NewBoolVar("prefix")
         model.Add(fixed == 1)
         arcs.append((index[end], index[start], fixed))
     model.AddCircuit(arcs)
     model.Minimize(sum(c * lit for c, lit, _, _ in terms))
-    solver = cp_model.CpSolver()
-    solver.parameters.num_workers = 1
-    solver.parameters.linearization_level = 2
-    solver.parameters.max_time_in_seconds = float(time_limit)
-    status = solver.Solve(model)
+    solver, status = solve_circuit(model, time_limit)
     if status != cp_model.OPTIMAL:
         raise SolveError(
             f"exact solver did not prove optimality within {time_limit} s "
             f"(CP-SAT status {solver.StatusName(status)}, {len(free)} free customers)"
         )
-    successor = {a: b for _, lit, a, b in terms if solver.BooleanValue(lit)}
-    order, node = [], start
-    while True:
-        node = successor[node]
-        if node == end:
-            break
-        order.append(node)
-    return PathResult(tuple(order), round(solver.ObjectiveValue()), "cp_sat")
+    order = circuit_order(solver, terms, start, end)
+    return PathResult(order, round(solver.ObjectiveValue()), "cp_sat")
 
 
 class ExactSolver(Solver):

@@ -28,7 +28,14 @@ import numpy as np
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
-from rex.solvers.exact import PathResult
+from rex.solvers.exact import (
+    PathResult,
+    circuit_arcs,
+    circuit_order,
+    held_karp_order,
+    held_karp_table,
+    solve_circuit,
+)
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 _INF = np.iinfo(np.int64).max // 4
@@ -80,34 +87,21 @@ def held_karp_prize_path(
 ) -> PathResult:
     """Cheapest ``start -> (a subset of free) -> end`` path plus the penalties left out.
 
-    ``best[mask, j]`` is the cheapest path from ``start`` through exactly the free
-    customers in ``mask``, ending at ``j``; a subset qualifies when its prizes reach
-    ``need``. Raises :class:`SolveError` when no subset does.
+    :func:`~rex.solvers.exact.held_karp_table` holds the cheapest path through every
+    subset of the free customers; a subset qualifies when its prizes reach ``need``.
+    Raises :class:`SolveError` when no subset does.
     """
     k = int(free.size)
     collected = subset_prizes(prizes[free])
     left_out = int(penalties[free].sum()) - subset_prizes(penalties[free])
     value = np.full(1 << k, _INF, dtype=np.int64)
     value[0] = int(cost[start, end]) + left_out[0]
+    last_of = np.full(1 << k, -1, dtype=np.int64)
     if k:
-        local = cost[np.ix_(free, free)]
-        masks = np.arange(1 << k)
-        popcount = np.array([bin(m).count("1") for m in range(1 << k)])
-        best = np.full((1 << k, k), _INF, dtype=np.int64)
-        parent = np.full((1 << k, k), -1, dtype=np.int64)
-        best[1 << np.arange(k), np.arange(k)] = cost[start, free]
-        for size in range(2, k + 1):
-            layer = masks[popcount == size]
-            for j in range(k):
-                bit = 1 << j
-                with_j = layer[(layer & bit) != 0]
-                previous = best[with_j ^ bit] + local[:, j][None, :]
-                choice = np.argmin(previous, axis=1)
-                best[with_j, j] = previous[np.arange(with_j.size), choice]
-                parent[with_j, j] = choice
+        best, parent = held_karp_table(cost, start, free)
         closing = best + cost[free, end][None, :]
-        last_of = np.argmin(closing, axis=1)
-        value[1:] = closing[masks[1:], last_of[1:]] + left_out[1:]
+        last_of[1:] = np.argmin(closing[1:], axis=1)
+        value[1:] = closing[np.arange(1, 1 << k), last_of[1:]] + left_out[1:]
     value[collected < need] = _INF
     chosen = int(np.argmin(value))
     total = int(value[chosen])
@@ -115,11 +109,11 @@ def held_karp_prize_path(
         raise SolveError(
             f"no subset of the {k} free customers collects the prize still needed ({need})"
         )
-    order, mask, j = [], chosen, int(last_of[chosen]) if chosen else -1
-    while j >= 0:
-        order.append(int(free[j]))
-        mask, j = mask ^ (1 << j), int(parent[mask, j])
-    return PathResult(tuple(reversed(order)), total, "held_karp")
+    if not chosen:
+        return PathResult((), total, "held_karp")
+    return PathResult(
+        held_karp_order(parent, free, chosen, int(last_of[chosen])), total, "held_karp"
+    )
 
 
 def cp_sat_prize_path(
@@ -137,17 +131,8 @@ def cp_sat_prize_path(
     from ortools.sat.python import cp_model
 
     closed = start == end  # an empty prefix: the tour may also stay at the depot
-    nodes = [end, *([] if closed else [start]), *free.tolist()]
-    index = {node: i for i, node in enumerate(nodes)}
     model = cp_model.CpModel()
-    arcs, terms = [], []
-    for a in nodes:
-        for b in nodes:
-            if a == b or (not closed and (b == start or a == end)):
-                continue  # into start and out of end only via the contracted prefix arc
-            literal = model.NewBoolVar(f"x{a}_{b}")
-            arcs.append((index[a], index[b], literal))
-            terms.append((int(cost[a, b]), literal, a, b))
+    index, arcs, terms = circuit_arcs(model, cost, start, free, end)
     skipped = {}
     for node in free.tolist():
         skipped[node] = model.NewBoolVar(f"skip{node}")
@@ -167,11 +152,7 @@ def cp_sat_prize_path(
         sum(c * lit for c, lit, _, _ in terms)
         + sum(int(penalties[v]) * s for v, s in skipped.items())
     )
-    solver = cp_model.CpSolver()
-    solver.parameters.num_workers = 1
-    solver.parameters.linearization_level = 2
-    solver.parameters.max_time_in_seconds = float(time_limit)
-    status = solver.Solve(model)
+    solver, status = solve_circuit(model, time_limit)
     if status == cp_model.INFEASIBLE:
         raise SolveError(
             f"no subset of the {free.size} free customers collects the prize still needed ({need})"
@@ -181,12 +162,8 @@ def cp_sat_prize_path(
             f"exact PCTSP solver did not prove optimality within {time_limit} s "
             f"(CP-SAT status {solver.StatusName(status)}, {free.size} free customers)"
         )
-    successor = {a: b for _, lit, a, b in terms if solver.BooleanValue(lit)}
-    order, node = [], start
-    while node in successor and successor[node] != end:
-        node = successor[node]
-        order.append(node)
-    return PathResult(tuple(order), round(solver.ObjectiveValue()), "cp_sat")
+    order = circuit_order(solver, terms, start, end)
+    return PathResult(order, round(solver.ObjectiveValue()), "cp_sat")
 
 
 class ExactPCTSPSolver(Solver):
