@@ -34,6 +34,7 @@ import torch  # noqa: E402
 from torch.utils.flop_counter import FlopCounterMode  # noqa: E402
 
 from pipeline.routes_data import RouteShards  # noqa: E402
+from rex.errors import RexError  # noqa: E402
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  # noqa: E402
 from rex.model.inputs import collate  # noqa: E402
 
@@ -66,7 +67,10 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     args = parser.parse_args()
-    examples = list(RouteShards(args.data, shuffle=False, limit=args.routes, cache={}))
+    try:
+        examples = list(RouteShards(args.data, shuffle=False, limit=args.routes, cache={}))
+    except RexError as exc:
+        parser.error(str(exc))  # one line, exit 2
     batches = [
         collate(examples[i : i + args.batch_size]) for i in range(0, len(examples), args.batch_size)
     ]
