@@ -1,0 +1,223 @@
+"""Training-step probes toward issue 12's 2,000 routes/s: each against the current step, same batches.
+
+Every probe trains copies of the same EC (H = 128, fp32, Adam 1e-3) from the
+same initial weights on the same TSPTW-20 routes, steps interleaved (A, B, A,
+B, ... with the order flipped every pass) so that a busy machine slows both
+sides alike, and prints the median step's routes per second and the ratio to
+the baseline it names. Losses are compared too: a probe that changes the
+arithmetic says so.
+
+- ``qkv``: q, k, v taken from the fused projection by ``split`` + ``transpose``
+  instead of the current ``view`` + ``permute`` + ``unbind`` (whose backward
+  stacks three zero-filled gradients and copies a 5-D strided tensor);
+- ``deterministic``: ``torch.use_deterministic_algorithms(True)`` as
+  ``jobs/train.py``'s Lightning trainer sets it, with and without the
+  filling of uninitialised memory, against torch's default;
+- ``batch``: batch sizes 128 / 512 / 1024 against 256 (per epoch of the same
+  routes).
+
+Usage: ``python bench/train_probes.py [--data data/tsptw20/train] [--routes 2048]
+[--threads 1] [--probes qkv deterministic batch]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
+
+import rex.model.classifier as classifier  # noqa: E402
+from pipeline.routes_data import RouteShards  # noqa: E402
+from rex.errors import RexError  # noqa: E402
+from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  # noqa: E402
+from rex.model.inputs import collate  # noqa: E402
+
+
+def split_qkv_layer(layer, x, *, causal=False, padding=None):
+    """``classifier._encoder_layer`` with q, k, v by split + transpose (the probe's B side)."""
+    attention = layer.self_attn
+    b, t, h = x.shape
+    heads = attention.num_heads
+    qkv = F.linear(x, attention.in_proj_weight, attention.in_proj_bias)
+    q, k, v = (z.view(b, t, heads, h // heads).transpose(1, 2) for z in qkv.split(h, dim=-1))
+    mask = None if padding is None else ~padding[:, None, None, :]
+    dropout = attention.dropout if layer.training else 0.0
+    out = classifier._attention(q, k, v, mask, dropout, causal)
+    x = layer.norm1(x + layer.dropout1(attention.out_proj(out.transpose(1, 2).reshape(b, t, h))))
+    return layer.norm2(x + layer.dropout2(layer.linear2(layer.dropout(F.relu(layer.linear1(x))))))
+
+
+@dataclass
+class Side:
+    """One side of a probe: its own model copy, optimiser, batches and a setup run before each step."""
+
+    name: str
+    batches: list
+    setup: Callable[[], None]
+    model: EdgeClassifier
+    optimizer: torch.optim.Optimizer = field(init=False)
+    seconds: list[float] = field(default_factory=list)  # per pass over its batches
+    losses: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=1e-3)
+
+    def train_pass(self, loss_config: LossConfig) -> None:
+        self.setup()
+        started = time.perf_counter()
+        for batch in self.batches:
+            self.optimizer.zero_grad()
+            loss = edge_loss(self.model(batch), batch.labels, loss_config)
+            loss.backward()
+            self.optimizer.step()
+            self.losses.append(loss.item())
+        self.seconds.append(time.perf_counter() - started)
+
+
+def default_mode() -> None:
+    classifier._encoder_layer = ORIGINAL_LAYER
+    torch.use_deterministic_algorithms(False)
+    torch.utils.deterministic.fill_uninitialized_memory = True
+
+
+ORIGINAL_LAYER = classifier._encoder_layer
+
+
+def compare_losses(losses: list[float], baseline: list[float]) -> str:
+    """Whether a side's step losses equal the baseline's (the same arithmetic) or how far off."""
+    if losses == baseline:
+        return "same losses"
+    if len(losses) != len(baseline):
+        return "other steps"
+    worst = max(abs(a - b) for a, b in zip(losses, baseline, strict=True))
+    return f"losses differ by at most {worst:.2e}"
+
+
+def run_probe(title: str, sides: list[Side], routes: int, passes: int) -> None:
+    """Interleave the sides' passes, then print rates against the first side."""
+    loss_config = LossConfig()
+    for i in range(passes):
+        for side in sides if i % 2 == 0 else sides[::-1]:
+            side.train_pass(loss_config)
+    default_mode()
+    baseline = statistics.median(sides[0].seconds[1:])  # the first pass warms up
+    print(f"{title} (baseline: {sides[0].name})")
+    for side in sides:
+        seconds = statistics.median(side.seconds[1:])
+        same = compare_losses(side.losses, sides[0].losses)
+        print(
+            f"  {side.name:34s} {routes / seconds:6.0f} routes/s  x{baseline / seconds:.2f}  ({same})",
+            flush=True,
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="data/tsptw20/train")
+    parser.add_argument("--routes", type=int, default=2048)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--passes", type=int, default=5)
+    parser.add_argument(
+        "--probes",
+        nargs="+",
+        default=["qkv", "deterministic", "batch"],
+        choices=["qkv", "deterministic", "batch"],
+    )
+    args = parser.parse_args()
+    try:
+        examples = list(RouteShards(args.data, shuffle=False, limit=args.routes, cache={}))
+    except RexError as exc:
+        parser.error(str(exc))  # one line, exit 2
+    routes = len(examples) // 1024 * 1024
+    if routes == 0:
+        parser.error(f"--routes {args.routes}: needs at least 1024 routes in {args.data}")
+    examples = examples[:routes]
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    base = EdgeClassifier(ClassifierConfig(problem="tsptw")).train()
+
+    def batched(size: int) -> list:
+        return [collate(examples[i : i + size]) for i in range(0, routes, size)]
+
+    def layer(fn):
+        def setup() -> None:
+            default_mode()
+            classifier._encoder_layer = fn
+
+        return setup
+
+    def deterministic(fill: bool):
+        def setup() -> None:
+            default_mode()
+            torch.use_deterministic_algorithms(True)
+            torch.utils.deterministic.fill_uninitialized_memory = fill
+
+        return setup
+
+    print(
+        f"EC (H = 128) on {args.data}: {routes} routes, fp32, {args.threads} thread(s), "
+        f"{args.passes} interleaved passes (median of the last {args.passes - 1}), "
+        f"torch {torch.__version__}"
+    )
+    b256 = batched(256)
+    if "qkv" in args.probes:
+        run_probe(
+            "q, k, v from the fused projection",
+            [
+                Side(
+                    "view + permute + unbind (current)",
+                    b256,
+                    layer(ORIGINAL_LAYER),
+                    copy.deepcopy(base),
+                ),
+                Side("split + transpose", b256, layer(split_qkv_layer), copy.deepcopy(base)),
+            ],
+            routes,
+            args.passes,
+        )
+    if "deterministic" in args.probes:
+        run_probe(
+            "deterministic algorithms (jobs/train.py sets them)",
+            [
+                Side("torch default", b256, default_mode, copy.deepcopy(base)),
+                Side("deterministic", b256, deterministic(True), copy.deepcopy(base)),
+                Side(
+                    "deterministic, memory not filled",
+                    b256,
+                    deterministic(False),
+                    copy.deepcopy(base),
+                ),
+            ],
+            routes,
+            args.passes,
+        )
+    if "batch" in args.probes:
+        run_probe(
+            "batch size (per epoch of the same routes; Adam 1e-3 for all)",
+            [
+                Side(
+                    f"batch {size}",
+                    b256 if size == 256 else batched(size),
+                    default_mode,
+                    copy.deepcopy(base),
+                )
+                for size in (256, 128, 512, 1024)
+            ],
+            routes,
+            args.passes,
+        )
+
+
+if __name__ == "__main__":
+    main()
