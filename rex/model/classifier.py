@@ -80,6 +80,22 @@ def _attention(q, k, v, mask, dropout: float, causal: bool) -> torch.Tensor:
     )
 
 
+def sinusoidal_positions(steps: int, width: int, device=None) -> torch.Tensor:
+    """``(steps, width)`` sinusoidal encodings of positions 0..steps-1 (base 10000).
+
+    Width ``2i`` holds ``sin(t / 10000^(2i / width))``, width ``2i + 1`` the cosine,
+    as in the reference code's decoder (facts §6.3; no cap at 100 steps here).
+    """
+    position = torch.arange(steps, dtype=torch.float32, device=device)[:, None]
+    rates = torch.exp(
+        torch.arange(0, width, 2, dtype=torch.float32, device=device) * (-math.log(10000.0) / width)
+    )
+    out = torch.zeros(steps, width, device=device)
+    out[:, 0::2] = torch.sin(position * rates)
+    out[:, 1::2] = torch.cos(position * rates[: width // 2])
+    return out
+
+
 def _mlp(width: int, layers: int, *, relu_after_last: bool) -> nn.Sequential:
     modules: list[nn.Module] = []
     for i in range(layers):
@@ -172,6 +188,9 @@ class EdgeClassifier(nn.Module):
         state = self.state_projection(batch.states)
         edges = self.edge_projection(torch.cat([tail, head, state], dim=-1))
         if self.decoder is not None:
+            if self.config.positional_encoding == "sincos":
+                positions = sinusoidal_positions(edges.shape[1], edges.shape[2], edges.device)
+                edges = self.embedding_dropout(edges + positions.to(edges.dtype))
             causal = self.config.decoder_causal  # causal: step t attends to steps <= t only
             padding = None if causal or bool(batch.step_mask.all()) else ~batch.step_mask
             for layer in self.decoder.layers:

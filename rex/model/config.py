@@ -14,6 +14,7 @@ FEATURE_DIMS: dict[str, tuple[int, int]] = {
 }
 NODE_ENCODERS = ("transformer", "mlp")
 DECODERS = ("transformer", "mlp")
+POSITIONAL_ENCODINGS = ("none", "sincos")
 
 
 class ModelConfigError(RexError):
@@ -49,6 +50,12 @@ class Architecture:
         edge attend to the whole route (padding masked): legitimate when a
         complete route is explained, and what the reference's evaluation did
         in effect (facts §6.3: its fused path ignored the causal hint).
+    positional_encoding
+        ``"none"`` (the paper's text: a step's position is in its state) or
+        ``"sincos"`` (the reference code's ``train.py`` default, facts §6.3): the
+        sinusoidal encoding of the step index (sine on even widths, cosine on odd,
+        base 10000) added to the edge embeddings before the transformer decoder.
+        It has no parameters, so the counts stay the paper's.
     """
 
     hidden: int = 128
@@ -62,6 +69,7 @@ class Architecture:
     decoder_mlp_layers: int = 3
     join_vehicles: bool = True
     decoder_causal: bool = True
+    positional_encoding: str = "none"
 
     def __post_init__(self) -> None:
         if self.node_encoder not in NODE_ENCODERS:
@@ -70,6 +78,16 @@ class Architecture:
             )
         if self.decoder not in DECODERS:
             raise ModelConfigError(f"model.decoder {self.decoder!r}: expected one of {DECODERS}")
+        if self.positional_encoding not in POSITIONAL_ENCODINGS:
+            raise ModelConfigError(
+                f"model.positional_encoding {self.positional_encoding!r}: expected one of "
+                f"{POSITIONAL_ENCODINGS}"
+            )
+        if self.positional_encoding != "none" and self.decoder != "transformer":
+            raise ModelConfigError(
+                f"model.positional_encoding {self.positional_encoding!r} is the transformer "
+                f"decoder's; model.decoder is {self.decoder!r}"
+            )
         for name in ("hidden", "heads", "layers", "feedforward"):
             if getattr(self, name) < 1:
                 raise ModelConfigError(f"model.{name} must be >= 1, got {getattr(self, name)}")

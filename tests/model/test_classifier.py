@@ -43,6 +43,8 @@ def test_layer_norms_start_at_one_and_zero():
         {"problem": "tsptw", "decoder": "lstm"},
         {"problem": "tsptw", "hidden": 100, "heads": 8},
         {"problem": "tsptw", "dropout": 1.5},
+        {"problem": "tsptw", "positional_encoding": "learned"},
+        {"problem": "tsptw", "decoder": "mlp", "positional_encoding": "sincos"},
     ],
 )
 def test_bad_settings_are_named(bad):
@@ -60,10 +62,11 @@ def tsptw_examples(count=3, customers=8):
     return out
 
 
-def test_decoder_is_causal():
+@pytest.mark.parametrize("positions", ["none", "sincos"])
+def test_decoder_is_causal(positions):
     """Changing the state at step 5 leaves the outputs of steps 0-4 unchanged."""
     torch.manual_seed(0)
-    model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
+    model = EdgeClassifier(ClassifierConfig("tsptw", positional_encoding=positions)).eval()
     batch = collate(tsptw_examples(1))
     with torch.no_grad():
         before = model(batch)
@@ -85,11 +88,14 @@ def test_a_whole_route_decoder_lets_early_steps_see_later_ones():
     assert not torch.allclose(before[0, :5], after[0, :5], atol=1e-3)
 
 
-@pytest.mark.parametrize("causal", [True, False])
-def test_padding_never_changes_a_route_s_outputs(causal):
+@pytest.mark.parametrize(
+    ("causal", "positions"), [(True, "none"), (False, "none"), (True, "sincos")]
+)
+def test_padding_never_changes_a_route_s_outputs(causal, positions):
     """A short route batched with longer ones gives the logits it gives alone."""
     torch.manual_seed(0)
-    model = EdgeClassifier(ClassifierConfig("tsptw", decoder_causal=causal)).eval()
+    config = ClassifierConfig("tsptw", decoder_causal=causal, positional_encoding=positions)
+    model = EdgeClassifier(config).eval()
     short = tsptw_examples(1, customers=5)[0]
     longer = tsptw_examples(2, customers=9)
     with torch.no_grad():
@@ -98,6 +104,38 @@ def test_padding_never_changes_a_route_s_outputs(causal):
     steps = len(short.tails[0])
     assert mixed.shape[1] > steps
     assert torch.allclose(alone[0, :steps], mixed[0, :steps], atol=1e-5)
+
+
+def test_sinusoidal_positions_follow_the_reference_formula():
+    """Even widths sin(t / 10000^(2i/H)), odd widths the cosine; position 0 is (0, 1, 0, 1...)."""
+    from rex.model.classifier import sinusoidal_positions
+
+    table = sinusoidal_positions(30, 16)
+    assert table.shape == (30, 16)
+    assert torch.equal(table[0, 0::2], torch.zeros(8)) and torch.equal(
+        table[0, 1::2], torch.ones(8)
+    )
+    t, i = 7, 3
+    angle = torch.tensor(t / 10000 ** (2 * i / 16))
+    assert torch.isclose(table[t, 2 * i], torch.sin(angle), atol=1e-6)
+    assert torch.isclose(table[t, 2 * i + 1], torch.cos(angle), atol=1e-6)
+
+
+@pytest.mark.parametrize("problem", ["tsptw", "cvrp"])
+def test_sincos_positions_change_the_logits_but_not_the_parameter_count(problem):
+    """The same weights give other logits with positions added; no parameter is added."""
+    torch.manual_seed(0)
+    plain = EdgeClassifier(ClassifierConfig(problem)).eval()
+    positioned = EdgeClassifier(ClassifierConfig(problem, positional_encoding="sincos")).eval()
+    positioned.load_state_dict(plain.state_dict())
+    assert positioned.parameter_count() == plain.parameter_count()
+    batch = collate(tsptw_examples(2))
+    if problem == "cvrp":
+        inst = generate("cvrp", 10, 1)
+        routes = OrToolsSolver(time_limit=None, solution_limit=20).solve(inst).routes
+        batch = collate([examples_from_routes(inst, routes)])
+    with torch.no_grad():
+        assert not torch.allclose(plain(batch), positioned(batch), atol=1e-3)
 
 
 def test_cvrp_routes_of_one_instance_share_one_encoded_graph():

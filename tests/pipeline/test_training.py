@@ -126,6 +126,7 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["optim.plateau_factor=1.5"], "optim.plateau_factor \\(1.5\\)"),
         (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
         (["data.augment=rotate"], "data.augment 'rotate': expected one of"),
+        (["model.positional_encoding=rope"], "model.positional_encoding 'rope': expected one of"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
