@@ -35,7 +35,6 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
 
 import torch  # noqa: E402
-import torch.nn.functional as F  # noqa: E402
 
 import rex.model.classifier as classifier  # noqa: E402
 from pipeline.routes_data import RouteShards  # noqa: E402
@@ -44,18 +43,13 @@ from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  #
 from rex.model.inputs import collate  # noqa: E402
 
 
-def split_qkv_layer(layer, x, *, causal=False, padding=None):
-    """``classifier._encoder_layer`` with q, k, v by split + transpose (the probe's B side)."""
-    attention = layer.self_attn
-    b, t, h = x.shape
-    heads = attention.num_heads
-    qkv = F.linear(x, attention.in_proj_weight, attention.in_proj_bias)
-    q, k, v = (z.view(b, t, heads, h // heads).transpose(1, 2) for z in qkv.split(h, dim=-1))
-    mask = None if padding is None else ~padding[:, None, None, :]
-    dropout = attention.dropout if layer.training else 0.0
-    out = classifier._attention(q, k, v, mask, dropout, causal)
-    x = layer.norm1(x + layer.dropout1(attention.out_proj(out.transpose(1, 2).reshape(b, t, h))))
-    return layer.norm2(x + layer.dropout2(layer.linear2(layer.dropout(F.relu(layer.linear1(x))))))
+def split_transpose_heads(qkv, heads):
+    """``classifier._split_heads`` by split + transpose instead of view + permute + unbind."""
+    b, t, width = qkv.shape
+    return tuple(
+        z.view(b, t, heads, width // (3 * heads)).transpose(1, 2)
+        for z in qkv.split(width // 3, dim=-1)
+    )
 
 
 @dataclass
@@ -85,13 +79,14 @@ class Side:
         self.seconds.append(time.perf_counter() - started)
 
 
+ORIGINAL_HEADS = classifier._split_heads
+
+
 def default_mode() -> None:
-    classifier._encoder_layer = ORIGINAL_LAYER
+    """The current step: the library's head split, torch's default algorithms."""
+    classifier._split_heads = ORIGINAL_HEADS
     torch.use_deterministic_algorithms(False)
     torch.utils.deterministic.fill_uninitialized_memory = True
-
-
-ORIGINAL_LAYER = classifier._encoder_layer
 
 
 def compare_losses(losses: list[float], baseline: list[float]) -> str:
@@ -150,10 +145,10 @@ def main() -> None:
     def batched(size: int) -> list:
         return [collate(examples[i : i + size]) for i in range(0, routes, size)]
 
-    def layer(fn):
+    def heads(fn):
         def setup() -> None:
             default_mode()
-            classifier._encoder_layer = fn
+            classifier._split_heads = fn
 
         return setup
 
@@ -178,10 +173,10 @@ def main() -> None:
                 Side(
                     "view + permute + unbind (current)",
                     b256,
-                    layer(ORIGINAL_LAYER),
+                    heads(ORIGINAL_HEADS),
                     copy.deepcopy(base),
                 ),
-                Side("split + transpose", b256, layer(split_qkv_layer), copy.deepcopy(base)),
+                Side("split + transpose", b256, heads(split_transpose_heads), copy.deepcopy(base)),
             ],
             routes,
             args.passes,

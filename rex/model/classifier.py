@@ -52,12 +52,18 @@ def _encoder_layer(
     b, t, h = x.shape
     heads = attention.num_heads
     qkv = F.linear(x, attention.in_proj_weight, attention.in_proj_bias)
-    q, k, v = qkv.view(b, t, 3, heads, h // heads).permute(2, 0, 3, 1, 4).unbind(0)
+    q, k, v = _split_heads(qkv, heads)
     mask = None if padding is None else ~padding[:, None, None, :]
     dropout = attention.dropout if layer.training else 0.0
     out = _attention(q, k, v, mask, dropout, causal)
     x = layer.norm1(x + layer.dropout1(attention.out_proj(out.transpose(1, 2).reshape(b, t, h))))
     return layer.norm2(x + layer.dropout2(layer.linear2(layer.dropout(F.relu(layer.linear1(x))))))
+
+
+def _split_heads(qkv: torch.Tensor, heads: int) -> tuple[torch.Tensor, ...]:
+    """q, k, v ``(B, heads, T, H / heads)`` from the fused projection ``(B, T, 3H)``."""
+    b, t, width = qkv.shape
+    return qkv.view(b, t, 3, heads, width // (3 * heads)).permute(2, 0, 3, 1, 4).unbind(0)
 
 
 def _attention(q, k, v, mask, dropout: float, causal: bool) -> torch.Tensor:
