@@ -14,10 +14,12 @@ arithmetic says so.
   ``jobs/train.py``'s Lightning trainer sets it, with and without the
   filling of uninitialised memory, against torch's default;
 - ``batch``: batch sizes 128 / 512 / 1024 against 256 (per epoch of the same
-  routes).
+  routes);
+- ``adam``: torch's multi-tensor (``foreach``) and fused Adam against the
+  per-parameter loop that ``torch.optim.Adam`` picks on the CPU.
 
 Usage: ``python bench/train_probes.py [--data data/tsptw20/train] [--routes 2048]
-[--threads 1] [--probes qkv deterministic batch]``
+[--threads 1] [--probes qkv deterministic batch adam]``
 """
 
 from __future__ import annotations
@@ -60,12 +62,13 @@ class Side:
     batches: list
     setup: Callable[[], None]
     model: EdgeClassifier
+    adam_options: dict[str, bool] = field(default_factory=dict)  # foreach= / fused=
     optimizer: torch.optim.Optimizer = field(init=False)
     seconds: list[float] = field(default_factory=list)  # per pass over its batches
     losses: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=1e-3)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=1e-3, **self.adam_options)
 
     def train_pass(self, loss_config: LossConfig) -> None:
         self.setup()
@@ -126,8 +129,8 @@ def main() -> None:
     parser.add_argument(
         "--probes",
         nargs="+",
-        default=["qkv", "deterministic", "batch"],
-        choices=["qkv", "deterministic", "batch"],
+        default=["qkv", "deterministic", "batch", "adam"],
+        choices=["qkv", "deterministic", "batch", "adam"],
     )
     args = parser.parse_args()
     try:
@@ -208,6 +211,23 @@ def main() -> None:
                     copy.deepcopy(base),
                 )
                 for size in (256, 128, 512, 1024)
+            ],
+            routes,
+            args.passes,
+        )
+    if "adam" in args.probes:
+        run_probe(
+            "Adam's update (the library trains with the default)",
+            [
+                Side("per-parameter loop (default)", b256, default_mode, copy.deepcopy(base)),
+                Side(
+                    "multi-tensor (foreach)",
+                    b256,
+                    default_mode,
+                    copy.deepcopy(base),
+                    {"foreach": True},
+                ),
+                Side("fused", b256, default_mode, copy.deepcopy(base), {"fused": True}),
             ],
             routes,
             args.passes,
