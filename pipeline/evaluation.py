@@ -23,7 +23,7 @@ import numpy as np
 
 from pipeline.paper import LABELS_NOTE
 from pipeline.shards import Sample, iter_dataset
-from pipeline.tracking import experiment_id, tracking_uri
+from pipeline.tracking import prepare_store, tracking_uri
 from pipeline.training import read_run
 from rex.annotate import CLASS_NAMES, annotate_visited, check_annotator_name, make_annotator
 from rex.errors import RexError
@@ -354,10 +354,11 @@ def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment
     from mlflow.tracking import MlflowClient
 
     uri = tracking_uri(tracking)
+    experiment_id = prepare_store(uri, experiment)  # before any client opens a new store
     client = MlflowClient(uri)
     trained = context.pop("trained_runs")
     run = client.create_run(
-        experiment_id(client, experiment, uri),
+        experiment_id,
         run_name=f"evaluate {problem}{customers}",
         tags={
             "kind": "evaluation",

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from pipeline.evaluation import classifier_row, load_split, score_classifier
 from pipeline.shards import read_manifest
-from pipeline.tracking import tracking_uri
+from pipeline.tracking import prepare_store, tracking_uri
 from pipeline.train_config import TrainConfig
 from pipeline.training import train
 from rex.errors import RexError
@@ -124,6 +124,7 @@ def retrain(
 
     data_dir, output = Path(data_dir), Path(config.output)
     uri = tracking_uri(config.tracking.uri)
+    prepare_store(uri, config.tracking.experiment)  # before any client opens a new store
     client = MlflowClient(uri)
     with _Lock(output / "retrain.lock"):
         champion = _champion(client, name)

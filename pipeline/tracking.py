@@ -10,6 +10,8 @@ server instead; a server stores artifacts where its
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 from pathlib import Path
 
@@ -58,6 +60,45 @@ def experiment_id(client, name: str, uri: str) -> str:
     if found is not None:
         return found.experiment_id
     return client.create_experiment(name, artifact_location=artifact_location(uri, name))
+
+
+def prepare_store(uri: str, experiment: str) -> str:
+    """Make ``uri`` ready for ``experiment`` and return the experiment's id.
+
+    Parameters
+    ----------
+    uri
+        Tracking URI (:func:`tracking_uri`).
+    experiment
+        Experiment name, created (with its artifact root) when missing.
+
+    Notes
+    -----
+    Jobs started together on a new SQLite store would each create its tables
+    (MLflow fails the second with "table experiments already exists") or each
+    create the experiment. A lock file beside the database lets the first do
+    both while the others wait, then find them.
+    """
+    from mlflow.tracking import MlflowClient
+
+    with _store_lock(uri):
+        return experiment_id(MlflowClient(uri), experiment, uri)
+
+
+@contextlib.contextmanager
+def _store_lock(uri: str):
+    """An exclusive lock on ``<database>.lock`` for a SQLite store; nothing for a server."""
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    lock = Path(uri.removeprefix("sqlite:///") + ".lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)  # blocks: store creation takes a second or two
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def register_model(

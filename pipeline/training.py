@@ -29,7 +29,7 @@ from pipeline.epoch_clock import EpochClock, hardware
 from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
-from pipeline.tracking import artifact_location, register_model, tracking_uri
+from pipeline.tracking import artifact_location, prepare_store, register_model, tracking_uri
 from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
@@ -188,6 +188,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         test_limit=config.data.test_limit,
         augment=config.data.augment,
     )
+    prepare_store(uri, config.tracking.experiment)  # another job may be creating it too
     logger = MLFlowLogger(
         experiment_name=config.tracking.experiment,
         run_name=f"{config.name} {problem}{customers}",
