@@ -100,25 +100,61 @@ def edge_loss(logits: torch.Tensor, labels: torch.Tensor, config: LossConfig) ->
     return _stepwise_cbce(nll, labels, valid, num_classes, config)
 
 
-def _stepwise_cbce(nll, labels, valid, num_classes, config: LossConfig) -> torch.Tensor:
+@dataclass(frozen=True)
+class StepwiseWeights:
+    """Eq. 5's weights of a batch: per edge, and the (length group, step) cell of each edge."""
+
+    weight: torch.Tensor  # (B, T), 0 on padding
+    cell: torch.Tensor  # (B, T), group * T + step
+    group: torch.Tensor  # (B,), length group of each route
+    groups: int
+
+
+def stepwise_weights(labels: torch.Tensor, num_classes: int, beta: float) -> StepwiseWeights:
+    """The step-wise class-balanced weight of every labelled edge of a batch (paper eq. 5).
+
+    Parameters
+    ----------
+    labels
+        ``(B, T)`` intentions, ``IGNORE`` on padded steps.
+    num_classes
+        Number of intentions of the problem.
+    beta
+        Class-balancing parameter in [0, 1).
+
+    Returns
+    -------
+    StepwiseWeights
+        An edge's weight is ``(1 - beta) / (1 - beta**n)``, ``n`` the number of edges
+        of its class at its step among the routes of its length in the batch.
+    """
+    valid = labels != IGNORE
     b, t = labels.shape
     lengths = valid.sum(dim=1)
     _, group = torch.unique(lengths, return_inverse=True)  # (B,) length group of each route
     steps = torch.arange(t, device=labels.device).expand(b, t)
-    cell = (group[:, None] * t + steps) * num_classes + labels.clamp(min=0)
+    cell = group[:, None] * t + steps
+    classed = cell * num_classes + labels.clamp(min=0)
     groups = int(group.max()) + 1
     counts = torch.zeros(groups * t * num_classes, dtype=torch.long, device=labels.device)
-    counts.scatter_add_(0, cell[valid], torch.ones_like(cell[valid]))
-    weight = class_balanced_weight(counts, config.beta).to(nll.dtype)
-    w = torch.where(valid, weight[cell], torch.zeros_like(nll))
+    counts.scatter_add_(0, classed[valid], torch.ones_like(classed[valid]))
+    weight = class_balanced_weight(counts, beta)[classed]
+    weight = torch.where(valid, weight, torch.zeros_like(weight))
+    return StepwiseWeights(weight, cell, group, groups)
+
+
+def _stepwise_cbce(nll, labels, valid, num_classes, config: LossConfig) -> torch.Tensor:
+    b, t = labels.shape
+    weights = stepwise_weights(labels, num_classes, config.beta)
+    w = weights.weight.to(nll.dtype)
     if config.scbce_form == "paper":
         return (w * nll).sum()
     # reference: weighted mean per (group, step), summed over steps, scaled by B_g / B
-    per_cell = (group[:, None] * t + steps)[valid]
-    numerator = torch.zeros(groups * t, dtype=nll.dtype, device=nll.device)
+    per_cell = weights.cell[valid]
+    numerator = torch.zeros(weights.groups * t, dtype=nll.dtype, device=nll.device)
     denominator = torch.zeros_like(numerator)
     numerator.scatter_add_(0, per_cell, (w * nll)[valid])
     denominator.scatter_add_(0, per_cell, w[valid])
     step_means = torch.where(denominator > 0, numerator / denominator.clamp(min=1e-30), 0.0)
-    share = torch.bincount(group, minlength=groups).to(nll.dtype) / b
-    return (step_means.view(groups, t).sum(dim=1) * share).sum()
+    share = torch.bincount(weights.group, minlength=weights.groups).to(nll.dtype) / b
+    return (step_means.view(weights.groups, t).sum(dim=1) * share).sum()

@@ -9,7 +9,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from rex.model.inputs import IGNORE  # noqa: E402
-from rex.model.losses import LossConfig, LossConfigError, edge_loss  # noqa: E402
+from rex.model.losses import LossConfig, LossConfigError, edge_loss, stepwise_weights  # noqa: E402
 
 # three routes: A (2 steps, labels 0 1), B (2 steps, labels 0 0), C (1 step, label 1, padded)
 X = [[0.5, -1.0], [2.0, 0.3], [-0.7, 9.9]]  # logit of class 0 per step (class 1 has logit 0)
@@ -83,3 +83,15 @@ def test_unknown_loss_and_bad_beta_are_named():
         LossConfig("focal")
     with pytest.raises(LossConfigError, match="beta"):
         LossConfig("cbce", beta=1.0)
+
+
+def test_stepwise_weights_count_each_class_per_step_within_a_length_group():
+    """Two length-2 routes share step counts; the length-3 route is its own group; padding 0."""
+    labels = torch.tensor([[0, 0, IGNORE], [0, 1, IGNORE], [1, 1, 1]])
+    weights = stepwise_weights(labels, num_classes=2, beta=0.5)
+    twice = 0.5 / (1 - 0.5**2)  # class 0 at step 0, seen twice in the length-2 group
+    expected = torch.tensor([[twice, 1.0, 0.0], [twice, 1.0, 0.0], [1.0, 1.0, 1.0]])
+    assert torch.allclose(weights.weight, expected.to(weights.weight.dtype))
+    assert weights.groups == 2
+    assert weights.group.tolist() == [0, 0, 1]
+    assert weights.cell[2].tolist() == [3, 4, 5]  # group 1 * T + step

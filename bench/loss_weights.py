@@ -1,0 +1,115 @@
+"""Where the step-wise class-balanced loss (paper eq. 5) puts its weight, per dataset.
+
+For training batches of 256 routes as ``jobs/train.py`` makes them (CVRP
+vehicles joined into one sequence per instance), it prints the batch's length
+groups and sequence length, and two figures of the per-edge weights
+(:func:`rex.model.losses.stepwise_weights`), each against the class-balanced
+CE's (one weight per class over the whole batch, the EC_cbce row) on the same
+batches:
+
+- the *effective sample fraction*, Kish's ``(sum w)^2 / sum w^2`` over the
+  number of labelled edges: 100 % when every edge weighs the same, and the
+  share of the batch a gradient of that variance is worth;
+- the share of the weight on edges whose (length group, step, class) cell holds
+  at most 5 edges, where a weight rests on a handful of routes.
+
+Usage: ``python bench/loss_weights.py DATA_SPLIT [DATA_SPLIT ...] [--routes 2048] [--beta 0.99]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+# bench/pipeline.py would shadow the pipeline package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+
+import torch  # noqa: E402
+
+from pipeline.routes_data import RouteShards, first_sample, sample_problem  # noqa: E402
+from rex.errors import RexError  # noqa: E402
+from rex.model import ClassifierConfig  # noqa: E402
+from rex.model.inputs import IGNORE, collate  # noqa: E402
+from rex.model.losses import class_balanced_weight, stepwise_weights  # noqa: E402
+
+BATCH = 256
+SMALL_CELL = 5
+
+
+@dataclass
+class BatchFigures:
+    """The figures of one batch."""
+
+    groups: int
+    steps: int
+    effective: float  # eq. 5 weights, fraction of labelled edges
+    effective_cbce: float
+    small_cell_share: float
+
+
+def effective_fraction(weight: torch.Tensor) -> float:
+    """Kish's effective sample size of ``weight`` (1-D, positive) over its length."""
+    return float(weight.sum() ** 2 / (weight**2).sum()) / weight.numel()
+
+
+def batch_figures(labels: torch.Tensor, num_classes: int, beta: float) -> BatchFigures:
+    """The figures of one batch of labels ``(B, T)``."""
+    valid = labels != IGNORE
+    weights = stepwise_weights(labels, num_classes, beta)
+    w = weights.weight[valid].double()
+    classed = weights.cell * num_classes + labels.clamp(min=0)
+    counts = torch.bincount(classed[valid])[classed[valid]]
+    per_class = class_balanced_weight(torch.bincount(labels[valid], minlength=num_classes), beta)
+    return BatchFigures(
+        groups=weights.groups,
+        steps=labels.shape[1],
+        effective=effective_fraction(w),
+        effective_cbce=effective_fraction(per_class[labels[valid]]),
+        small_cell_share=float(w[counts <= SMALL_CELL].sum() / w.sum()),
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("splits", nargs="+", help="a dataset split directory (DATA/train)")
+    parser.add_argument("--routes", type=int, default=2048)
+    parser.add_argument("--beta", type=float, default=0.99)
+    args = parser.parse_args()
+    if args.routes < BATCH:
+        parser.error(f"--routes {args.routes}: expected at least {BATCH} (one batch)")
+    print(
+        f"eq. 5 weights (beta {args.beta}) over batches of {BATCH} shuffled training routes, "
+        f"up to {args.routes} per split"
+    )
+    for split in args.splits:
+        try:
+            examples = list(RouteShards(split, shuffle=True, limit=args.routes, cache={}, seed=0))
+            problem, customers = sample_problem(first_sample(split))
+        except RexError as exc:
+            sys.exit(str(exc))  # it names the split
+        batches = [
+            collate(examples[i : i + BATCH]) for i in range(0, len(examples) - BATCH + 1, BATCH)
+        ]
+        if not batches:
+            sys.exit(f"{split}: {len(examples)} routes, fewer than one batch of {BATCH}")
+        classes = ClassifierConfig(problem=problem).num_classes
+        figures = [batch_figures(b.labels, classes, args.beta) for b in batches]
+
+        def mean(name: str, figures=figures) -> float:
+            return statistics.mean(getattr(f, name) for f in figures)
+
+        print(
+            f"  {problem}-{customers} ({Path(split).parent.name}) {len(batches)} batches  "
+            f"length groups {mean('groups'):4.1f}  steps {mean('steps'):3.0f}  "
+            f"effective edges {100 * mean('effective'):3.0f} % (cbce {100 * mean('effective_cbce'):3.0f} %)  "
+            f"weight in cells of <= {SMALL_CELL} edges {100 * mean('small_cell_share'):3.0f} %"
+        )
+
+
+if __name__ == "__main__":
+    main()
