@@ -9,7 +9,9 @@ batches:
 
 - the *effective sample fraction*, Kish's ``(sum w)^2 / sum w^2`` over the
   number of labelled edges: 100 % when every edge weighs the same, and the
-  share of the batch a gradient of that variance is worth;
+  share of the batch a gradient of that variance is worth; also for the
+  reference code's form of the loss (``loss.scbce_form=reference``: an edge
+  weighs its weight over its step's total, times its length group's share);
 - the share of the weight on edges whose (length group, step, class) cell holds
   at most 5 edges, where a weight rests on a handful of routes.
 
@@ -48,6 +50,7 @@ class BatchFigures:
     groups: int
     steps: int
     effective: float  # eq. 5 weights, fraction of labelled edges
+    effective_reference: float  # the reference code's form of them (per-step mean x group share)
     effective_cbce: float
     small_cell_share: float
 
@@ -64,11 +67,16 @@ def batch_figures(labels: torch.Tensor, num_classes: int, beta: float) -> BatchF
     w = weights.weight[valid].double()
     classed = weights.cell * num_classes + labels.clamp(min=0)
     counts = torch.bincount(classed[valid])[classed[valid]]
+    cells = weights.cell[valid]
+    cell_sums = torch.zeros(int(cells.max()) + 1, dtype=w.dtype).index_add_(0, cells, w)
+    share = torch.bincount(weights.group).double() / labels.shape[0]
+    reference = w / cell_sums[cells] * share[weights.group[:, None].expand_as(labels)[valid]]
     per_class = class_balanced_weight(torch.bincount(labels[valid], minlength=num_classes), beta)
     return BatchFigures(
         groups=weights.groups,
         steps=labels.shape[1],
         effective=effective_fraction(w),
+        effective_reference=effective_fraction(reference),
         effective_cbce=effective_fraction(per_class[labels[valid]]),
         small_cell_share=float(w[counts <= SMALL_CELL].sum() / w.sum()),
     )
@@ -106,7 +114,8 @@ def main() -> None:
         print(
             f"  {problem}-{customers} ({Path(split).parent.name}) {len(batches)} batches  "
             f"length groups {mean('groups'):4.1f}  steps {mean('steps'):3.0f}  "
-            f"effective edges {100 * mean('effective'):3.0f} % (cbce {100 * mean('effective_cbce'):3.0f} %)  "
+            f"effective edges {100 * mean('effective'):3.0f} % (reference form "
+            f"{100 * mean('effective_reference'):3.0f} %, cbce {100 * mean('effective_cbce'):3.0f} %)  "
             f"weight in cells of <= {SMALL_CELL} edges {100 * mean('small_cell_share'):3.0f} %"
         )
 
