@@ -11,7 +11,7 @@ to ``default`` measured in the same run. Settings whose library is not
 installed are listed as skipped.
 
 Usage: ``python bench/train_runtime.py [--data data/tsptw20/train] [--routes 2048]
-[--threads 2] [--rounds 3] [--passes 4]``
+[--threads 2] [--rounds 3] [--passes 4] [--settings NAME ...]``
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ SETTINGS = [
     ),
     Setting("tcmalloc", needs="libtcmalloc_minimal.so.4"),
     Setting("OMP_PROC_BIND=close, OMP_PLACES=cores", _BIND),
-    Setting("tcmalloc + that binding", _BIND, needs="libtcmalloc_minimal.so.4"),
+    Setting("tcmalloc + OMP binding", _BIND, needs="libtcmalloc_minimal.so.4"),
 ]
 
 
@@ -98,6 +98,12 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--passes", type=int, default=4)
+    parser.add_argument(
+        "--settings",
+        nargs="+",
+        metavar="NAME",
+        help="only these settings (by name; default is always run first)",
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -111,8 +117,15 @@ def main() -> None:
         parser.error(f"--data {args.data}: not a directory of shards")
     if args.routes < 256:
         parser.error(f"--routes {args.routes}: expected at least 256 (one batch)")
-    usable = [s for s in SETTINGS if s.needs is None or s.library() is not None]
-    for s in SETTINGS:
+    chosen = SETTINGS
+    if args.settings:
+        names = [s.name for s in SETTINGS]
+        unknown = [n for n in args.settings if n not in names]
+        if unknown:
+            parser.error(f"--settings {unknown[0]!r}: expected one of {names}")
+        chosen = [s for s in SETTINGS if s.name == "default" or s.name in args.settings]
+    usable = [s for s in chosen if s.needs is None or s.library() is not None]
+    for s in chosen:
         if s not in usable:
             print(f"skipped {s.name}: {s.needs} is not installed")
     print(
