@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
+# bench/pipeline.py would shadow the pipeline package (in the child too)
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 _LIBS = (Path("/usr/lib/x86_64-linux-gnu"), Path("/usr/lib64"), Path("/usr/lib"))
 
 
@@ -80,7 +82,7 @@ def child(data: str, routes: int, threads: int, passes: int) -> float:
     from rex.model import ClassifierConfig, EdgeClassifier, LossConfig
     from rex.model.inputs import collate
 
-    examples = list(RouteShards(data, shuffle=False, limit=routes, cache={}))[:routes]
+    examples = list(RouteShards(data, shuffle=False, limit=routes, cache={}))
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     model = EdgeClassifier(ClassifierConfig(problem="tsptw")).train()
@@ -113,8 +115,13 @@ def main() -> None:
             )
         )
         return
-    if not Path(args.data).is_dir():
-        parser.error(f"--data {args.data}: not a directory of shards")
+    from pipeline.routes_data import first_sample
+    from rex.errors import RexError
+
+    try:
+        first_sample(args.data)  # here, so that bad data is one line and not a child's traceback
+    except RexError as exc:
+        parser.error(str(exc))  # it names the directory
     if args.routes < 256:
         parser.error(f"--routes {args.routes}: expected at least 256 (one batch)")
     chosen = SETTINGS
