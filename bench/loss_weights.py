@@ -65,8 +65,7 @@ def batch_figures(labels: torch.Tensor, num_classes: int, beta: float) -> BatchF
     valid = labels != IGNORE
     weights = stepwise_weights(labels, num_classes, beta)
     w = weights.weight[valid].double()
-    classed = weights.cell * num_classes + labels.clamp(min=0)
-    counts = torch.bincount(classed[valid])[classed[valid]]
+    counts = weights.count[valid]
     cells = weights.cell[valid]
     cell_sums = torch.zeros(int(cells.max()) + 1, dtype=w.dtype).index_add_(0, cells, w)
     share = torch.bincount(weights.group).double() / labels.shape[0]

@@ -105,6 +105,7 @@ class StepwiseWeights:
     """Eq. 5's weights of a batch: per edge, and the (length group, step) cell of each edge."""
 
     weight: torch.Tensor  # (B, T), 0 on padding
+    count: torch.Tensor  # (B, T), edges of the edge's class in its cell; 0 on padding
     cell: torch.Tensor  # (B, T), group * T + step
     group: torch.Tensor  # (B,), length group of each route
     groups: int
@@ -140,7 +141,8 @@ def stepwise_weights(labels: torch.Tensor, num_classes: int, beta: float) -> Ste
     counts.scatter_add_(0, classed[valid], torch.ones_like(classed[valid]))
     weight = class_balanced_weight(counts, beta)[classed]
     weight = torch.where(valid, weight, torch.zeros_like(weight))
-    return StepwiseWeights(weight, cell, group, groups)
+    count = torch.where(valid, counts[classed], torch.zeros_like(classed))
+    return StepwiseWeights(weight, count, cell, group, groups)
 
 
 def _stepwise_cbce(nll, labels, valid, num_classes, config: LossConfig) -> torch.Tensor:

@@ -92,6 +92,7 @@ def test_stepwise_weights_count_each_class_per_step_within_a_length_group():
     twice = 0.5 / (1 - 0.5**2)  # class 0 at step 0, seen twice in the length-2 group
     expected = torch.tensor([[twice, 1.0, 0.0], [twice, 1.0, 0.0], [1.0, 1.0, 1.0]])
     assert torch.allclose(weights.weight, expected.to(weights.weight.dtype))
+    assert weights.count.tolist() == [[2, 1, 0], [2, 1, 0], [1, 1, 1]]
     assert weights.groups == 2
     assert weights.group.tolist() == [0, 0, 1]
     assert weights.cell[2].tolist() == [3, 4, 5]  # group 1 * T + step
