@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -103,9 +103,75 @@ def plot_ratios(per_step: np.ndarray, names: tuple[str, ...], path: Path) -> Non
     plt.close(fig)
 
 
-def write_card(config: DataConfig) -> Path:
-    """Write ``<output>/README.md`` (atomically) and ``class_ratio_train.png``."""
+@dataclass(frozen=True)
+class SplitSummary:
+    """What a split's manifest says, small enough to commit beside the card.
+
+    Attributes
+    ----------
+    shards, samples, bytes : int
+        Complete shards, their samples and their size on disk.
+    config_hashes : tuple of str
+        Config hashes of the shards (one unless the split mixes configs).
+    seeds : tuple of int
+        First and last first-choice seed (``()`` for an empty split).
+    rejected : int
+        Instances rejected (recorded in ``*.rejected.json``) and replaced.
+    audited_routes : int
+        Vehicle routes re-labelled by the audit annotator.
+    audit_confusion : list of list of int
+        ``[dataset label][audit label]`` edge counts (``[]`` when nothing was audited).
+    """
+
+    shards: int
+    samples: int
+    bytes: int
+    config_hashes: tuple[str, ...]
+    seeds: tuple[int, ...]
+    rejected: int
+    audited_routes: int
+    audit_confusion: list[list[int]]
+
+
+def split_summary(directory: Path) -> SplitSummary:
+    """Summarise the manifest and rejection records of one split directory."""
+    entries = list(read_manifest(directory).values())
+    rejected = sum(len(json.loads(p.read_text())) for p in directory.glob("*.rejected.json"))
+    audits = [e.audit for e in entries if e.audit]
+    confusion = sum(np.asarray(a["confusion"], dtype=np.int64) for a in audits) if audits else None
+    return SplitSummary(
+        shards=len(entries),
+        samples=sum(e.samples for e in entries),
+        bytes=sum(e.bytes for e in entries),
+        config_hashes=tuple(sorted({e.config_hash for e in entries})),
+        seeds=(min(e.first_seed for e in entries), max(e.last_seed for e in entries))
+        if entries
+        else (),
+        rejected=rejected,
+        audited_routes=sum(a["routes"] for a in audits),
+        audit_confusion=[] if confusion is None else confusion.tolist(),
+    )
+
+
+def write_manifest_summary(config: DataConfig) -> Path:
+    """Write ``<output>/manifest_summary.json`` (atomically): :func:`split_summary` per split.
+
+    The shards and manifests are never committed; this file is, beside the card, so that a
+    dataset's seeds, sizes and audit stay on record after its shards are gone.
+    """
     root = Path(config.output)
+    payload = {split: asdict(split_summary(root / split)) for split in SPLITS}
+    path = root / "manifest_summary.json"
+    tmp = root / ".manifest_summary.json.tmp"
+    tmp.write_text(json.dumps(payload, indent=1) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def write_card(config: DataConfig) -> Path:
+    """Write ``<output>/README.md`` (atomically), ``class_ratio_train.png`` and the manifest summary."""
+    root = Path(config.output)
+    write_manifest_summary(config)
     names = CLASS_NAMES[config.problem]
     lines = [
         f"# {config.problem}-{config.customers} dataset",

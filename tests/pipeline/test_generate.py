@@ -173,6 +173,32 @@ def test_audit_counts_agreement_with_exact_labels_in_manifest_and_card(tmp_path)
     assert "## Label quality" in card and "re-labelled by `exact`" in card
 
 
+def test_card_keeps_a_manifest_summary_of_seeds_sizes_and_audit(tmp_path):
+    """manifest_summary.json, written with the card, adds up every split's manifest."""
+    from pipeline.card import write_card
+
+    config = load_config(
+        None,
+        [*SMALL, "annotator=lkh", "audit.fraction=0.5", "audit.min_routes=0", f"output={tmp_path}"],
+    )
+    for split, index in missing_shards(config):
+        save_shard(config, make_shard(config, split, index))
+    write_card(config)
+    kept = json.loads((tmp_path / "manifest_summary.json").read_text())
+    assert set(kept) == {"train", "val", "test", "cf"}
+    train = kept["train"]
+    entries = read_manifest(tmp_path / "train").values()
+    assert (train["shards"], train["samples"]) == (2, 6)
+    assert train["bytes"] == sum(e.bytes for e in entries) > 0
+    assert train["seeds"] == [config.seed, config.seed + 5]  # train's seeds come first
+    assert kept["val"]["seeds"] == [config.seed + 6, config.seed + 7]
+    assert train["config_hashes"] == [config.hash()]
+    assert train["audited_routes"] == sum(e.audit["routes"] for e in entries) > 0
+    confusion = np.sum([e.audit["confusion"] for e in entries], axis=0)
+    assert train["audit_confusion"] == confusion.tolist()
+    assert train["rejected"] == 0
+
+
 def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_path):
     """Datasets made before ``cvrp_kept`` existed still resume: the default is not hashed."""
     import hashlib
