@@ -295,11 +295,14 @@ def evaluate(
             note = skipping_note(samples)
         for part, part_samples in split_parts(split, samples).items():
             for run_dir in run_dirs:
+                _say_start(progress, part, names[run_dir], "classifying", len(part_samples))
                 row, feature_cost = classifier_row(run_dir, part_samples, part, name=names[run_dir])
                 rows.append(row)
                 feature_costs.append(feature_cost)
                 _say(progress, row)
             for name in annotators:
+                # an exact or OR-Tools row on 1,000 routes can take half an hour: say it started
+                _say_start(progress, part, name, "labelling", len(part_samples[:baseline_limit]))
                 row = annotator_row(name, part_samples[:baseline_limit], part, num_classes)
                 if name == labels_by:  # the ground truth is this annotator's own output
                     row = replace(row, note="; ".join(filter(None, [LABELS_NOTE, row.note])))
@@ -338,6 +341,11 @@ def evaluate(
         else _log(output, rows, problem, customers, tracking, experiment, context)
     )
     return EvaluationResult(str(output), table, rows, feature, run_id)
+
+
+def _say_start(progress, split: str, method: str, verb: str, routes: int) -> None:
+    if progress is not None:
+        print(f"{split:>4} {method:<22} {verb} {routes} routes ...", file=progress, flush=True)
 
 
 def _say(progress, row: Row) -> None:

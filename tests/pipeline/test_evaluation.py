@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 
 import pytest
 
@@ -19,6 +20,7 @@ def evaluated(tiny_dataset, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("eval")
     run = train_tiny(tiny_dataset, tmp)
     uri = run.tracking_uri
+    progress = io.StringIO()
     result = evaluate(
         tiny_dataset,
         [run.run_dir],
@@ -26,8 +28,25 @@ def evaluated(tiny_dataset, tmp_path_factory):
         annotators=("exact", "lkh", "concorde"),
         baseline_limit=3,
         tracking=uri,
+        progress=progress,
     )
+    (tmp / "progress.txt").write_text(progress.getvalue())
     return tmp, uri, result
+
+
+def test_progress_says_each_row_started_before_its_result(evaluated):
+    """A slow annotator row is announced with its route count before it is scored."""
+    lines = (evaluated[0] / "progress.txt").read_text().splitlines()
+    for split, routes in (("test", 3), ("cf", 3)):
+        for method in ("exact", "lkh"):
+            start = lines.index(f"{split:>4} {method:<22} labelling {routes} routes ...")
+            done = next(
+                i
+                for i, line in enumerate(lines)
+                if line.startswith(f"{split:>4} {method} ") and "macro-F1" in line
+            )
+            assert start < done
+    assert f"{'test':>4} {'ec_ce':<22} classifying 6 routes ..." in lines
 
 
 def test_rows_cover_every_method_on_both_splits(evaluated):
