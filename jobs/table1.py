@@ -30,7 +30,14 @@ def main(argv=None) -> int:
     parser.add_argument("--data", required=True, help="dataset directory")
     parser.add_argument("--run", action="append", default=[], help="finished training run")
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--annotators", nargs="*", default=["lkh", "exact", "ortools", "concorde"])
+    parser.add_argument(
+        "--annotators",
+        nargs="*",
+        default=["lkh", "exact", "ortools", "concorde"],
+        help="annotator baselines (default: lkh exact ortools concorde); each labels "
+        "baseline_limit routes per split, which takes exact and OR-Tools up to half an hour on "
+        "PCTSPTW-20: give the flag with no names to score the classifiers only",
+    )
     parser.add_argument(
         "--reuse-annotators",
         metavar="EVALUATION",
