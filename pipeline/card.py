@@ -133,12 +133,19 @@ class SplitSummary:
     audit_confusion: list[list[int]]
 
 
-def split_summary(directory: Path) -> SplitSummary:
-    """Summarise the manifest and rejection records of one split directory."""
+def read_rejections(directory: Path) -> list[dict]:
+    """The rejected-instance records (``seed``, ``reason``) of one split directory, in shard order."""
+    records = []
+    for path in sorted(directory.glob("*.rejected.json")):
+        records += json.loads(path.read_text())
+    return records
+
+
+def split_summary(config: DataConfig, split: str) -> SplitSummary:
+    """Summarise the manifest, audit and rejection records of one split of ``config``'s dataset."""
+    directory = Path(config.output) / split
     entries = list(read_manifest(directory).values())
-    rejected = sum(len(json.loads(p.read_text())) for p in directory.glob("*.rejected.json"))
-    audits = [e.audit for e in entries if e.audit]
-    confusion = sum(np.asarray(a["confusion"], dtype=np.int64) for a in audits) if audits else None
+    audit = audit_summary(config, (split,))
     return SplitSummary(
         shards=len(entries),
         samples=sum(e.samples for e in entries),
@@ -147,20 +154,24 @@ def split_summary(directory: Path) -> SplitSummary:
         seeds=(min(e.first_seed for e in entries), max(e.last_seed for e in entries))
         if entries
         else (),
-        rejected=rejected,
-        audited_routes=sum(a["routes"] for a in audits),
-        audit_confusion=[] if confusion is None else confusion.tolist(),
+        rejected=len(read_rejections(directory)),
+        audited_routes=audit.routes if audit else 0,
+        audit_confusion=audit.confusion.tolist() if audit else [],
     )
 
 
-def write_manifest_summary(config: DataConfig) -> Path:
+def write_manifest_summary(
+    config: DataConfig, summaries: dict[str, SplitSummary] | None = None
+) -> Path:
     """Write ``<output>/manifest_summary.json`` (atomically): :func:`split_summary` per split.
 
     The shards and manifests are never committed; this file is, beside the card, so that a
-    dataset's seeds, sizes and audit stay on record after its shards are gone.
+    dataset's seeds, sizes and audit stay on record after its shards are gone. ``summaries``
+    are used when given (the card has them already).
     """
     root = Path(config.output)
-    payload = {split: asdict(split_summary(root / split)) for split in SPLITS}
+    summaries = summaries or {split: split_summary(config, split) for split in SPLITS}
+    payload = {split: asdict(summary) for split, summary in summaries.items()}
     path = root / "manifest_summary.json"
     tmp = root / ".manifest_summary.json.tmp"
     tmp.write_text(json.dumps(payload, indent=1) + "\n")
@@ -171,7 +182,8 @@ def write_manifest_summary(config: DataConfig) -> Path:
 def write_card(config: DataConfig) -> Path:
     """Write ``<output>/README.md`` (atomically), ``class_ratio_train.png`` and the manifest summary."""
     root = Path(config.output)
-    write_manifest_summary(config)
+    summaries = {split: split_summary(config, split) for split in SPLITS}
+    write_manifest_summary(config, summaries)
     names = CLASS_NAMES[config.problem]
     lines = [
         f"# {config.problem}-{config.customers} dataset",
@@ -187,19 +199,14 @@ def write_card(config: DataConfig) -> Path:
         "|---|---|---|---|---|---|---|",
     ]
     rejections = []
-    for split in SPLITS:
-        entries = read_manifest(root / split)
-        rejected = []
-        for path in sorted((root / split).glob("*.rejected.json")):
-            rejected += json.loads(path.read_text())
-        rejections += [(split, r["seed"], r["reason"]) for r in rejected]
+    for split, summary in summaries.items():
+        rejections += [(split, r["seed"], r["reason"]) for r in read_rejections(root / split)]
         timings = read_timings(root / split)
         solve = np.mean([t.solve_seconds for t in timings]) if timings else float("nan")
         annotate = np.mean([t.annotate_seconds for t in timings]) if timings else float("nan")
         lines.append(
-            f"| {split} | {len(entries)} | {sum(e.samples for e in entries.values())} | "
-            f"{sum(e.bytes for e in entries.values())} | {len(rejected)} | "
-            f"{solve:.3f} | {annotate:.3f} |"
+            f"| {split} | {summary.shards} | {summary.samples} | {summary.bytes} | "
+            f"{summary.rejected} | {solve:.3f} | {annotate:.3f} |"
         )
     lines += [
         "",
