@@ -12,7 +12,6 @@ from rex.problems.base import (
     RouteStates,
     RoutingInstance,
     Violation,
-    as_array,
     check_customers,
     euclidean_matrix,
     interpolate_table,
@@ -26,7 +25,7 @@ from rex.problems.prizes import (
     prize_states,
     validate_prize_fields,
 )
-from rex.problems.timing import check_windows, time_features_many, walk_times
+from rex.problems.timing import time_features_many, validate_window_fields, walk_times
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 
 # t_max per size (facts §1.3: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
@@ -66,10 +65,7 @@ class PCTSPTWInstance(RoutingInstance):
 
     def _validate(self, n: int) -> None:
         validate_prize_fields(self, n)
-        self._set("windows", as_array("windows", self.windows, shape=(n, 2)))
-        check_windows("", self.windows, n)
-        service = np.zeros(n) if self.service_time is None else self.service_time
-        self._set("service_time", as_array("service_time", service, shape=(n,), minimum=0.0))
+        validate_window_fields(self, n)
 
     @classmethod
     def generate(

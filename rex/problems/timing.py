@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rex.problems.base import FEASIBILITY_TOLERANCE, Violation
+from rex.problems.base import FEASIBILITY_TOLERANCE, Violation, as_array
 
 
 def walk_times(
@@ -103,6 +103,17 @@ def reachable_after(instance, prefix, candidates: np.ndarray) -> np.ndarray:
     return reachable(
         prefix[-1], float(start[-1]), candidates, instance.earliest_transit, instance.windows
     )
+
+
+def validate_window_fields(instance, n: int) -> None:
+    """Check the windows and service times of a TW instance (sets normalised values).
+
+    A missing ``service_time`` means none (zeros).
+    """
+    instance._set("windows", as_array("windows", instance.windows, shape=(n, 2)))
+    check_windows("", instance.windows, n)
+    service = np.zeros(n) if instance.service_time is None else instance.service_time
+    instance._set("service_time", as_array("service_time", service, shape=(n,), minimum=0.0))
 
 
 def check_windows(name_prefix: str, windows: np.ndarray, n: int) -> None:

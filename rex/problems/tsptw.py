@@ -13,12 +13,11 @@ from rex.problems.base import (
     RouteStates,
     RoutingInstance,
     Violation,
-    as_array,
     check_customers,
     euclidean_matrix,
     make_rng,
 )
-from rex.problems.timing import check_windows, time_features_many, walk_times
+from rex.problems.timing import time_features_many, validate_window_fields, walk_times
 
 DISTRIBUTIONS = ("da_silva", "cappart")
 
@@ -114,10 +113,7 @@ class TSPTWInstance(RoutingInstance):
     service_time: np.ndarray | None = None
 
     def _validate(self, n: int) -> None:
-        self._set("windows", as_array("windows", self.windows, shape=(n, 2)))
-        check_windows("", self.windows, n)
-        service = np.zeros(n) if self.service_time is None else self.service_time
-        self._set("service_time", as_array("service_time", service, shape=(n,), minimum=0.0))
+        validate_window_fields(self, n)
 
     @classmethod
     def generate(
