@@ -119,16 +119,20 @@ def output_lock(output: str | os.PathLike):
 # --------------------------------------------------------------------------- makers
 
 
-def niceness_hint(niceness: Sequence[int]) -> str | None:
-    """A warning when shard workers run niced (Ray's default is 15), else None."""
-    worst = max(niceness, default=0)
-    if worst <= 0:
+def niceness_hint(niceness: Sequence[int], own: int = 0) -> str | None:
+    """A warning when shard workers run niced more than this job (``own``), else None.
+
+    Ray nices its workers to 15 by default; a job started under ``nice`` passes its own
+    niceness to the local Ray's workers, which is what its user asked for, not a warning.
+    """
+    worst = max(niceness, default=own)
+    if worst <= own:
         return None
     return (
-        f"note: shard workers run at nice {worst} (Ray's default for its workers): beside "
-        "other busy processes on the same node they get little CPU; start the cluster with "
-        "RAY_worker_niceness=0 (e.g. RAY_worker_niceness=0 ray start --head ...) if the node "
-        "is shared"
+        f"note: shard workers run at nice {worst} (Ray's default for its workers), this job "
+        f"at {own}: beside other busy processes on the same node they get little CPU; start "
+        "the cluster with RAY_worker_niceness=0 (e.g. RAY_worker_niceness=0 ray start --head "
+        "...) if the node is shared"
     )
 
 
@@ -380,7 +384,7 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
             attempts[split, index] = attempts.get((split, index), 0) + 1
             makers.submit(split, index)
         finished = makers.wait()
-        if not hinted and (hint := niceness_hint(makers.niceness.values())):
+        if not hinted and (hint := niceness_hint(makers.niceness.values(), os.nice(0))):
             print(hint, file=progress, flush=True)
             hinted = True
         for flight, result, error in finished:

@@ -89,6 +89,16 @@ def test_niced_workers_are_named_with_the_setting_that_fixes_it():
     assert "nice 15" in niceness_hint([0, 15]) and "RAY_worker_niceness=0" in niceness_hint([15])
 
 
+def test_workers_niced_as_the_job_itself_is_are_not_warned_of():
+    """A job started under ``nice 10`` hands 10 to its workers: only more than that is warned of."""
+    from pipeline.ray_driver import niceness_hint
+
+    assert niceness_hint([10, 10], own=10) is None
+    assert "nice 15" in niceness_hint([10, 15], own=10) and "this job at 10" in niceness_hint(
+        [15], 10
+    )
+
+
 def test_the_default_is_one_worker_per_cluster_cpu(tmp_path):
     config = load_config(None, [*SMALL, f"output={tmp_path}/default"])
     log = io.StringIO()
