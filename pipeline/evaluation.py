@@ -101,15 +101,17 @@ def _timed_classify(model, examples, batch_size: int, dtype=None) -> tuple[list,
     """Predictions, and seconds per route over at least ``WARM_ROUTES`` warm routes.
 
     One untimed pass warms up torch (first-call costs extrapolated to 10K
-    routes made a 10-route split look 100x slower); small splits are classified
-    again until enough routes were timed.
+    routes made a 10-route split look 100x slower); a small split is repeated
+    in one list until it holds enough routes and timed in full batches, as a
+    large split is (timing it call by call measured the per-call overhead of
+    6-route batches, and took minutes).
     """
     predicted = classify(model, examples, batch_size=batch_size, dtype=dtype)  # warm-up
     routes = sum(len(p.labels) for p in predicted)
     repeats = max(1, -(-WARM_ROUTES // max(1, routes)))
+    timed = list(examples) * repeats
     started = time.perf_counter()
-    for _ in range(repeats):
-        classify(model, examples, batch_size=batch_size, dtype=dtype)
+    classify(model, timed, batch_size=batch_size, dtype=dtype)
     return predicted, (time.perf_counter() - started) / (repeats * routes), repeats * routes
 
 

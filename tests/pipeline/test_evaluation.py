@@ -69,6 +69,20 @@ def test_classifier_times_come_from_a_thousand_warm_routes(evaluated):
         assert timed >= 1000 and "bf16" in row.note and row.seconds_per_10k > 0
 
 
+def test_a_small_split_is_timed_in_full_batches():
+    """3 routes repeated to 1,002 are timed in 2 forward passes of up to 512, not 334 of 3."""
+    from pipeline.evaluation import _timed_classify
+    from rex.model import ClassifierConfig, EdgeClassifier
+    from tests.model.test_classifier import tsptw_examples
+
+    model = EdgeClassifier(ClassifierConfig("tsptw", hidden=16, heads=2, feedforward=16))
+    sizes = []
+    model.register_forward_hook(lambda module, args, out: sizes.append(out.shape[0]))
+    predicted, per_route, timed = _timed_classify(model, tsptw_examples(3), batch_size=512)
+    assert len(predicted) == 3 and timed == 1002 and per_route > 0
+    assert sizes == [3, 512, 490]  # the warm-up pass, then the timed one
+
+
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
