@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
+# The suite's models are tiny: a second torch intra-op thread only spins against the suite's
+# own subprocesses, Ray workers and servers on 2 cores (the training-fault tests took 1.4x as
+# long with it). Set before torch is imported; the jobs the tests start inherit it.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import numpy as np
 import pytest
 
