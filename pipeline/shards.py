@@ -145,6 +145,10 @@ def write_shard(
             f"cannot write {name} into {directory}: {exc.strerror or exc} "
             "(the shards written before are intact; rerun to resume)"
         ) from None
+    except BaseException:
+        # Ctrl-C or a stop signal mid-write: the same, and the interruption goes on up
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _write_shard(directory, name, tmp, samples, config_hash, audit) -> ShardEntry:

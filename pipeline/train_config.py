@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -149,7 +150,11 @@ class TrainConfig:
         return self
 
     def check_hardware(self) -> None:
-        """Refuse an accelerator this machine does not have (before any data is read)."""
+        """Refuse an accelerator this machine does not have (before any data is read).
+
+        Warns (:class:`SlowPrecisionWarning`) when a bf16 precision would run on a
+        CPU without native bf16 arithmetic.
+        """
         import torch
 
         wanted = self.trainer.accelerator
@@ -158,6 +163,10 @@ class TrainConfig:
                 f"trainer.accelerator={wanted!r} but no CUDA GPU is visible here; "
                 "use trainer.accelerator=auto (GPU when present, else CPU) or cpu"
             )
+        on_cpu = wanted == "cpu" or (wanted == "auto" and not torch.cuda.is_available())
+        hint = bf16_hint(self.trainer.precision, on_cpu, cpu_has_native_bf16())
+        if hint:
+            warnings.warn(hint, SlowPrecisionWarning, stacklevel=2)
 
     def model_kwargs(self, problem: str) -> dict:
         """Keyword arguments of ``ClassifierConfig`` for ``problem``."""
@@ -170,6 +179,40 @@ class TrainConfig:
     def loss_kwargs(self) -> dict:
         """Keyword arguments of ``LossConfig``."""
         return asdict(self.loss)
+
+
+class SlowPrecisionWarning(UserWarning):
+    """A precision this machine can run only by emulation, many times slower than fp32."""
+
+
+def cpu_has_native_bf16() -> bool | None:
+    """Whether torch's oneDNN runs bf16 natively on this CPU (AVX-512 BF16 or AMX).
+
+    None when this torch build cannot say.
+    """
+    import torch
+
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return None
+
+
+def bf16_hint(precision: str, on_cpu: bool, native_bf16: bool | None) -> str | None:
+    """The warning for ``precision`` on a CPU whose bf16 support is ``native_bf16``, or None.
+
+    On a CPU without native bf16 (AVX2 only) torch emulates bf16 matrix products:
+    bf16-mixed training of EC ran at 0.10x the speed of fp32 on such a 2-core AMD
+    EPYC (``bench/train.py``, ``results/bench/train-idle-avx2.txt``), where a CPU
+    with AMX ran it 1.7x faster than fp32.
+    """
+    if not on_cpu or not precision.startswith("bf16") or native_bf16 is not False:
+        return None
+    return (
+        f"trainer.precision={precision!r} on a CPU without native bf16 (torch's oneDNN "
+        "reports no bf16 support here, e.g. AVX2 only): bf16 is emulated and trained EC "
+        "about 10x slower than fp32 on such a CPU; use trainer.precision=32-true"
+    )
 
 
 def load_train_config(path: str | Path | None, overrides: list[str] | None = None) -> TrainConfig:

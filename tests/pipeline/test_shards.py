@@ -52,6 +52,28 @@ def test_round_trip_through_a_shard(tmp_path, cvrp_samples):
     assert not list(tmp_path.glob(".*tmp"))
 
 
+def test_a_write_interrupted_midway_leaves_no_partial_shard(tmp_path, cvrp_samples, monkeypatch):
+    """Ctrl-C while a shard is written removes its temporary file and keeps the shards before."""
+    from pipeline import shards
+
+    write_shard(tmp_path, 0, cvrp_samples, "cfg")
+    encode, calls = shards.encode_sample, []
+
+    def interrupted(sample):
+        calls.append(sample.key)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return encode(sample)
+
+    monkeypatch.setattr(shards, "encode_sample", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_shard(tmp_path, 1, cvrp_samples, "cfg")
+    assert len(calls) == 3
+    assert not list(tmp_path.glob(".*tmp")) and not (tmp_path / shard_name(1)).exists()
+    assert list(read_manifest(tmp_path)) == [shard_name(0)]
+    assert verify(tmp_path).ok
+
+
 def test_same_samples_give_byte_identical_shards(tmp_path, cvrp_samples):
     first = write_shard(tmp_path / "a", 0, cvrp_samples, "cfg")
     again = write_shard(tmp_path / "b", 0, make_samples("cvrp", range(6)), "cfg")
