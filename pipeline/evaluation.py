@@ -24,6 +24,7 @@ import numpy as np
 from pipeline.paper import LABELS_NOTE
 from pipeline.shards import Sample, iter_dataset
 from pipeline.tracking import prepare_store, tracking_uri
+from pipeline.train_config import cpu_has_native_bf16
 from pipeline.training import read_run
 from rex.annotate import CLASS_NAMES, annotate_visited, check_annotator_name, make_annotator
 from rex.errors import RexError
@@ -136,6 +137,8 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
     routes = route_count(samples)
     score = macro_f1(truth, guess, model.config.num_classes)
     note = f"timed on {timed} warm routes; bf16 {per_route_bf16 * PER:.2f} s / 10K"
+    if cpu_has_native_bf16() is False:
+        note += " (emulated: this CPU has no native bf16)"
     row = Row(name, "classifier", split, score, per_route * PER, routes, note)
     return row, feature_seconds * PER / routes
 

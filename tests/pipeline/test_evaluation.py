@@ -83,6 +83,21 @@ def test_a_small_split_is_timed_in_full_batches():
     assert sizes == [3, 512, 490]  # the warm-up pass, then the timed one
 
 
+@pytest.mark.parametrize(("native", "said"), [(False, True), (True, False), (None, False)])
+def test_a_bf16_time_says_when_this_cpu_emulates_bf16(tiny_dataset, monkeypatch, native, said):
+    """On a CPU without native bf16 the row's bf16 time is marked as emulated."""
+    from pipeline import evaluation
+    from pipeline.shards import iter_dataset
+    from rex.model import ClassifierConfig, EdgeClassifier
+
+    monkeypatch.setattr(evaluation, "cpu_has_native_bf16", lambda: native)
+    model = EdgeClassifier(ClassifierConfig("tsptw", hidden=16, heads=2, feedforward=16))
+    samples = list(iter_dataset(tiny_dataset / "test"))[:2]
+    row, _ = evaluation.score_classifier(model.eval(), "ec", samples, "test")
+    assert row.routes == 2 and "bf16" in row.note
+    assert ("emulated: this CPU has no native bf16" in row.note) is said
+
+
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
