@@ -6,12 +6,15 @@ submit -- python jobs/annotate.py ...`` it joins the cluster (``RAY_ADDRESS``).
 Overrides use OmegaConf's dot-list form (``splits.train=2000
 output=/data/tsptw20``). A rerun makes only the shards the manifests do not
 list yet. ``--no-ray`` makes the shards one after another in this process.
+Ctrl-C or SIGTERM stops it between writes (exit 130 / 143), saying how many
+shards it made; the same command resumes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 
@@ -36,6 +39,14 @@ EMBEDDED_DEFAULTS = [
 ]
 
 
+class Stopped(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` (Ray, the lock) runs."""
+
+
+def _stop_on_sigterm(signum, frame):
+    raise Stopped
+
+
 def main(argv=None) -> int:
     """Make every missing shard of the configured dataset, with progress and a summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -49,6 +60,8 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_intermixed_args(argv)
+    config, todo = None, []
+    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm)
     try:
         defaults = [] if args.config else EMBEDDED_DEFAULTS
         config = load_config(args.config, defaults + args.overrides)
@@ -88,6 +101,24 @@ def main(argv=None) -> int:
     except (RexError, ShardFailed) as exc:
         print(f"annotate: error: {exc}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, Stopped) as stop:
+        print(f"annotate: {_stopped_line(stop, config, todo)}", file=sys.stderr)
+        return 143 if isinstance(stop, Stopped) else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stopped_line(stop: BaseException, config, todo) -> str:
+    """What an interrupted run made, and how to go on."""
+    what = "stopped by SIGTERM" if isinstance(stop, Stopped) else "interrupted"
+    if config is None or not todo:
+        return what
+    made = len(todo) - len(missing_shards(config))
+    left = len(todo) - made
+    return (
+        f"{what}: {made} of the {len(todo)} missing shards made and kept, {left} left "
+        "(a shard being written was discarded); rerun the same command to resume"
+    )
 
 
 if __name__ == "__main__":

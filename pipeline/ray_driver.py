@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import fcntl
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from contextlib import contextmanager
@@ -75,16 +77,36 @@ def start_ray(num_cpus: int | None = None) -> None:
 
     if ray.is_initialized():
         return
-    if os.environ.get("RAY_ADDRESS"):
-        ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
-    else:  # "local": a new embedded Ray, never a cluster that happens to run on this machine
-        # its workers are this job's own: Ray's default nice 15 would let any other busy
-        # process on the machine starve them (CVRP-20 shards fell from 17 to 0.3 instances/s)
-        os.environ.setdefault("RAY_worker_niceness", "0")
-        ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
-        from pipeline.ray_watchdog import watch
+    with _sigterm_kept():
+        if os.environ.get("RAY_ADDRESS"):
+            ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
+        else:  # "local": a new embedded Ray, never a cluster that happens to run on this machine
+            # its workers are this job's own: Ray's default nice 15 would let any other busy
+            # process on the machine starve them (CVRP-20 shards fell from 17 to 0.3 instances/s)
+            os.environ.setdefault("RAY_worker_niceness", "0")
+            ray.init(
+                address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False
+            )
+            from pipeline.ray_watchdog import watch
 
-        watch()  # a SIGKILLed driver would leave Ray's agents running
+            watch()  # a SIGKILLed driver would leave Ray's agents running
+
+
+@contextmanager
+def _sigterm_kept():
+    """Give back the driver's own Python SIGTERM handler after ``ray.init``.
+
+    Ray's core installs a C-level handler that aborts the driver (exit -6) on
+    SIGTERM, skipping every ``finally``; a job that handles SIGTERM itself
+    (``jobs/annotate.py``: stop, say what was kept) gets its handler back.
+    """
+    own = signal.getsignal(signal.SIGTERM)
+    mine = callable(own) and threading.current_thread() is threading.main_thread()
+    try:
+        yield
+    finally:
+        if mine:
+            signal.signal(signal.SIGTERM, own)
 
 
 @contextmanager

@@ -120,3 +120,12 @@ def mlflow_server(tmp_path_factory):
     yield url, root
     os.killpg(proc.pid, signal.SIGTERM)  # only the server we started (its own session)
     proc.wait(timeout=30)
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether ``pid`` is a live (not zombie) process."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import io
 import json
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -13,7 +15,8 @@ from pipeline import ray_driver
 from pipeline.card import audit_failure
 from pipeline.config import ConfigError, load_config
 from pipeline.ray_driver import make_dataset, output_lock
-from pipeline.shards import verify
+from pipeline.shards import read_manifest, verify
+from tests.pipeline.conftest import pid_alive
 
 SMALL = [
     "problem=tsptw",
@@ -124,3 +127,60 @@ def test_an_output_that_cannot_be_written_is_one_line(tmp_path):
     done = run_job(*SMALL, f"output={tmp_path}/a-file/dataset", "--no-ray")
     assert done.returncode == 2 and "cannot be written" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def _stop_after_first_shard(signum, *args):
+    """Run the job, send ``signum`` once its first shard is saved.
+
+    Returns (returncode, stderr, the job's child processes when it was signalled).
+    """
+    from pipeline.ray_watchdog import descendants
+
+    proc = subprocess.Popen(
+        [sys.executable, "jobs/annotate.py", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines, children = [], []
+    for line in proc.stderr:
+        lines.append(line)
+        if line.startswith("[1/"):
+            children = descendants(proc.pid)
+            proc.send_signal(signum)
+            break
+    lines.extend(proc.stderr)
+    return proc.wait(timeout=120), "".join(lines), children
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("signum", "code", "said", "ray"),
+    [
+        (signal.SIGINT, 130, "interrupted", False),
+        (signal.SIGTERM, 143, "stopped by SIGTERM", True),
+    ],
+)
+def test_a_stopped_job_says_what_it_kept_and_the_same_command_resumes(
+    tmp_path, signum, code, said, ray
+):
+    """Ctrl-C or SIGTERM mid-run: one line, no partial shard, and a rerun completes the dataset."""
+    args = [*SMALL, "splits.train=60", "shard_size=2", f"output={tmp_path}/ds"]
+    args += [] if ray else ["--no-ray"]
+    returncode, stderr, children = _stop_after_first_shard(signum, *args)
+    assert returncode == code, stderr[-2000:]
+    assert bool(children) is ray  # Ray's processes, all ended with the job
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(pid_alive(pid) for pid in children):
+        time.sleep(0.5)
+    assert not [pid for pid in children if pid_alive(pid)]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith(f"annotate: {said}: ") and "rerun the same command" in last
+    made = int(last.split(": ")[2].split(" of ")[0])
+    assert 1 <= made < 33 and "Traceback" not in stderr
+    assert len(read_manifest(tmp_path / "ds" / "train")) == made
+    assert not list((tmp_path / "ds").rglob(".*.tmp"))
+    again = run_job(*SMALL, "splits.train=60", "shard_size=2", f"output={tmp_path}/ds", "--no-ray")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"{33 - made} of 33 shards to make" in again.stderr
+    assert all(verify(tmp_path / "ds" / s).ok for s in ("train", "val", "test", "cf"))

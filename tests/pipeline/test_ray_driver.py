@@ -17,6 +17,7 @@ from pipeline.config import load_config  # noqa: E402
 from pipeline.generate import instance_seeds, make_shard, read_timings  # noqa: E402
 from pipeline.ray_driver import _maker_class, run_on_ray, start_ray  # noqa: E402
 from pipeline.shards import iter_dataset, read_manifest, verify  # noqa: E402
+from tests.pipeline.conftest import pid_alive  # noqa: E402
 
 SMALL = [
     "problem=tsptw",
@@ -148,15 +149,6 @@ def busy_shard_makers() -> list[int]:
         if cmdline.startswith("ray::ShardMaker.make"):
             found.append(pid)
     return found
-
-
-def pid_alive(pid: int) -> bool:
-    """Whether ``pid`` is a live (not zombie) process."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
 def test_a_worker_killed_during_a_run_costs_no_data(tmp_path):
