@@ -4,7 +4,7 @@
         trainer.max_epochs=2 output=runs/ec_scbce
 
 Rerunning the same command continues an interrupted run (SIGTERM, SIGKILL, a
-crash) from its last epoch in the same MLflow run; SIGTERM exits with 143.
+crash) from its last epoch in the same MLflow run; SIGTERM exits with 143, Ctrl-C with 130.
 Overrides are OmegaConf dot-lists over the model config (``optim.lr=1e-4``,
 ``data.train_limit=20000``, ``tracking.uri=http://127.0.0.1:5000``). Prints a
 JSON summary (run directory, MLflow run, scores, throughput) on stdout.
@@ -40,7 +40,14 @@ def main(argv=None) -> int:
             result = train(config, args.data)
     except TrainingInterrupted as exc:
         print(f"train: stopped: {exc}", file=sys.stderr)
-        return 143  # as a process ended by SIGTERM
+        return exc.exit_code  # as a shell reports a process ended by that signal
+    except KeyboardInterrupt:  # Ctrl-C outside the epochs (reading data, the final test)
+        print(
+            "train: interrupted (Ctrl-C); rerun the same command to resume from the last "
+            "checkpoint",
+            file=sys.stderr,
+        )
+        return 130
     except RexError as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -74,7 +74,15 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 class TrainingInterrupted(RexError):
-    """Training was stopped by a signal; the run can be resumed by rerunning its command."""
+    """Training was stopped by a signal; the run can be resumed by rerunning its command.
+
+    ``exit_code``: what the job exits with, as a shell reports the signal (143
+    SIGTERM, 130 Ctrl-C).
+    """
+
+    def __init__(self, message: str, exit_code: int = 143):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 @dataclass(frozen=True)
@@ -277,6 +285,15 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         raise TrainingInterrupted(
             "training stopped by SIGTERM; rerun the same command to resume from the last "
             f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
+        ) from None
+    except SystemExit as exc:
+        # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler
+        if not isinstance(exc.__context__, KeyboardInterrupt):
+            raise
+        raise TrainingInterrupted(
+            "training interrupted (Ctrl-C); rerun the same command to resume from the last "
+            f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})",
+            exit_code=130,
         ) from None
     fit_seconds = time.perf_counter() - started
     val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")

@@ -55,7 +55,7 @@ def start_and_stop_after_first_epoch(args, sig) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
 def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     tiny_dataset, tmp_path, sig
 ):
@@ -72,7 +72,8 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     if sig == signal.SIGKILL:
         assert stopped.returncode == -signal.SIGKILL
     else:
-        assert stopped.returncode == 143 and "rerun the same command to resume" in stopped.stderr
+        code = 130 if sig == signal.SIGINT else 143
+        assert stopped.returncode == code and "rerun the same command to resume" in stopped.stderr
         assert "Traceback" not in stopped.stderr
     run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
     assert not (tmp_path / "cut" / "run.json").exists()
