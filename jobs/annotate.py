@@ -16,6 +16,7 @@ import argparse
 import json
 import signal
 import sys
+import threading
 import time
 
 from pipeline.card import audit_failure, audit_summary, write_card
@@ -61,7 +62,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_intermixed_args(argv)
     config, todo = None, []
-    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm)
+    in_main = threading.current_thread() is threading.main_thread()  # signals need it
+    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
     try:
         defaults = [] if args.config else EMBEDDED_DEFAULTS
         config = load_config(args.config, defaults + args.overrides)
@@ -105,7 +107,8 @@ def main(argv=None) -> int:
         print(f"annotate: {_stopped_line(stop, config, todo)}", file=sys.stderr)
         return 143 if isinstance(stop, Stopped) else 130
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _stopped_line(stop: BaseException, config, todo) -> str:
@@ -117,7 +120,7 @@ def _stopped_line(stop: BaseException, config, todo) -> str:
     left = len(todo) - made
     return (
         f"{what}: {made} of the {len(todo)} missing shards made and kept, {left} left "
-        "(a shard being written was discarded); rerun the same command to resume"
+        "(shards in progress were discarded); rerun the same command to resume"
     )
 
 

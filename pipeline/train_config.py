@@ -186,9 +186,10 @@ class SlowPrecisionWarning(UserWarning):
 
 
 def cpu_has_native_bf16() -> bool | None:
-    """Whether torch's oneDNN runs bf16 natively on this CPU (AVX-512 BF16 or AMX).
+    """Whether torch's oneDNN supports bf16 on this CPU (AVX-512 or AMX).
 
-    None when this torch build cannot say.
+    False on an AVX2-only CPU, where bf16 is emulated; None when this torch
+    build cannot say.
     """
     import torch
 
