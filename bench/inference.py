@@ -35,6 +35,7 @@ sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve()
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from pipeline.train_config import cpu_has_native_bf16  # noqa: E402
 from rex.annotate import annotate, make_annotator  # noqa: E402
 from rex.metrics import macro_f1  # noqa: E402
 from rex.model import (  # noqa: E402
@@ -152,14 +153,27 @@ def main() -> None:
     print("\n| precision | batch | s / 10K routes | vs plain | vs LKH annotator |")
     print("|---|---|---|---|---|")
     best = {}
-    for name, dtype in (("fp32", None), ("bf16", torch.bfloat16)):
-        for batch in args.batches:
-            seconds = timed(partial(classify, model, examples, batch_size=batch, dtype=dtype))
-            seconds *= scale
+    # emulated bf16 is ~10x slower than fp32 (no AVX-512 / AMX): one batch size, one pass
+    emulated = cpu_has_native_bf16() is False
+    sweeps = (
+        ("fp32", None, args.batches, 3),
+        (
+            "bf16",
+            torch.bfloat16,
+            args.batches[1:2] if emulated else args.batches,
+            1 if emulated else 3,
+        ),
+    )
+    for name, dtype, batches, repeats in sweeps:
+        for batch in batches:
+            run = partial(classify, model, examples, batch_size=batch, dtype=dtype)
+            seconds = timed(run, repeats) * scale
             best[name] = min(best.get(name, float("inf")), seconds)
             print(
                 f"| {name} | {batch} | {seconds:.2f} | {plain / seconds:.1f}x | {lkh / seconds:.0f}x |"
             )
+    if emulated:
+        print("bf16 is emulated on this CPU (no native bf16): timed at one batch size, once")
     if all(label is not None for _, _, label in rows):
         truth = np.concatenate([np.asarray(r) for _, _, labels in rows for r in labels])
         for name, dtype in (("fp32", None), ("bf16", torch.bfloat16)):
