@@ -23,6 +23,7 @@ from pipeline.card import audit_failure, audit_summary, write_card
 from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.config import load_config
 from pipeline.generate import missing_shards, shard_count
+from pipeline.progress import dataset_progress
 from pipeline.ray_driver import ShardFailed, make_dataset
 from pipeline.shards import verify
 from rex.errors import RexError
@@ -75,6 +76,8 @@ def main(argv=None) -> int:
             file=sys.stderr,
             flush=True,
         )
+        if todo and len(todo) < total:  # a resumed run: what the earlier runs made and cost
+            print(f"  so far: {dataset_progress(config).line()}", file=sys.stderr, flush=True)
         started = time.perf_counter()
         run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
         reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}

@@ -1,4 +1,4 @@
-"""``rex data verify DIR`` and ``rex data stats DIR``, registered into the ``rex`` command.
+"""``rex data verify|stats DIR`` and ``rex data progress --config C``, in the ``rex`` command.
 
 The library never imports the pipeline (DESIGN.md); the ``rex`` command finds
 this module through the ``rex.commands`` entry point instead.
@@ -27,6 +27,14 @@ def register(subparsers) -> None:
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
     stats.add_argument("directory")
     stats.set_defaults(handler=_stats)
+    progress = commands.add_parser(
+        "progress", help="shards made so far and the worker-hours left, of a dataset config"
+    )
+    progress.add_argument(
+        "--config", required=True, help="dataset config YAML (as given to jobs/annotate.py)"
+    )
+    progress.add_argument("overrides", nargs="*", help="the same dot-list overrides")
+    progress.set_defaults(handler=_progress)
 
 
 def split_directories(directory: str) -> list[Path]:
@@ -77,3 +85,11 @@ def _split_stats(directory: Path) -> dict:
         if edges
         else {},
     }
+
+
+def _progress(args: argparse.Namespace) -> dict:
+    from pipeline.config import load_config
+    from pipeline.progress import dataset_progress
+
+    config = load_config(args.config, args.overrides)
+    return {"output": config.output, **dataset_progress(config).as_dict()}

@@ -183,4 +183,5 @@ def test_a_stopped_job_says_what_it_kept_and_the_same_command_resumes(
     again = run_job(*SMALL, "splits.train=60", "shard_size=2", f"output={tmp_path}/ds", "--no-ray")
     assert again.returncode == 0, again.stderr[-2000:]
     assert f"{33 - made} of 33 shards to make" in again.stderr
+    assert f"so far: {made} of 33 shards made; " in again.stderr and "worker-hours" in again.stderr
     assert all(verify(tmp_path / "ds" / s).ok for s in ("train", "val", "test", "cf"))
