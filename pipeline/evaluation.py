@@ -136,11 +136,17 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
     guess = _flat(route for p in predicted for route in p.labels)
     routes = route_count(samples)
     score = macro_f1(truth, guess, model.config.num_classes)
-    note = f"timed on {timed} warm routes; bf16 {per_route_bf16 * PER:.2f} s / 10K"
-    if cpu_has_native_bf16() is False:
-        note += " (emulated: this CPU has no native bf16)"
+    emulated = " (emulated)" if cpu_has_native_bf16() is False else ""  # see bf16_remark
+    note = f"timed on {timed} warm routes; bf16 {per_route_bf16 * PER:.2f} s / 10K{emulated}"
     row = Row(name, "classifier", split, score, per_route * PER, routes, note)
     return row, feature_seconds * PER / routes
+
+
+EMULATED = "s / 10K (emulated)"  # a bf16 time taken on a CPU without native bf16
+BF16_REMARK = (
+    "bf16 times marked (emulated) were taken on a CPU without native bf16 (AVX2 only), where "
+    "bf16 runs about 10x slower than fp32: they are not the model's cost.\n"
+)
 
 
 def table_title(problem: str, customers: int) -> str:
@@ -326,6 +332,8 @@ def evaluate(
     labelled = f"annotators labelled the first {baseline_limit} instances of each split"
     table += f"\n{features}{labelled if features else labelled.capitalize()}.\n"
     table += note
+    if any(EMULATED in r.note for r in rows):
+        table += BF16_REMARK
     _atomic_write(output / "table.md", table)
     _atomic_write(output / "table.csv", csv_table(rows))
     _atomic_write(

@@ -14,7 +14,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pipeline.evaluation import Row
+from pipeline.evaluation import BF16_REMARK, EMULATED, Row
 from pipeline.paper import paper_f1, paper_size, task_difference
 from pipeline.training import TrainResult, read_run
 from rex.errors import RexError
@@ -228,4 +228,6 @@ def table1_markdown(
     ]
     if notes:
         lines += ["", "Notes on the actual-route rows:", "", *notes]
+    if any(EMULATED in note for note in notes):
+        lines += ["", BF16_REMARK.strip()]
     return "\n".join(lines) + "\n"

@@ -95,7 +95,18 @@ def test_a_bf16_time_says_when_this_cpu_emulates_bf16(tiny_dataset, monkeypatch,
     samples = list(iter_dataset(tiny_dataset / "test"))[:2]
     row, _ = evaluation.score_classifier(model.eval(), "ec", samples, "test")
     assert row.routes == 2 and "bf16" in row.note
-    assert ("emulated: this CPU has no native bf16" in row.note) is said
+    assert (evaluation.EMULATED in row.note) is said
+
+
+def test_the_table_explains_emulated_bf16_times_exactly_when_it_has_them(evaluated):
+    """This machine's rows carry the mark iff torch says its CPU lacks bf16; so does the table."""
+    from pipeline.evaluation import BF16_REMARK, EMULATED
+    from pipeline.train_config import cpu_has_native_bf16
+
+    _, _, result = evaluated
+    marked = [r for r in result.rows if EMULATED in r.note]
+    assert bool(marked) is (cpu_has_native_bf16() is False)
+    assert (BF16_REMARK in result.table_markdown) is bool(marked)
 
 
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):

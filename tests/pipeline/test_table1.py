@@ -69,6 +69,16 @@ def test_the_table_says_when_the_task_is_not_the_papers(tmp_path):
     assert "19 customers and the depot" in table
 
 
+@pytest.mark.parametrize("emulated", [True, False])
+def test_rows_timed_with_emulated_bf16_are_explained_under_the_table(tmp_path, emulated):
+    """The mark travels with the row from the machine that timed it, not the one writing."""
+    from pipeline.evaluation import BF16_REMARK
+
+    note = "timed on 1000 warm routes; bf16 53.33 s / 10K" + (" (emulated)" if emulated else "")
+    _, table = table_of_one_run(tmp_path, "ec_ce", note)
+    assert (BF16_REMARK.strip() in table) is emulated
+
+
 def test_an_augmented_variant_is_set_beside_the_paper_variant_it_trains(tmp_path):
     """ec_ce+dihedral at 95.0 % is compared with the paper's ec_ce and says how it trained."""
     cells, _ = table_of_one_run(tmp_path, "ec_ce+dihedral", "", augment="dihedral")
