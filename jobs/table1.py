@@ -12,7 +12,11 @@ runs ``OUT/evaluation`` already scored (the same MLflow run id) and scores only 
 Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
 results.json), ``OUT/table1.md`` (:mod:`pipeline.table1`) and
 ``OUT/learning_curves.png`` (validation macro-F1 per epoch of every run, the
-paper's test macro-F1 dashed). Exit 2 with one line on bad input.
+paper's test macro-F1 dashed) and ``OUT/runs/<run>/`` for every run (its
+``run.json``, test metrics and curve: commit them; a later call on another
+machine passes ``--run OUT/runs/<run> --reuse-classifiers`` to keep that run's
+rows beside new runs, when its checkpoints and MLflow store are long gone).
+Exit 2 with one line on bad input.
 """
 
 from __future__ import annotations
@@ -66,6 +70,7 @@ def main(argv=None) -> int:
             scored_rows,
             table1_markdown,
             validation_curves,
+            write_run_record,
         )
         from pipeline.training import read_run
         from rex.figures import plot_learning_curves
@@ -104,17 +109,35 @@ def main(argv=None) -> int:
         )
         (out / "table1.md").write_text(table)
         runs = [read_run(d) for d in args.run]
-        if runs:
+        curves = validation_curves(runs)
+        for run in runs:
+            write_run_record(run, curves.get(run.name), out)
+        missing = [r.name for r in runs if r.name not in curves]
+        if runs and len(missing) < len(runs):
             reference = {
                 r.name: paper
                 for r in runs
                 if (paper := paper_f1(problem, customers, r.name)) is not None
             }
+            # a figure without some runs must not replace the one that had them
+            figure = out / ("learning_curves_partial.png" if missing else "learning_curves.png")
             plot_learning_curves(
-                validation_curves(runs),
-                out / "learning_curves.png",
+                curves,
+                figure,
                 reference=reference,
                 title=f"{problem.upper()}-{customers}: validation macro-F1",
+            )
+        if missing:
+            print(
+                f"table1: no learning curve on record for {', '.join(missing)} (no curve.json in "
+                "its run record, and its MLflow store does not hold it): "
+                + (
+                    "learning_curves.png is left as it was; learning_curves_partial.png has the "
+                    "others"
+                    if len(missing) < len(runs)
+                    else "learning_curves.png is left as it was"
+                ),
+                file=sys.stderr,
             )
     except (RexError, ValueError) as exc:
         print(f"table1: error: {exc}", file=sys.stderr)

@@ -130,13 +130,58 @@ def method_lines(rows: list[Row], runs: list[TrainResult]) -> list[MethodLine]:
     return sorted(lines, key=lambda line: line.kind != "classifier")
 
 
+RECORDS = "runs"  # OUT/runs/<run directory name>/: what a later table needs of each run
+CURVE = "curve.json"  # validation macro-F1 per epoch: [[1, f1], [2, f1], ...]
+
+
+def write_run_record(run: TrainResult, curve, out_dir: str | Path) -> Path:
+    """Keep what the table needs of ``run`` in ``OUT/runs/<its directory's name>/``.
+
+    ``run.json`` (training size, epochs, precision, hardware, wall time, run id),
+    ``test_metrics.json`` when the run has one and ``curve.json`` (``curve``: its
+    validation macro-F1 per epoch, None when not known). The folder stands in for
+    the run directory in a later ``jobs/table1.py --run OUT/runs/NAME
+    --reuse-classifiers`` call, once checkpoints and the MLflow store are gone
+    (they are never committed): the run's rows are kept by its run id.
+    """
+    directory = Path(out_dir) / RECORDS / Path(run.run_dir).name
+    directory.mkdir(parents=True, exist_ok=True)
+    source = Path(run.run_dir)
+    if source.resolve() != directory.resolve():
+        (directory / "run.json").write_text(json.dumps(asdict(run), indent=1) + "\n")
+        if (source / "test_metrics.json").exists():
+            (directory / "test_metrics.json").write_bytes(
+                (source / "test_metrics.json").read_bytes()
+            )
+    if curve is not None:
+        (directory / CURVE).write_text(json.dumps([list(point) for point in curve]) + "\n")
+    return directory
+
+
 def validation_curves(runs: list[TrainResult]) -> dict[str, list[tuple[int, float]]]:
-    """Each run's validation macro-F1 per epoch, from its MLflow run (epoch 1 = first)."""
+    """Each run's validation macro-F1 per epoch (epoch 1 = first).
+
+    From the run directory's ``curve.json`` when it has one (a run record), else
+    from its MLflow run; a run found in neither is left out.
+    """
+    from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
     curves = {}
     for run in runs:
-        history = MlflowClient(run.tracking_uri).get_metric_history(run.run_id, "val_macro_f1")
+        recorded = Path(run.run_dir) / CURVE
+        if recorded.exists():
+            curves[run.name] = [(int(e), float(f1)) for e, f1 in json.loads(recorded.read_text())]
+            continue
+        store = run.tracking_uri.removeprefix("sqlite:///")
+        if store != run.tracking_uri and not Path(store).exists():
+            continue  # asking MLflow would create an empty store there
+        try:
+            history = MlflowClient(run.tracking_uri).get_metric_history(run.run_id, "val_macro_f1")
+        except MlflowException:
+            history = []
+        if not history:
+            continue  # its store is gone (another machine) or no longer holds the run
         # one point per epoch; a resumed run may log an epoch again: keep the last
         by_epoch = {}
         for metric in sorted(history, key=lambda m: (m.step, m.timestamp)):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict
+from pathlib import Path
 
 import pytest
 
@@ -190,3 +191,57 @@ def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     again = json.loads(results.read_text())
     assert json.dumps(again["rows"]) == json.dumps(after)
     assert again["feature_seconds_per_10k"] == feature > 0
+
+
+def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
+    tiny_dataset, trained_tiny, tmp_path, capsys
+):
+    """OUT/runs/<run> stands in for a run whose checkpoints and MLflow store are gone."""
+    import shutil
+
+    from pipeline.train_config import load_train_config
+    from pipeline.training import train
+    from tests.pipeline.conftest import TINY_MODEL
+
+    uri, out = trained_tiny.tracking_uri, tmp_path / "t"
+    common = ["--data", str(tiny_dataset), "--out", str(out), "--annotators", f"tracking={uri}"]
+    assert table1_main([*common, "--run", trained_tiny.run_dir]) == 0
+    record = out / "runs" / Path(trained_tiny.run_dir).name
+    assert json.loads((record / "run.json").read_text())["run_id"] == trained_tiny.run_id
+    assert [e for e, _ in json.loads((record / "curve.json").read_text())] == [1, 2]
+    assert (record / "test_metrics.json").exists() and not (record / "classifier.pt").exists()
+    before = json.loads((out / "evaluation" / "results.json").read_text())["rows"]
+
+    # a later session on a fresh machine: a copy of the committed folder, a new run
+    later = tmp_path / "later"
+    shutil.copytree(out, later)
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp_path}/other", "name=ec_cbce",
+         f"tracking.uri=sqlite:///{tmp_path}/other.db"],
+    )  # fmt: skip
+    other = train(config, tiny_dataset)
+    copied = later / "runs" / record.name
+    args = ["--data", str(tiny_dataset), "--out", str(later), "--annotators",
+            f"tracking=sqlite:///{tmp_path}/other.db", "--reuse-classifiers",
+            "--run", str(copied), "--run", other.run_dir]  # fmt: skip
+    assert table1_main(args) == 0
+    rows = json.loads((later / "evaluation" / "results.json").read_text())["rows"]
+    assert json.dumps([r for r in rows if r["method"] == "ec_ce"]) == json.dumps(before)
+    table = (later / "table1.md").read_text()
+    assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
+    assert (later / "runs" / Path(other.run_dir).name / "curve.json").exists()
+    figure = (later / "learning_curves.png").read_bytes()
+
+    # a record made before curves were kept, its store gone: the full figure is not replaced
+    (copied / "curve.json").unlink()
+    kept = json.loads((copied / "run.json").read_text())
+    kept["tracking_uri"] = f"sqlite:///{tmp_path}/empty.db"
+    (copied / "run.json").write_text(json.dumps(kept))
+    capsys.readouterr()
+    assert table1_main(args) == 0
+    err = capsys.readouterr().err
+    assert "no learning curve on record for ec_ce" in err
+    assert not (tmp_path / "empty.db").exists()  # no stray store made where the old one was
+    assert (later / "learning_curves.png").read_bytes() == figure
+    assert (later / "learning_curves_partial.png").read_bytes()[:4] == b"\x89PNG"
