@@ -153,6 +153,20 @@ def test_an_unknown_annotator_is_refused_before_any_work(tiny_dataset, tmp_path,
     assert not (tmp_path / "t" / "evaluation").exists()
 
 
+def train_other(tiny_dataset, tmp_path, uri: str):
+    """A second tiny run (EC_ce named ec_cbce, 1 epoch) beside ``trained_tiny``."""
+    from pipeline.train_config import load_train_config
+    from pipeline.training import train
+    from tests.pipeline.conftest import TINY_MODEL
+
+    config = load_train_config(
+        "configs/model/ec_ce.yaml",
+        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp_path}/other", "name=ec_cbce",
+         f"tracking.uri={uri}"],
+    )  # fmt: skip
+    return train(config, tiny_dataset)
+
+
 def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     tiny_dataset, trained_tiny, tmp_path
 ):
@@ -165,16 +179,7 @@ def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     scored = json.loads((out / "evaluation" / "scored_runs.json").read_text())
     assert scored == {"ec_ce": trained_tiny.run_id}
 
-    from pipeline.train_config import load_train_config
-    from pipeline.training import train
-    from tests.pipeline.conftest import TINY_MODEL
-
-    config = load_train_config(
-        "configs/model/ec_ce.yaml",
-        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp_path}/other", "name=ec_cbce",
-         f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"],
-    )  # fmt: skip
-    other = train(config, tiny_dataset)
+    other = train_other(tiny_dataset, tmp_path, f"sqlite:///{tmp_path}/mlflow.db")
     runs = ["--run", trained_tiny.run_dir, "--run", other.run_dir]
     assert table1_main([*common, *runs, "--reuse-classifiers"]) == 0
     after = json.loads(results.read_text())["rows"]
@@ -199,10 +204,6 @@ def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     """OUT/runs/<run> stands in for a run whose checkpoints and MLflow store are gone."""
     import shutil
 
-    from pipeline.train_config import load_train_config
-    from pipeline.training import train
-    from tests.pipeline.conftest import TINY_MODEL
-
     uri, out = trained_tiny.tracking_uri, tmp_path / "t"
     common = ["--data", str(tiny_dataset), "--out", str(out), "--annotators", f"tracking={uri}"]
     assert table1_main([*common, "--run", trained_tiny.run_dir]) == 0
@@ -215,12 +216,7 @@ def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     # a later session on a fresh machine: a copy of the committed folder, a new run
     later = tmp_path / "later"
     shutil.copytree(out, later)
-    config = load_train_config(
-        "configs/model/ec_ce.yaml",
-        [*TINY_MODEL, "trainer.max_epochs=1", f"output={tmp_path}/other", "name=ec_cbce",
-         f"tracking.uri=sqlite:///{tmp_path}/other.db"],
-    )  # fmt: skip
-    other = train(config, tiny_dataset)
+    other = train_other(tiny_dataset, tmp_path, f"sqlite:///{tmp_path}/other.db")
     copied = later / "runs" / record.name
     args = ["--data", str(tiny_dataset), "--out", str(later), "--annotators",
             f"tracking=sqlite:///{tmp_path}/other.db", "--reuse-classifiers",
