@@ -16,6 +16,7 @@ paper's test macro-F1 dashed) and ``OUT/runs/<run>/`` for every run (its
 ``run.json``, test metrics and curve: commit them; a later call on another
 machine passes ``--run OUT/runs/<run> --reuse-classifiers`` to keep that run's
 rows beside new runs, when its checkpoints and MLflow store are long gone).
+A ``<!-- ... -->`` note at the top of an existing ``OUT/table1.md`` is kept.
 Exit 2 with one line on bad input.
 """
 
@@ -26,6 +27,18 @@ import sys
 from pathlib import Path
 
 from rex.errors import RexError
+
+
+def kept_header(path: Path) -> str:
+    """The ``<!-- ... -->`` block a user put at the top of an earlier table (how it was made):
+    a rewrite of the table keeps it."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return ""
+    if not text.startswith("<!--") or "-->" not in text:
+        return ""
+    return text[: text.index("-->") + 3] + "\n"
 
 
 def main(argv=None) -> int:
@@ -107,7 +120,7 @@ def main(argv=None) -> int:
             cvrp_kept=first.cvrp_kept,
             pctsptw_compared=first.pctsptw_compared,
         )
-        (out / "table1.md").write_text(table)
+        (out / "table1.md").write_text(kept_header(out / "table1.md") + table)
         runs = [read_run(d) for d in args.run]
         curves = validation_curves(runs)
         for run in runs:

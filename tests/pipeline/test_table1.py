@@ -216,6 +216,8 @@ def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     # a later session on a fresh machine: a copy of the committed folder, a new run
     later = tmp_path / "later"
     shutil.copytree(out, later)
+    header = "<!-- made by hand: the command and the data it ran on -->\n"
+    (later / "table1.md").write_text(header + (later / "table1.md").read_text())
     other = train_other(tiny_dataset, tmp_path, f"sqlite:///{tmp_path}/other.db")
     copied = later / "runs" / record.name
     args = ["--data", str(tiny_dataset), "--out", str(later), "--annotators",
@@ -227,6 +229,7 @@ def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     table = (later / "table1.md").read_text()
     assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
     assert (later / "runs" / Path(other.run_dir).name / "curve.json").exists()
+    assert table.startswith("<!-- made by hand: the command and the data it ran on -->\n### ")
     figure = (later / "learning_curves.png").read_bytes()
 
     # a record made before curves were kept, its store gone: the full figure is not replaced
