@@ -129,3 +129,12 @@ def pid_alive(pid: int) -> bool:
     except OSError:
         return False
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` for a job a test stops with Ctrl-C: SIGINT back to its default.
+
+    A shell starts background jobs with SIGINT ignored, and children inherit that; Python
+    then installs no KeyboardInterrupt handler, and a Ctrl-C test would wait for nothing.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

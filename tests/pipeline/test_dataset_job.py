@@ -16,7 +16,7 @@ from pipeline.card import audit_failure
 from pipeline.config import ConfigError, load_config
 from pipeline.ray_driver import make_dataset, output_lock
 from pipeline.shards import read_manifest, verify
-from tests.pipeline.conftest import pid_alive
+from tests.pipeline.conftest import default_sigint, pid_alive
 
 SMALL = [
     "problem=tsptw",
@@ -141,6 +141,7 @@ def _stop_after_first_shard(signum, *args):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,  # as in a terminal, also where this suite ignores SIGINT
     )
     lines, children = [], []
     for line in proc.stderr:

@@ -19,7 +19,7 @@ from pipeline.train_config import load_train_config  # noqa: E402
 from pipeline.training import train  # noqa: E402
 from rex.errors import RexError  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
-from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+from tests.pipeline.conftest import TINY_MODEL, default_sigint  # noqa: E402
 
 EPOCHS = 6
 SLOW_STEPS = [*TINY_MODEL, "optim.batch_size=1", f"trainer.max_epochs={EPOCHS}"]
@@ -42,7 +42,15 @@ def command(data, out, uri):
 def start_and_stop_after_first_epoch(args, sig) -> subprocess.CompletedProcess:
     """Run ``args``, send ``sig`` once the first epoch's checkpoint exists, wait for the end."""
     out = Path(args[[a.startswith("output=") for a in args].index(True)].split("=", 1)[1])
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C must reach the job even where this suite runs with SIGINT ignored (a shell's
+    # background job): Python installs its KeyboardInterrupt handler only over the default
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_sigint,
+    )
     deadline = time.monotonic() + 240
     while not (out / "checkpoints" / "last.ckpt").exists() and time.monotonic() < deadline:
         if proc.poll() is not None:
