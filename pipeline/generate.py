@@ -318,10 +318,18 @@ def _write_timings(path: Path, timings: list[SampleTiming]) -> None:
     os.replace(tmp, path)
 
 
-def read_timings(directory: Path) -> list[SampleTiming]:
-    """Every per-sample timing recorded in a split directory (sidecars of its shards)."""
+def read_timings(directory: Path, shards=None) -> list[SampleTiming]:
+    """Every per-sample timing recorded in a split directory (sidecars of its shards).
+
+    ``shards``: only the sidecars of these shard names (a shard without one, made
+    before sidecars existed, has none).
+    """
+    paths = sorted(Path(directory).glob("shard-*.tar.timings.json"))
+    if shards is not None:
+        wanted = {f"{name}.timings.json" for name in shards}
+        paths = [path for path in paths if path.name in wanted]
     rows = []
-    for path in sorted(Path(directory).glob("shard-*.tar.timings.json")):
+    for path in paths:
         rows.extend(SampleTiming(**row) for row in json.loads(path.read_text()))
     return rows
 

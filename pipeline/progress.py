@@ -9,12 +9,11 @@ other work than actual ones).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.config import DataConfig
-from pipeline.generate import shard_count, split_sizes
+from pipeline.generate import read_timings, shard_count, split_sizes
 from pipeline.shards import read_manifest
 
 
@@ -129,11 +128,7 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
             continue
         directory = Path(config.output) / split
         made = read_manifest(directory)
-        seconds = [
-            row["solve_seconds"] + row["annotate_seconds"]
-            for name in sorted(made)
-            for row in _timings(directory / f"{name}.timings.json")
-        ]
+        seconds = [t.solve_seconds + t.annotate_seconds for t in read_timings(directory, made)]
         splits.append(
             SplitProgress(
                 split,
@@ -145,11 +140,3 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
             )
         )
     return DatasetProgress(tuple(splits))
-
-
-def _timings(path: Path) -> list[dict]:
-    """A shard's timing rows; none when its sidecar is missing (shards made before them)."""
-    try:
-        return json.loads(path.read_text())
-    except FileNotFoundError:
-        return []

@@ -138,3 +138,16 @@ def default_sigint() -> None:
     then installs no KeyboardInterrupt handler, and a Ctrl-C test would wait for nothing.
     """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+# a TSPTW-8 dataset of 5 shards (train 2, val 1, test 1, cf 1): the dataset-job tests' size
+SMALL_TSPTW8 = [
+    "problem=tsptw",
+    "customers=8",
+    "splits.train=4",
+    "splits.val=2",
+    "splits.test=2",
+    "splits.cf=2",
+    "shard_size=2",
+    "route_solver.options.solution_limit=30",
+]

@@ -16,18 +16,9 @@ from pipeline.card import audit_failure
 from pipeline.config import ConfigError, load_config
 from pipeline.ray_driver import make_dataset, output_lock
 from pipeline.shards import read_manifest, verify
-from tests.pipeline.conftest import default_sigint, pid_alive
+from tests.pipeline.conftest import SMALL_TSPTW8, default_sigint, pid_alive
 
-SMALL = [
-    "problem=tsptw",
-    "customers=8",
-    "splits.train=4",
-    "splits.val=2",
-    "splits.test=2",
-    "splits.cf=2",
-    "shard_size=2",
-    "route_solver.options.solution_limit=30",
-]
+SMALL = SMALL_TSPTW8
 
 
 def test_in_process_run_reports_shards_in_flight(tmp_path, monkeypatch):

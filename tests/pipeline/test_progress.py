@@ -11,17 +11,9 @@ from pipeline.generate import make_shard, read_timings, save_shard
 from pipeline.progress import dataset_progress
 from pipeline.shards import shard_name
 from rex.cli import main
+from tests.pipeline.conftest import SMALL_TSPTW8
 
-SMALL = [
-    "problem=tsptw",
-    "customers=8",
-    "splits.train=4",
-    "splits.val=2",
-    "splits.test=2",
-    "splits.cf=2",
-    "shard_size=2",
-    "route_solver.options.solution_limit=30",
-]
+SMALL = SMALL_TSPTW8
 
 
 def test_a_new_output_has_nothing_made_and_no_rate(tmp_path):
