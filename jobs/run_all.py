@@ -22,7 +22,11 @@ from rex.errors import RexError  # noqa: E402
 
 
 def main(argv=None) -> int:
-    """Run the chain; exit 2 with one line on bad input, 1 when the dataset fails to verify."""
+    """Run the chain; exit 2 with one line on bad input, 1 when the dataset fails to verify.
+
+    A stop by Ctrl-C or SIGTERM exits 130 or 143, as the dataset and training jobs do:
+    rerunning the same command resumes the dataset and the training run.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/quickstart", help="where data, run and table go")
     parser.add_argument("--train", type=int, default=200, help="training instances")
@@ -51,6 +55,8 @@ def main(argv=None) -> int:
     )
     if code:
         return code
+    from pipeline.training import TrainingInterrupted
+
     try:
         from pipeline.evaluation import evaluate
         from pipeline.tracking import ui_hint
@@ -75,6 +81,12 @@ def main(argv=None) -> int:
             tracking=args.tracking,
             progress=sys.stderr,
         )
+    except TrainingInterrupted as exc:
+        print(f"run_all: stopped: {exc}", file=sys.stderr)
+        return exc.exit_code  # what a shell reports for that signal, not "error"
+    except KeyboardInterrupt:  # Ctrl-C outside the epochs (reading data, the evaluation)
+        print("run_all: interrupted (Ctrl-C); rerun the same command to resume", file=sys.stderr)
+        return 130
     except RexError as exc:
         print(f"run_all: error: {exc}", file=sys.stderr)
         return 2

@@ -156,15 +156,28 @@ def circuit_arcs(model, cost: np.ndarray, start: int, free: np.ndarray, end: int
     return index, arcs, terms
 
 
-def solve_circuit(model, time_limit: float):
-    """Solve ``model`` with this module's CP-SAT settings (one worker, linearization 2):
-    ``(solver, status)``."""
+def cp_sat_solver(time_limit: float):
+    """A one-worker CP-SAT solver with a time limit that leaves Ctrl-C to Python.
+
+    CP-SAT catches SIGINT by default: Ctrl-C during a solve only ends the search (the
+    caller sees a non-optimal status, not an interrupt), and after the solve SIGINT is
+    left at the C default, so a later Ctrl-C kills the process without Python's cleanup
+    (a shard's ``.tmp``, a training run's "rerun to resume").
+    """
     from ortools.sat.python import cp_model
 
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
-    solver.parameters.linearization_level = 2
     solver.parameters.max_time_in_seconds = float(time_limit)
+    solver.parameters.catch_sigint_signal = False
+    return solver
+
+
+def solve_circuit(model, time_limit: float):
+    """Solve ``model`` with this module's CP-SAT settings (one worker, linearization 2):
+    ``(solver, status)``."""
+    solver = cp_sat_solver(time_limit)
+    solver.parameters.linearization_level = 2
     return solver, solver.Solve(model)
 
 

@@ -14,6 +14,7 @@ from typing import ClassVar
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
+from rex.solvers.exact import cp_sat_solver
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
@@ -95,9 +96,7 @@ class ExactTSPTWSolver(Solver):
                     model.Add(end >= times[a] + int(data.travel[a, b])).OnlyEnforceIf(literal)
         model.AddCircuit(arcs)
         model.Minimize(sum(c * lit for c, lit, _, _ in terms))
-        solver = cp_model.CpSolver()
-        solver.parameters.num_workers = 1
-        solver.parameters.max_time_in_seconds = float(self.options.time_limit)
+        solver = cp_sat_solver(self.options.time_limit)
         status = solver.Solve(model)
         if status == cp_model.INFEASIBLE:
             raise SolveError(f"no completion of prefix {list(prefix)} meets every window")
