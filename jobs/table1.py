@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     args.annotators = [a for a in args.annotators if "=" not in a]
     try:
         from pipeline.config import key_values
-        from pipeline.evaluation import evaluate, table_title
+        from pipeline.evaluation import evaluate, row_names, table_title
         from pipeline.paper import paper_f1
         from pipeline.routes_data import first_sample, sample_problem
         from pipeline.table1 import (
@@ -122,14 +122,15 @@ def main(argv=None) -> int:
         )
         (out / "table1.md").write_text(kept_header(out / "table1.md") + table)
         runs = [read_run(d) for d in args.run]
-        curves = validation_curves(runs)
-        for run in runs:
-            write_run_record(run, curves.get(run.name), out)
-        missing = [r.name for r in runs if r.name not in curves]
+        names = row_names(args.run)  # the table's: a repeated variant names its directory
+        curves = validation_curves(runs, names)
+        for run, name in zip(runs, names, strict=True):
+            write_run_record(run, curves.get(name), out)
+        missing = [name for name in names if name not in curves]
         if runs and len(missing) < len(runs):
             reference = {
-                r.name: paper
-                for r in runs
+                name: paper
+                for r, name in zip(runs, names, strict=True)
                 if (paper := paper_f1(problem, customers, r.name)) is not None
             }
             # a figure without some runs must not replace the one that had them

@@ -44,11 +44,12 @@ def paper_size(problem: str, customers: int) -> int:
 def paper_f1(problem: str, customers: int, method: str) -> float | None:
     """The paper's macro-F1 (%) of ``method`` on actual routes, or None where it has none.
 
-    A variant trained differently and named ``<variant>+<how>`` (``ec_ce+dihedral``)
-    is compared with the paper's ``<variant>``.
+    A variant trained differently and named ``<variant>+<how>`` (``ec_ce+dihedral``),
+    or a repeated variant named by its run directory (``ec_ce (run_2)``), is compared
+    with the paper's ``<variant>``.
     """
     size = paper_size(problem, customers)
-    return PAPER.get((problem, size), {}).get(method.split("+", 1)[0])
+    return PAPER.get((problem, size), {}).get(method.split(" (", 1)[0].split("+", 1)[0])
 
 
 def task_difference(

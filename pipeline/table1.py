@@ -111,9 +111,13 @@ def merge_evaluation(evaluation_dir, new_dir, run_dirs, kept: dict[str, list[Row
     _atomic_write(evaluation_dir / SCORED_RUNS, json.dumps(ids, indent=1))
 
 
-def method_lines(rows: list[Row], runs: list[TrainResult]) -> list[MethodLine]:
-    """Rows grouped by method, classifiers first, in the order they were evaluated."""
-    by_name = {run.name: run for run in runs}
+def method_lines(rows: list[Row], runs: dict[str, TrainResult]) -> list[MethodLine]:
+    """Rows grouped by method, classifiers first, in the order they were evaluated.
+
+    ``runs``: each training run by its table name (:func:`pipeline.evaluation.row_names`),
+    so two runs of one variant each keep their own sizes, epochs and wall time.
+    """
+    by_name = runs
     order: list[str] = []
     for row in rows:
         if row.method not in order:
@@ -158,20 +162,23 @@ def write_run_record(run: TrainResult, curve, out_dir: str | Path) -> Path:
     return directory
 
 
-def validation_curves(runs: list[TrainResult]) -> dict[str, list[tuple[int, float]]]:
-    """Each run's validation macro-F1 per epoch (epoch 1 = first).
+def validation_curves(
+    runs: list[TrainResult], names: list[str] | None = None
+) -> dict[str, list[tuple[int, float]]]:
+    """Each run's validation macro-F1 per epoch (epoch 1 = first), by ``names``.
 
-    From the run directory's ``curve.json`` when it has one (a run record), else
-    from its MLflow run; a run found in neither is left out.
+    ``names``: one key per run (default: its variant; give the table's row names where
+    a variant repeats). From the run directory's ``curve.json`` when it has one (a run
+    record), else from its MLflow run; a run found in neither is left out.
     """
     from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
     curves = {}
-    for run in runs:
+    for run, name in zip(runs, names or [r.name for r in runs], strict=True):
         recorded = Path(run.run_dir) / CURVE
         if recorded.exists():
-            curves[run.name] = [(int(e), float(f1)) for e, f1 in json.loads(recorded.read_text())]
+            curves[name] = [(int(e), float(f1)) for e, f1 in json.loads(recorded.read_text())]
             continue
         store = run.tracking_uri.removeprefix("sqlite:///")
         if store != run.tracking_uri and not Path(store).exists():
@@ -187,7 +194,7 @@ def validation_curves(runs: list[TrainResult]) -> dict[str, list[tuple[int, floa
         for metric in sorted(history, key=lambda m: (m.step, m.timestamp)):
             by_epoch[metric.step] = metric.value
         steps = sorted(by_epoch)
-        curves[run.name] = [(e + 1, by_epoch[s]) for e, s in enumerate(steps)]
+        curves[name] = [(e + 1, by_epoch[s]) for e, s in enumerate(steps)]
     return curves
 
 
@@ -220,8 +227,10 @@ def table1_markdown(
     """
     if isinstance(evaluation_dirs, (str, Path)):
         evaluation_dirs = [evaluation_dirs]
+    from pipeline.evaluation import row_names
+
     rows = [row for d in evaluation_dirs for row in read_rows(d)]
-    runs = [read_run(d) for d in run_dirs]
+    runs = {name: read_run(d) for d, name in zip(run_dirs, row_names(run_dirs), strict=True)}
     size = paper_size(problem, customers)
     difference = task_difference(problem, customers, cvrp_kept, pctsptw_compared)
     lines = [

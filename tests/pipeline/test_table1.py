@@ -22,7 +22,7 @@ def test_rows_are_grouped_by_method_with_classifiers_first():
         Row("ec_ce", "classifier", "test", 0.95, 1.0, 1000),
         Row("ec_ce", "classifier", "cf", 0.9, 1.0, 1000),
     ]
-    lines = method_lines(rows, [])
+    lines = method_lines(rows, {})
     assert [line.method for line in lines] == ["ec_ce", "lkh"]
     assert lines[0].counterfactual.macro_f1 == 0.9 and lines[1].counterfactual is None
 
@@ -61,6 +61,54 @@ def test_the_table_puts_each_run_beside_the_paper(tmp_path):
     assert cells[1:5] == ["95.0", "94.5", "+0.5", "—"]
     assert cells[7:] == ["128,000", "31", "32-true", "2.0 h", "CPU X, 1 torch thread(s) of 2 cores"]
     assert "timed on 1000 warm routes" in table
+
+
+def test_two_runs_of_one_variant_keep_their_own_records(tmp_path):
+    """ec_ce on 16K and on 128K: each row has its own size and epochs, both beside the paper."""
+    evaluation = tmp_path / "evaluation"
+    evaluation.mkdir()
+    runs = []
+    for directory, routes, epochs in (("small", 16000, 12), ("large", 128000, 31)):
+        run = tmp_path / directory
+        run.mkdir()
+        (run / "run.json").write_text(
+            json.dumps(
+                {
+                    "run_dir": str(run),
+                    "run_id": directory,
+                    "tracking_uri": "u",
+                    "experiment": "e",
+                    "problem": "tsptw",
+                    "customers": 20,
+                    "name": "ec_ce",
+                    "best_checkpoint": "b",
+                    "classifier": "c",
+                    "val_macro_f1": 0.9,
+                    "test_macro_f1": 0.9,
+                    "registered_model": "m",
+                    "model_version": "1",
+                    "train_routes_per_second": 700.0,
+                    "peak_rss_mb": 1.0,
+                    "epochs": epochs,
+                    "train_routes": routes,
+                }  # fmt: skip
+            )
+        )
+        runs.append(run)
+    rows = [
+        Row("ec_ce (small)", "classifier", "test", 0.90, 1.0, 1000),
+        Row("ec_ce (large)", "classifier", "test", 0.95, 1.0, 1000),
+    ]
+    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
+    table = table1_markdown("tsptw", 20, evaluation, runs)
+    cells = {
+        line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")]
+        for line in table.splitlines()
+        if line.startswith("| ec_ce ")
+    }
+    assert cells["ec_ce (small)"][1:3] == ["90.0", "94.5"]
+    assert cells["ec_ce (small)"][7:9] == ["16,000", "12"]
+    assert cells["ec_ce (large)"][7:9] == ["128,000", "31"]
 
 
 def test_the_table_says_when_the_task_is_not_the_papers(tmp_path):
