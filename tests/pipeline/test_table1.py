@@ -71,29 +71,14 @@ def test_two_runs_of_one_variant_keep_their_own_records(tmp_path):
     for directory, routes, epochs in (("small", 16000, 12), ("large", 128000, 31)):
         run = tmp_path / directory
         run.mkdir()
-        (run / "run.json").write_text(
-            json.dumps(
-                {
-                    "run_dir": str(run),
-                    "run_id": directory,
-                    "tracking_uri": "u",
-                    "experiment": "e",
-                    "problem": "tsptw",
-                    "customers": 20,
-                    "name": "ec_ce",
-                    "best_checkpoint": "b",
-                    "classifier": "c",
-                    "val_macro_f1": 0.9,
-                    "test_macro_f1": 0.9,
-                    "registered_model": "m",
-                    "model_version": "1",
-                    "train_routes_per_second": 700.0,
-                    "peak_rss_mb": 1.0,
-                    "epochs": epochs,
-                    "train_routes": routes,
-                }  # fmt: skip
-            )
-        )
+        record = {
+            "run_dir": str(run), "run_id": directory, "tracking_uri": "u", "experiment": "e",
+            "problem": "tsptw", "customers": 20, "name": "ec_ce", "best_checkpoint": "b",
+            "classifier": "c", "val_macro_f1": 0.9, "test_macro_f1": 0.9,
+            "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
+            "peak_rss_mb": 1.0, "epochs": epochs, "train_routes": routes,
+        }  # fmt: skip
+        (run / "run.json").write_text(json.dumps(record))
         runs.append(run)
     rows = [
         Row("ec_ce (small)", "classifier", "test", 0.90, 1.0, 1000),
