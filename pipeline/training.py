@@ -85,6 +85,20 @@ class TrainingInterrupted(RexError):
         self.exit_code = exit_code
 
 
+def _caused_by_ctrl_c(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is in ``exc``'s chain of causes and contexts."""
+    pending, seen = [exc], set()
+    while pending:
+        exc = pending.pop()
+        if exc is None or id(exc) in seen:
+            continue
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        pending += [exc.__cause__, exc.__context__]
+    return False
+
+
 @dataclass(frozen=True)
 class ResumePoint:
     """Where an interrupted run stopped: its last checkpoint and MLflow run."""
@@ -286,9 +300,12 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
             "training stopped by SIGTERM; rerun the same command to resume from the last "
             f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
         ) from None
-    except SystemExit as exc:
-        # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler
-        if not isinstance(exc.__context__, KeyboardInterrupt):
+    except (SystemExit, Exception) as exc:
+        # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler.
+        # A Ctrl-C that lands inside an MLflow write leaves that SQLite transaction open
+        # (MLflow rolls back on Exception, not on KeyboardInterrupt), so the handler's "mark
+        # the run failed" then finds the store locked and raises instead: a Ctrl-C as well.
+        if not _caused_by_ctrl_c(exc):
             raise
         raise TrainingInterrupted(
             "training interrupted (Ctrl-C); rerun the same command to resume from the last "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -39,8 +40,11 @@ def command(data, out, uri):
     ]
 
 
-def start_and_stop_after_first_epoch(args, sig) -> subprocess.CompletedProcess:
-    """Run ``args``, send ``sig`` once the first epoch's checkpoint exists, wait for the end."""
+def start_and_stop_after_first_epoch(args, sig, before=None) -> subprocess.CompletedProcess:
+    """Run ``args``, send ``sig`` once the first epoch's checkpoint exists, wait for the end.
+
+    ``before``: called just before the signal is sent.
+    """
     out = Path(args[[a.startswith("output=") for a in args].index(True)].split("=", 1)[1])
     # Ctrl-C must reach the job even where this suite runs with SIGINT ignored (a shell's
     # background job): Python installs its KeyboardInterrupt handler only over the default
@@ -57,6 +61,8 @@ def start_and_stop_after_first_epoch(args, sig) -> subprocess.CompletedProcess:
             break
         time.sleep(0.01)
     assert proc.poll() is None, "training ended before it could be interrupted"
+    if before is not None:
+        before()
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=240)
     return subprocess.CompletedProcess(args, proc.returncode, stdout, stderr)
@@ -81,7 +87,8 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
         assert stopped.returncode == -signal.SIGKILL
     else:
         code = 130 if sig == signal.SIGINT else 143
-        assert stopped.returncode == code and "rerun the same command to resume" in stopped.stderr
+        assert stopped.returncode == code, stopped.stderr[-3000:]
+        assert "rerun the same command to resume" in stopped.stderr
         assert "Traceback" not in stopped.stderr
     run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
     assert not (tmp_path / "cut" / "run.json").exists()
@@ -93,6 +100,28 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
     theirs = load_classifier(whole.classifier).state_dict()
     assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+
+
+@pytest.mark.slow
+def test_ctrl_c_that_finds_the_tracking_store_locked_still_stops_cleanly(tiny_dataset, tmp_path):
+    """Lightning's "mark the run failed" meets a locked store (as after a Ctrl-C inside an
+    MLflow write): exit 130 and the resume hint all the same, and the rerun resumes."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = command(tiny_dataset, tmp_path / "cut", uri)
+    lock = sqlite3.connect(tmp_path / "mlflow.db", isolation_level=None)
+    try:
+        stopped = start_and_stop_after_first_epoch(
+            args, signal.SIGINT, before=lambda: lock.execute("BEGIN IMMEDIATE")
+        )
+    finally:
+        lock.close()
+    assert "database is locked" in stopped.stderr  # the store was locked when it was marked
+    assert stopped.returncode == 130, stopped.stderr[-3000:]
+    assert "rerun the same command to resume" in stopped.stderr
+    run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
+    resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout)["run_id"] == run_id
 
 
 def test_an_unreachable_tracking_server_fails_fast_naming_it(tiny_dataset, tmp_path):
