@@ -27,6 +27,9 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
     args = parser.parse_intermixed_args(argv)
+    # ``--annotators lkh output=DIR``: the greedy list swallows the override
+    args.overrides += [a for a in args.annotators if "=" in a]
+    args.annotators = [a for a in args.annotators if "=" not in a]
     try:
         from pipeline.config import key_values
         from pipeline.evaluation import evaluate
@@ -45,6 +48,9 @@ def main(argv=None) -> int:
             experiment=options.get("experiment", "rex"),
             progress=sys.stderr,
         )
+    except KeyboardInterrupt:  # its tables are written once, at the end: nothing half-written
+        print("evaluate: interrupted (Ctrl-C); nothing written, rerun to evaluate", file=sys.stderr)
+        return 130
     except (RexError, ValueError) as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2

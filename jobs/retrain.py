@@ -30,6 +30,7 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
     from pipeline.retrain import RetrainBusy, result_json, retrain
     from pipeline.train_config import load_train_config
+    from pipeline.training import TrainingInterrupted
 
     try:
         config = load_train_config(args.model, args.overrides)
@@ -45,6 +46,15 @@ def main(argv=None) -> int:
     except RetrainBusy as exc:
         print(f"retrain: {exc}", file=sys.stderr)
         return 3
+    except TrainingInterrupted as exc:  # the alias moves only after the candidate is scored
+        print(f"retrain: stopped: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(
+            "retrain: interrupted (Ctrl-C); promotion is its last step: rerun to retrain",
+            file=sys.stderr,
+        )
+        return 130
     except RexError as exc:
         print(f"retrain: error: {exc}", file=sys.stderr)
         return 2

@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     args.annotators = [a for a in args.annotators if "=" not in a]
     try:
         from pipeline.config import key_values
-        from pipeline.evaluation import evaluate, row_names, table_title
+        from pipeline.evaluation import _atomic_write, evaluate, row_names, table_title
         from pipeline.paper import paper_f1
         from pipeline.routes_data import first_sample, sample_problem
         from pipeline.table1 import (
@@ -120,7 +120,7 @@ def main(argv=None) -> int:
             cvrp_kept=first.cvrp_kept,
             pctsptw_compared=first.pctsptw_compared,
         )
-        (out / "table1.md").write_text(kept_header(out / "table1.md") + table)
+        _atomic_write(out / "table1.md", kept_header(out / "table1.md") + table)
         runs = [read_run(d) for d in args.run]
         names = row_names(args.run)  # the table's: a repeated variant names its directory
         curves = validation_curves(runs, names)
@@ -153,6 +153,12 @@ def main(argv=None) -> int:
                 ),
                 file=sys.stderr,
             )
+    except KeyboardInterrupt:  # the new rows go to evaluation.new first: the table is intact
+        print(
+            "table1: interrupted (Ctrl-C); the table is as it was, rerun the same command",
+            file=sys.stderr,
+        )
+        return 130
     except (RexError, ValueError) as exc:
         print(f"table1: error: {exc}", file=sys.stderr)
         return 2

@@ -251,6 +251,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             report = {"written": str(path)}
         else:
             report = {name: sorted(problems) for name, problems in CAPABILITIES.items()}
+    except KeyboardInterrupt:
+        print(f"rex {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130
     except (RexError, ValueError, OSError) as exc:
         print(f"rex: error: {exc}", file=sys.stderr)
         return 2

@@ -56,3 +56,25 @@ def rng() -> np.random.Generator:
 def instances(problem: str, customers: int, seeds) -> list[RoutingInstance]:
     """Generated instances of one problem."""
     return [generate(problem, customers, seed) for seed in seeds]
+
+
+@pytest.fixture
+def ctrl_c_after():
+    """``ctrl_c_after(seconds)``: this process gets SIGINT that long from now, as from Ctrl-C.
+
+    Python's own SIGINT handler is put in place for the test (a suite started as a shell's
+    background job has SIGINT ignored), and the timer and handlers are restored after it.
+    """
+    import signal
+
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGALRM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGALRM, lambda *_: os.kill(os.getpid(), signal.SIGINT))
+
+    def arm(seconds: float) -> None:
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+
+    yield arm
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)

@@ -110,6 +110,17 @@ def test_usage_errors_exit_2_without_traceback():
     assert "invalid choice: 'vrptw'" in proc.stderr and proc.stderr.count("\n") == 1
 
 
+def test_ctrl_c_during_a_solve_is_one_line_and_status_130(capsys, ctrl_c_after):
+    """Ctrl-C while OR-Tools searches: "interrupted", exit 130, no JSON and no traceback."""
+    ctrl_c_after(0.5)
+    code, out, err = run_cli(
+        capsys, "solve", "--problem", "tsp", "--customers", "150", "--solver", "ortools",
+        "--time-limit", "3", "--metaheuristic", "GUIDED_LOCAL_SEARCH",
+    )  # fmt: skip
+    assert code == 130 and out == ""
+    assert err.strip() == "rex solve: interrupted (Ctrl-C)"
+
+
 def test_annotate_kept_rule_follows_the_reference_code_on_cvrp(capsys):
     """--kept-rule reference labels a later vehicle as if alone: its labels change."""
     args = ["annotate", "--problem", "cvrp", "--customers", "12", "--annotator", "exact"]

@@ -11,6 +11,7 @@ torch = pytest.importorskip("torch")
 
 from mlflow.tracking import MlflowClient  # noqa: E402
 
+from jobs.evaluate import main as evaluate_main  # noqa: E402
 from pipeline.evaluation import Row, evaluate, markdown_table  # noqa: E402
 from tests.pipeline.conftest import train_tiny  # noqa: E402
 
@@ -210,3 +211,31 @@ def test_a_variant_named_with_a_plus_gets_mlflow_safe_metric_names(tmp_path):
     run = client.create_run(client.create_experiment("names"))
     client.log_metric(run.info.run_id, f"macro_f1.{metric_safe('ec_ce+dihedral')}.test", 0.9)
     assert client.get_run(run.info.run_id).data.metrics == {"macro_f1.ec_ce-dihedral.test": 0.9}
+
+
+def test_the_job_takes_overrides_after_the_annotator_names(evaluated, tiny_dataset, capsys):
+    """``--annotators lkh output=DIR baseline_limit=2``: two overrides, not annotators."""
+    tmp, uri, _ = evaluated
+    out = tmp / "job"
+    code = evaluate_main(
+        ["--data", str(tiny_dataset), "--annotators", "lkh", f"output={out}",
+         "baseline_limit=2", f"tracking={uri}"]
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    rows = list(csv.DictReader(io.StringIO((out / "table.csv").read_text())))
+    assert {r["method"] for r in rows} == {"lkh"}
+
+
+def test_ctrl_c_during_the_job_writes_nothing(
+    evaluated, tiny_dataset, tmp_path, capsys, ctrl_c_after
+):
+    """Exit 130 and one line; no table.md, since the tables are written once at the end."""
+    tmp, uri, _ = evaluated
+    ctrl_c_after(0.2)
+    code = evaluate_main(
+        ["--data", str(tiny_dataset), "--run", str(tmp / "run"),
+         "--annotators", "exact", "lkh", "ortools", f"output={tmp_path / 'e'}", f"tracking={uri}"]
+    )  # fmt: skip
+    assert code == 130
+    assert "evaluate: interrupted (Ctrl-C)" in capsys.readouterr().err
+    assert not (tmp_path / "e" / "table.md").exists()

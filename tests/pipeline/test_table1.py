@@ -145,6 +145,25 @@ def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained
     assert (tmp_path / "t1" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_ctrl_c_leaves_the_table_as_it_was(
+    tiny_dataset, trained_tiny, tmp_path, capsys, ctrl_c_after
+):
+    """A Ctrl-C mid-evaluation: exit 130 and one line; the earlier table1.md is untouched."""
+    args = ["--data", str(tiny_dataset), "--run", trained_tiny.run_dir, "--out", str(tmp_path / "t"),
+            "--annotators", "lkh", "baseline_limit=4", f"tracking={trained_tiny.tracking_uri}"]  # fmt: skip
+    assert table1_main(args) == 0
+    before = (tmp_path / "t" / "table1.md").read_bytes()
+    capsys.readouterr()
+    ctrl_c_after(0.2)  # the evaluation alone takes longer: classifier timing on 1000 routes
+    assert table1_main([*args, "exact", "ortools"]) == 130
+    assert (
+        capsys.readouterr()
+        .err.strip()
+        .endswith("table1: interrupted (Ctrl-C); the table is as it was, rerun the same command")
+    )
+    assert (tmp_path / "t" / "table1.md").read_bytes() == before
+
+
 def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, trained_tiny, tmp_path):
     """Baselines first (no run), classifiers later: one table with both, LKH not relabelled."""
     uri = trained_tiny.tracking_uri
