@@ -302,9 +302,9 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         ) from None
     except (SystemExit, Exception) as exc:
         # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler.
-        # A Ctrl-C that lands inside an MLflow write leaves that SQLite transaction open
-        # (MLflow rolls back on Exception, not on KeyboardInterrupt), so the handler's "mark
-        # the run failed" then finds the store locked and raises instead: a Ctrl-C as well.
+        # A Ctrl-C that lands inside an MLflow write can leave the SQLite store locked
+        # (MLflow rolls back on Exception, not on KeyboardInterrupt): the handler's "mark the
+        # run failed" then waits out the lock and raises instead (seen in 1 of 4 test runs).
         if not _caused_by_ctrl_c(exc):
             raise
         raise TrainingInterrupted(
