@@ -27,15 +27,14 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
     args = parser.parse_intermixed_args(argv)
-    # ``--annotators lkh output=DIR``: the greedy list swallows the override
-    args.overrides += [a for a in args.annotators if "=" in a]
-    args.annotators = [a for a in args.annotators if "=" not in a]
     try:
-        from pipeline.config import key_values
+        from pipeline.config import key_values, split_key_values
         from pipeline.evaluation import evaluate
 
+        args.annotators, swallowed = split_key_values(args.annotators)
         options = key_values(
-            args.overrides, ("output", "limit", "baseline_limit", "tracking", "experiment")
+            args.overrides + swallowed,
+            ("output", "limit", "baseline_limit", "tracking", "experiment"),
         )
         result = evaluate(
             args.data,

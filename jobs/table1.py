@@ -69,11 +69,8 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
-    # ``--annotators lkh exact baseline_limit=500``: the greedy list swallows the override
-    args.overrides += [a for a in args.annotators if "=" in a]
-    args.annotators = [a for a in args.annotators if "=" not in a]
     try:
-        from pipeline.config import key_values
+        from pipeline.config import key_values, split_key_values
         from pipeline.evaluation import _atomic_write, evaluate, row_names, table_title
         from pipeline.paper import paper_f1
         from pipeline.routes_data import first_sample, sample_problem
@@ -88,7 +85,8 @@ def main(argv=None) -> int:
         from pipeline.training import read_run
         from rex.figures import plot_learning_curves
 
-        options = key_values(args.overrides, ("baseline_limit", "limit", "tracking"))
+        args.annotators, swallowed = split_key_values(args.annotators)
+        options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
         out = Path(args.out)
         first = first_sample(Path(args.data) / "test")
         problem, customers = sample_problem(first)

@@ -184,6 +184,15 @@ class DataConfig:
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def split_key_values(words: list[str]) -> tuple[list[str], list[str]]:
+    """``(plain words, KEY=VALUE words)`` of ``words``, each in the order given.
+
+    A job's ``nargs="*"`` option swallows the overrides written after it
+    (``--annotators lkh exact baseline_limit=500``): this gives them back.
+    """
+    return [w for w in words if "=" not in w], [w for w in words if "=" in w]
+
+
 def key_values(pairs: list[str], allowed: tuple[str, ...]) -> dict[str, str]:
     """``KEY=VALUE`` arguments as a dict; a pair without ``=`` or with another key is refused."""
     out = {}

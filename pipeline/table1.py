@@ -117,7 +117,6 @@ def method_lines(rows: list[Row], runs: dict[str, TrainResult]) -> list[MethodLi
     ``runs``: each training run by its table name (:func:`pipeline.evaluation.row_names`),
     so two runs of one variant each keep their own sizes, epochs and wall time.
     """
-    by_name = runs
     order: list[str] = []
     for row in rows:
         if row.method not in order:
@@ -127,9 +126,7 @@ def method_lines(rows: list[Row], runs: dict[str, TrainResult]) -> list[MethodLi
         mine = [r for r in rows if r.method == method]
         split = {r.split: r for r in mine}
         lines.append(
-            MethodLine(
-                method, mine[0].kind, split.get("test"), split.get("cf"), by_name.get(method)
-            )
+            MethodLine(method, mine[0].kind, split.get("test"), split.get("cf"), runs.get(method))
         )
     return sorted(lines, key=lambda line: line.kind != "classifier")
 

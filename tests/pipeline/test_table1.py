@@ -27,13 +27,8 @@ def test_rows_are_grouped_by_method_with_classifiers_first():
     assert lines[0].counterfactual.macro_f1 == 0.9 and lines[1].counterfactual is None
 
 
-def table_of_one_run(tmp_path, name: str, note: str, **record) -> tuple[list[str], str]:
-    """(cells of its row, whole table) for one TSPTW-20 classifier at 95.0 % with ``record``."""
-    evaluation = tmp_path / "evaluation"
-    evaluation.mkdir()
-    rows = [Row(name, "classifier", "test", 0.95, 1.25, 1000, note)]
-    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
-    run = tmp_path / "run"
+def write_run_json(run: Path, name: str, **record) -> Path:
+    """Run directory ``run``: variant ``name`` on TSPTW-20, 31 epochs on 128K, then ``record``."""
     run.mkdir()
     record = {
         "run_dir": str(run), "run_id": "r", "tracking_uri": "u", "experiment": "e",
@@ -43,6 +38,16 @@ def table_of_one_run(tmp_path, name: str, note: str, **record) -> tuple[list[str
         "peak_rss_mb": 1.0, "epochs": 31, "train_routes": 128000, **record,
     }  # fmt: skip
     (run / "run.json").write_text(json.dumps(record))
+    return run
+
+
+def table_of_one_run(tmp_path, name: str, note: str, **record) -> tuple[list[str], str]:
+    """(cells of its row, whole table) for one TSPTW-20 classifier at 95.0 % with ``record``."""
+    evaluation = tmp_path / "evaluation"
+    evaluation.mkdir()
+    rows = [Row(name, "classifier", "test", 0.95, 1.25, 1000, note)]
+    (evaluation / "results.json").write_text(json.dumps({"rows": [asdict(r) for r in rows]}))
+    run = write_run_json(tmp_path / "run", name, **record)
     table = table1_markdown("tsptw", 20, evaluation, [run])
     line = next(t for t in table.splitlines() if t.startswith(f"| {name} "))
     return [c.strip() for c in line.strip("|").split("|")], table
@@ -67,19 +72,11 @@ def test_two_runs_of_one_variant_keep_their_own_records(tmp_path):
     """ec_ce on 16K and on 128K: each row has its own size and epochs, both beside the paper."""
     evaluation = tmp_path / "evaluation"
     evaluation.mkdir()
-    runs = []
-    for directory, routes, epochs in (("small", 16000, 12), ("large", 128000, 31)):
-        run = tmp_path / directory
-        run.mkdir()
-        record = {
-            "run_dir": str(run), "run_id": directory, "tracking_uri": "u", "experiment": "e",
-            "problem": "tsptw", "customers": 20, "name": "ec_ce", "best_checkpoint": "b",
-            "classifier": "c", "val_macro_f1": 0.9, "test_macro_f1": 0.9,
-            "registered_model": "m", "model_version": "1", "train_routes_per_second": 700.0,
-            "peak_rss_mb": 1.0, "epochs": epochs, "train_routes": routes,
-        }  # fmt: skip
-        (run / "run.json").write_text(json.dumps(record))
-        runs.append(run)
+    runs = [
+        write_run_json(tmp_path / directory, "ec_ce", run_id=directory, epochs=epochs,
+                       train_routes=routes)
+        for directory, routes, epochs in (("small", 16000, 12), ("large", 128000, 31))
+    ]  # fmt: skip
     rows = [
         Row("ec_ce (small)", "classifier", "test", 0.90, 1.0, 1000),
         Row("ec_ce (large)", "classifier", "test", 0.95, 1.0, 1000),
