@@ -21,12 +21,12 @@ from pathlib import Path
 
 import lightning as L
 from lightning.pytorch.callbacks import EarlyStopping, LearningRateMonitor, ModelCheckpoint
-from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
 from pipeline.epoch_clock import EpochClock, hardware
 from pipeline.lit_classifier import EdgeClassifierModule
+from pipeline.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
 from pipeline.tracking import artifact_location, prepare_store, register_model, tracking_uri
@@ -83,20 +83,6 @@ class TrainingInterrupted(RexError):
     def __init__(self, message: str, exit_code: int = 143):
         super().__init__(message)
         self.exit_code = exit_code
-
-
-def _caused_by_ctrl_c(exc: BaseException) -> bool:
-    """Whether a KeyboardInterrupt is in ``exc``'s chain of causes and contexts."""
-    pending, seen = [exc], set()
-    while pending:
-        exc = pending.pop()
-        if exc is None or id(exc) in seen:
-            continue
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        seen.add(id(exc))
-        pending += [exc.__cause__, exc.__context__]
-    return False
 
 
 @dataclass(frozen=True)
@@ -211,7 +197,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         augment=config.data.augment,
     )
     prepare_store(uri, config.tracking.experiment)  # another job may be creating it too
-    logger = MLFlowLogger(
+    logger = FailSafeMLFlowLogger(
         experiment_name=config.tracking.experiment,
         run_name=f"{config.name} {problem}{customers}",
         tracking_uri=uri,
@@ -300,12 +286,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
             "training stopped by SIGTERM; rerun the same command to resume from the last "
             f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
         ) from None
-    except (SystemExit, Exception) as exc:
-        # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler.
-        # A Ctrl-C that lands inside an MLflow write can leave the SQLite store locked
-        # (MLflow rolls back on Exception, not on KeyboardInterrupt): the handler's "mark the
-        # run failed" then waits out the lock and raises instead (seen in 1 of 4 test runs).
-        if not _caused_by_ctrl_c(exc):
+    except SystemExit as exc:
+        # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler
+        # (marking the run failed cannot raise there instead: FailSafeMLFlowLogger)
+        if not isinstance(exc.__context__, KeyboardInterrupt):
             raise
         raise TrainingInterrupted(
             "training interrupted (Ctrl-C); rerun the same command to resume from the last "

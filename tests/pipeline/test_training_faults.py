@@ -115,9 +115,10 @@ def test_ctrl_c_that_finds_the_tracking_store_locked_still_stops_cleanly(tiny_da
         )
     finally:
         lock.close()
-    assert "database is locked" in stopped.stderr  # the store was locked when it was marked
+    assert "database is locked" in stopped.stderr, stopped.stderr[-3000:]  # locked when marked
     assert stopped.returncode == 130, stopped.stderr[-3000:]
     assert "rerun the same command to resume" in stopped.stderr
+    assert "Traceback" not in stopped.stderr  # MLflow's logged lock error is one line of ours
     run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
     resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
