@@ -17,6 +17,32 @@ from mlflow.exceptions import MlflowException
 
 # MLflow logs a failed SQLAlchemy write here, traceback included, before it raises
 STORE_LOG = "mlflow.store.db.utils"
+# SQLAlchemy logs the cursor it could not close after a write that Ctrl-C broke off
+SQL_LOG = "sqlalchemy"
+
+
+def caused_by_ctrl_c(exc: BaseException | None) -> bool:
+    """Whether a KeyboardInterrupt is ``exc`` or in its chain of causes and contexts."""
+    pending, seen = [exc], set()
+    while pending:
+        exc = pending.pop()
+        if exc is None or id(exc) in seen:
+            continue
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        pending += [exc.__cause__, exc.__context__]
+    return False
+
+
+class CtrlCAftermath(logging.Filter):
+    """Drops log records of errors a Ctrl-C caused: the job reports the interrupt itself."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (record.exc_info and caused_by_ctrl_c(record.exc_info[1]))
+
+
+_AFTERMATH = CtrlCAftermath()
 
 
 class FailSafeMLFlowLogger(MLFlowLogger):
@@ -25,6 +51,12 @@ class FailSafeMLFlowLogger(MLFlowLogger):
     If the store refuses the status the run stays RUNNING, which a rerun of the
     same command resumes as it would a FAILED one; one line says so.
     """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        for name in (SQL_LOG, STORE_LOG):
+            if _AFTERMATH not in logging.getLogger(name).filters:
+                logging.getLogger(name).addFilter(_AFTERMATH)
 
     def finalize(self, status: str = "success") -> None:
         if status != "failed":

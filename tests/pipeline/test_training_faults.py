@@ -89,7 +89,7 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
         code = 130 if sig == signal.SIGINT else 143
         assert stopped.returncode == code, stopped.stderr[-3000:]
         assert "rerun the same command to resume" in stopped.stderr
-        assert "Traceback" not in stopped.stderr
+        assert "Traceback" not in stopped.stderr, stopped.stderr[-4000:]
     run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
     assert not (tmp_path / "cut" / "run.json").exists()
     resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
