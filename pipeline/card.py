@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import asdict, dataclass
@@ -13,6 +14,7 @@ from omegaconf import OmegaConf
 from pipeline.config import SPLIT_NAMES as SPLITS
 from pipeline.config import DataConfig
 from pipeline.generate import label_rules, read_timings
+from pipeline.provenance import DATA_VERSION
 from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import CLASS_NAMES, class_ratio_per_step
 
@@ -131,6 +133,8 @@ class SplitSummary:
     rejected: int
     audited_routes: int
     audit_confusion: list[list[int]]
+    data_versions: tuple[int, ...] = ()
+    commits: tuple[str, ...] = ()
 
 
 def read_rejections(directory: Path) -> list[dict]:
@@ -157,6 +161,8 @@ def split_summary(config: DataConfig, split: str) -> SplitSummary:
         rejected=len(read_rejections(directory)),
         audited_routes=audit.routes if audit else 0,
         audit_confusion=audit.confusion.tolist() if audit else [],
+        data_versions=tuple(sorted({e.version for e in entries})),
+        commits=tuple(sorted({e.commit for e in entries if e.commit})),
     )
 
 
@@ -191,8 +197,12 @@ def write_card(config: DataConfig) -> Path:
         f"Config hash `{config.hash()}`. N counts customers; the depot is extra "
         "(the reference's TSPTW counted the depot inside N).",
         "",
+        f"Made by data version {_versions(summaries)} of the sample-making code; commits: "
+        + ", ".join(f"`{c}`" for c in _commits(summaries))
+        + ".",
+        "",
         "```yaml",
-        OmegaConf.to_yaml(OmegaConf.structured(config)).rstrip(),
+        OmegaConf.to_yaml(OmegaConf.structured(_as_given(config))).rstrip(),
         "```",
         "",
         "| split | shards | samples | bytes | rejected instances | solve s/sample | annotate s/sample |",
@@ -202,11 +212,11 @@ def write_card(config: DataConfig) -> Path:
     for split, summary in summaries.items():
         rejections += [(split, r["seed"], r["reason"]) for r in read_rejections(root / split)]
         timings = read_timings(root / split)
-        solve = np.mean([t.solve_seconds for t in timings]) if timings else float("nan")
-        annotate = np.mean([t.annotate_seconds for t in timings]) if timings else float("nan")
+        solve = f"{np.mean([t.solve_seconds for t in timings]):.3f}" if timings else "—"
+        annotate = f"{np.mean([t.annotate_seconds for t in timings]):.3f}" if timings else "—"
         lines.append(
             f"| {split} | {summary.shards} | {summary.samples} | {summary.bytes} | "
-            f"{summary.rejected} | {solve:.3f} | {annotate:.3f} |"
+            f"{summary.rejected} | {solve} | {annotate} |"
         )
     lines += [
         "",
@@ -218,6 +228,9 @@ def write_card(config: DataConfig) -> Path:
     train_per_step = None
     for split in SPLITS:
         overall, per_step = class_ratios(root / split, len(names))
+        if summaries[split].samples == 0:  # an empty split has no ratio, not 0 % of each class
+            lines.append(f"| {split} | " + " | ".join("—" for _ in names) + " |")
+            continue
         lines.append(f"| {split} | " + " | ".join(f"{100 * v:.1f} %" for v in overall) + " |")
         if split == "train":
             train_per_step = per_step
@@ -240,6 +253,32 @@ def write_card(config: DataConfig) -> Path:
     return card
 
 
+def _as_given(config: DataConfig) -> DataConfig:
+    """The config with its output as a user would write it: an absolute output (a machine's
+    own directory) shown by its last part, ``.../<name>``."""
+    output = Path(config.output)
+    if not output.is_absolute():
+        return config
+    try:
+        shown = str(output.relative_to(Path.cwd()))
+    except ValueError:
+        shown = f".../{output.name}"
+    return dataclasses.replace(config, output=shown)
+
+
+def _versions(summaries: dict[str, SplitSummary]) -> str:
+    """The data version(s) of the dataset's shards (the current one before any shard exists)."""
+    found = sorted({v for s in summaries.values() for v in s.data_versions}) or [DATA_VERSION]
+    return " and ".join(map(str, found))
+
+
+def _commits(summaries: dict[str, SplitSummary]) -> list[str]:
+    """The commits that made the dataset's shards (``unrecorded`` for entries made before
+    commits were recorded)."""
+    found = sorted({c for s in summaries.values() for c in s.commits})
+    return found or ["unrecorded"]
+
+
 def audit_failure(config: DataConfig) -> str | None:
     """Why the dataset's labels fail the audit gate (None when they pass or none were audited)."""
     audit = audit_summary(config)
@@ -259,7 +298,7 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         "",
         "## Label quality",
         "",
-        f"Annotator: {make_annotator(config.annotator, **label_rules(config)).describe(config.problem)}.",
+        f"Annotator: {make_annotator(config.annotator, **label_rules(config), **config.annotator_options).describe(config.problem)}.",
         "",
     ]
     if config.annotator == config.audit.annotator:
@@ -314,9 +353,12 @@ def _counterfactual_lines(directory: Path) -> list[str]:
     """How many counterfactual samples skip customers, and how many each."""
     if not read_manifest(directory):
         return []
-    skipped = [len(s.meta.get("skipped", [])) for s in iter_dataset(directory)]
-    if not skipped:
+    metas = [s.meta for s in iter_dataset(directory)]
+    if not metas:
         return []
+    skipped = [len(m.get("skipped", [])) for m in metas]
+    redraws = [int(m.get("redraws", 0)) for m in metas]
+    replaced = len(read_rejections(directory))
     skipping = [k for k in skipped if k]
     mean = np.mean(skipping) if skipping else 0.0
     return [
@@ -327,4 +369,9 @@ def _counterfactual_lines(directory: Path) -> list[str]:
         f"({100 * len(skipping) / len(skipped):.1f} %) are best effort: they skip customers no "
         f"order could still reach after the alternative edge ({mean:.2f} skipped per such "
         f"route, at most {max(skipped)}). Their labels cover the customers they visit.",
+        "",
+        f"Every sample is a counterfactual of its test instance's route: "
+        f"{sum(1 for r in redraws if r)} sample(s) needed another question on the same "
+        f"instance ({sum(redraws)} redraws in all), and {replaced} test instance(s) were "
+        "replaced by a reserve seed because no question on them could be built.",
     ]

@@ -52,13 +52,24 @@ def split_directories(directory: str) -> list[Path]:
 
 
 def _verify(args: argparse.Namespace) -> dict:
-    checked = {}
+    checked, versions = {}, set()
     for split in split_directories(args.directory):
         report = verify(split)
         if not report.ok:
             raise RexError(f"{split} fails verification: " + "; ".join(report.problems))
         checked[split.name] = len(report.good)
-    return {"directory": args.directory, "ok": True, "shards": checked}
+        versions |= set(report.data_versions)
+    if len(versions) > 1:
+        raise RexError(
+            f"{args.directory} mixes data versions {sorted(versions)} across its splits "
+            "(made by different sample-making code)"
+        )
+    return {
+        "directory": args.directory,
+        "ok": True,
+        "shards": checked,
+        "data_version": next(iter(versions), None),
+    }
 
 
 def _stats(args: argparse.Namespace) -> dict:

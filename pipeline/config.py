@@ -16,7 +16,7 @@ from typing import Any
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES, PCTSPTW_COMPARED
+from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES, PCTSPTW_COMPARED, make_annotator
 from rex.errors import RexError
 from rex.solvers import SOLVERS
 
@@ -109,6 +109,8 @@ class DataConfig:
     seed: int = 1234
     route_solver: SolverConfig = field(default_factory=SolverConfig)
     annotator: str = "exact"
+    # the annotator's solver options (rex.annotate.make_annotator), e.g. LKH's contract_prefix
+    annotator_options: dict[str, Any] = field(default_factory=dict)
     # the CVRP kept set of the labels (rex.annotate.kept_nodes): "unserved" (rex's) or
     # "reference" (the reference code's, to compare with the paper's CVRP task)
     cvrp_kept: str = "unserved"
@@ -138,6 +140,13 @@ class DataConfig:
         self.route_solver.check("route_solver")
         if self.annotator not in ANNOTATORS:
             raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
+        try:
+            make_annotator(self.annotator, **self.annotator_options)
+        except (TypeError, RexError) as exc:
+            raise ConfigError(
+                f"annotator_options={dict(self.annotator_options)}: not options of the "
+                f"{self.annotator} annotator ({exc})"
+            ) from None
         if self.cvrp_kept not in KEPT_RULES:
             raise ConfigError(f"cvrp_kept={self.cvrp_kept!r}: expected one of {list(KEPT_RULES)}")
         if self.pctsptw_compared not in PCTSPTW_COMPARED:
@@ -178,7 +187,11 @@ class DataConfig:
         data.pop("output")
         # label rules added after datasets were made: their defaults leave those hashes (and
         # resumes) as they were
-        for key, default in (("cvrp_kept", "unserved"), ("pctsptw_compared", "tsptw")):
+        for key, default in (
+            ("cvrp_kept", "unserved"),
+            ("pctsptw_compared", "tsptw"),
+            ("annotator_options", {}),
+        ):
             if data[key] == default:
                 data.pop(key)
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]

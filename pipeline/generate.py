@@ -28,6 +28,7 @@ import numpy as np
 
 from pipeline.config import ACTUAL_SPLITS as SPLITS
 from pipeline.config import SPLIT_NAMES, ConfigError, DataConfig
+from pipeline.provenance import DATA_VERSION, code_commit
 from pipeline.shards import Sample, ShardError, read_manifest, shard_name, write_shard
 from rex.annotate import CLASS_NAMES, annotate, annotate_visited, make_annotator
 from rex.counterfactual import counterfactual, sample_question
@@ -87,7 +88,8 @@ class ShardTools:
         auditor, rules = None, label_rules(config)
         if config.audit.annotator != config.annotator and config.audit.fraction > 0:
             auditor = make_annotator(config.audit.annotator, **rules)
-        return cls(solver, make_annotator(config.annotator, **rules), cf_solver, auditor)
+        annotator = make_annotator(config.annotator, **rules, **config.annotator_options)
+        return cls(solver, annotator, cf_solver, auditor)
 
 
 def split_sizes(config: DataConfig) -> dict[str, int]:
@@ -265,11 +267,9 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
         instance = generate(config.problem, config.customers, seed)
         started = time.perf_counter()
         actual = solver.solve(instance)
-        rng = np.random.default_rng([config.seed, seed])
-        question = sample_question(rng, instance, actual)
-        cf = counterfactual(instance, actual, question, cf_solver)
-        if cf.skipped and not keep_skipping:
-            raise RexError(f"counterfactual skips customers {list(cf.skipped)}")
+        question, cf, redraws = _counterfactual_of(
+            config, seed, instance, actual, cf_solver, keep_skipping
+        )
         solved = time.perf_counter()
         labels = annotate_visited(instance, cf.routes, annotator, instance_id=f"cf seed {seed}")
         timing = SampleTiming(f"seed-{seed:010d}", solved - started, time.perf_counter() - solved)
@@ -286,10 +286,45 @@ def _make_cf_shard(config: DataConfig, index: int, tools: ShardTools, on_sample)
             },
             "skipped": list(cf.skipped),
         }
+        if redraws:  # recorded only when it happened: first-draw samples keep their bytes
+            meta["redraws"] = redraws
         return Sample(f"seed-{seed:010d}", instance, cf.routes, labels.labels, meta), timing
 
     samples, rejected, timings = _fill(chosen, reserve_seeds(config, "cf", index), make, on_sample)
     return ShardResult("cf", index, samples, rejected, timings)
+
+
+#: questions drawn on one test instance before it is replaced by the next reserve seed
+MAX_QUESTION_DRAWS = 20
+
+
+def _counterfactual_of(config, seed, instance, actual, cf_solver, keep_skipping):
+    """``(question, counterfactual, redraws)`` for one test instance.
+
+    A question whose counterfactual cannot be built (or skips customers where
+    ``counterfactual.skipping`` is ``reject``) is followed by another question
+    on the same instance, drawn from the same deterministic stream, so the CF
+    split stays made of counterfactuals of test routes. Raises ``RexError``
+    (the instance is then replaced) when the route has no question to ask or
+    :data:`MAX_QUESTION_DRAWS` questions all fail.
+    """
+    rng = np.random.default_rng([config.seed, seed])
+    reasons = []
+    for draw in range(MAX_QUESTION_DRAWS):
+        question = sample_question(rng, instance, actual)  # no alternative at all: replaced
+        try:
+            cf = counterfactual(instance, actual, question, cf_solver)
+        except RexError as exc:
+            reasons.append(str(exc))
+            continue
+        if cf.skipped and not keep_skipping:
+            reasons.append(f"counterfactual skips customers {list(cf.skipped)}")
+            continue
+        return question, cf, draw
+    raise RexError(
+        f"no counterfactual could be built for {MAX_QUESTION_DRAWS} questions on this test "
+        f"instance; the first: {reasons[0]}"
+    )
 
 
 def save_shard(config: DataConfig, result: ShardResult) -> None:
@@ -305,7 +340,15 @@ def save_shard(config: DataConfig, result: ShardResult) -> None:
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise ShardError(f"cannot write into {directory}: {exc.strerror or exc}") from None
-    write_shard(directory, result.index, result.samples, config.hash(), audit=result.audit)
+    write_shard(
+        directory,
+        result.index,
+        result.samples,
+        config.hash(),
+        audit=result.audit,
+        data_version=DATA_VERSION,
+        commit=code_commit(),
+    )
 
 
 def _write_timings(path: Path, timings: list[SampleTiming]) -> None:
@@ -341,11 +384,15 @@ def missing_shards(config: DataConfig) -> list[tuple[str, int]]:
     ------
     ConfigError
         When the output already holds shards of another config: a dataset
-        directory belongs to one config, and mixing two would lose both.
+        directory belongs to one config, and mixing two would lose both. Also
+        when shards are missing and the ones there were made by another data
+        version of the sample-making code (:mod:`pipeline.provenance`): a resume
+        would mix two definitions of a sample.
     """
-    todo, expected = [], config.hash()
+    todo, expected, versions = [], config.hash(), set()
     for split in (*SPLITS, "cf"):
         done = read_manifest(Path(config.output) / split)
+        versions |= {e.version for e in done.values()}
         other = sorted({e.config_hash for e in done.values()} - {expected})
         if other:
             raise ConfigError(
@@ -355,4 +402,11 @@ def missing_shards(config: DataConfig) -> list[tuple[str, int]]:
         for index in range(shard_count(config, split)):
             if shard_name(index) not in done:
                 todo.append((split, index))
+    other = sorted(versions - {DATA_VERSION})
+    if todo and other:
+        raise ConfigError(
+            f"{config.output} was made by data version {other[0]} of the sample-making code, "
+            f"this code makes data version {DATA_VERSION}: a resume would mix the two; remake the "
+            "dataset into another output (or run the code that made it)"
+        )
     return todo

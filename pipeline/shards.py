@@ -75,6 +75,16 @@ class ShardEntry:
     last_seed: int
     config_hash: str
     audit: dict | None = None  # exact re-labelling of the shard's first routes (generate.py)
+    # the sample-making code (pipeline/provenance.py); None: made before versions were recorded
+    data_version: int | None = None
+    commit: str | None = None
+
+    @property
+    def version(self) -> int:
+        """The data version of the shard (entries without one are version 1)."""
+        from pipeline.provenance import UNVERSIONED
+
+        return UNVERSIONED if self.data_version is None else self.data_version
 
 
 def shard_name(index: int) -> str:
@@ -123,8 +133,13 @@ def write_shard(
     samples: list[Sample],
     config_hash: str,
     audit: dict | None = None,
+    *,
+    data_version: int | None = None,
+    commit: str | None = None,
 ) -> ShardEntry:
     """Write shard ``index`` atomically and record it in the manifest.
+
+    ``data_version`` and ``commit`` (:mod:`pipeline.provenance`) go into its entry.
 
     Returns
     -------
@@ -138,7 +153,8 @@ def write_shard(
     tmp = directory / f".{name}.tmp"
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        return _write_shard(directory, name, tmp, samples, config_hash, audit)
+        provenance = {"data_version": data_version, "commit": commit}
+        return _write_shard(directory, name, tmp, samples, config_hash, audit, provenance)
     except OSError as exc:
         tmp.unlink(missing_ok=True)  # never leave a partial shard behind
         raise ShardError(
@@ -151,7 +167,7 @@ def write_shard(
         raise
 
 
-def _write_shard(directory, name, tmp, samples, config_hash, audit) -> ShardEntry:
+def _write_shard(directory, name, tmp, samples, config_hash, audit, provenance) -> ShardEntry:
     digest = hashlib.sha256()
     with open(tmp, "wb") as raw:
         with tarfile.open(fileobj=raw, mode="w", format=tarfile.USTAR_FORMAT) as tar:
@@ -177,6 +193,7 @@ def _write_shard(directory, name, tmp, samples, config_hash, audit) -> ShardEntr
         max(seeds),
         config_hash,
         audit,
+        **provenance,
     )
     _update_manifest(directory, entry)
     return entry
@@ -209,6 +226,7 @@ class VerifyReport:
 
     good: tuple[str, ...]
     problems: tuple[str, ...]
+    data_versions: tuple[int, ...] = ()  # of the manifest's entries
 
     @property
     def ok(self) -> bool:
@@ -226,6 +244,12 @@ def verify(directory: str | os.PathLike) -> VerifyReport:
     hashes = sorted({e.config_hash for e in manifest.values()})
     if len(hashes) > 1:
         problems.append(f"{directory}: shards of {len(hashes)} configs mixed ({', '.join(hashes)})")
+    versions = tuple(sorted({e.version for e in manifest.values()}))
+    if len(versions) > 1:
+        problems.append(
+            f"{directory}: shards of data versions {', '.join(map(str, versions))} mixed "
+            "(made by different sample-making code)"
+        )
     for name, entry in manifest.items():
         path = directory / name
         if not path.exists():
@@ -249,7 +273,7 @@ def verify(directory: str | os.PathLike) -> VerifyReport:
             problems.append(f"{name}: {count} samples, manifest says {entry.samples}")
             continue
         good.append(name)
-    return VerifyReport(tuple(good), tuple(problems))
+    return VerifyReport(tuple(good), tuple(problems), versions)
 
 
 def iter_shard(path, name: str | None = None) -> Iterator[Sample]:

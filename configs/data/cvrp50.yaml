@@ -1,6 +1,7 @@
 # cvrp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by PyVRP (1000 iterations, fixed seed; OR-Tools at 1000 solutions was 1.35 % off its own
-# 5 s GLS); labels by LKH, audited against exact labels.
+# Routes by PyVRP (500 iterations over a 20-neighbour granular neighbourhood, fixed seed);
+# labels by LKH on each step's contracted residual, audited against exact labels on 1 % of
+# every shard (the job fails below 99.5 % agreement). bench/pipeline.py measures the settings.
 problem: cvrp
 customers: 50
 splits:
@@ -12,8 +13,11 @@ seed: 1234
 route_solver:
   name: pyvrp
   options:
-    iterations: 1000
+    iterations: 500
+    neighbours: 20
 annotator: lkh
+annotator_options:
+  contract_prefix: true
 audit:
   annotator: exact
   fraction: 0.01

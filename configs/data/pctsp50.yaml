@@ -1,6 +1,7 @@
 # pctsp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by PyVRP (500 iterations, fixed seed, skip-vehicle model of the minimum prize): -1.30 %
-# mean objective against OR-Tools at 500 solutions on 4 instances, at 0.18 vs 0.62 CPU-s.
+# Routes by PyVRP (500 iterations, fixed seed; its prize model needs the full neighbourhood);
+# labels by LKH on each step's contracted residual, audited against exact labels on 1 % of
+# every shard (the job fails below 99.5 % agreement). bench/pipeline.py measures the settings.
 problem: pctsp
 customers: 50
 splits:
@@ -14,6 +15,8 @@ route_solver:
   options:
     iterations: 500
 annotator: lkh
+annotator_options:
+  contract_prefix: true
 audit:
   annotator: exact
   fraction: 0.01

@@ -1,7 +1,7 @@
 # pctsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by PyVRP (500 iterations, fixed seed, skip-vehicle model of the minimum prize): -5.02 %
-# mean objective against OR-Tools at 500 solutions on 4 instances (from -19.0 % to +3.15 %), at
-# 0.22 vs 0.52 CPU-s; 1000 iterations changed one instance by 0.26 pp.
+# Routes by PyVRP (500 iterations, fixed seed; its prize model needs the full neighbourhood);
+# labels by LKH on each step's contracted residual (TSPTW by PyVRP), audited against exact
+# labels on 1 % of every shard (the job fails below 99.5 %). bench/pipeline.py measures them.
 problem: pctsptw
 customers: 50
 splits:
@@ -15,6 +15,8 @@ route_solver:
   options:
     iterations: 500
 annotator: lkh
+annotator_options:
+  contract_prefix: true
 audit:
   annotator: exact
   fraction: 0.01

@@ -26,7 +26,7 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
-from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
+from rex.solvers.base import RawResult, Solver, merge_options
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 _INF = np.iinfo(np.int64).max // 4
@@ -241,8 +241,12 @@ class ExactSolver(Solver):
 
     def optimal_path(self, instance: RoutingInstance, prefix: tuple[int, ...]) -> PathResult:
         """The optimal completion of a validated, open prefix, by the method its size calls for."""
-        cost = IntegerData(instance, self.options.scale).cost
-        free = free_nodes(instance, prefix)
+        return self.path_on(IntegerData(instance, self.options.scale).cost, prefix)
+
+    def path_on(self, cost: np.ndarray, prefix: tuple[int, ...]) -> PathResult:
+        """The optimal completion of ``prefix`` on the integer cost matrix ``cost``."""
+        used = set(prefix)
+        free = np.array([j for j in range(1, cost.shape[0]) if j not in used], dtype=np.int64)
         start = prefix[-1]
         if free.size <= self.options.brute_force_max:
             return brute_force_path(cost, start, free)

@@ -26,7 +26,7 @@ import numpy as np
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, split_flat_route
 from rex.solvers.base import RawResult, Solver, merge_options
-from rex.solvers.exact import ExactSolver
+from rex.solvers.exact import ExactSolver, brute_force_path
 from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 # LKH multiplies costs by PRECISION (100) in an int: keep cost * 100 below 2**31.
@@ -68,7 +68,21 @@ class LkhOptions:
         The LKH parameters of the same names.
     cvrp_patching : bool
         Apply ``patching_a`` / ``patching_c`` to CVRP too. Off by default: with
-        them a CVRP-20 solve takes 14 s instead of 0.2 s (STACK-NOTES).
+        them a CVRP-20 solve takes 14 s instead of 0.2 s.
+    contract_prefix : bool
+        Solve a TSP prefix as its residual: the prefix ``0 -> ... -> c`` becomes
+        the one fixed edge ``0 - c`` of a tour through ``0``, ``c`` and the free
+        customers, so LKH works on ``free + 2`` nodes instead of all of them, and
+        a residual of at most ``exact_max_free`` customers is solved by
+        enumeration (optimal, and below the size where LKH's search pays).
+        Off by default, so datasets labelled with the full-matrix model keep
+        their bytes.
+    exact_max_free : int
+        Largest residual the contracted model enumerates (0..9).
+    initial_period : int or None
+        LKH's ``INITIAL_PERIOD``: the length of the first period of the
+        subgradient ascent that builds the candidate edges (None: LKH's own,
+        half the dimension). The ascent is most of a small solve's time.
     vehicles : int or None
         CVRP fleet size (default: ``ceil(2 * demand / capacity) + 1``).
     scale : int
@@ -82,6 +96,9 @@ class LkhOptions:
     move_type: int = 5
     seed: int = 1234
     cvrp_patching: bool = False
+    contract_prefix: bool = False
+    exact_max_free: int = 6
+    initial_period: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
@@ -90,6 +107,16 @@ class LkhOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise UnsupportedError(f"LKH {name} must be a positive integer, got {value!r}")
+        if self.initial_period is not None and (
+            not isinstance(self.initial_period, int) or self.initial_period < 1
+        ):
+            raise UnsupportedError(
+                f"LKH initial_period must be a positive integer or null, got {self.initial_period!r}"
+            )
+        if not isinstance(self.exact_max_free, int) or not 0 <= self.exact_max_free <= 9:
+            raise UnsupportedError(
+                f"LKH exact_max_free must be an integer in 0..9, got {self.exact_max_free!r}"
+            )
         for name in ("patching_a", "patching_c", "seed"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
@@ -139,6 +166,8 @@ class LkhSolver(Solver):
             tour = self._run(self._cvrp_problem(instance, cost), cvrp=True)
             tour = np.where(tour >= instance.num_nodes, 0, tour)
             routes = split_flat_route(_rotate_to_depot(tour.tolist()))
+        elif self.options.contract_prefix and len(prefix) > 1:
+            routes = (self._contracted_route(cost, prefix),)
         else:
             tour = self._run(self._tsp_problem(cost, prefix), cvrp=False)
             route = _rotate_to_depot(tour.tolist())
@@ -151,6 +180,25 @@ class LkhSolver(Solver):
                 return ExactSolver(scale=self.options.scale)._solve(instance, prefix)
             routes = (tuple(route),)
         return RawResult(routes, scaled_objective=data.objective(routes))
+
+    def _contracted_route(self, cost: np.ndarray, prefix: tuple[int, ...]) -> tuple[int, ...]:
+        """The route ``prefix + path``: the cheapest ``c -> free -> 0`` path LKH finds on the
+        residual nodes ``[0, c, *free]`` with the edge ``0 - c`` fixed (the prefix contracted;
+        its cost is the same for every completion, so the best tour is the best path)."""
+        used = set(prefix)
+        free = np.array([j for j in range(1, cost.shape[0]) if j not in used], dtype=np.int64)
+        start = prefix[-1]
+        if free.size <= self.options.exact_max_free:
+            return (*prefix, *brute_force_path(cost, start, free).order, 0)
+        nodes = np.concatenate([[0, start], free])
+        tour = self._run(self._tsp_problem(cost[np.ix_(nodes, nodes)], (0, 1)), cvrp=False)
+        local = _rotate_to_depot(tour.tolist())
+        if local[1] != 1:
+            local = local[::-1]
+        if local[1] != 1:  # LKH broke the fixed edge (see the class notes): complete exactly
+            self.prefix_fallbacks += 1
+            return (*prefix, *ExactSolver(scale=self.options.scale).path_on(cost, prefix).order, 0)
+        return (*prefix, *(int(nodes[i]) for i in local[2:-1]), 0)
 
     # ---- files
 
@@ -196,6 +244,8 @@ class LkhSolver(Solver):
         ]
         if not cvrp or o.cvrp_patching:
             lines += [f"PATCHING_A = {o.patching_a}", f"PATCHING_C = {o.patching_c}"]
+        if o.initial_period is not None:
+            lines.append(f"INITIAL_PERIOD = {o.initial_period}")
         if cvrp:
             lines.append("MTSP_MIN_SIZE = 0")
         with _run_lock:

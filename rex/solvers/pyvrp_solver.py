@@ -57,6 +57,11 @@ class PyVrpOptions:
         ``hint`` (a TSPTW route to start from; None: ``iterations``).
     seed : int
         PyVRP's random seed; with ``iterations`` it makes runs repeatable.
+    neighbours : int or None
+        Size of the granular neighbourhood each local-search move looks at
+        (``pyvrp.search.NeighbourhoodParams.num_neighbours``; None: PyVRP's
+        default of 50, every other client at N = 50). A smaller one makes each
+        iteration cheaper; ``bench/pipeline.py`` measures the gap it costs.
     load_scale : int or None
         Common factor for demands and capacity (keeps loads on the scale of
         the integer distances, which PyVRP's penalties assume). None: the
@@ -72,12 +77,13 @@ class PyVrpOptions:
     #: iterations of a search started from a hint route (None: ``iterations``); TSPTW only
     hinted_iterations: int | None = None
     seed: int = 1234
+    neighbours: int | None = None
     load_scale: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "load_scale", "hinted_iterations"):
+        for name in ("iterations", "load_scale", "hinted_iterations", "neighbours"):
             value = getattr(self, name)
             if name != "iterations" and value is None:
                 continue
@@ -197,6 +203,7 @@ class PyVrpSolver(Solver):
             collect_stats=False,
             display=False,
             initial_solution=start,
+            **self._params(),
         )
         if not result.is_feasible():
             raise SolveError(
@@ -214,6 +221,20 @@ class PyVrpSolver(Solver):
             visits = [res.nodes[loc] for loc in visits if loc is not None]
             routes.append((route.vehicle_type(), visits))
         return self._assemble(instance, res, routes)
+
+    def _params(self) -> dict:
+        """``pyvrp.solve``'s ``params`` where an option differs from PyVRP's defaults (none by
+        default, so routes made before the option existed stay the same)."""
+        if self.options.neighbours is None:
+            return {}
+        from pyvrp import SolveParams
+        from pyvrp.search import NeighbourhoodParams
+
+        return {
+            "params": SolveParams(
+                neighbourhood=NeighbourhoodParams(num_neighbours=self.options.neighbours)
+            )
+        }
 
     def _problem_data(self, instance: RoutingInstance, data: IntegerData, res: _Residual):
         import pyvrp

@@ -46,6 +46,14 @@ def test_shipped_configs_load(path):
         (["problem=cvrp", "cvrp_kept=all"], "cvrp_kept='all': expected one of"),
         (["problem=pctsptw", "pctsptw_compared=cvrp"], "pctsptw_compared='cvrp': expected one of"),
         (["problem=tsptw", "route_solver.name=gurobi"], "route_solver.name='gurobi'"),
+        (
+            ["problem=tsptw", "annotator=lkh", "annotator_options.trials=5"],
+            r"annotator_options=\{'trials': 5\}: not options of the lkh annotator",
+        ),
+        (
+            ["problem=tsptw", "annotator=lkh", "annotator_options.initial_period=0"],
+            "initial_period must be a positive integer",
+        ),
         ([], "problem"),
     ],
 )
@@ -139,10 +147,11 @@ def test_cf_split_keeps_best_effort_counterfactuals_labelled_on_visited(tmp_path
 
 
 def test_cf_split_can_keep_only_all_customer_counterfactuals(tmp_path):
+    """skipping=reject: a question whose counterfactual skips customers is asked again."""
     config = load_config(None, [*CF_TSPTW, "counterfactual.skipping=reject", f"output={tmp_path}"])
     result = make_shard(config, "cf", 0)
     assert all(not s.meta["skipped"] for s in result.samples)
-    assert any("skips customers" in reason for _, reason in result.rejected)
+    assert any(s.meta.get("redraws", 0) > 0 for s in result.samples)
 
 
 def test_audit_counts_agreement_with_exact_labels_in_manifest_and_card(tmp_path):
@@ -207,11 +216,16 @@ def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_pat
 
     config = load_config(None, SMALL)
     data = OmegaConf.to_container(OmegaConf.structured(config), resolve=True)
-    data.pop("output"), data.pop("cvrp_kept"), data.pop("pctsptw_compared")
+    for key in ("output", "cvrp_kept", "pctsptw_compared", "annotator_options"):
+        data.pop(key)
     before = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
     assert config.hash() == before
     assert load_config(None, [*SMALL, "cvrp_kept=reference"]).hash() != before
     assert load_config(None, [*SMALL, "pctsptw_compared=pctsp"]).hash() != before
+    lkh = load_config(None, [*SMALL, "annotator=lkh"]).hash()
+    assert (
+        load_config(None, [*SMALL, "annotator=lkh", "annotator_options.max_trials=5"]).hash() != lkh
+    )
 
 
 def test_reference_pctsptw_rule_labels_records_and_cards_the_dataset(tmp_path):
