@@ -1,25 +1,26 @@
-"""Pipeline benchmark: CPU-seconds per instance and projected CPU-hours of the paper-size datasets.
+"""Pipeline benchmark: where a dataset's CPU time goes, and projected CPU-hours at paper size.
 
-For each problem (default TSPTW-20, PCTSP-20, PCTSPTW-20, CVRP-20; add
-``tsptw50 cvrp50``) three settings are measured on the same instances, in one
-run:
+For each dataset config (``configs/data/<name>.yaml``) two settings are
+measured on the same instances in one run:
 
-- **new**: the shipped config (``configs/data/<problem><N>.yaml``), end to end
-  through ``make_shard`` (route, labels, counterfactual samples at their share
-  of the dataset, 10K of 158K), plus the exact audit at the share of instances
-  it re-labels in the full-size dataset (measured exact labelling CPU);
-- **previous**: the settings shipped before (OR-Tools at 500 solutions, 1000
-  for CVRP; exact labels), through the same ``make_shard``;
-- **reference**: the reference code's settings (OR-Tools GLS 5 s per route,
-  per-step LKH labels), solve + label of actual instances.
+- **shipped**: the config as shipped;
+- **baseline**: the settings it replaced, named per config in :data:`BASELINES`
+  (N = 50: PyVRP at 500 iterations, 1000 for CVRP, over PyVRP's full
+  neighbourhood, LKH on the full distance matrix with the prefix as fixed edges;
+  N = 20: OR-Tools routes at 500 solutions, 1000 for CVRP, and exact labels).
 
-It also prints the new route solver's mean objective gap to the 5 s GLS and
-the agreement of the new labels with exact labels on the same routes.
-Figures are CPU seconds (``time.process_time``), which other busy processes
-disturb less than wall time; run it on an idle machine for clean numbers.
+Each instance's CPU time is split into the route solve, the labels (per
+compared problem: TSP, TSPTW, PCTSP), the counterfactual samples (actual
+route, question and counterfactual completion, labels) at their 10K / 158K
+share, and the exact audit at the share of instances the full-size dataset
+audits. Quality on the same instances: the route's mean objective gap to
+PyVRP at 10x the setting's iterations (full neighbourhood), the share of
+infeasible routes, and the labels' agreement with exact labels on the same
+routes (what the audit measures). Figures are CPU seconds
+(``time.process_time``); other busy processes disturb them less than wall
+time, but run it on an idle machine for clean numbers.
 
-Usage: ``python bench/pipeline.py [--instances 40] [--cf 10] [--reference-instances 4]
-[--problems tsptw20 pctsp20 pctsptw20 cvrp20 tsptw50 cvrp50]``
+Usage: ``python bench/pipeline.py [--instances 20] [--cf 5] [--problems tsptw50 ...]``
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import copy
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 
 # run as a script, this file's folder comes first on sys.path and its name would
 # shadow the `pipeline` package: drop the folder so the package is found
@@ -40,147 +42,200 @@ import numpy as np  # noqa: E402
 from pipeline.config import AuditConfig, DataConfig, SolverConfig, load_config  # noqa: E402
 from pipeline.generate import (  # noqa: E402
     ShardTools,
+    _counterfactual_of,
     audit_size,
-    make_shard,
+    label_rules,
     shard_count,
     split_sizes,
 )
 from rex.annotate import annotate, annotate_visited, make_annotator  # noqa: E402
 from rex.problems import generate  # noqa: E402
-from rex.solvers import OrToolsSolver, make_solver  # noqa: E402
+from rex.solvers import make_solver  # noqa: E402
 
 PAPER_ACTUAL = 128_000 + 10_000 + 10_000
 PAPER_CF = 10_000
 PAPER_INSTANCES = PAPER_ACTUAL + PAPER_CF
-GOALS_HOURS = {"tsptw20": 3.0, "pctsp20": 6.0, "pctsptw20": 6.0, "cvrp20": 6.0}
-GOALS_HOURS.update(tsptw50=50.0, cvrp50=50.0)
+GOALS_HOURS = {
+    "tsptw20": 3.0,
+    "pctsp20": 6.0,
+    "pctsptw20": 6.0,
+    "cvrp20": 6.0,
+    "tsptw50": 12.0,
+    "pctsp50": 12.0,
+    "pctsptw50": 24.0,
+    "cvrp50": 12.0,
+}
 
 
-def shipped(name: str, instances: int, cf: int) -> DataConfig:
-    """The shipped config of ``name`` resized to ``instances`` train and ``cf`` CF samples."""
-    config = load_config(f"configs/data/{name}.yaml")
-    config.splits.train, config.splits.val = instances, 0
-    config.splits.test = config.splits.cf = cf
-    config.shard_size = max(instances, cf)
-    config.seed = 70_000  # away from the shipped datasets' seeds
+def _n50_baseline(iterations: int):
+    """The N = 50 settings before the cuts: full neighbourhood, LKH on the full matrix."""
+
+    def apply(config: DataConfig) -> DataConfig:
+        config.route_solver = SolverConfig("pyvrp", {"iterations": iterations})
+        config.annotator_options = {}
+        return config
+
+    return apply
+
+
+def _n20_baseline(config: DataConfig) -> DataConfig:
+    """The N = 20 settings before PyVRP routes and LKH labels: OR-Tools routes, exact labels."""
+    limit = 1000 if config.problem == "cvrp" else 500
+    config.route_solver = SolverConfig("ortools", {"time_limit": None, "solution_limit": limit})
+    config.counterfactual.solver = None
+    config.annotator = "exact"
+    config.annotator_options = {}
+    config.audit = AuditConfig(fraction=0.0)
     return config
 
 
-def previous(config: DataConfig) -> DataConfig:
-    """The settings shipped before this change: OR-Tools routes, exact labels, no audit."""
-    old = copy.deepcopy(config)
-    limit = 1000 if config.problem == "cvrp" else 500
-    old.route_solver = SolverConfig("ortools", {"time_limit": None, "solution_limit": limit})
-    old.counterfactual.solver = None
-    old.annotator = "exact"
-    old.audit = AuditConfig(fraction=0.0)
-    return old
+BASELINES = {
+    "tsptw50": _n50_baseline(500),
+    "pctsp50": _n50_baseline(500),
+    "pctsptw50": _n50_baseline(500),
+    "cvrp50": _n50_baseline(1000),
+    **{name: _n20_baseline for name in ("tsptw20", "pctsp20", "pctsptw20", "cvrp20")},
+}
 
 
-def audited_share(name: str) -> float:
+@dataclass
+class Split:
+    """CPU seconds per instance of one setting, by component."""
+
+    route: float = 0.0
+    labels: dict[str, float] = field(default_factory=dict)
+    cf: float = 0.0  # per CF sample: actual route, question, counterfactual, labels
+    audit: float = 0.0  # per audited instance: exact labels
+    gap: float = 0.0
+    infeasible: int = 0
+    agreement: float = 1.0
+
+    def per_instance(self, audited_share: float) -> float:
+        """CPU seconds per instance of the whole dataset (CF and audit at their shares)."""
+        actual = self.route + sum(self.labels.values())
+        return (actual * PAPER_ACTUAL + self.cf * PAPER_CF) / PAPER_INSTANCES + (
+            audited_share * self.audit
+        )
+
+
+def shipped(name: str) -> DataConfig:
+    """The shipped config of ``name``, seeded away from the shipped datasets."""
+    config = load_config(f"configs/data/{name}.yaml")
+    config.seed = 70_000
+    return config
+
+
+def audited_share(config: DataConfig) -> float:
     """Share of the full-size dataset's instances the exact audit re-labels (1 %, >= 200 per split)."""
-    full = load_config(f"configs/data/{name}.yaml")
+    if config.annotator == config.audit.annotator or config.audit.fraction <= 0:
+        return 0.0
     audited = total = 0
     for split in ("train", "val", "test", "cf"):
-        shards = shard_count(full, split)
-        audited += shards * audit_size(full, split, full.shard_size)
-        total += split_sizes(full)[split]
-    return audited / total if full.annotator != full.audit.annotator else 0.0
+        audited += shard_count(config, split) * audit_size(config, split, config.shard_size)
+        total += split_sizes(config)[split]
+    return audited / total
 
 
-def cpu_per_instance(config: DataConfig) -> float:
-    """CPU seconds per instance of the whole dataset without the audit, CF at its share."""
-    config = copy.deepcopy(config)
-    config.audit.fraction = 0.0  # a 40-instance shard would audit far more than 1 %
+def measure(config: DataConfig, instances: int, cf: int, exact_routes: int) -> Split:
+    """Time every component of ``config`` on ``instances`` actual and ``cf`` CF instances."""
     tools = ShardTools.for_config(config)
-    shares = {}
-    for split in ("train", "cf"):
+    options = config.route_solver.options
+    strong = (
+        make_solver(
+            config.route_solver.name,
+            **{**options, "iterations": 10 * options.get("iterations", 100), "neighbours": None},
+        )
+        if config.route_solver.name == "pyvrp"
+        else None
+    )
+    exact = make_annotator("exact", **label_rules(config))
+    out = Split()
+    same = total = 0
+    gaps = []
+    for i in range(instances):
+        instance = generate(config.problem, config.customers, config.seed + i)
         started = time.process_time()
-        made = make_shard(config, split, 0, tools)
-        shares[split] = (time.process_time() - started) / max(1, len(made.samples))
-    return (shares["train"] * PAPER_ACTUAL + shares["cf"] * PAPER_CF) / PAPER_INSTANCES
-
-
-def reference(config: DataConfig, count: int) -> tuple[float, float]:
-    """CPU s per instance at the reference settings, and the new solver's mean gap to 5 s GLS."""
-    gls, lkh = OrToolsSolver(time_limit=5.0), make_annotator("lkh", "per_step")
-    ours = make_solver(config.route_solver.name, **config.route_solver.options)
-    cpu, gaps = 0.0, []
-    for seed in range(count):
-        inst = generate(config.problem, config.customers, 80_000 + seed)
+        solution = tools.solver.solve(instance)
+        out.route += time.process_time() - started
+        out.infeasible += not instance.evaluate(solution.routes).feasible
+        if strong is not None:
+            gaps.append(solution.scaled_objective / strong.solve(instance).scaled_objective - 1)
+        before = dict(tools.annotator.cpu_by_kind)
+        labels = annotate(instance, solution, tools.annotator).labels
+        for kind, cpu in tools.annotator.cpu_by_kind.items():
+            out.labels[kind] = out.labels.get(kind, 0.0) + cpu - before.get(kind, 0.0)
+        if i < exact_routes:
+            started = time.process_time()
+            truth = annotate(instance, solution, exact).labels
+            out.audit += time.process_time() - started
+            for ours, theirs in zip(labels, truth, strict=True):
+                same += sum(a == b for a, b in zip(ours, theirs, strict=True))
+                total += len(ours)
+    keep = config.counterfactual.skipping == "keep"
+    for i in range(cf):
+        seed = config.seed + 500_000 + i
+        instance = generate(config.problem, config.customers, seed)
         started = time.process_time()
-        solution = gls.solve(inst)
-        annotate(inst, solution, lkh)
-        cpu += time.process_time() - started
-        gaps.append(ours.solve(inst).scaled_objective / solution.scaled_objective - 1)
-    return cpu / count, float(np.mean(gaps))
+        actual = tools.solver.solve(instance)
+        _, made, _ = _counterfactual_of(config, seed, instance, actual, tools.cf_solver, keep)
+        annotate_visited(instance, made.routes, tools.annotator)
+        out.cf += time.process_time() - started
+    out.route /= instances
+    out.labels = {k: v / instances for k, v in out.labels.items()}
+    out.cf /= max(1, cf)
+    out.audit /= max(1, min(exact_routes, instances))
+    out.gap = float(np.mean(gaps)) if gaps else float("nan")
+    out.agreement = same / total if total else float("nan")
+    return out
 
 
-def agreement(config: DataConfig, count: int) -> tuple[float, float]:
-    """Share of edges where the new labels equal exact labels (on the new routes), and the
-    CPU seconds of one exact labelling (what the audit pays per audited instance)."""
-    tools = ShardTools.for_config(config)
-    exact, same, total, cpu = make_annotator("exact"), 0, 0, 0.0
-    for seed in range(count):
-        inst = generate(config.problem, config.customers, 90_000 + seed)
-        routes = tools.solver.solve(inst).routes
-        ours = annotate_visited(inst, routes, tools.annotator).labels
-        started = time.process_time()
-        truth = annotate_visited(inst, routes, exact).labels
-        cpu += time.process_time() - started
-        for a, b in zip(ours, truth, strict=True):
-            same += sum(x == y for x, y in zip(a, b, strict=True))
-            total += len(a)
-    return same / total, cpu / count
+def line(name: str, setting: str, split: Split, share: float) -> str:
+    """One printed row of figures."""
+    per = split.per_instance(share)
+    labels = " + ".join(f"{k} {v:.3f}" for k, v in sorted(split.labels.items())) or "-"
+    return (
+        f"{name} {setting:8s} {per:.3f} CPU-s/inst -> {per * PAPER_INSTANCES / 3600:5.1f} CPU-h | "
+        f"route {split.route:.3f}, labels {labels}, CF {split.cf:.3f}/sample, "
+        f"audit {split.audit:.2f}/audited inst x {100 * share:.2f} % | "
+        f"route gap to 10x iterations {100 * split.gap:+.3f} %, {split.infeasible} infeasible | "
+        f"labels agree with exact {100 * split.agreement:.2f} %"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instances", type=int, default=40, help="actual instances per setting")
-    parser.add_argument("--cf", type=int, default=10, help="counterfactual samples per setting")
-    parser.add_argument("--reference-instances", type=int, default=4)
-    parser.add_argument("--agreement-instances", type=int, default=40)
+    parser.add_argument("--instances", type=int, default=20, help="actual instances per setting")
+    parser.add_argument("--cf", type=int, default=5, help="counterfactual samples per setting")
     parser.add_argument(
-        "--new-only", action="store_true", help="skip the previous and reference settings (N = 50)"
+        "--exact-routes", type=int, default=10, help="routes also labelled exactly (agreement)"
     )
     parser.add_argument(
-        "--problems",
-        nargs="+",
-        default=["tsptw20", "pctsp20", "pctsptw20", "cvrp20"],
+        "--problems", nargs="+", default=["tsptw50", "pctsp50", "pctsptw50", "cvrp50"],
         choices=sorted(GOALS_HOURS),
-    )
+    )  # fmt: skip
+    parser.add_argument("--shipped-only", action="store_true", help="skip the baseline settings")
     args = parser.parse_args()
     print(
-        f"CPU-s per instance (CF samples at their {PAPER_CF} / {PAPER_INSTANCES} share) and "
-        f"CPU-hours for {PAPER_INSTANCES} instances; {args.instances} actual + {args.cf} CF "
-        f"instances per setting, {args.reference_instances} at the reference settings"
+        f"CPU-s per instance of a {PAPER_INSTANCES}-instance dataset (CF samples at their "
+        f"{PAPER_CF} share, the exact audit at its share); {args.instances} actual + {args.cf} "
+        f"CF instances per setting, {args.exact_routes} of them labelled exactly too",
+        flush=True,
     )
     for name in args.problems:
-        new = shipped(name, args.instances, args.cf)
-        agree, exact_cpu = agreement(new, args.agreement_instances)
-        ours = cpu_per_instance(new) + audited_share(name) * exact_cpu
-        if args.new_only:
-            print(
-                f"{name}: new {ours:.3f} CPU-s/inst -> {ours * PAPER_INSTANCES / 3600:.1f} CPU-h "
-                f"(goal <= {GOALS_HOURS[name]:g}); label agreement with exact {100 * agree:.2f} % "
-                f"({new.route_solver.name} routes, {new.annotator} labels)",
-                flush=True,
-            )
-            continue
-        before = cpu_per_instance(previous(new))
-        ref, gap = reference(new, args.reference_instances)
-        hours = {k: v * PAPER_INSTANCES / 3600 for k, v in (("new", ours), ("prev", before))}
-        hours["ref"] = ref * PAPER_INSTANCES / 3600
+        config = shipped(name)
+        share = audited_share(config)
+        ours = measure(config, args.instances, args.cf, args.exact_routes)
+        print(line(name, "shipped", ours, share), flush=True)
         goal = GOALS_HOURS[name]
-        print(
-            f"{name}: new {ours:.3f} CPU-s/inst -> {hours['new']:.1f} CPU-h "
-            f"(goal <= {goal:g}: {'met' if hours['new'] <= goal else 'MISSED'}) | "
-            f"previous {before:.3f} -> {hours['prev']:.1f} CPU-h ({before / ours:.1f}x new) | "
-            f"reference {ref:.3f} -> {hours['ref']:.1f} CPU-h ({ref / ours:.1f}x new) | "
-            f"route gap to 5 s GLS {100 * gap:+.2f} % | label agreement with exact "
-            f"{100 * agree:.2f} % ({new.route_solver.name} routes, {new.annotator} labels)",
-            flush=True,
-        )
+        hours = ours.per_instance(share) * PAPER_INSTANCES / 3600
+        verdict = f"goal <= {goal:g} CPU-h: {'met' if hours <= goal else 'MISSED'}"
+        if not args.shipped_only:
+            old = BASELINES[name](copy.deepcopy(config))
+            theirs = measure(old, args.instances, args.cf, args.exact_routes)
+            print(line(name, "baseline", theirs, audited_share(old)), flush=True)
+            ratio = theirs.per_instance(audited_share(old)) / ours.per_instance(share)
+            verdict += f"; shipped is {ratio:.2f}x faster than the baseline"
+        print(f"{name}: {verdict}", flush=True)
 
 
 if __name__ == "__main__":

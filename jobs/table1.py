@@ -29,18 +29,6 @@ from pathlib import Path
 from rex.errors import RexError
 
 
-def kept_header(path: Path) -> str:
-    """The ``<!-- ... -->`` block a user put at the top of an earlier table (how it was made):
-    a rewrite of the table keeps it."""
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        return ""
-    if not text.startswith("<!--") or "-->" not in text:
-        return ""
-    return text[: text.index("-->") + 3] + "\n"
-
-
 def main(argv=None) -> int:
     """Evaluate and write the table; exit 2 with one line on bad input."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -71,82 +59,38 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
     try:
         from pipeline.config import key_values, split_key_values
-        from pipeline.evaluation import _atomic_write, evaluate, row_names, table_title
-        from pipeline.paper import paper_f1
         from pipeline.routes_data import first_sample, sample_problem
-        from pipeline.table1 import (
-            merge_evaluation,
-            read_rows,
-            scored_rows,
-            table1_markdown,
-            validation_curves,
-            write_run_record,
-        )
-        from pipeline.training import read_run
-        from rex.figures import plot_learning_curves
+        from pipeline.table1 import build_table
 
         args.annotators, swallowed = split_key_values(args.annotators)
         options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
-        out = Path(args.out)
         first = first_sample(Path(args.data) / "test")
         problem, customers = sample_problem(first)
-        reused = []
-        if args.reuse_annotators:
-            reused = [args.reuse_annotators]
-            read_rows(args.reuse_annotators)  # fail now, not after the evaluation
-        annotators = () if reused else tuple(args.annotators)
-        kept = scored_rows(out / "evaluation", args.run) if args.reuse_classifiers else {}
-        fresh = [d for d in args.run if d not in kept]
-        if fresh or annotators or not kept:
-            evaluate(
-                args.data,
-                fresh,
-                out / "evaluation.new",
-                annotators=annotators,
-                limit=int(options["limit"]) if "limit" in options else None,
-                baseline_limit=int(options.get("baseline_limit", 1000)),
-                tracking=options.get("tracking"),
-                progress=sys.stderr,
-            )
-        title = table_title(problem, customers)
-        merge_evaluation(out / "evaluation", out / "evaluation.new", args.run, kept, title)
-        table = table1_markdown(
+        table, missing = build_table(
             problem,
             customers,
-            [out / "evaluation", *reused],
+            args.data,
             args.run,
+            args.out,
+            annotators=args.annotators,
+            reuse_annotators=args.reuse_annotators,
+            reuse_classifiers=args.reuse_classifiers,
+            baseline_limit=int(options.get("baseline_limit", 1000)),
+            limit=int(options["limit"]) if "limit" in options else None,
+            tracking=options.get("tracking"),
             cvrp_kept=first.cvrp_kept,
             pctsptw_compared=first.pctsptw_compared,
+            progress=sys.stderr,
         )
-        _atomic_write(out / "table1.md", kept_header(out / "table1.md") + table)
-        runs = [read_run(d) for d in args.run]
-        names = row_names(args.run)  # the table's: a repeated variant names its directory
-        curves = validation_curves(runs, names)
-        for run, name in zip(runs, names, strict=True):
-            write_run_record(run, curves.get(name), out)
-        missing = [name for name in names if name not in curves]
-        if runs and len(missing) < len(runs):
-            reference = {
-                name: paper
-                for r, name in zip(runs, names, strict=True)
-                if (paper := paper_f1(problem, customers, r.name)) is not None
-            }
-            # a figure without some runs must not replace the one that had them
-            figure = out / ("learning_curves_partial.png" if missing else "learning_curves.png")
-            plot_learning_curves(
-                curves,
-                figure,
-                reference=reference,
-                title=f"{problem.upper()}-{customers}: validation macro-F1",
-            )
         if missing:
+            partial = len(missing) < len(args.run)
             print(
                 f"table1: no learning curve on record for {', '.join(missing)} (no curve.json in "
                 "its run record, and its MLflow store does not hold it): "
                 + (
                     "learning_curves.png is left as it was; learning_curves_partial.png has the "
                     "others"
-                    if len(missing) < len(runs)
+                    if partial
                     else "learning_curves.png is left as it was"
                 ),
                 file=sys.stderr,

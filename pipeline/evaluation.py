@@ -268,6 +268,7 @@ def evaluate(
     baseline_limit: int = 200,
     tracking: str | None = None,
     experiment: str = "rex",
+    parent_run_id: str | None = None,
     progress=None,
 ) -> EvaluationResult:
     """Score classifiers and annotators on the test and CF splits and write the table.
@@ -286,6 +287,8 @@ def evaluate(
         Routes per split for the classifiers (``None``: all) and the annotators.
     tracking, experiment
         MLflow tracking URI (default as in training) and experiment; ``tracking="off"`` logs nothing.
+    parent_run_id
+        The MLflow run the evaluation's run is a child of (an experiment's parent run).
     """
     for name in annotators:  # before any split is loaded: a typo must not cost a run of the others
         check_annotator_name(name)
@@ -351,7 +354,7 @@ def evaluate(
     run_id = (
         None
         if tracking == "off"
-        else _log(output, rows, problem, customers, tracking, experiment, context)
+        else _log(output, rows, problem, customers, tracking, experiment, context, parent_run_id)
     )
     return EvaluationResult(str(output), table, rows, feature, run_id)
 
@@ -371,7 +374,9 @@ def _say(progress, row: Row) -> None:
         )
 
 
-def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment, context) -> str:
+def _log(
+    output: Path, rows: list[Row], problem, customers, tracking, experiment, context, parent=None
+) -> str:
     from mlflow.tracking import MlflowClient
 
     uri = tracking_uri(tracking)
@@ -388,6 +393,7 @@ def _log(output: Path, rows: list[Row], problem, customers, tracking, experiment
             "labels_by": str(context["labels_by"]),
             # the training runs it scored, for the UI and for the report
             "trained_runs": ",".join(trained),
+            **({"mlflow.parentRunId": parent} if parent else {}),
         },
     )
     for key, value in context.items():

@@ -53,6 +53,9 @@ class EdgeClassifierModule(L.LightningModule):
         self._seen: dict[str, tuple[list, list]] = {}
         self.results: dict[str, dict] = {}
         self.train_routes = 0  # routes trained on, for the throughput figure
+        self._losses: dict[str, list[float]] = {}  # per stage: [sum of loss x routes, routes]
+        #: each stage's mean loss over its last finished epoch (the epoch history reads it)
+        self.epoch_loss: dict[str, float] = {}
 
     def forward(self, batch: RouteBatch) -> torch.Tensor:
         return self.model(batch)
@@ -87,6 +90,9 @@ class EdgeClassifierModule(L.LightningModule):
             on_epoch=True,
             prog_bar=True,
         )
+        total = self._losses.setdefault(stage, [0.0, 0])
+        total[0] += float(loss.detach()) * batch.num_routes
+        total[1] += batch.num_routes
         truth, predicted = route_sequences(batch, logits.detach().argmax(dim=-1))
         seen = self._seen.setdefault(stage, ([], []))
         seen[0].extend(truth)
@@ -105,6 +111,9 @@ class EdgeClassifierModule(L.LightningModule):
 
     def _epoch_metrics(self, stage: str) -> None:
         truth, predicted = self._seen.pop(stage, ([], []))
+        loss_sum, routes = self._losses.pop(stage, (0.0, 0))
+        if routes:
+            self.epoch_loss[stage] = loss_sum / routes
         if not truth:
             return
         c = self.model_config.num_classes
@@ -123,8 +132,14 @@ class EdgeClassifierModule(L.LightningModule):
             "routes": len(truth),
         }
 
+    def on_validation_epoch_start(self) -> None:
+        # validation runs after the epoch's training batches and before on_train_epoch_end:
+        # the training figures are complete here, so one epoch's history row holds both
+        if not self.trainer.sanity_checking:
+            self._epoch_metrics("train")
+
     def on_train_epoch_end(self) -> None:
-        self._epoch_metrics("train")
+        self._epoch_metrics("train")  # an epoch without validation; otherwise nothing left
 
     def on_validation_epoch_end(self) -> None:
         self._epoch_metrics("val")

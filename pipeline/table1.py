@@ -138,9 +138,10 @@ CURVE = "curve.json"  # validation macro-F1 per epoch: [[1, f1], [2, f1], ...]
 def write_run_record(run: TrainResult, curve, out_dir: str | Path) -> Path:
     """Keep what the table needs of ``run`` in ``OUT/runs/<its directory's name>/``.
 
-    ``run.json`` (training size, epochs, precision, hardware, wall time, run id),
-    ``test_metrics.json`` when the run has one and ``curve.json`` (``curve``: its
-    validation macro-F1 per epoch, None when not known). The folder stands in for
+    ``run.json`` (training size, epochs, precision, hardware, wall time, run id, data
+    version, commit), ``test_metrics.json``, ``config.yaml`` (the resolved training config)
+    and ``history.json`` (every epoch's losses and macro-F1) when the run has them, and
+    ``curve.json`` (``curve``: its validation macro-F1 per epoch, None when not known). The folder stands in for
     the run directory in a later ``jobs/table1.py --run OUT/runs/NAME
     --reuse-classifiers`` call, once checkpoints and the MLflow store are gone
     (they are never committed): the run's rows are kept by its run id.
@@ -150,10 +151,10 @@ def write_run_record(run: TrainResult, curve, out_dir: str | Path) -> Path:
     source = Path(run.run_dir)
     if source.resolve() != directory.resolve():
         (directory / "run.json").write_text(json.dumps(asdict(run), indent=1) + "\n")
-        if (source / "test_metrics.json").exists():
-            (directory / "test_metrics.json").write_bytes(
-                (source / "test_metrics.json").read_bytes()
-            )
+        # the resolved config and every epoch's figures: a record says how its row was made
+        for name in ("test_metrics.json", "config.yaml", "history.json"):
+            if (source / name).exists():
+                (directory / name).write_bytes((source / name).read_bytes())
     if curve is not None:
         (directory / CURVE).write_text(json.dumps([list(point) for point in curve]) + "\n")
     return directory
@@ -282,3 +283,156 @@ def table1_markdown(
     if any(EMULATED in note for note in notes):
         lines += ["", BF16_REMARK.strip()]
     return "\n".join(lines) + "\n"
+
+
+def kept_header(path: Path) -> str:
+    """The ``<!-- ... -->`` block a user put at the top of an earlier table (how it was made):
+    a rewrite of the table keeps it."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return ""
+    if not text.startswith("<!--") or "-->" not in text:
+        return ""
+    return text[: text.index("-->") + 3] + "\n"
+
+
+def evaluation_needed(out: str | Path, run_dirs, annotators, reuse_annotators) -> bool:
+    """Whether ``OUT/evaluation`` lacks a score the table needs: a run it has not scored
+    (same run id), or an annotator row asked for and not taken from ``reuse_annotators``."""
+    evaluation = Path(out) / "evaluation"
+    if not (evaluation / "results.json").exists():
+        return True
+    kept = scored_rows(evaluation, run_dirs)
+    if any(d not in kept for d in run_dirs):
+        return True
+    if reuse_annotators:
+        return False
+    have = {r.method for r in read_rows(evaluation) if r.kind != "classifier"}
+    return not set(annotators) <= have
+
+
+def build_table(
+    problem: str,
+    customers: int,
+    data: str | Path,
+    run_dirs: list[str],
+    out: str | Path,
+    *,
+    annotators=(),
+    reuse_annotators: str | None = None,
+    reuse_classifiers: bool = False,
+    baseline_limit: int = 1000,
+    limit: int | None = None,
+    tracking: str | None = None,
+    experiment: str = "rex",
+    parent_run_id: str | None = None,
+    cvrp_kept: str = "unserved",
+    pctsptw_compared: str = "tsptw",
+    progress=None,
+) -> tuple[str, list[str]]:
+    """Score runs and annotators on ``data``'s test and CF splits, then :func:`write_table`.
+
+    Writes ``OUT/evaluation/`` (results.json, table.md, table.csv). With
+    ``reuse_classifiers`` the runs ``OUT/evaluation`` scored already (same MLflow run
+    id) keep their rows and only the others are scored. ``reuse_annotators`` takes the
+    annotator rows of that earlier evaluation instead of labelling again.
+
+    Returns
+    -------
+    (str, list of str)
+        The table's markdown, and the names of runs with no learning curve on record.
+    """
+    from pipeline.evaluation import evaluate, table_title
+
+    out = Path(out)
+    if reuse_annotators:
+        read_rows(reuse_annotators)  # fail now, not after the evaluation
+    annotators = () if reuse_annotators else tuple(annotators)
+    kept = scored_rows(out / "evaluation", run_dirs) if reuse_classifiers else {}
+    fresh = [d for d in run_dirs if d not in kept]
+    if fresh or annotators or not kept:
+        evaluate(
+            data,
+            fresh,
+            out / "evaluation.new",
+            annotators=annotators,
+            limit=limit,
+            baseline_limit=baseline_limit,
+            tracking=tracking,
+            experiment=experiment,
+            parent_run_id=parent_run_id,
+            progress=progress,
+        )
+    merge_evaluation(
+        out / "evaluation", out / "evaluation.new", run_dirs, kept, table_title(problem, customers)
+    )
+    return write_table(
+        problem,
+        customers,
+        run_dirs,
+        out,
+        reuse_annotators=reuse_annotators,
+        cvrp_kept=cvrp_kept,
+        pctsptw_compared=pctsptw_compared,
+    )
+
+
+def write_table(
+    problem: str,
+    customers: int,
+    run_dirs: list[str],
+    out: str | Path,
+    *,
+    reuse_annotators: str | None = None,
+    cvrp_kept: str = "unserved",
+    pctsptw_compared: str = "tsptw",
+) -> tuple[str, list[str]]:
+    """Write ``OUT/table1.md`` from ``OUT/evaluation`` and the run records; nothing is scored.
+
+    Also ``OUT/runs/<run>/`` for every run (its record) and ``OUT/learning_curves.png``
+    (``learning_curves_partial.png`` when some runs have no curve on record). A
+    ``<!-- -->`` note at the top of an existing table is kept. The rows follow
+    ``run_dirs``' order.
+
+    Returns
+    -------
+    (str, list of str)
+        The table's markdown, and the names of runs with no learning curve on record.
+    """
+    from pipeline.evaluation import _atomic_write, row_names
+    from pipeline.paper import paper_f1
+    from rex.figures import plot_learning_curves
+
+    out = Path(out)
+    reused = [reuse_annotators] if reuse_annotators else []
+    table = table1_markdown(
+        problem,
+        customers,
+        [out / "evaluation", *reused],
+        run_dirs,
+        cvrp_kept=cvrp_kept,
+        pctsptw_compared=pctsptw_compared,
+    )
+    _atomic_write(out / "table1.md", kept_header(out / "table1.md") + table)
+    runs = [read_run(d) for d in run_dirs]
+    names = row_names(run_dirs)  # the table's: a repeated variant names its directory
+    curves = validation_curves(runs, names)
+    for run, name in zip(runs, names, strict=True):
+        write_run_record(run, curves.get(name), out)
+    missing = [name for name in names if name not in curves]
+    if runs and len(missing) < len(runs):
+        reference = {
+            name: paper
+            for r, name in zip(runs, names, strict=True)
+            if (paper := paper_f1(problem, customers, r.name)) is not None
+        }
+        # a figure without some runs must not replace the one that had them
+        figure = out / ("learning_curves_partial.png" if missing else "learning_curves.png")
+        plot_learning_curves(
+            curves,
+            figure,
+            reference=reference,
+            title=f"{problem.upper()}-{customers}: validation macro-F1",
+        )
+    return table, missing

@@ -78,6 +78,8 @@ class TrackingSection:
     uri: str | None = None
     experiment: str = "rex"
     registered_model: str | None = None  # default: ec-<problem><customers>
+    # the MLflow run this training is a child of (an experiment's parent run)
+    parent_run_id: str | None = None
 
 
 @dataclass

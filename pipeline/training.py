@@ -7,7 +7,9 @@ What a run leaves in its output directory (``RUN_DIR``):
 - ``config.yaml``: the resolved training config;
 - ``run.json``: where the MLflow run is, the scores, throughput and memory;
 - ``confusion_test.png``: the sequential confusion matrix on the test split (paper Fig. 6);
-- ``test_metrics.json``: macro-F1, per-class F1, F1 per step and the per-step confusion counts.
+- ``test_metrics.json``: macro-F1, per-class F1, F1 per step and the per-step confusion counts;
+- ``history.json``: every epoch's training and validation loss and macro-F1, learning rate and
+  seconds (written after each epoch, so it shows a run's progress while it trains).
 """
 
 from __future__ import annotations
@@ -25,8 +27,10 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
 from pipeline.epoch_clock import EpochClock, hardware
+from pipeline.epoch_history import HISTORY, EpochHistory
 from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.mlflow_logger import FailSafeMLFlowLogger
+from pipeline.provenance import code_commit, dataset_version
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
 from pipeline.tracking import artifact_location, prepare_store, register_model, tracking_uri
@@ -62,6 +66,11 @@ class TrainResult:
     hardware: str | None = None
     train_seconds: float | None = None  # wall time of all epochs, across resumes
     augment: str | None = None  # data.augment of the run ("none", "dihedral")
+    # wall seconds from the run's first start to its end (stops between resumes included)
+    wall_seconds: float | None = None
+    data_version: int | None = None  # of the training data (pipeline/provenance.py)
+    commit: str | None = None  # of the code that finished the run
+    data: str | None = None  # the dataset directory it trained on
 
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
@@ -92,6 +101,7 @@ class ResumePoint:
     checkpoint: str
     run_id: str
     config: dict  # the config the run was last started with (fields added since: defaults)
+    started_at: float | None = None  # time.time() of the run's first start (None: not kept)
 
 
 def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
@@ -117,7 +127,7 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
             f"{run_dir} holds an unfinished run of another config; rerun it with that config "
             "(see its config.yaml) or choose another output"
         )
-    return ResumePoint(str(last), saved["run_id"], theirs)
+    return ResumePoint(str(last), saved["run_id"], theirs, saved.get("started_at"))
 
 
 # settings a resumed run may change: when to stop, the threads the machine has now, and the
@@ -125,6 +135,7 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
 RESUMABLE_CHANGES = {
     "trainer": ("max_epochs", "threads", "early_stop_patience", "early_stop_min_delta"),
     "optim": SCHEDULE_KEYS,
+    "tracking": ("parent_run_id",),  # an experiment rerun makes a new parent run
 }
 
 
@@ -202,7 +213,17 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         run_name=f"{config.name} {problem}{customers}",
         tracking_uri=uri,
         artifact_location=artifact_location(uri, config.tracking.experiment),
-        tags={"problem": problem, "customers": str(customers), "variant": config.name},
+        tags={
+            "problem": problem,
+            "customers": str(customers),
+            "variant": config.name,
+            "data_version": str(dataset_version(data_dir)),
+            **(
+                {"mlflow.parentRunId": config.tracking.parent_run_id}
+                if config.tracking.parent_run_id
+                else {}
+            ),
+        },
         run_id=resume.run_id if resume else None,
     )
     client, run_id = logger.experiment, logger.run_id
@@ -240,9 +261,14 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
                 f"optim.schedule from epoch {epoch + 2}",
                 ", ".join(f"{k}={v}" for k, v in now.items()),
             )
+    started_at = resume.started_at if resume and resume.started_at else time.time()
     _write_json(
         run_dir / RUN_STATE,
-        {"run_id": run_id, "config": OmegaConf.to_container(OmegaConf.structured(config))},
+        {
+            "run_id": run_id,
+            "config": OmegaConf.to_container(OmegaConf.structured(config)),
+            "started_at": started_at,
+        },
     )
     best = ModelCheckpoint(
         dirpath=run_dir / "checkpoints",
@@ -254,8 +280,9 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         enable_version_counter=False,
     )
     clock = EpochClock()
+    history = EpochHistory(run_dir, config.trainer.max_epochs, clock)
     # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
-    callbacks = [best, clock, LearningRateMonitor(logging_interval="epoch")]
+    callbacks = [best, clock, history, LearningRateMonitor(logging_interval="epoch")]
     if config.trainer.early_stop_patience is not None:
         callbacks.append(
             EarlyStopping(
@@ -362,7 +389,12 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         hardware=hardware(config.trainer.threads),
         train_seconds=clock.total if clock.seconds else None,
         augment=config.data.augment,
+        wall_seconds=time.time() - started_at,
+        data_version=dataset_version(data_dir),
+        commit=code_commit(),
+        data=str(data_dir),
     )
+    client.log_artifact(run_id, str(run_dir / HISTORY))
     _write_json(run_dir / "run.json", asdict(result))
     return result
 

@@ -260,6 +260,8 @@ class Annotator:
         self.kept_rule = kept_rule
         self.pctsptw_compared = pctsptw_compared
         self.solves = 0
+        #: CPU seconds spent in each compared problem's solver (what bench/pipeline.py splits)
+        self.cpu_by_kind: dict[str, float] = {}
         self.step = 0  # the step being labelled, named in errors
 
     def solver_for(self, kind: str, free: int) -> Solver:
@@ -319,6 +321,7 @@ class Annotator:
         solver = self.solver_for(kind, free)
         self.solves += 1
         local_prefix = tuple(local[v] for v in prefix)
+        started = time.process_time()
         try:
             # Solver.solve itself ignores a hint its solver cannot use; a protocol-only
             # solver has no hint argument at all
@@ -332,6 +335,8 @@ class Annotator:
             if kind == "tsptw":
                 return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
             raise
+        finally:
+            self.cpu_by_kind[kind] = self.cpu_by_kind.get(kind, 0.0) + time.process_time() - started
         route = tuple(int(kept[i]) for i in solution.route)
         return _Step(solution.scaled_objective, route, solution.proven_optimal)
 
@@ -567,23 +572,29 @@ def make_annotator(
     *,
     kept_rule: str = "unserved",
     pctsptw_compared: str = "tsptw",
+    tsptw_solver: dict | None = None,
     **solver_options,
 ) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
 
     For ``ortools`` the default is deterministic: 100 solutions, no time limit.
     ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`), ``pctsptw_compared``
-    PCTSPTW's second compared problem (:func:`comparison`).
+    PCTSPTW's second compared problem (:func:`comparison`). ``tsptw_solver``: the
+    :class:`~rex.solvers.PyVrpOptions` of a heuristic annotator's TSPTW solver (PCTSPTW's
+    compared TSPTW; its defaults when None). The other keywords are the solver's options.
     """
     check_annotator_name(name)  # the rules are checked by the annotator itself
     rules = {"kept_rule": kept_rule, "pctsptw_compared": pctsptw_compared}
     if name == "exact":
+        if tsptw_solver is not None:
+            raise UnsupportedError("the exact annotator takes no tsptw_solver options")
         return ExactAnnotator(strategy, **rules, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
         solver = OrToolsSolver.deterministic(**solver_options)
     else:
         solver = make_solver(name, **solver_options)
-    return HeuristicAnnotator(solver, strategy, **rules)
+    tsptw = None if tsptw_solver is None else PyVrpSolver(**tsptw_solver)
+    return HeuristicAnnotator(solver, strategy, **rules, tsptw_solver=tsptw)
 
 
 # --------------------------------------------------------------------------- entry point

@@ -1,0 +1,73 @@
+"""Run a declared experiment (datasets, trainings, Table-1 tables) on Ray, or say where it is.
+
+    python jobs/experiment.py --config configs/experiments/table1-n20.yaml   # rerun to resume
+    python jobs/experiment.py --config configs/experiments/table1-n20.yaml --status
+
+Under ``ray job submit -- python jobs/experiment.py ...`` it joins the cluster
+(``RAY_ADDRESS``); run plainly it starts an embedded local Ray. ``--status``
+prints every step's state as JSON (done, running with epoch, validation
+macro-F1 and ETA, stopped, waiting) from the files alone, without Ray.
+Overrides are OmegaConf dot-lists over the experiment config (``name=mine``).
+A bad experiment file is one line and exit 2 before anything runs; Ctrl-C
+exits 130, SIGTERM 143, and the same command resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from rex.errors import RexError
+
+
+class Stopped(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` runs."""
+
+
+def _stop_on_sigterm(signum, frame):
+    raise Stopped
+
+
+def main(argv=None) -> int:
+    """Run (or report on) the experiment; exit 2 with one line on a bad experiment file."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", required=True, help="experiment config YAML")
+    parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
+    parser.add_argument(
+        "--status", action="store_true", help="print every step's state as JSON and exit"
+    )
+    args = parser.parse_intermixed_args(argv)
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
+    try:
+        from pipeline.experiment import load_experiment
+        from pipeline.experiment_runner import run_experiment, status_json, status_line
+
+        plan = load_experiment(args.config, args.overrides)
+        if args.status:
+            print(status_json(plan))
+            return 0
+        status = run_experiment(plan)
+        print(status_line(status))
+        return 0
+    except RexError as exc:
+        print(f"experiment: error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"experiment: failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("experiment: interrupted (Ctrl-C); rerun the same command to resume", file=sys.stderr)
+        return 130
+    except Stopped:
+        print("experiment: stopped by SIGTERM; rerun the same command to resume", file=sys.stderr)
+        return 143
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
