@@ -21,6 +21,7 @@ unknown dataset or variant.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +68,8 @@ class TableEntry:
     reuse_annotators: str | None = None
     # overrides every training of this table gets (after the experiment's and the variant's)
     train_overrides: list[str] = field(default_factory=list)
+    # overrides of one variant on this table only (its training size or precision here)
+    variant_overrides: dict[str, list[str]] = field(default_factory=dict)
 
 
 @dataclass
@@ -109,7 +112,7 @@ class TrainingStep:
     data: str
     cpus: float
     gpus: float
-    record: Path  # <table out>/runs/<variant>: a committed record stands in for the run
+    records: Path  # <table out>/runs: a committed record of this variant stands in for the run
 
     @property
     def key(self) -> str:
@@ -122,10 +125,17 @@ class TrainingStep:
         return Path(self.config.output)
 
     def finished_dir(self) -> Path | None:
-        """The run directory or committed record that holds a finished run, if any."""
-        for directory in (self.run_dir, self.record):
-            if (directory / "run.json").exists():
-                return directory
+        """The run directory, or else the table's committed record of this variant (a
+        ``runs/*/run.json`` whose name is the variant's), that holds a finished run."""
+        if (self.run_dir / "run.json").exists():
+            return self.run_dir
+        for path in sorted(self.records.glob("*/run.json")):
+            try:
+                name = json.loads(path.read_text()).get("name")
+            except ValueError:
+                continue
+            if name == self.variant:
+                return path.parent
         return None
 
 
@@ -197,6 +207,11 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
         if not entry.out:
             raise ConfigError(f"tables.{table}.out: the table's output directory is required")
         dataset = datasets[entry.dataset]
+        stray = sorted(set(entry.variant_overrides) - set(entry.variants))
+        if stray:
+            raise ConfigError(
+                f"tables.{table}.variant_overrides names {stray[0]!r}, not one of its variants"
+            )
         steps = []
         for variant in entry.variants:
             if variant not in config.variants:
@@ -227,6 +242,7 @@ def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetSt
         *config.train_overrides,
         *spec.overrides,
         *entry.train_overrides,
+        *entry.variant_overrides.get(variant, []),
         *tracking,
         f"name={variant}",
         f"output={run_dir}",
@@ -242,5 +258,5 @@ def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetSt
         dataset.config.output,
         spec.cpus,
         spec.gpus,
-        Path(entry.out) / "runs" / variant,
+        Path(entry.out) / "runs",
     )

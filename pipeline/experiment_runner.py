@@ -87,6 +87,7 @@ def experiment_status(plan: Plan) -> dict:
     """
     driver = _read_driver(plan)
     in_flight = set(driver.get("in_flight", [])) if driver.get("alive") else set()
+    needed = needed_datasets(plan)
     datasets = {}
     for step in plan.datasets:
         total = sum(shard_count(step.config, s) for s in ("train", "val", "test", "cf"))
@@ -95,11 +96,10 @@ def experiment_status(plan: Plan) -> dict:
         except ConfigError as exc:
             datasets[step.name] = {"state": "refused", "reason": str(exc)}
             continue
-        datasets[step.name] = {
-            "state": "done" if left == 0 else ("running" if step.name in in_flight else "waiting"),
-            "shards": total - left,
-            "of": total,
-        }
+        state = "done" if left == 0 else ("running" if step.name in in_flight else "waiting")
+        if state == "waiting" and step.name not in needed:
+            state = "not needed"  # every step that reads it is done
+        datasets[step.name] = {"state": state, "shards": total - left, "of": total}
     trainings = {}
     for step in plan.trainings:
         state = training_state(step)
@@ -269,6 +269,22 @@ def parent_run(plan: Plan) -> str | None:
     return run.info.run_id
 
 
+def needed_datasets(plan: Plan) -> set[str]:
+    """Datasets some unfinished step reads: a training not done, or a table with scores to
+    make. A table whose rows are all on record is rewritten without its dataset."""
+    from pipeline.table1 import evaluation_needed
+
+    needed = set()
+    for table in plan.tables:
+        finished = [t.finished_dir() for t in table.trainings]
+        entry = table.entry
+        if None in finished or evaluation_needed(
+            entry.out, [str(d) for d in finished], entry.baselines, entry.reuse_annotators
+        ):
+            needed.add(table.dataset.name)
+    return needed
+
+
 def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS_SECONDS) -> dict:
     """Run every step of ``plan`` that is not done; the final :func:`experiment_status`.
 
@@ -285,13 +301,18 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
 
     from pipeline.ray_driver import make_dataset, start_ray
 
-    start_ray()
-    check_resources(plan)
+    needed = needed_datasets(plan)
+    if needed:  # some step trains or scores; otherwise every table is rewritten from records
+        start_ray()
+        check_resources(plan)
     for step in plan.datasets:
-        missing_shards(step.config)  # refuses another config or data version now
-    parent = parent_run(plan)
+        if step.name in needed:
+            missing_shards(step.config)  # refuses another config or data version now
+    parent = parent_run(plan) if needed else None
     say = _Reporter(plan, progress, progress_seconds)
     for step in plan.datasets:
+        if step.name not in needed:
+            continue  # every step that reads it is done: the shards need not be here
         if missing_shards(step.config):
             say.flight([step.name])
             make_dataset(step.config, workers=step.workers, progress=progress)
@@ -299,8 +320,9 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
 
         write_card(step.config)
     say.flight([])
-    train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
-    table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
+    if needed:
+        train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
+        table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
     pending: dict = {}  # object ref -> step key
     for step in plan.trainings:
         if step.finished_dir() is None:

@@ -202,3 +202,23 @@ def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
         "tsptw8/ec_scbce": "waiting",
     }
     assert status["tables"]["tsptw8"]["state"] == "waiting"
+
+
+def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):
+    """The N = 20 experiment rewrites every committed table from its records, unchanged."""
+    import shutil
+
+    shutil.copytree("results/table1", tmp_path / "results" / "table1")
+    shutil.copytree("configs", tmp_path / "configs")
+    done = subprocess.run(
+        [sys.executable, str(Path("jobs/experiment.py").resolve()), "--config",
+         "configs/experiments/table1-n20.yaml", "tracking.uri=off"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "rewritten from its records" in done.stderr
+    for committed in sorted(Path("results/table1").rglob("*")):
+        if committed.is_file():
+            rebuilt = tmp_path / committed
+            assert rebuilt.read_bytes() == committed.read_bytes(), f"{committed} changed"
+    assert not (tmp_path / "data").exists()  # no dataset was needed
