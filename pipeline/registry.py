@@ -13,11 +13,16 @@ row (one per vehicle route), with the class names in the model's metadata.
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import mlflow.pyfunc
 
 ARTIFACT = "classifier"
+
+# MLflow asks every PythonModel for type hints on predict (to validate inputs by them); this
+# model's input is a table of JSON strings, validated by its logged signature instead
+warnings.filterwarnings("ignore", message="Add type hints to the `predict` method")
 
 
 class RexClassifierModel(mlflow.pyfunc.PythonModel):

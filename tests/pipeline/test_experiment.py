@@ -129,7 +129,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
                 break
         time.sleep(0.05)
     assert killed_after is not None, "the training never reached its second epoch"
-    out, err = job.communicate(timeout=900)
+    _, err = job.communicate(timeout=900)
     assert job.returncode == 0, err[-3000:]
     run = json.loads((run_dir / "run.json").read_text())
     assert run["epochs"] == 6
