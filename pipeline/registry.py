@@ -22,7 +22,7 @@ ARTIFACT = "classifier"
 
 # MLflow asks every PythonModel for type hints on predict (to validate inputs by them); this
 # model's input is a table of JSON strings, validated by its logged signature instead
-warnings.filterwarnings("ignore", message="Add type hints to the `predict` method")
+warnings.filterwarnings("ignore", message=".*Add type hints to the `predict` method")
 
 
 class RexClassifierModel(mlflow.pyfunc.PythonModel):
