@@ -16,13 +16,14 @@ import json
 import warnings
 from pathlib import Path
 
-import mlflow.pyfunc
+# MLflow asks every PythonModel for type hints on predict (to validate inputs by them), its own
+# included, as mlflow.pyfunc is imported; this model's input is a table of JSON strings,
+# validated by its logged signature instead
+warnings.filterwarnings("ignore", message=".*Add type hints to the `predict` method")
+
+import mlflow.pyfunc  # noqa: E402
 
 ARTIFACT = "classifier"
-
-# MLflow asks every PythonModel for type hints on predict (to validate inputs by them); this
-# model's input is a table of JSON strings, validated by its logged signature instead
-warnings.filterwarnings("ignore", message=".*Add type hints to the `predict` method")
 
 
 class RexClassifierModel(mlflow.pyfunc.PythonModel):
