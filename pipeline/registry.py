@@ -13,15 +13,9 @@ row (one per vehicle route), with the class names in the model's metadata.
 from __future__ import annotations
 
 import json
-import warnings
 from pathlib import Path
 
-# MLflow asks every PythonModel for type hints on predict (to validate inputs by them), its own
-# included, as mlflow.pyfunc is imported; this model's input is a table of JSON strings,
-# validated by its logged signature instead
-warnings.filterwarnings("ignore", message=".*Add type hints to the `predict` method")
-
-import mlflow.pyfunc  # noqa: E402
+import mlflow.pyfunc
 
 ARTIFACT = "classifier"
 
