@@ -13,6 +13,7 @@ row (one per vehicle route), with the class names in the model's metadata.
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import mlflow.pyfunc
@@ -20,37 +21,46 @@ import mlflow.pyfunc
 ARTIFACT = "classifier"
 
 
-class RexClassifierModel(mlflow.pyfunc.PythonModel):
-    """pyfunc wrapper of a saved rex classifier (``classifier.pt``)."""
+# MLflow asks every PythonModel subclass for type hints on predict, under its own "once" filter
+# (so no filter of ours reaches it); this model takes a table of JSON strings, validated by its
+# logged signature, so the notice is recorded and dropped here, where the class is made
+with warnings.catch_warnings(record=True):
 
-    def load_context(self, context) -> None:
-        from rex.model import load_classifier
+    class RexClassifierModel(mlflow.pyfunc.PythonModel):
+        """pyfunc wrapper of a saved rex classifier (``classifier.pt``)."""
 
-        self.classifier = load_classifier(context.artifacts[ARTIFACT])
+        def load_context(self, context) -> None:
+            from rex.model import load_classifier
 
-    def predict(self, context, model_input, params=None):
-        """Label sequences of every row's routes (JSON strings, one per row)."""
-        import numpy as np
+            self.classifier = load_classifier(context.artifacts[ARTIFACT])
 
-        from rex.model import classify, examples_from_many
-        from rex.problems import instance_from_dict
+        def predict(self, context, model_input, params=None):
+            """Label sequences of every row's routes (JSON strings, one per row)."""
+            import numpy as np
 
-        rows = model_input.to_dict("records") if hasattr(model_input, "to_dict") else model_input
-        instances, route_sets = [], []
-        for row in rows:
-            data = (
-                json.loads(row["instance"]) if isinstance(row["instance"], str) else row["instance"]
+            from rex.model import classify, examples_from_many
+            from rex.problems import instance_from_dict
+
+            rows = (
+                model_input.to_dict("records") if hasattr(model_input, "to_dict") else model_input
             )
-            data = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()}
-            instances.append(instance_from_dict(data))
-            route_sets.append(
-                json.loads(row["routes"]) if isinstance(row["routes"], str) else row["routes"]
+            instances, route_sets = [], []
+            for row in rows:
+                data = (
+                    json.loads(row["instance"])
+                    if isinstance(row["instance"], str)
+                    else row["instance"]
+                )
+                data = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in data.items()}
+                instances.append(instance_from_dict(data))
+                route_sets.append(
+                    json.loads(row["routes"]) if isinstance(row["routes"], str) else row["routes"]
+                )
+            examples = examples_from_many(
+                instances, route_sets, join_vehicles=self.classifier.config.join_vehicles
             )
-        examples = examples_from_many(
-            instances, route_sets, join_vehicles=self.classifier.config.join_vehicles
-        )
-        found = classify(self.classifier, examples)
-        return [json.dumps([labels.tolist() for labels in f.labels]) for f in found]
+            found = classify(self.classifier, examples)
+            return [json.dumps([labels.tolist() for labels in f.labels]) for f in found]
 
 
 def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_path: str = "model"):
