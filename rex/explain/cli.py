@@ -24,7 +24,9 @@ def register(sub) -> None:
     parser.add_argument("--step", type=int, help="1-based step of the actual edge")
     parser.add_argument("--node", type=int, help="the alternative next node")
     parser.add_argument(
-        "--classifier", help="trained run directory, classifier.pt, or an MLflow models:/ URI"
+        "--classifier",
+        help="trained run directory, classifier.pt, an MLflow models:/ URI, or the name of a "
+        "shipped classifier (tsptw20, tsptw20/ec_scbce)",
     )
     parser.add_argument("--annotator", default="exact", choices=ANNOTATORS)
     parser.add_argument("--llm", action="store_true", help="write the text with the configured LLM")

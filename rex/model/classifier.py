@@ -221,11 +221,21 @@ def save_classifier(model: EdgeClassifier, path) -> None:
 
 
 def load_classifier(path, map_location="cpu") -> EdgeClassifier:
-    """An :class:`EdgeClassifier` from :func:`save_classifier`'s file, in eval mode."""
+    """An :class:`EdgeClassifier` from :func:`save_classifier`'s file, in eval mode.
+
+    ``path`` may also name a classifier shipped with the repository
+    (``"tsptw20/ec_ce"``, :mod:`rex.model.shipped`) when no such file exists.
+    Weights saved in half precision are loaded into the float32 model.
+    """
     import pickle
+    from pathlib import Path
 
     from rex.errors import RexError
 
+    if not Path(path).exists() and not str(path).endswith(".pt"):
+        from rex.model.shipped import shipped_dir
+
+        path = shipped_dir(str(path)) / "classifier.pt"
     try:
         saved = torch.load(path, map_location=map_location, weights_only=True)
         model = EdgeClassifier(ClassifierConfig(**saved["config"]))

@@ -1,0 +1,62 @@
+"""Check a shipped classifier against its Table-1 row, by regenerating its test split.
+
+    python jobs/check_model.py --model tsptw20/ec_ce --shards 2   # minutes
+    python jobs/check_model.py --model tsptw20/ec_ce --all        # the whole test split
+
+Datasets are pure functions of config, split and index, so the first ``k`` test
+shards are made again exactly as the model was scored on them; each shard's
+macro-F1 must equal the recorded one, the whole split's must be within 0.05 pp
+of the row. Exit 0 when they agree, 1 when not (the figures printed), 2 on bad
+input (an unknown model name, another data version).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from rex.errors import RexError
+
+
+def main(argv=None) -> int:
+    """Run the check; print the recorded and recomputed figures as JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", required=True, help="shipped model name (tsptw20/ec_ce)")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--shards", type=int, default=2, help="first test shards to regenerate")
+    which.add_argument("--all", action="store_true", help="regenerate the whole test split")
+    parser.add_argument("--data", help="where the regenerated shards go (default: a temp dir)")
+    args = parser.parse_args(argv)
+    try:
+        from pipeline.shipping import check
+
+        if not args.all and args.shards < 1:
+            raise RexError(f"--shards {args.shards}: expected at least 1")
+        result = check(
+            args.model, shards=None if args.all else args.shards, data_dir=args.data,
+            progress=sys.stderr,
+        )  # fmt: skip
+    except RexError as exc:
+        print(f"check_model: error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        json.dumps(
+            {
+                "model": result.name,
+                "ok": result.ok,
+                "macro_f1": {
+                    key: {"recorded": a, "recomputed": b} for key, (a, b) in result.compared.items()
+                },
+            }
+        )
+    )
+    if not result.ok:
+        print(
+            f"check_model: {result.name} does not reproduce its recorded figures", file=sys.stderr
+        )
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
