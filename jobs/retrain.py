@@ -5,7 +5,7 @@
 
 With no new train shards it does nothing and says so (exit 0). Prints one
 JSON line: the action (nothing-new / promoted / rejected), the reason and
-the scores of candidate and champion on the same test split.
+the scores of candidate and champion on the same validation split.
 """
 
 from __future__ import annotations
@@ -25,7 +25,9 @@ def main(argv=None) -> int:
     parser.add_argument("--name", required=True, help="registered model name, e.g. ec-tsptw20")
     parser.add_argument("--margin", type=float, default=0.005, help="macro-F1 gain needed")
     parser.add_argument("--max-slowdown", type=float, default=1.5, help="allowed time ratio")
-    parser.add_argument("--test-limit", type=int, default=2000, help="test instances scored")
+    parser.add_argument(
+        "--val-limit", type=int, default=2000, help="validation instances the two are scored on"
+    )
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_intermixed_args(argv)
     from pipeline.retrain import RetrainBusy, result_json, retrain
@@ -41,7 +43,7 @@ def main(argv=None) -> int:
                 args.name,
                 margin=args.margin,
                 max_slowdown=args.max_slowdown,
-                test_limit=args.test_limit,
+                val_limit=args.val_limit,
             )
     except RetrainBusy as exc:
         print(f"retrain: {exc}", file=sys.stderr)

@@ -9,8 +9,9 @@ One run:
 3. with no shard in the train manifest that the champion has not seen, does
    nothing and says so;
 4. otherwise trains a candidate on the whole current train split and scores
-   candidate and champion on the same fixed test split (macro-F1, seconds per
-   10K routes, measured in the same run);
+   candidate and champion on the same fixed validation split (macro-F1, seconds
+   per 10K routes, measured in the same run): the choice never sees the test
+   split, whose figures stay unbiased for the table;
 5. promotes the candidate (alias ``champion``, reason as a version tag) only
    if macro-F1 improves by ``margin`` and it is at most ``max_slowdown`` times
    slower, and only if the champion did not change meanwhile. A crash before
@@ -117,7 +118,7 @@ def retrain(
     *,
     margin: float = 0.005,
     max_slowdown: float = 1.5,
-    test_limit: int | None = 2000,
+    val_limit: int | None = 2000,
 ) -> RetrainResult:
     """One scheduled retraining of registered model ``name`` on ``data_dir`` (module docstring)."""
     from mlflow.tracking import MlflowClient
@@ -145,8 +146,10 @@ def retrain(
         config.tracking.registered_model = name
         candidate = train(config, data_dir)
         client.set_tag(candidate.run_id, "trained_on", json.dumps(current, sort_keys=True))
-        test = load_split(data_dir / "test", test_limit)
-        ours, _ = classifier_row(candidate.run_dir, test, "test")
+        if not (data_dir / "val" / "manifest.json").exists():
+            raise RexError(f"{str(data_dir)!r} has no val split to compare the models on")
+        val = load_split(data_dir / "val", val_limit)
+        ours, _ = classifier_row(candidate.run_dir, val, "val")
         verdict = {
             "new_shards": new,
             "candidate_version": candidate.model_version,
@@ -159,8 +162,8 @@ def retrain(
             theirs, _ = score_classifier(
                 _champion_model(champion, output / f"champion-v{champion.version}"),
                 f"{ALIAS} v{champion.version}",
-                test,
-                "test",
+                val,
+                "val",
             )
             verdict.update(
                 champion_version=champion.version,
