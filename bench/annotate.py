@@ -24,7 +24,7 @@ from rex.metrics import accuracy, macro_f1
 from rex.problems import generate
 from rex.solvers import OrToolsSolver
 
-# paper Table 2 (facts §1.8 item 6), N = 20, in class order
+# paper Table 2, N = 20, in class order
 PAPER_RATIOS = {
     "tsptw": (61.9, 38.1),
     "pctsp": (50.9, 49.1),

@@ -1,6 +1,6 @@
 """Class ratios under rex's label rules and the reference code's, next to the paper's Table 2.
 
-Two problems whose labels the reference code makes differently from rex (facts §3):
+Two problems whose labels the reference code makes differently from rex:
 
 - CVRP: rex's compared TSP leaves out the customers earlier vehicles served
   (``cvrp_kept="unserved"``); the reference keeps every customer that still fits
@@ -31,7 +31,7 @@ from rex.annotate import annotate, make_annotator  # noqa: E402
 from rex.problems import generate  # noqa: E402
 from rex.solvers import PyVrpSolver  # noqa: E402
 
-# paper Table 2 (facts §1.8 item 6), by problem and N
+# paper Table 2, by problem and N
 PAPER = {
     ("cvrp", 20): (56.1, 43.9),
     ("cvrp", 50): (48.3, 51.7),

@@ -11,7 +11,7 @@ class-balanced loss) from the same initial weights on the same routes:
 Printed: routes per second per epoch (reading and input building included),
 for 1 and 2 torch threads, fp32 and bf16 autocast, and the ratio current /
 previous measured in the same run. Run it on an idle machine: other busy
-processes slow multi-threaded torch down a lot (STACK-NOTES).
+processes slow multi-threaded torch down a lot (docs/solvers.md).
 
 Usage: ``python bench/train.py [--data data/tsptw20/train] [--routes 4096] [--epochs 2]``
 """

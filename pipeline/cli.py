@@ -1,6 +1,6 @@
 """``rex data verify|stats DIR`` and ``rex data progress --config C``, in the ``rex`` command.
 
-The library never imports the pipeline (DESIGN.md); the ``rex`` command finds
+The library never imports the pipeline (docs/architecture.md); the ``rex`` command finds
 this module through the ``rex.commands`` entry point instead.
 """
 

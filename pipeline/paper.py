@@ -2,7 +2,7 @@
 
 Macro-F1 in percent on actual routes, by (problem, N) and method (classifier
 variant names as in ``configs/model``, annotators by solver name). The paper's
-PCTSPTW labels compare with PCTSP where rex's compare with TSPTW (DESIGN.md),
+PCTSPTW labels compare with PCTSP where rex's compare with TSPTW (docs/architecture.md),
 so its PCTSPTW row is a reference point, not the same task.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 #: construction), shared by the evaluation's tables and the report
 LABELS_NOTE = "made the labels: 100 % by construction"
 
-# paper Table 1, actual routes, macro-F1 % (facts §8.3): (problem, N) -> variant -> value
+# paper Table 1, actual routes, macro-F1 %: (problem, N) -> variant -> value
 PAPER = {
     ("tsptw", 20): {"ec_ce": 94.5, "ec_cbce": 94.5, "ec_scbce": 94.2, "ec_minus_enc_scbce": 93.1,
                     "ec_minus_dec_cbce": 90.9, "ortools": 96.5, "concorde": 100.0},
@@ -33,7 +33,7 @@ def paper_size(problem: str, customers: int) -> int:
     """The N of the paper's table that a dataset of ``customers`` customers is compared with.
 
     The paper's TSPTW-N has N - 1 customers and the depot (the reference code counts the
-    depot in N for TSPTW only, facts §1.0), so 19 TSPTW customers are its TSPTW-20; every
+    depot in N for TSPTW only), so 19 TSPTW customers are its TSPTW-20; every
     other dataset, rex's 20-customer TSPTW included, is compared with N = ``customers``.
     """
     if problem == "tsptw" and (problem, customers + 1) in PAPER:

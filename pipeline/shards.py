@@ -6,7 +6,7 @@ as the files ``<key>.instance.npz``, ``<key>.routes.json``,
 ``<key>.labels.json`` and ``<key>.meta.json`` (seed, solver, annotator,
 objective, timings, the question for counterfactual samples).
 
-Nothing is lost (DESIGN.md): a shard is written to a temporary name and
+Nothing is lost (docs/architecture.md): a shard is written to a temporary name and
 renamed when complete; its manifest entry (sample count, bytes, sha256, seed
 range, config hash) is written after the rename, atomically. The tar bytes
 depend only on the samples (fixed mtime, owner and member order), so the same

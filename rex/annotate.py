@@ -10,7 +10,7 @@ class.
 problem     kept nodes (besides the prefix)   compared problems          classes
 ==========  ================================  =========================  ==========================================
 tsptw       reachable in time                 TSP                        route_length, time_window
-pctsp       every node (facts §3)             TSP                        route_length, prize_penalty
+pctsp       every node (reference)            TSP                        route_length, prize_penalty
 pctsptw     reachable in time                 TSP, TSPTW (the paper)     route_length, time_window, prize_penalty
 cvrp        not served by an earlier vehicle  TSP                        route_length, capacity
             and fitting the remaining load
@@ -18,20 +18,20 @@ cvrp        not served by an earlier vehicle  TSP                        route_l
 
 The CVRP row is rex's rule (``kept_rule="unserved"``). The reference code
 keeps the customers *other* vehicles served too, when they fit the remaining
-load (``kept_rule="reference"``, facts §3): each vehicle is then labelled as
+load (``kept_rule="reference"``): each vehicle is then labelled as
 if it were alone, and the class ratio moves from 70.9 : 29.1 to 51.7 : 48.3
 (paper Table 2: 56.1 : 43.9; LKH labels of 150 CVRP-20 PyVRP routes).
 
 The PCTSPTW row is the paper's text (``pctsptw_compared="tsptw"``). The
 reference code compares with the TSP, then a PCTSP over the reachable nodes
-with the windows removed (``pctsptw_compared="pctsp"``, facts §3): an edge that
+with the windows removed (``pctsptw_compared="pctsp"``): an edge that
 agrees with that PCTSP is ``prize_penalty``, one that agrees with neither is
 ``time_window`` (only the windows explain it), so the class names keep their
 meaning under both rules.
 
 *Agrees* depends on the annotator:
 
-- ``exact`` (tie-aware, DESIGN.md): the edge agrees when it lies on *some*
+- ``exact`` (tie-aware, docs/architecture.md): the edge agrees when it lies on *some*
   optimal continuation, i.e. ``OPT(prefix + edge) == OPT(prefix)`` on the
   integer costs. Labels therefore do not depend on which optimal tour a
   solver returns. A TSPTW compared problem (PCTSPTW) is solved exactly up to

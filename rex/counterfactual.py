@@ -316,7 +316,7 @@ def sample_question(
     """Draw a question uniformly over the steps that have an alternative, then over those.
 
     Unlike the reference (which never asked about the first or the last edge,
-    facts §5.2), every step is eligible, the first and the last included,
+    the reference code), every step is eligible, the first and the last included,
     when some other node could have been taken there.
 
     Raises

@@ -53,7 +53,7 @@ def test_tsptw_without_binding_windows_is_all_route_length():
 def test_pctsp_skipping_a_cheap_far_node_is_prize_penalty_priority():
     """Node 2 is far and its penalty tiny: the route skips it.
 
-    The compared TSP covers every node (facts §3), so the edges that avoid
+    The compared TSP covers every node (as in the reference code), so the edges that avoid
     corner 2 (3 -> 1 instead of 3 -> 2, and the return) are prize/penalty priority.
     """
     inst = PCTSPInstance(

@@ -1,5 +1,5 @@
 # pctsptw with 20 customers, labelled by the reference code's rule (pctsptw_compared: pctsp: after
-# the TSP, a PCTSP over the time-reachable nodes with the windows removed; facts §3), to compare
+# the TSP, a PCTSP over the time-reachable nodes with the windows removed), to compare
 # with the paper's PCTSPTW figures, which that code made; rex's own rule (the paper's text: TSPTW)
 # is configs/data/pctsptw20.yaml. 32K training instances (issue 12's size for the variants); seed
 # 97234 = 1234 + 96000 makes val and test the very instances (and routes) of pctsptw20.yaml's, so

@@ -1,12 +1,12 @@
 """The edge classifier: node encoder -> edge encoder -> causal decoder -> intention logits.
 
-Follows the paper's EC (facts §6) with the reference's known defects fixed:
+Follows the paper's EC, as the reference code builds it, with the reference's known defects fixed:
 the decoder is causal by construction (fused attention with ``is_causal``;
 the reference passed only the ``is_causal`` hint to ``nn.TransformerEncoder``,
 which newer torch rejects in training and ignores in evaluation), LayerNorms start at weight 1 / bias 0, and the graph is encoded
 once per instance. The edge encoder projects the state to H before the
 concatenation, as the reference code does (the paper's eq. 3 concatenates the
-raw state); this keeps the reference's parameter counts (facts §6.4).
+raw state); this keeps the reference's parameter counts.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def sinusoidal_positions(steps: int, width: int, device=None) -> torch.Tensor:
     """``(steps, width)`` sinusoidal encodings of positions 0..steps-1 (base 10000).
 
     Width ``2i`` holds ``sin(t / 10000^(2i / width))``, width ``2i + 1`` the cosine,
-    as in the reference code's decoder (facts §6.3; no cap at 100 steps here).
+    as in the reference code's decoder (no cap at 100 steps here).
     """
     position = torch.arange(steps, dtype=torch.float32, device=device)[:, None]
     rates = torch.exp(

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from rex.errors import RexError
 from rex.problems import PROBLEMS
 
-# (node feature width D, state width D_st) per problem (facts §1.7)
+# (node feature width D, state width D_st) per problem, as the reference code has them
 # (node, state) input widths, declared by each problem class
 FEATURE_DIMS: dict[str, tuple[int, int]] = {
     name: cls.feature_dims for name, cls in PROBLEMS.items() if cls.feature_dims
@@ -49,10 +49,10 @@ class Architecture:
         True (the paper): step t attends to steps <= t only. False lets every
         edge attend to the whole route (padding masked): legitimate when a
         complete route is explained, and what the reference's evaluation did
-        in effect (facts §6.3: its fused path ignored the causal hint).
+        in effect (the reference code: its fused path ignored the causal hint).
     positional_encoding
         ``"none"`` (the paper's text: a step's position is in its state) or
-        ``"sincos"`` (the reference code's ``train.py`` default, facts §6.3): the
+        ``"sincos"`` (the reference code's ``train.py`` default): the
         sinusoidal encoding of the step index (sine on even widths, cosine on odd,
         base 10000) added to the edge embeddings before the transformer decoder.
         It has no parameters, so the counts stay the paper's.

@@ -13,7 +13,7 @@ length* (paper eq. 5). Two forms:
     ``J = sum_groups sum_routes sum_steps w(t, y) * nll``, the raw weighted sum
     of eq. 5.
 ``reference``
-    what the reference code computes (facts §7): a weighted *mean* per step,
+    what the reference code computes: a weighted *mean* per step,
     summed over steps, each length group scaled by its share of the batch.
 """
 

@@ -1,6 +1,6 @@
 """What every routing problem shares: the instance base class, routes, and evaluations.
 
-Conventions (DESIGN.md):
+Conventions (docs/architecture.md):
 
 - node 0 is the depot, nodes ``1..N`` are the customers, so an instance has
   ``N + 1`` nodes for every problem;
@@ -657,7 +657,7 @@ class RoutingInstance:
     # ---- classifier inputs
 
     def node_features(self) -> np.ndarray:
-        """Per-node classifier features, float32 of shape ``(n, D)`` (facts §1.7)."""
+        """Per-node classifier features, float32 of shape ``(n, D)`` (the reference code's definitions)."""
         raise NotImplementedError(f"{self.problem} has no classifier features")
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:

@@ -19,8 +19,7 @@ from rex.problems.base import (
     make_rng,
 )
 
-# Capacities of Nazari et al. / Kool et al., which the reference code uses
-# (facts §1.4). The paper's text says 20 for N = 20, the code (and the
+# Capacities of Nazari et al. / Kool et al., which the reference code uses. The paper's text says 20 for N = 20, the code (and the
 # class ratios the paper reports, computed with it) use 30: we follow the
 # code and the literature; pass ``capacity=20`` for the paper's text.
 CAPACITY_BY_SIZE = {10: 20.0, 20: 30.0, 50: 40.0, 100: 50.0}
@@ -68,7 +67,7 @@ class CVRPInstance(RoutingInstance):
 
     @classmethod
     def generate(cls, customers: int, seed: int, *, capacity: int | None = None) -> CVRPInstance:
-        """Uniform coordinates, demands uniform on {1..9}, capacity by size (facts §1.4)."""
+        """Uniform coordinates, demands uniform on {1..9}, capacity by size, as the reference code draws them."""
         customers = check_customers(customers)
         rng = make_rng(seed)
         coords = rng.uniform(size=(customers + 1, 2))

@@ -33,7 +33,7 @@ class PCTSPInstance(RoutingInstance):
         Prize the route must collect at least.
     max_length : float, optional
         The reference's length budget. Stored for fidelity, **not enforced**
-        (the reference never enforces it either, facts §1.2).
+        (the reference code never enforces it either).
     """
 
     problem: ClassVar[str] = "pctsp"
@@ -56,7 +56,7 @@ class PCTSPInstance(RoutingInstance):
 
     @classmethod
     def generate(cls, customers: int, seed: int, *, penalty_factor: float = 3.0) -> PCTSPInstance:
-        """Draw an instance of the reference distribution (facts §1.2)."""
+        """Draw an instance of the reference code's distribution."""
         customers = check_customers(customers)
         rng = make_rng(seed)
         coords = rng.uniform(size=(customers + 1, 2))

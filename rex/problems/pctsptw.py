@@ -28,7 +28,7 @@ from rex.problems.prizes import (
 from rex.problems.timing import time_features_many, validate_window_fields, walk_times
 from rex.problems.tsptw import depot_close_time, random_tour_windows
 
-# t_max per size (facts §1.3: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
+# t_max per size (the reference code: W = c_N * 10 with c = 1, 5, 10), interpolated for other N.
 MAX_WINDOW_BY_SIZE = {20: 10.0, 50: 50.0, 100: 100.0}
 
 
@@ -78,7 +78,7 @@ class PCTSPTWInstance(RoutingInstance):
         depot_close: float = 1000.0,
         with_tour: bool = False,
     ):
-        """Draw an instance of the reference distribution (facts §1.3).
+        """Draw an instance of the reference code's distribution.
 
         Windows follow the da Silva rule around a random tour of *all*
         customers, with ``t_max`` 10 / 50 / 100 for N = 20 / 50 / 100; that

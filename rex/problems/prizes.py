@@ -15,7 +15,7 @@ import numpy as np
 from rex.errors import InstanceError
 from rex.problems.base import FEASIBILITY_TOLERANCE, Violation, as_array, interpolate_table
 
-# Reference tables (facts §1.2, §1.3), interpolated for other N.
+# The reference code's tables, interpolated for other N.
 MAX_LENGTH_BY_SIZE = {20: 2.0, 50: 3.0, 100: 4.0}
 PENALTY_FACTOR = 3.0
 

@@ -130,7 +130,7 @@ def check_windows(name_prefix: str, windows: np.ndarray, n: int) -> None:
 
 
 def window_feature_scale(windows: np.ndarray) -> tuple[float, float]:
-    """Min and max over all customer window values, clamped at 0 (facts §1.7)."""
+    """Min and max over all customer window values, clamped at 0 (as the reference code normalises them)."""
     customer = np.clip(windows[1:], 0.0, None)
     low, high = float(customer.min()), float(customer.max())
     return low, (high if high > low else low + 1.0)

@@ -126,7 +126,7 @@ class TSPTWInstance(RoutingInstance):
         depot_close: float = 100.0,
         with_tour: bool = False,
     ):
-        """Draw an instance of the reference distribution (facts §1.1), N customers plus the depot.
+        """Draw an instance of the reference code's distribution, N customers plus the depot.
 
         The windows are placed around a random tour, which therefore is a
         feasible route; ``with_tour=True`` also returns it as a closed route.

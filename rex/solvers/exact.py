@@ -10,7 +10,7 @@ exactly:
 - ``k <= dp_max``: Held-Karp dynamic programming over subsets, vectorised;
 - otherwise: CP-SAT ``AddCircuit`` on the contracted graph (the prefix
   becomes one arc depot -> c), with ``linearization_level = 2`` and one worker
-  (STACK-NOTES: N = 20 in about 0.03 s).
+  (docs/solvers.md: N = 20 in about 0.03 s).
 
 Ties are broken deterministically, but callers that need tie-independent
 answers should compare optimal *values* (:meth:`ExactSolver.optimal_value`).

@@ -1,6 +1,6 @@
 """Run a solver in a child process, so a solver that kills its process costs one error, not the job.
 
-LKH ends the whole process on bad input (STACK-NOTES). ``IsolatedSolver``
+LKH ends the whole process on bad input (docs/solvers.md). ``IsolatedSolver``
 wraps any solver: each ``solve`` runs in a long-lived child process; if the
 child dies, the call raises :class:`~rex.errors.SolveError` with the exit
 reason and the next call starts a fresh child.

@@ -2,7 +2,7 @@
 
 LKH runs in-process (no subprocess per solve); its problem and parameter
 files live in one temporary directory per process, reused by every call.
-Two facts of LKHpy shape this module (STACK-NOTES):
+Two facts of LKHpy shape this module (docs/solvers.md):
 
 - any input error makes LKH end the *whole process* silently, so every input
   is validated here before the call, and pipelines call it inside worker

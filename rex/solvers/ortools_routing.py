@@ -285,7 +285,7 @@ class OrToolsSolver(Solver):
         # penalty) when the first try finds nothing, or at once with windows. A
         # solution limit counts partial routes too, so a search can end with nodes
         # still out (or short of the prize): then retry from an insertion heuristic,
-        # which starts with nearly every node in (STACK-NOTES), and with 10x the limit.
+        # which starts with nearly every node in (docs/solvers.md), and with 10x the limit.
         soft = instance.visits_all
         limit = self.options.solution_limit
         attempts = [
@@ -394,7 +394,7 @@ class OrToolsSolver(Solver):
         routing.SetArcCostEvaluatorOfAllVehicles(cost)
         if model.starts[0] != 0:
             # the open vehicle of a residual prefix must still drive home: OR-Tools would
-            # otherwise count its "empty" route (start -> end) as free (STACK-NOTES)
+            # otherwise count its "empty" route (start -> end) as free (docs/solvers.md)
             routing.SetVehicleUsedWhenEmpty(True, 0)
         return routing, manager
 

@@ -8,7 +8,7 @@ other solvers (:class:`~rex.solvers.scaling.IntegerData`): costs rounded to
 nearest, travel times (service included) rounded up, closes rounded down, so
 a route PyVRP finds feasible is feasible in floating point too.
 
-Two facts of PyVRP shape this module (STACK-NOTES):
+Two facts of PyVRP shape this module (docs/solvers.md):
 
 - its penalty bounds assume loads on the scale of distances: demands 1..9
   against distances x1e6 gave infeasible or worse CVRP routes, so demands

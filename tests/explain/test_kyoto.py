@@ -39,7 +39,7 @@ def test_the_tour_instance_follows_the_data(tour):
 
 
 def test_actual_route_is_the_reference_itinerary(tour, answer):
-    """Station, Fushimi, Ginkaku-ji, Geishinkan, ... 7,934 s of travel, back 20:12 (facts §9.8)."""
+    """Station, Fushimi, Ginkaku-ji, Geishinkan, ... 7,934 s of travel, back 20:12 (the reference code's demo)."""
     names = [tour.names[v] for v in answer.actual_routes[0]]
     assert names[:4] == [
         "Kyoto Station",

@@ -17,12 +17,12 @@ from rex.solvers import OrToolsSolver  # noqa: E402
     [("tsptw", 449_154), ("pctsp", 449_282), ("pctsptw", 449_795), ("cvrp", 449_026)],
 )
 def test_ec_parameter_count_matches_the_reference(problem, count):
-    """H = 128: the counts of facts §6.4."""
+    """H = 128: the counts of the reference code"""
     assert EdgeClassifier(ClassifierConfig(problem)).parameter_count() == count
 
 
 def test_ablation_parameter_counts_match_the_reference():
-    """EC^-enc and EC^-dec for TSPTW (facts §6.4)."""
+    """EC^-enc and EC^-dec for TSPTW (the reference code's counts)."""
     assert (
         EdgeClassifier(ClassifierConfig("tsptw", node_encoder="mlp")).parameter_count() == 283_010
     )

@@ -55,7 +55,7 @@ def test_stepwise_cbce_paper_form_is_the_raw_weighted_sum_of_eq5():
 
 
 def test_stepwise_cbce_reference_form_normalises_per_step_and_scales_groups():
-    """Weighted mean per step, summed over steps, times B_g / B (facts §7)."""
+    """Weighted mean per step, summed over steps, times B_g / B (the reference code's form)."""
     expected = 2 / 3 * ((A0 + B0) / 2 + (A1 + B1) / 2) + 1 / 3 * C0
     assert loss("scbce", scbce_form="reference") == pytest.approx(expected)
 

@@ -1,4 +1,4 @@
-"""Classifier node and state features follow the reference's definitions (facts §1.7)."""
+"""Classifier node and state features follow the reference code's definitions."""
 
 from __future__ import annotations
 
