@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.config import SPLIT_NAMES as SPLITS
-from pipeline.shards import MANIFEST, iter_dataset, verify
+from pipeline.shards import MANIFEST, check_dataset, iter_dataset, verify
 from rex.errors import RexError
 
 
@@ -40,6 +40,7 @@ def register(subparsers) -> None:
 def split_directories(directory: str) -> list[Path]:
     """A split directory itself, or every split of a dataset root (what ``--data`` takes)."""
     root = Path(directory)
+    check_dataset(root)  # one root (or split), one config and data version, for every command
     if (root / MANIFEST).exists():
         return [root]
     splits = [root / s for s in SPLITS if (root / s / MANIFEST).exists()]

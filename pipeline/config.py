@@ -18,6 +18,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES, PCTSPTW_COMPARED, make_annotator
 from rex.errors import RexError
+from rex.problems.base import check_size
 from rex.solvers import SOLVERS
 
 
@@ -128,6 +129,10 @@ class DataConfig:
             raise ConfigError(f"problem={self.problem!r}: expected one of {sorted(CLASS_NAMES)}")
         if self.customers < 1:
             raise ConfigError(f"customers={self.customers}: expected a positive integer")
+        try:  # the size every instance would have: refused before any worker allocates one
+            check_size(self.customers + 1)
+        except RexError as exc:
+            raise ConfigError(f"customers={self.customers}: {exc}") from None
         for name in SPLIT_NAMES:
             if getattr(self.splits, name) < 0:
                 raise ConfigError(f"splits.{name}={getattr(self.splits, name)}: expected >= 0")

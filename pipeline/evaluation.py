@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.paper import LABELS_NOTE
-from pipeline.shards import Sample, iter_dataset
+from pipeline.shards import Sample, check_dataset, iter_dataset
 from pipeline.tracking import prepare_store, tracking_uri
 from pipeline.train_config import cpu_has_native_bf16
 from pipeline.training import read_run
@@ -293,6 +293,7 @@ def evaluate(
     for name in annotators:  # before any split is loaded: a typo must not cost a run of the others
         check_annotator_name(name)
     data_dir, output = Path(data_dir), Path(output)
+    check_dataset(data_dir)  # the splits scored are of one config
     output.mkdir(parents=True, exist_ok=True)
     rows, feature_costs, problem, customers, note, labels_by = [], [], None, None, "", None
     names = dict(zip(run_dirs, row_names(run_dirs), strict=True))  # two runs of one variant

@@ -158,7 +158,12 @@ def _fill(seeds, reserve, make, on_sample):
                 break
             except RexError as exc:
                 rejected.append((seed, str(exc)))
-                seed = next(reserve)
+                seed = next(reserve, None)
+                if seed is None:  # every replacement failed too: the config cannot be made
+                    raise ShardError(
+                        f"all {len(rejected)} seeds tried for this shard were rejected; the "
+                        f"last reason: {exc}"
+                    ) from None
         if on_sample is not None:
             on_sample(len(samples))
     return samples, rejected, timings

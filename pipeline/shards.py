@@ -335,3 +335,36 @@ def iter_checked_shard(path: str | os.PathLike, entry: ShardEntry) -> Iterator[S
             f"shard {str(path)!r} holds {len(samples)} samples, manifest {entry.samples}"
         )
     yield from samples
+
+
+SPLIT_DIRS = ("train", "val", "test", "cf")
+
+
+def check_dataset(directory: str | os.PathLike) -> None:
+    """Refuse a dataset (a root of split directories, or one split) made by more than one
+    config or data version: every reader checks this, so a split copied in from another
+    dataset is never read as this one's.
+
+    Raises
+    ------
+    ShardError
+        Naming the splits and the config hashes (or data versions) that differ.
+    """
+    root = Path(directory)
+    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLIT_DIRS]
+    hashes: dict[str, set[str]] = {}
+    versions: dict[int, set[str]] = {}
+    for split in splits:
+        for entry in read_manifest(split).values():
+            hashes.setdefault(entry.config_hash, set()).add(split.name)
+            versions.setdefault(entry.version, set()).add(split.name)
+    if len(hashes) > 1:
+        parts = "; ".join(f"{', '.join(sorted(v))}: {k}" for k, v in sorted(hashes.items()))
+        raise ShardError(
+            f"{root} mixes shards of {len(hashes)} configs ({parts}): one dataset, one config"
+        )
+    if len(versions) > 1:
+        parts = "; ".join(f"{', '.join(sorted(v))}: {k}" for k, v in sorted(versions.items()))
+        raise ShardError(
+            f"{root} mixes shards of data versions ({parts}): made by different sample-making code"
+        )

@@ -33,6 +33,7 @@ from pipeline.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.provenance import code_commit, dataset_version
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
+from pipeline.shards import check_dataset
 from pipeline.tracking import artifact_location, prepare_store, register_model, tracking_uri
 from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
@@ -183,6 +184,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
 
         torch.set_num_threads(config.trainer.threads)
     data_dir = Path(data_dir)
+    check_dataset(data_dir)  # train, val and test of one config, never a split copied in
     problem, customers = dataset_problem(data_dir / "train")
     run_dir = Path(config.output)
     run_dir.mkdir(parents=True, exist_ok=True)
