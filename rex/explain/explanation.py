@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
 from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
+from rex.errors import RouteError
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
 from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver, Solution, Solver
@@ -126,6 +127,11 @@ def explain(
         Node names for display.
     """
     routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
+    violation = instance.evaluate(routes).violation
+    if violation is not None and violation.constraint == "coverage":
+        # a route that leaves out customers every route must visit is no solution to explain
+        # (the annotator refuses it too); one that breaks a window or the load is explained
+        raise RouteError(f"cannot explain this route: {violation.message}")
     cf = counterfactual(
         instance,
         routes,
