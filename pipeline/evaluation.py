@@ -124,6 +124,10 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
     """
     import torch
 
+    from rex.model.classifier import check_fits
+
+    if samples:
+        check_fits(model, samples[0].instance.problem)
     started = time.perf_counter()
     join = model.config.join_vehicles
     examples = examples_from_many(

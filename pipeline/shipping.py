@@ -30,6 +30,7 @@ from pipeline.training import read_run
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_many, load_classifier, save_classifier
+from rex.model.classifier import check_fits, weights_digest
 
 FP16_TOLERANCE = 0.0005  # 0.05 pp of macro-F1: fp16 weights ship only within it
 FULL_TOLERANCE = 0.0005  # the whole test split against the row
@@ -57,6 +58,7 @@ class ShippedModel:
 
 def score(model, samples) -> float:
     """Macro-F1 of ``model`` on the samples' labels."""
+    check_fits(model, samples[0].instance.problem)
     examples = examples_from_many(
         [s.instance for s in samples],
         [s.routes for s in samples],
@@ -73,6 +75,7 @@ def _half(path: Path, out: Path) -> None:
     saved["state_dict"] = {
         k: v.half() if v.is_floating_point() else v for k, v in saved["state_dict"].items()
     }
+    saved["digest"] = weights_digest(saved["state_dict"])
     tmp = out.with_name(f".{out.name}.tmp")
     torch.save(saved, tmp)
     os.replace(tmp, out)

@@ -250,15 +250,37 @@ def test_explain_json_on_a_generated_instance(capsys):
         (["--demo", "kyoto"], "ask a question in words, or give --step and --node"),
         (["--problem", "tsptw", "--customers", "6", "--step", "1", "--node", "0"], "step 1"),
         (
-            ["--problem", "tsptw", "--customers", "8", "--seed", "1", "--route", "0,1,2,0",
-             "--step", "1", "--node", "3"],
+            [
+                "--problem",
+                "tsptw",
+                "--customers",
+                "8",
+                "--seed",
+                "1",
+                "--route",
+                "0,1,2,0",
+                "--step",
+                "1",
+                "--node",
+                "3",
+            ],
             "cannot explain this route: customers [3, 4, 5, 6, 7, 8] are not visited",
-        ),  # fmt: skip
+        ),
         (
-            ["--problem", "tsptw", "--customers", "6", "--vehicle", "3", "--step", "1",
-             "--node", "3"],
+            [
+                "--problem",
+                "tsptw",
+                "--customers",
+                "6",
+                "--vehicle",
+                "3",
+                "--step",
+                "1",
+                "--node",
+                "3",
+            ],
             "vehicle 3 does not exist",
-        ),  # fmt: skip
+        ),
     ],
 )
 def test_explain_bad_questions_exit_2_with_one_line(capsys, args, message):

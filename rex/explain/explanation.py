@@ -64,14 +64,10 @@ def _annotated(instance, routes, annotator) -> tuple[tuple[EdgeIntention, ...], 
 
 
 def _classified(instance, routes, classifier) -> tuple[tuple[EdgeIntention, ...], ...]:
-    from rex.errors import RexError
     from rex.model import classify, examples_from_routes
+    from rex.model.classifier import check_fits
 
-    if classifier.config.problem != instance.problem:
-        raise RexError(
-            f"the classifier was trained on {classifier.config.problem}, the instance is "
-            f"{instance.problem}: use a {instance.problem} classifier or an annotator"
-        )
+    check_fits(classifier, instance.problem)
     names = CLASS_NAMES[instance.problem]
     example = examples_from_routes(instance, routes, join_vehicles=classifier.config.join_vehicles)
     found = classify(classifier, [example])[0]

@@ -208,6 +208,38 @@ class EdgeClassifier(nn.Module):
         return sum(p.numel() for p in self.parameters() if p.requires_grad)
 
 
+def check_fits(model: EdgeClassifier, problem: str) -> None:
+    """Refuse to classify ``problem``'s routes with a classifier trained on another problem
+    (its inputs have other widths), naming both; every caller of a classifier checks this.
+
+    Raises
+    ------
+    RexError
+        When ``model`` was trained on a problem other than ``problem``.
+    """
+    from rex.errors import RexError
+
+    if model.config.problem != problem:
+        raise RexError(
+            f"the classifier was trained on {model.config.problem}, the routes are "
+            f"{problem}: use a {problem} classifier or an annotator"
+        )
+
+
+def weights_digest(state_dict: dict) -> str:
+    """sha256 of a state dict's tensors (names, dtypes, shapes, bytes), in key order."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for name in sorted(state_dict):
+        tensor = state_dict[name].detach().cpu().contiguous()
+        digest.update(f"{name}:{tensor.dtype}:{tuple(tensor.shape)}".encode())
+        digest.update(
+            tensor.reshape(-1).view(torch.uint8).numpy().tobytes() if tensor.numel() else b""
+        )
+    return digest.hexdigest()
+
+
 def save_classifier(model: EdgeClassifier, path) -> None:
     """Write ``model`` as a plain torch file (config + weights), atomically."""
     import os
@@ -216,7 +248,12 @@ def save_classifier(model: EdgeClassifier, path) -> None:
 
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
+    state = model.state_dict()
+    # the digest lets load_classifier refuse weights altered on disk (a flipped byte inside a
+    # tensor still loads and would be scored silently)
+    torch.save(
+        {"config": asdict(model.config), "state_dict": state, "digest": weights_digest(state)}, tmp
+    )
     os.replace(tmp, path)
 
 
@@ -238,6 +275,12 @@ def load_classifier(path, map_location="cpu") -> EdgeClassifier:
         path = shipped_dir(str(path)) / "classifier.pt"
     try:
         saved = torch.load(path, map_location=map_location, weights_only=True)
+        recorded = saved.get("digest")  # files saved before digests were recorded have none
+        if recorded is not None and recorded != weights_digest(saved["state_dict"]):
+            raise RexError(
+                f"cannot load a classifier from {str(path)!r}: its weights do not match the "
+                "digest saved with them (the file was altered or damaged)"
+            )
         model = EdgeClassifier(ClassifierConfig(**saved["config"]))
         model.load_state_dict(saved["state_dict"])
     except (OSError, KeyError, RuntimeError, TypeError, ValueError, EOFError) as exc:

@@ -233,3 +233,46 @@ def test_bf16_autocast_logits_stay_close_to_fp32():
         with torch.autocast("cpu", dtype=torch.bfloat16):
             mixed = model(batch).float()
     assert (mixed - full).abs().max() < 0.05 * full.abs().max()
+
+
+def test_weights_altered_on_disk_are_refused(tmp_path):
+    """A flipped byte inside a saved tensor: load_classifier refuses it by the saved digest."""
+    import pytest
+    import torch
+
+    from rex.errors import RexError
+    from rex.model import ClassifierConfig, EdgeClassifier, load_classifier, save_classifier
+
+    path = tmp_path / "classifier.pt"
+    save_classifier(EdgeClassifier(ClassifierConfig(problem="tsptw", hidden=16, heads=2)), path)
+    load_classifier(path)  # intact: loads
+    saved = torch.load(path, weights_only=True)
+    name = sorted(saved["state_dict"])[0]
+    saved["state_dict"][name].view(-1)[0] += 1.0  # as a flipped bit would, digest kept
+    torch.save(saved, path)
+    with pytest.raises(RexError, match="do not match the digest"):
+        load_classifier(path)
+
+
+def test_a_classifier_of_another_problem_is_refused_by_scoring_and_explaining():
+    """One check: a CVRP classifier on TSPTW routes is refused before any forward pass."""
+    import pytest
+
+    from rex.errors import RexError
+    from rex.model import ClassifierConfig, EdgeClassifier
+    from rex.model.classifier import check_fits
+
+    cvrp = EdgeClassifier(ClassifierConfig(problem="cvrp", hidden=16, heads=2))
+    with pytest.raises(RexError, match="trained on cvrp, the routes are tsptw"):
+        check_fits(cvrp, "tsptw")
+    from pipeline.evaluation import score_classifier
+    from rex.problems import generate
+    from rex.solvers import make_solver
+
+    inst = generate("tsptw", 6, 1)
+    route = make_solver("pyvrp", iterations=20).solve(inst).routes
+    from pipeline.shards import Sample
+
+    sample = Sample("x", inst, route, tuple(tuple(0 for _ in r[1:]) for r in route))
+    with pytest.raises(RexError, match="trained on cvrp"):
+        score_classifier(cvrp, "cvrp model", [sample], "test")

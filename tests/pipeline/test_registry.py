@@ -113,4 +113,4 @@ def test_rex_explain_takes_a_models_uri(registered, monkeypatch, capsys):
             "--no-picture",
         ]
     )
-    assert code == 2 and "trained on tsptw, the instance is cvrp" in capsys.readouterr().err
+    assert code == 2 and "trained on tsptw, the routes are cvrp" in capsys.readouterr().err
