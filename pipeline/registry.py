@@ -3,8 +3,9 @@
 ``mlflow.pyfunc.load_model("models:/ec-tsptw20@champion")`` gives a model whose
 ``predict`` takes a table with one row per instance, columns ``instance``
 (the instance as rex's JSON dict, see :mod:`rex.problems.io`) and ``routes``
-(a JSON list of routes), and answers one JSON list of label sequences per
-row (one per vehicle route), with the class names in the model's metadata.
+(a JSON list of routes), and answers one JSON list per row: the class name of
+every edge, one list per vehicle route. The model is logged with a one-row input
+example of its problem.
 :func:`load_registered_classifier` hands back the plain
 :class:`~rex.model.EdgeClassifier` inside (used by retraining and by
 ``rex explain --classifier models:/...``).
@@ -38,6 +39,7 @@ with warnings.catch_warnings(record=True):
             """Label sequences of every row's routes (JSON strings, one per row)."""
             import numpy as np
 
+            from rex.annotate import CLASS_NAMES
             from rex.model import classify, examples_from_many
             from rex.problems import instance_from_dict
 
@@ -60,7 +62,12 @@ with warnings.catch_warnings(record=True):
                 instances, route_sets, join_vehicles=self.classifier.config.join_vehicles
             )
             found = classify(self.classifier, examples)
-            return [json.dumps([labels.tolist() for labels in f.labels]) for f in found]
+            names = CLASS_NAMES[self.classifier.config.problem]
+            # class names, one list per vehicle route: what a reader of the answer needs
+            return [
+                json.dumps([[names[int(y)] for y in labels] for labels in f.labels])
+                for f in found
+            ]
 
 
 def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_path: str = "model"):
@@ -82,11 +89,30 @@ def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_pa
             python_model=RexClassifierModel(),
             artifacts={ARTIFACT: str(classifier)},
             signature=signature,
+            input_example=input_example(classifier),
             # pinned here: inferring requirements would import and probe the whole environment
             pip_requirements=[f"torch=={torch.__version__.split('+')[0]}", "numpy", "rex"],
             metadata={"class_names": list(class_names)},
         )
     return info.model_uri, info.model_id
+
+
+def input_example(classifier: Path):
+    """A one-row input of the classifier's problem (a small instance and its solved route),
+    logged with the model: what the README's and the UI's call examples show."""
+    import pandas as pd
+
+    from rex.model import load_classifier
+    from rex.problems import generate
+    from rex.solvers import make_solver
+
+    problem = load_classifier(classifier).config.problem
+    instance = generate(problem, 6, 0)
+    routes = make_solver("pyvrp", iterations=20).solve(instance).routes
+    data = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in instance.to_dict().items()}
+    return pd.DataFrame(
+        {"instance": [json.dumps(data)], "routes": [json.dumps([list(r) for r in routes])]}
+    )
 
 
 def load_registered_classifier(uri: str):

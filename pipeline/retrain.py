@@ -28,13 +28,13 @@ from pathlib import Path
 
 from pipeline.evaluation import classifier_row, load_split, score_classifier
 from pipeline.shards import read_manifest
-from pipeline.tracking import prepare_store, tracking_uri
+from pipeline.tracking import CHAMPION, prepare_store, tracking_uri
 from pipeline.train_config import TrainConfig
 from pipeline.training import train
 from rex.errors import RexError
 from rex.model import load_classifier
 
-ALIAS = "champion"
+ALIAS = CHAMPION
 
 
 @dataclass(frozen=True)
@@ -183,7 +183,10 @@ def retrain(
                 action, reason = "promoted", f"macro-F1 {gain:+.4f}, time x{slowdown:.2f}"
         if action == "promoted":
             latest = _champion(client, name)
-            if (latest.version if latest else None) != (champion.version if champion else None):
+            before = champion.version if champion else None
+            now = latest.version if latest else None
+            # a first version becomes the champion as it is registered (register_model)
+            if now != before and not (before is None and now == candidate.model_version):
                 action, reason = "rejected", "the champion changed during this run"
             else:
                 client.set_registered_model_alias(name, ALIAS, candidate.model_version)

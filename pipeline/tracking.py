@@ -101,10 +101,18 @@ def _store_lock(uri: str):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+#: the registry alias of the production model (moved by retraining, pipeline/retrain.py)
+CHAMPION = "champion"
+
+
 def register_model(
     client, name: str, run_id: str, model_uri: str, model_id: str | None = None
 ) -> str:
-    """Register a logged MLflow model (``model_uri``) as a new version of ``name``; its version."""
+    """Register a logged MLflow model (``model_uri``) as a new version of ``name``; its version.
+
+    A model without a ``champion`` alias gets it on this version, so ``models:/NAME@champion``
+    works after the first training; later versions leave it to retraining's promotion.
+    """
     from mlflow.exceptions import MlflowException
 
     try:
@@ -112,9 +120,14 @@ def register_model(
     except MlflowException as exc:
         if "already exists" not in str(exc) and "RESOURCE_ALREADY_EXISTS" not in str(exc):
             raise
-    return client.create_model_version(
+    version = client.create_model_version(
         name, source=model_uri, run_id=run_id, model_id=model_id
     ).version
+    try:
+        client.get_model_version_by_alias(name, CHAMPION)
+    except MlflowException:  # the model's first version is its champion until one beats it
+        client.set_registered_model_alias(name, CHAMPION, version)
+    return version
 
 
 def ui_hint(uri: str) -> str:

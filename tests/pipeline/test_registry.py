@@ -50,7 +50,8 @@ def test_pyfunc_loads_the_registered_model_and_classifies_routes(registered, tin
     answers = [json.loads(a) for a in model.predict(table)]
     local = load_classifier(run.classifier)
     expected = classify(local, [examples_from_routes(s.instance, s.routes) for s in samples])
-    assert answers == [[x.tolist() for x in e.labels] for e in expected]
+    names = ("route_length", "time_window")
+    assert answers == [[[names[y] for y in x.tolist()] for x in e.labels] for e in expected]
 
 
 def test_an_alias_uri_gives_the_plain_classifier(registered):
@@ -114,3 +115,14 @@ def test_rex_explain_takes_a_models_uri(registered, monkeypatch, capsys):
         ]
     )
     assert code == 2 and "trained on tsptw, the routes are cvrp" in capsys.readouterr().err
+
+
+def test_the_first_version_is_the_champion_and_its_input_example_runs(registered):
+    """After one training ``models:/NAME@champion`` loads, and the logged example predicts names."""
+    run, uri = registered
+    mlflow.set_tracking_uri(uri)
+    model = mlflow.pyfunc.load_model(f"models:/{run.registered_model}@champion")
+    example = model.input_example
+    assert list(example.columns) == ["instance", "routes"] and len(example) == 1
+    answer = json.loads(model.predict(example)[0])
+    assert answer and all(y in ("route_length", "time_window") for route in answer for y in route)
