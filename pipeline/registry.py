@@ -65,8 +65,7 @@ with warnings.catch_warnings(record=True):
             names = CLASS_NAMES[self.classifier.config.problem]
             # class names, one list per vehicle route: what a reader of the answer needs
             return [
-                json.dumps([[names[int(y)] for y in labels] for labels in f.labels])
-                for f in found
+                json.dumps([[names[int(y)] for y in labels] for labels in f.labels]) for f in found
             ]
 
 
@@ -119,8 +118,12 @@ def load_registered_classifier(uri: str):
     """The :class:`~rex.model.EdgeClassifier` of an MLflow model URI (``models:/name@alias``)."""
     from mlflow.exceptions import MlflowException
 
+    from pipeline.tracking import tracking_uri
     from rex.errors import RexError
 
+    # the store every rex command uses (the quickstart's mlruns/mlflow.db unless told
+    # otherwise); a missing one is an error, never a new empty store in the current directory
+    mlflow.set_tracking_uri(tracking_uri(None, create=False))
     try:
         model = mlflow.pyfunc.load_model(uri)
     except (MlflowException, OSError) as exc:

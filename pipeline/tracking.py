@@ -40,8 +40,9 @@ def tracking_uri(configured: str | None = None, *, create: bool = True) -> str:
         and not Path(uri.removeprefix("sqlite:///")).is_file()
     ):
         raise RexError(
-            f"no MLflow store at {uri} (nothing has been tracked there); pass --tracking URI "
-            "or run from the directory that holds mlruns/"
+            f"no MLflow store at {uri} (nothing has been tracked there): run from the "
+            "directory that holds mlruns/, or name the store (MLFLOW_TRACKING_URI, or the "
+            "command's --tracking)"
         )
     return uri
 

@@ -126,3 +126,17 @@ def test_the_first_version_is_the_champion_and_its_input_example_runs(registered
     assert list(example.columns) == ["instance", "routes"] and len(example) == 1
     answer = json.loads(model.predict(example)[0])
     assert answer and all(y in ("route_length", "time_window") for route in answer for y in route)
+
+
+def test_a_models_uri_without_a_store_creates_none(tmp_path, monkeypatch, capsys):
+    """``rex explain --classifier models:/...`` where no store exists: one line, no new store."""
+    from rex.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    code = main(
+        ["explain", "--problem", "tsptw", "--customers", "6", "--step", "1", "--node", "2",
+         "--classifier", "models:/ec-tsptw20@champion", "--no-picture"]
+    )  # fmt: skip
+    assert code == 2 and "no MLflow store at" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
