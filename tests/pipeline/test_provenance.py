@@ -116,7 +116,7 @@ def test_verify_prints_the_data_version_and_rejects_mixed_versions(tmp_path):
     data = json.loads(manifest.read_text())
     data["shards"][0]["data_version"] = 1
     manifest.write_text(json.dumps(data))
-    with pytest.raises(RexError, match="data versions 1, 2 mixed"):
+    with pytest.raises(RexError, match=r"mixes shards of data versions \(train: 1; "):
         _verify(argparse.Namespace(directory=config.output))
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
 pytest.importorskip("torch")
@@ -12,7 +10,7 @@ pytest.importorskip("mlflow")
 from mlflow.tracking import MlflowClient
 
 from pipeline.config import load_config
-from pipeline.generate import make_shard, save_shard
+from pipeline.generate import make_shard, missing_shards, save_shard
 from pipeline.retrain import RetrainBusy, _Lock, retrain
 from pipeline.train_config import load_train_config
 from tests.pipeline.conftest import TINY, TINY_MODEL
@@ -28,16 +26,29 @@ def config(url, out, *extra):
     )
 
 
+def growing(root):
+    """A dataset of 60 training instances (10 shards) whose shards arrive over time."""
+    return load_config(None, [*TINY, f"output={root}", "splits.train=60"])
+
+
 def add_train_shard(root, index):
-    """Shard ``index`` of a bigger train split arrives in the dataset."""
-    bigger = load_config(None, [*TINY, f"output={root}", "splits.train=60"])
-    save_shard(bigger, make_shard(bigger, "train", index))
+    """Shard ``index`` of the growing dataset's train split arrives."""
+    config = growing(root)
+    save_shard(config, make_shard(config, "train", index))
 
 
-def test_promote_then_nothing_new_then_reject(mlflow_server, tiny_dataset, tmp_path):
+def first_shards(root):
+    """The growing dataset as it first is: train shards 0-3, all of val, test and cf."""
+    config = growing(root)
+    for split, index in missing_shards(config):
+        if split != "train" or index < 4:
+            save_shard(config, make_shard(config, split, index))
+
+
+def test_promote_then_nothing_new_then_reject(mlflow_server, tmp_path):
     url, _ = mlflow_server
     data = tmp_path / "data"
-    shutil.copytree(tiny_dataset, data)
+    first_shards(data)  # one config: its later shards arrive as the job goes on
     client = MlflowClient(url)
 
     first = retrain(config(url, tmp_path / "r1"), data, NAME)
@@ -49,7 +60,7 @@ def test_promote_then_nothing_new_then_reject(mlflow_server, tiny_dataset, tmp_p
     assert second.action == "nothing-new" and "no train shard arrived" in second.reason
     assert second.candidate_version is None  # nothing was trained
 
-    add_train_shard(data, 9)  # seeds 54-59: none of them in val or test
+    add_train_shard(data, 9)  # a shard of the same config arrives
     # a candidate that cannot beat the champion by the margin: trained with lr ~ 0
     third = retrain(config(url, tmp_path / "r3", "optim.lr=1e-12"), data, NAME, margin=0.5)
     assert third.action == "rejected" and "needs +0.5" in third.reason
