@@ -18,7 +18,7 @@ from pathlib import Path
 
 from pipeline.markdown_html import markdown_to_html
 from pipeline.paper import LABELS_NOTE, paper_f1
-from pipeline.tracking import tracking_uri
+from pipeline.tracking import check_tracking, tracking_uri
 from rex.errors import RexError
 
 
@@ -125,6 +125,7 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
 
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     uri = tracking_uri(tracking, create=False)  # a report never creates a store
+    check_tracking(uri)  # in seconds, not after MLflow's retries
     client = MlflowClient(uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:

@@ -136,3 +136,43 @@ def ui_hint(uri: str) -> str:
     if uri.startswith(("http://", "https://")):
         return f"open {uri} in a browser"
     return f"mlflow ui --backend-store-uri {uri} --host 127.0.0.1 --port 5000"
+
+
+def check_tracking(uri: str, timeout: float = 5.0) -> None:
+    """Fail fast, naming the URI, when a tracking server does not answer or is not MLflow.
+
+    Local stores pass. A server must answer MLflow's REST API within ``timeout``
+    seconds; anything else (a refused connection, a web server of another kind)
+    is a :class:`~rex.errors.RexError` before any run is created or written.
+    """
+    if not uri.startswith(("http://", "https://")):
+        return
+    import json as _json
+    import urllib.error
+    import urllib.request
+
+    from rex.errors import RexError
+
+    probe = f"{uri.rstrip('/')}/api/2.0/mlflow/experiments/search?max_results=1"
+    try:
+        with urllib.request.urlopen(probe, timeout=timeout) as answer:
+            body = answer.read(65536)
+        _json.loads(body)
+    except urllib.error.HTTPError as exc:
+        if exc.code in (401, 403):
+            return  # an MLflow server behind authentication: the client's credentials decide
+        raise RexError(
+            f"{uri} answers HTTP but not as an MLflow tracking server (HTTP {exc.code} on its "
+            "REST API); point tracking.uri / MLFLOW_TRACKING_URI / --tracking at an MLflow server"
+        ) from None
+    except ValueError:
+        raise RexError(
+            f"{uri} answers HTTP but not as an MLflow tracking server (its REST API did not "
+            "answer JSON); point tracking.uri / MLFLOW_TRACKING_URI / --tracking at an MLflow server"
+        ) from None
+    except (urllib.error.URLError, OSError) as exc:
+        reason = getattr(exc, "reason", exc)
+        raise RexError(
+            f"MLflow tracking server {uri} does not answer ({reason}); start it or set "
+            "tracking.uri / MLFLOW_TRACKING_URI to a store that exists"
+        ) from None

@@ -34,7 +34,13 @@ from pipeline.provenance import code_commit, dataset_version
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
 from pipeline.shards import check_dataset
-from pipeline.tracking import artifact_location, prepare_store, register_model, tracking_uri
+from pipeline.tracking import (
+    artifact_location,
+    check_tracking,
+    prepare_store,
+    register_model,
+    tracking_uri,
+)
 from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
@@ -146,26 +152,6 @@ def _comparable(config: dict) -> dict:
         for key in keys:
             config[section].pop(key, None)
     return config
-
-
-def check_tracking(uri: str, timeout: float = 5.0) -> None:
-    """Fail fast, naming the URI, when a tracking server does not answer."""
-    if not uri.startswith(("http://", "https://")):
-        return
-    import urllib.error
-    import urllib.request
-
-    try:
-        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout):
-            return
-    except urllib.error.HTTPError:
-        return  # it answered (some servers have no /health)
-    except (urllib.error.URLError, OSError) as exc:
-        reason = getattr(exc, "reason", exc)
-        raise RexError(
-            f"MLflow tracking server {uri} does not answer ({reason}); start it or set "
-            "tracking.uri / MLFLOW_TRACKING_URI to a store that exists"
-        ) from None
 
 
 def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 
@@ -232,9 +234,31 @@ def _evaluate(args) -> dict:
     return describe(instance, routes, {"seed": None if args.instance else args.seed})
 
 
+class Stopped(BaseException):
+    """SIGTERM, raised in the main thread so the command stops as on Ctrl-C, in one line."""
+
+
+def _stop_on_sigterm(signum, frame):
+    raise Stopped
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rex`` console script."""
     args = build_parser().parse_args(argv)
+    in_main = threading.current_thread() is threading.main_thread()  # signals need it
+    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
+    try:
+        return _run(args)
+    except Stopped:
+        print(f"rex {args.command}: stopped by SIGTERM", file=sys.stderr)
+        return 143
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args) -> int:
+    """Run the parsed command; its exit status."""
     try:
         if getattr(args, "handler", None) is not None:
             report = args.handler(args)

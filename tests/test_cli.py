@@ -325,3 +325,54 @@ def test_a_malformed_solution_file_is_one_line(capsys, tmp_path, content, messag
 def test_an_instance_too_large_for_memory_is_refused_up_front(capsys):
     code, _, err = run_cli(capsys, "solve", "--problem", "tsptw", "--customers", "100000")
     assert code == 2 and "at most 10000 customers are supported" in err and "GiB" in err
+
+
+def test_sigterm_stops_the_app_in_one_line_with_status_143():
+    """``rex app`` stopped by SIGTERM: one line, exit 143 (as a shell reports the signal)."""
+    import signal
+
+    app = subprocess.Popen(
+        [sys.executable, "-m", "rex.cli", "app", "--port", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert "rex app on http://127.0.0.1:" in app.stdout.readline()
+        app.send_signal(signal.SIGTERM)
+        _, err = app.communicate(timeout=60)
+    finally:
+        app.kill()
+    assert app.returncode == 143, err
+    assert err.strip() == "rex app: stopped by SIGTERM"
+
+
+def test_a_tracking_server_that_is_not_mlflow_or_not_there_fails_in_seconds(tmp_path):
+    """``rex report --tracking`` at a plain web server, or at a closed port: one line, exit 2."""
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    web = subprocess.Popen(
+        [sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        for _ in range(100):
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.1)
+        for uri, message in (
+            (f"http://127.0.0.1:{port}", "answers HTTP but not as an MLflow tracking server"),
+            ("http://127.0.0.1:9", "does not answer"),
+        ):
+            done = subprocess.run(
+                [sys.executable, "-m", "rex.cli", "report", "--tracking", uri, "--out",
+                 str(tmp_path / "report")],
+                capture_output=True, text=True, timeout=120,
+            )  # fmt: skip
+            assert done.returncode == 2 and message in done.stderr, done.stderr
+            assert len(done.stderr.strip().splitlines()) == 1
+    finally:
+        web.kill()
