@@ -160,7 +160,8 @@ def main() -> None:
         (
             "bf16",
             torch.bfloat16,
-            args.batches[1:2] if emulated else args.batches,
+            # the middle batch size (the only one when one is given)
+            args.batches[len(args.batches) // 2 :][:1] if emulated else args.batches,
             1 if emulated else 3,
         ),
     )
@@ -182,7 +183,9 @@ def main() -> None:
             print(
                 f"macro-F1 {name}: {100 * macro_f1(truth, guess, model.config.num_classes):.2f} %"
             )
-    print(f"\nbest fp32 {best['fp32']:.2f} s, best bf16 {best['bf16']:.2f} s per 10K routes")
+    print(
+        "\nbest " + ", best ".join(f"{k} {v:.2f} s" for k, v in best.items()) + " per 10K routes"
+    )
     end_to_end = features * scale + min(best.values())
     print(
         f"end to end (inputs + best forward): {end_to_end:.2f} s per 10K routes "

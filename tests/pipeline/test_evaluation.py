@@ -114,6 +114,7 @@ def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
     exact = [r for r in result.rows if r.method == "exact"]
+    assert {r.split for r in exact} >= {"test", "cf"}  # the rows exist: all() of none is True
     assert all(r.macro_f1 == pytest.approx(1.0) for r in exact)
     assert all(r.routes == 3 for r in exact if r.split in ("test", "cf"))
     assert all(r.seconds_per_10k > 0 for r in exact)
@@ -122,6 +123,7 @@ def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
 def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
     _, _, result = evaluated
     concorde = [r for r in result.rows if r.method == "concorde"]
+    assert concorde  # listed, not left out
     assert all("unavailable" in r.note and r.routes == 0 for r in concorde)
     assert "| concorde | — | — | — | — |" in result.table_markdown
 
