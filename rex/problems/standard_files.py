@@ -51,6 +51,20 @@ def _distances(data: dict, path: Path) -> np.ndarray:
     )
 
 
+def _whole_numbers(data: dict, key: str, section: str, path: Path, count: int | None):
+    """The file's ``section`` as whole numbers (``count`` of them; one when None), or an
+    :class:`InstanceError` naming the section and the value that is missing or not whole."""
+    if key not in data:
+        raise InstanceError(f"{path}: no {section}; a CVRP file needs one")
+    values = np.atleast_1d(np.asarray(data[key], dtype=np.float64))
+    if count is not None and values.size != count:
+        raise InstanceError(f"{path}: {section} has {values.size} values for {count} nodes")
+    bad = values[(values != np.round(values)) | ~np.isfinite(values)]
+    if bad.size:
+        raise InstanceError(f"{path}: {section} value {bad[0]:g} is not a whole number")
+    return values.astype(np.int64) if count is not None else values[0]
+
+
 def _depot_first(nodes: int, depot: int) -> np.ndarray:
     return np.array([depot, *[i for i in range(nodes) if i != depot]], dtype=np.int64)
 
@@ -74,19 +88,27 @@ def read_standard(path: str | os.PathLike) -> RoutingInstance:
         raise InstanceError(f"cannot read {str(path)!r} as VRPLIB/TSPLIB: {exc}") from None
     kind = str(data.get("type", "")).upper().split()[0] if data.get("type") else ""
     matrix = _distances(data, path)
+    nodes = matrix.shape[0]
+    dimension = data.get("dimension")
+    if dimension is not None and int(dimension) != nodes:
+        raise InstanceError(f"{path}: DIMENSION {dimension}, but the file describes {nodes} nodes")
     coords = data.get("node_coord")
     coords = None if coords is None else np.asarray(coords, dtype=np.float64)
     if kind == "CVRP":
         depots = np.atleast_1d(data.get("depot", [0]))
         if depots.size != 1:
             raise InstanceError(f"{path}: {depots.size} depots; rex's CVRP has one")
-        order = _depot_first(matrix.shape[0], int(depots[0]))
-        demands = np.asarray(data["demand"], dtype=np.int64)[order]
+        depot = int(depots[0])
+        if not 0 <= depot < nodes:
+            raise InstanceError(
+                f"{path}: DEPOT_SECTION names node {depot + 1}, but the file has {nodes} nodes"
+            )
+        order = _depot_first(nodes, depot)
         return CVRPInstance(
             coords=None if coords is None else coords[order],
             travel_time=matrix[np.ix_(order, order)],
-            demands=demands,
-            capacity=int(data["capacity"]),
+            demands=_whole_numbers(data, "demand", "DEMAND_SECTION", path, nodes)[order],
+            capacity=int(_whole_numbers(data, "capacity", "CAPACITY", path, None)),
         )
     if kind in ("TSP", "ATSP"):
         return TSPInstance(coords=coords, travel_time=matrix)

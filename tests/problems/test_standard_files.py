@@ -146,3 +146,65 @@ def test_rex_explain_reads_vrplib_instance_and_solution(tmp_path, capsys):
     answer = json.loads(out)
     assert answer["actual_routes"] == [list(r) for r in solution.routes]
     assert answer["counterfactual_routes"][0][:2] == [0, alternative]
+
+
+VRP = """NAME : t
+TYPE : CVRP
+DIMENSION : 6
+EDGE_WEIGHT_TYPE : EUC_2D
+CAPACITY : 10
+NODE_COORD_SECTION
+1 0 0
+2 1 0
+3 0 1
+4 1 1
+5 2 0
+6 0 2
+DEMAND_SECTION
+1 0
+2 1
+3 2
+4 3
+5 2
+6 1
+DEPOT_SECTION
+1
+-1
+EOF
+"""
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda t: t.split("DEMAND_SECTION")[0] + "DEPOT_SECTION\n1\n-1\nEOF\n",
+            "no DEMAND_SECTION",
+        ),
+        (lambda t: t.replace("CAPACITY : 10\n", ""), "no CAPACITY"),
+        (
+            lambda t: t.replace("DEPOT_SECTION\n1\n", "DEPOT_SECTION\n9\n"),
+            "DEPOT_SECTION names node 9, but the file has 6 nodes",
+        ),
+        (
+            lambda t: t.replace("DIMENSION : 6", "DIMENSION : 9"),
+            "DIMENSION 9, but the file describes 6 nodes",
+        ),
+        (
+            lambda t: t.replace("3 2\n4 3", "3 2.5\n4 3"),
+            "DEMAND_SECTION value 2.5 is not a whole number",
+        ),
+    ],
+)
+def test_a_malformed_vrplib_file_is_one_error_naming_the_section(tmp_path, edit, message):
+    """Missing or inconsistent VRPLIB sections are refused by name, not with a traceback."""
+    from rex.errors import InstanceError
+    from rex.problems.standard_files import read_standard
+
+    good = tmp_path / "good.vrp"
+    good.write_text(VRP)
+    assert read_standard(good).customers == 5  # the file itself is fine
+    bad = tmp_path / "bad.vrp"
+    bad.write_text(edit(VRP))
+    with pytest.raises(InstanceError, match=message):
+        read_standard(bad)
