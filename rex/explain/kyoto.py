@@ -79,6 +79,9 @@ def tour_from_tables(
     ``origin, <name>, ...`` and one row per origin, travel times in seconds, in the same
     order as the destinations (any matrix: asymmetric, triangle inequality not needed).
     """
+    # blank lines (a file's trailing newline, a spacer) are not rows
+    destinations = [r for r in destinations if any(cell.strip() for cell in r)]
+    matrix = [r for r in matrix if any(cell.strip() for cell in r)]
     if not destinations or not matrix:
         raise RexError(f"{what}: a destinations table and a travel-time table are needed")
     header, *rows = destinations
@@ -90,7 +93,18 @@ def tour_from_tables(
         )
     if len(rows) < 2:
         raise RexError(f"{what}: needs the start and at least one destination")
+    short = [i for i, r in enumerate(rows, start=2) if len(r) < len(header) - ("remarks" in column)]
+    if short:
+        raise RexError(
+            f"{what}: destinations row {short[0]} has fewer fields than the header "
+            f"({', '.join(h.strip() for h in header)})"
+        )
     names = tuple(r[column["name"]].strip() for r in rows)
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise RexError(
+            f"{what}: two stops are named {repeated[0]!r}; every stop needs its own name"
+        )
     start = clock_seconds(rows[0][column["open"]])
     try:
         windows = np.array(
@@ -107,6 +121,12 @@ def tour_from_tables(
         coords = np.array([[float(r[column["lng"]]), float(r[column["lat"]])] for r in rows])
     except (ValueError, IndexError) as exc:
         raise RexError(f"{what}: a destinations row is malformed: {exc}") from None
+    for name, r in zip(names, rows, strict=True):
+        if clock_seconds(r[column["close"]]) < clock_seconds(r[column["open"]]):
+            raise RexError(
+                f"{what}: {name} closes at {r[column['close']].strip()}, before it opens at "
+                f"{r[column['open']].strip()}"
+            )
     matrix_header, *matrix_rows = matrix
     if (
         tuple(h.strip() for h in matrix_header[1:]) != names
@@ -115,6 +135,12 @@ def tour_from_tables(
         raise RexError(
             f"{what}: the travel-time table's rows and columns must name the destinations in "
             f"their order ({', '.join(names)})"
+        )
+    ragged = [r[0].strip() for r in matrix_rows if len(r) != len(names) + 1]
+    if ragged:
+        raise RexError(
+            f"{what}: the travel-time row of {ragged[0]} has "
+            f"{len(matrix_rows[names.index(ragged[0])]) - 1} times; expected {len(names)}, one per stop"
         )
     try:
         times = np.array([[float(v) for v in r[1:]] for r in matrix_rows])

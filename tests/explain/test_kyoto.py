@@ -113,3 +113,63 @@ def test_malformed_tour_tables_are_one_line(tmp_path, capsys):
                  "--node", "2", "--no-picture"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "not a number" in err and err.count("\n") == 1
+
+
+def _kyoto_tables():
+    from importlib import resources
+
+    folder = resources.files("rex.explain").joinpath("data", "kyoto")
+    return (
+        folder.joinpath("destinations.csv").read_text("utf-8"),
+        folder.joinpath("travel_time_matrix.csv").read_text("utf-8"),
+    )
+
+
+def _write(tmp_path, destinations, matrix):
+    (tmp_path / "d.csv").write_text(destinations)
+    (tmp_path / "m.csv").write_text(matrix)
+    return tmp_path / "d.csv", tmp_path / "m.csv"
+
+
+def test_a_tour_csv_with_blank_lines_reads_as_without(tmp_path):
+    """Trailing and spacer blank lines are not rows."""
+    from rex.explain.kyoto import kyoto_tour, read_tour
+
+    destinations, matrix = _kyoto_tables()
+    tour = read_tour(
+        *_write(tmp_path, destinations + "\n\n", matrix.replace("\n", "\n\n", 1) + "\n")
+    )
+    assert tour.names == kyoto_tour().names
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ("duplicate", "two stops are named"),
+        ("ragged", "has 7 times; expected 9, one per stop"),
+        ("closes_early", "closes at 08:00, before it opens at"),
+    ],
+)
+def test_a_malformed_tour_is_one_error_naming_the_stop(tmp_path, edit, message):
+    """Repeated names, a ragged travel-time row, a window closing before it opens: refused."""
+    from rex.errors import RexError
+    from rex.explain.kyoto import read_tour
+
+    destinations, matrix = _kyoto_tables()
+    rows = destinations.splitlines()
+    if edit == "duplicate":
+        second = rows[2].split(",")[0]
+        destinations = destinations.replace(rows[3].split(",")[0] + ",", second + ",", 1)
+        matrix = matrix.replace(rows[3].split(",")[0], second)
+    elif edit == "ragged":
+        lines = matrix.splitlines()
+        lines[2] = ",".join(lines[2].split(",")[:-2])
+        matrix = "\n".join(lines) + "\n"
+    else:
+        header = rows[0].split(",")
+        cells = rows[2].split(",")
+        cells[header.index("close")] = "08:00"
+        rows[2] = ",".join(cells)
+        destinations = "\n".join(rows) + "\n"
+    with pytest.raises(RexError, match=message):
+        read_tour(*_write(tmp_path, destinations, matrix))
