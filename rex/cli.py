@@ -288,6 +288,9 @@ def _run(args) -> int:
         sys.stdout.flush()
     except BrokenPipeError:  # e.g. piped into `head`: not an error of ours
         sys.stderr.close()
+    except OSError as exc:  # stdout on a full disk (or /dev/full)
+        print(f"rex: error: cannot write the answer: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     return 0
 
 

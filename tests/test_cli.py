@@ -376,3 +376,26 @@ def test_a_tracking_server_that_is_not_mlflow_or_not_there_fails_in_seconds(tmp_
             assert len(done.stderr.strip().splitlines()) == 1
     finally:
         web.kill()
+
+
+def test_an_answer_that_cannot_be_written_is_one_line_and_status_2():
+    """``rex solve > /dev/full``: exit 2 with the reason, no traceback."""
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", "rex.cli", "solve", "--problem", "tsp", "--customers", "5",
+             "--solver", "exact"],
+            stdout=full, stderr=subprocess.PIPE, text=True, timeout=120,
+        )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip() == "rex: error: cannot write the answer: No space left on device"
+
+
+def test_an_instance_file_that_cannot_be_written_leaves_nothing_behind(tmp_path):
+    """A write that fails (here: a folder, not a file, in the way) leaves no temporary file."""
+    from rex.errors import InstanceError
+    from rex.problems.io import save_instance
+
+    (tmp_path / "x.json").mkdir()  # os.replace cannot put a file there
+    with pytest.raises(InstanceError, match="cannot write"):
+        save_instance(generate("tsp", 5, 1), tmp_path / "x.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]

@@ -27,19 +27,23 @@ def save_instance(instance: RoutingInstance, path: str | os.PathLike) -> Path:
     path = Path(path)
     data = instance.to_dict()
     tmp = path.with_name(f".{path.name}.tmp")
-    if path.suffix == ".json":
-        payload = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in data.items()}
-        tmp.write_text(json.dumps(payload, indent=1) + "\n")
-    elif path.suffix == ".npz":
-        with open(tmp, "wb") as f:
-            np.savez(f, **{k: np.asarray(v) for k, v in data.items()})
-    elif path.suffix in (".vrp", ".tsp"):
+    if path.suffix in (".vrp", ".tsp"):
         from rex.problems.standard_files import write_standard
 
         return write_standard(instance, path, scale=1_000_000)
-    else:
+    if path.suffix not in (".json", ".npz"):
         raise InstanceError(f"instance file {str(path)!r} must end in .json, .npz, .vrp or .tsp")
-    os.replace(tmp, path)
+    try:
+        if path.suffix == ".json":
+            payload = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in data.items()}
+            tmp.write_text(json.dumps(payload, indent=1) + "\n")
+        else:
+            with open(tmp, "wb") as f:
+                np.savez(f, **{k: np.asarray(v) for k, v in data.items()})
+        os.replace(tmp, path)
+    except OSError as exc:  # a full disk or a read-only folder: nothing half-written is left
+        tmp.unlink(missing_ok=True)
+        raise InstanceError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
     return path
 
 
