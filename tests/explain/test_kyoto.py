@@ -173,3 +173,13 @@ def test_a_malformed_tour_is_one_error_naming_the_stop(tmp_path, edit, message):
         destinations = "\n".join(rows) + "\n"
     with pytest.raises(RexError, match=message):
         read_tour(*_write(tmp_path, destinations, matrix))
+
+
+def test_full_width_digits_are_not_a_clock_time():
+    """``０９:００`` (full-width digits) is refused like any other non-HH:MM text."""
+    from rex.errors import RexError
+    from rex.explain.kyoto import clock_seconds
+
+    assert clock_seconds("09:00") == 9 * 3600
+    with pytest.raises(RexError, match="is not a clock time"):
+        clock_seconds("\uff10\uff19:\uff10\uff10")
