@@ -288,6 +288,18 @@ class Sessions:
         with self.lock:
             return self.by_token.get(token, self.shared) if token else self.shared
 
+    def resolve(self, token: str | None) -> tuple[Session, str | None]:
+        """The session of ``token``, and a new cookie when ``token`` names none: a browser
+        whose session expired (evicted, or the app restarted) gets a fresh session of its own,
+        never the shared one of cookie-less clients."""
+        if token is None:
+            return self.shared, None
+        with self.lock:
+            if token in self.by_token:
+                return self.by_token[token], None
+        cookie, session = self.new()
+        return session, cookie
+
     def new(self) -> tuple[str, Session]:
         with self.lock:
             while len(self.by_token) >= MAX_SESSIONS:  # forget the oldest browser
@@ -295,6 +307,13 @@ class Sessions:
             token = secrets.token_urlsafe(18)
             self.by_token[token] = Session(self.tour, use_llm=self.use_llm)
             return token, self.by_token[token]
+
+
+def _expired(answer: dict, cookie: str | None) -> dict:
+    """``answer``, with a notice when the browser's earlier session was gone (a new cookie)."""
+    if cookie is None:
+        return answer
+    return {**answer, "notice": "your earlier session had expired; this is a new one"}
 
 
 class RequestRefused(Exception):
@@ -355,16 +374,33 @@ def make_handler(sessions: Sessions, port_of):
             kind = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
             if kind != "application/json":
                 raise RequestRefused(415, f"expected Content-Type application/json, got {kind!r}")
+            if (self.headers.get("Transfer-Encoding") or "").strip():
+                # never read as empty: a body this server does not parse is refused
+                self.close_connection = True
+                raise RequestRefused(
+                    411, "chunked request bodies are not accepted; send Content-Length"
+                )
+            given = self.headers.get("Content-Length")
+            if given is None:
+                self.close_connection = True
+                raise RequestRefused(411, "a request body needs a Content-Length")
             try:
-                length = int(self.headers.get("Content-Length") or 0)
+                length = int(given)
             except ValueError:
+                self.close_connection = True
                 raise RequestRefused(400, "Content-Length is not a number") from None
+            if length < 0:
+                self.close_connection = True
+                raise RequestRefused(400, f"Content-Length {length} is negative")
             if length > MAX_BODY:
+                self.close_connection = True
                 raise RequestRefused(413, f"request body of {length} bytes; at most {MAX_BODY}")
             try:
                 body = json.loads(self.rfile.read(length) or b"{}")
             except (ValueError, UnicodeDecodeError):
                 raise RequestRefused(400, "the request body is not valid JSON") from None
+            except RecursionError:
+                raise RequestRefused(400, "the request body nests too deeply") from None
             if not isinstance(body, dict):
                 raise RequestRefused(400, f"expected a JSON object, got {type(body).__name__}")
             return body
@@ -390,7 +426,8 @@ def make_handler(sessions: Sessions, port_of):
                         cookie, _ = sessions.new()
                     self._send(200, _page(), "text/html; charset=utf-8", cookie)
                 elif self.path == "/api/state":
-                    self._json(200, sessions.get(self._token()).current())
+                    session, cookie = sessions.resolve(self._token())
+                    self._json(200, _expired(session.current(), cookie), cookie)
                 else:
                     self._json(404, {"error": f"no page {self.path}"})
 
@@ -399,7 +436,7 @@ def make_handler(sessions: Sessions, port_of):
         def do_POST(self):
             def work():
                 body = self._check_post()
-                session = sessions.get(self._token())
+                session, cookie = sessions.resolve(self._token())
                 if self.path == "/api/generate":
                     answer = session.run(session.generate, body.get("include"), body.get("windows"))
                 elif self.path == "/api/ask":
@@ -415,7 +452,7 @@ def make_handler(sessions: Sessions, port_of):
                     answer = session.run(session.reset)
                 else:
                     raise RequestRefused(404, f"no endpoint {self.path}")
-                self._json(200, answer)
+                self._json(200, _expired(answer, cookie), cookie)
 
             self._serve(work)
 

@@ -34,7 +34,9 @@ class Tour:
         return f"{total // 60:02d}:{total % 60:02d}"
 
 
-_CLOCK = re.compile(r"^\s*([0-9]{1,2}):([0-9]{2})\s*$")  # ASCII digits only: "０９:００" is no clock time
+_CLOCK = re.compile(
+    r"^\s*([0-9]{1,2}):([0-9]{2})\s*$"
+)  # ASCII digits only: "０９:００" is no clock time
 
 
 def clock_seconds(clock: str) -> int:

@@ -163,3 +163,60 @@ def test_a_slow_llm_does_not_freeze_the_page(monkeypatch):
         server.shutdown()
         server.server_close()
         llm.shutdown()
+
+
+def raw_exchange(port, data: bytes) -> tuple[int, dict]:
+    """Send ``data`` as it is on a socket; the answer's status and JSON body."""
+    import socket
+
+    with socket.create_connection(("127.0.0.1", port), timeout=60) as s:
+        s.sendall(data)
+        s.shutdown(socket.SHUT_WR)
+        reply = b""
+        while chunk := s.recv(65536):
+            reply += chunk
+    head, _, body = reply.partition(b"\r\n\r\n")
+    return int(head.split()[1]), json.loads(body)
+
+
+def post_head(port, extra: str) -> bytes:
+    return (
+        f"POST /api/generate HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+        f"Content-Type: application/json\r\n{extra}\r\n"
+    ).encode()
+
+
+@pytest.mark.parametrize(
+    ("extra", "body", "status", "message"),
+    [
+        ("Content-Length: -1\r\n", b"x" * 200_000, 400, "Content-Length -1 is negative"),
+        ("Transfer-Encoding: chunked\r\n", b"5\r\n[1,2]\r\n0\r\n\r\n", 411, "chunked"),
+        ("", b"{}", 411, "needs a Content-Length"),
+    ],
+)
+def test_bodies_the_server_does_not_measure_are_refused_unread(port, extra, body, status, message):
+    """Negative, absent or chunked lengths: refused before reading, never taken as ``{}``."""
+    got, answer = raw_exchange(port, post_head(port, extra) + body)
+    assert got == status and message in answer["error"]
+    assert request(port, "GET", "/api/state")[0] == 200  # the app still serves
+
+
+def test_json_nested_too_deeply_is_400_not_500(port):
+    """30,000 nested lists (60 KB): a 400 that says so."""
+    deep = b"[" * 30_000 + b"]" * 30_000
+    status, answer, _ = request(port, "POST", "/api/generate", raw=deep)
+    assert status == 400 and "nests too deeply" in answer["error"]
+
+
+def test_an_unknown_cookie_gets_a_fresh_session_of_its_own(port):
+    """A stale cookie never joins the shared session: a new one, a new cookie and a notice."""
+    _, shared, _ = request(port, "GET", "/api/state")
+    status, answer, headers = request(
+        port, "POST", "/api/generate", {}, headers={"Cookie": "rex_session=stale-token"}
+    )
+    assert status == 200 and "expired" in answer["notice"]
+    cookie = headers["Set-Cookie"].split(";")[0]
+    assert cookie.startswith("rex_session=") and cookie != "rex_session=stale-token"
+    assert request(port, "GET", "/api/state")[1] == shared  # the shared session is untouched
+    status, again, headers = request(port, "GET", "/api/state", headers={"Cookie": cookie})
+    assert status == 200 and "notice" not in again and "Set-Cookie" not in headers
