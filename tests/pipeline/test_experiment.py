@@ -103,7 +103,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
     config = tiny_config(
         tmp_path,
         train_overrides=[
-            "trainer.max_epochs=6", "trainer.threads=1", "model.hidden=16", "model.heads=2",
+            "trainer.max_epochs=12", "trainer.threads=1", "model.hidden=16", "model.heads=2",
             "model.feedforward=16", "optim.batch_size=4",
         ],
     )  # fmt: skip
@@ -123,16 +123,16 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
         history = run_dir / "history.json"
         if history.exists() and (run_dir / "worker.pid").exists():
             epochs = len(json.loads(history.read_text())["epochs"])
-            if 2 <= epochs < 5:
+            if 1 <= epochs < 10:  # mid-training, whatever the machine's speed
                 os.kill(int((run_dir / "worker.pid").read_text()), signal.SIGKILL)
                 killed_after = json.loads(history.read_text())["epochs"]
                 break
         time.sleep(0.05)
-    assert killed_after is not None, "the training never reached its second epoch"
+    assert killed_after is not None, "the training was never seen between its epochs 1 and 10"
     _, err = job.communicate(timeout=900)
     assert job.returncode == 0, err[-3000:]
     run = json.loads((run_dir / "run.json").read_text())
-    assert run["epochs"] == 6
+    assert run["epochs"] == 12
     state = json.loads((run_dir / "run_state.json").read_text())
     assert state["run_id"] == run["run_id"]  # the same MLflow run went on
     from mlflow.tracking import MlflowClient
@@ -141,7 +141,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
     resumed = tags["resumed_from"]
     assert resumed.endswith("last.ckpt")
     history = json.loads((run_dir / "history.json").read_text())["epochs"]
-    assert [r["epoch"] for r in history] == [1, 2, 3, 4, 5, 6]
+    assert [r["epoch"] for r in history] == list(range(1, 13))
     # the epochs before the one in flight were not trained again: their rows (seconds
     # included) are the ones written before the kill; at most the last one was redone
     assert history[: len(killed_after) - 1] == killed_after[:-1]
