@@ -121,7 +121,8 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
     deadline, killed_after = time.monotonic() + 600, None
     while time.monotonic() < deadline and job.poll() is None:
         history = run_dir / "history.json"
-        if history.exists() and (run_dir / "worker.pid").exists():
+        checkpoint = run_dir / "checkpoints" / "last.ckpt"  # an epoch to resume from
+        if history.exists() and checkpoint.exists() and (run_dir / "worker.pid").exists():
             epochs = len(json.loads(history.read_text())["epochs"])
             if 1 <= epochs < 10:  # mid-training, whatever the machine's speed
                 os.kill(int((run_dir / "worker.pid").read_text()), signal.SIGKILL)
