@@ -183,9 +183,7 @@ def main() -> None:
             print(
                 f"macro-F1 {name}: {100 * macro_f1(truth, guess, model.config.num_classes):.2f} %"
             )
-    print(
-        "\nbest " + ", best ".join(f"{k} {v:.2f} s" for k, v in best.items()) + " per 10K routes"
-    )
+    print("\nbest " + ", best ".join(f"{k} {v:.2f} s" for k, v in best.items()) + " per 10K routes")
     end_to_end = features * scale + min(best.values())
     print(
         f"end to end (inputs + best forward): {end_to_end:.2f} s per 10K routes "

@@ -34,7 +34,8 @@ DEFAULT_BASELINES = ["lkh", "exact", "ortools", "concorde"]
 
 @dataclass
 class DatasetEntry:
-    """A dataset of the experiment: its config file, overrides and (optional) output."""
+    """A dataset of the experiment: its config file, overrides (its output among them) and
+    how many shard makers it asks for."""
 
     config: str = ""
     overrides: list[str] = field(default_factory=list)

@@ -25,7 +25,6 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 from omegaconf import OmegaConf
@@ -421,10 +420,4 @@ class _Reporter:
 
 def status_json(plan: Plan) -> str:
     """:func:`experiment_status` as indented JSON."""
-    return json.dumps(experiment_status(plan), indent=1, default=_jsonable)
-
-
-def _jsonable(value):
-    if hasattr(value, "__dataclass_fields__"):
-        return asdict(value)
-    return str(value)
+    return json.dumps(experiment_status(plan), indent=1)

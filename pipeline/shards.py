@@ -337,9 +337,6 @@ def iter_checked_shard(path: str | os.PathLike, entry: ShardEntry) -> Iterator[S
     yield from samples
 
 
-SPLIT_DIRS = ("train", "val", "test", "cf")
-
-
 def check_dataset(directory: str | os.PathLike) -> None:
     """Refuse a dataset (a root of split directories, or one split) made by more than one
     config or data version: every reader checks this, so a split copied in from another
@@ -351,7 +348,9 @@ def check_dataset(directory: str | os.PathLike) -> None:
         Naming the splits and the config hashes (or data versions) that differ.
     """
     root = Path(directory)
-    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLIT_DIRS]
+    from pipeline.config import SPLIT_NAMES
+
+    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLIT_NAMES]
     hashes: dict[str, set[str]] = {}
     versions: dict[int, set[str]] = {}
     for split in splits:

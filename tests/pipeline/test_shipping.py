@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -69,7 +70,7 @@ def test_the_check_command_fails_on_an_altered_figure(shipped, tmp_path):
     path.write_text(json.dumps(data))
     done = subprocess.run(
         [sys.executable, "jobs/check_model.py", "--model", "tsptw8/ec_ce", "--shards", "1"],
-        capture_output=True, text=True, timeout=300, env={**__import__("os").environ, "REX_MODELS": str(altered)},
+        capture_output=True, text=True, timeout=300, env={**os.environ, "REX_MODELS": str(altered)},
     )  # fmt: skip
     assert done.returncode == 1, done.stderr
     report = json.loads(done.stdout)
