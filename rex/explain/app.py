@@ -1,319 +1,42 @@
 """A small web app for one tour: pick destinations, generate the route, ask why-not questions.
 
-``rex app`` serves it on 127.0.0.1 with Python's own HTTP server (no web
-framework, nothing fetched from the internet: routes are drawn on the
-destinations' coordinates as SVG). One session per server:
+``rex app`` serves it on 127.0.0.1 (Starlette on uvicorn, nothing fetched from the
+internet: routes are drawn on the destinations' coordinates as SVG). Each browser has
+its own session (a cookie); cookie-less API clients share one.
 
 - ``GET /`` the page; ``GET /api/state`` the current state;
 - ``POST /api/generate`` ``{"include": [names], "windows": {name: ["hh:mm", "hh:mm"]}}``
   solves the tour over the chosen destinations;
 - ``POST /api/ask`` ``{"question": "Why ... after ... instead of ...?"}`` explains;
 - ``POST /api/accept`` takes the counterfactual route (destinations it cannot
-  reach leave the tour); ``POST /api/keep`` keeps the current route.
+  reach leave the tour); ``POST /api/keep`` keeps the current route;
+  ``POST /api/reset`` goes back to the packaged tour.
 
-Errors are answered as ``{"error": "..."}`` with status 400.
+Every answer is JSON; errors are ``{"error": "..."}`` with a 4xx status (a 500 only
+for a fault of the app itself). Requests are served only under a loopback host name
+and, for posts, only from the app's own page, as JSON of bounded size.
 """
 
 from __future__ import annotations
 
 import json
-import secrets
-import threading
-from dataclasses import dataclass, field, replace
-from http import cookies
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 
-import numpy as np
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+from starlette.responses import JSONResponse, Response
+from starlette.routing import Route
 
 from rex.errors import RexError
-from rex.explain.explanation import Explanation, default_solver, explain
-from rex.explain.kyoto import Tour, clock_seconds, kyoto_tour
-from rex.explain.llm import llm_question, llm_text
-from rex.explain.questions import parse_question
-from rex.explain.text import Units, template_text
-from rex.problems.tsptw import TSPTWInstance
-
-
-@dataclass
-class Session:
-    """What one browser has built so far.
-
-    Every change is validated and computed first and assigned last, so a
-    request that fails leaves the session as it was. Questions are answered
-    outside the lock (an LLM call may take seconds); the answer is kept only if
-    the route did not change meanwhile.
-    """
-
-    tour: Tour
-    use_llm: bool = False
-    include: list[int] = field(default_factory=list)  # nodes of the full tour, depot first
-    windows: np.ndarray | None = None
-    routes: tuple | None = None
-    intentions: list | None = None
-    pending: Explanation | None = None
-    version: int = 0  # bumped by every change of the route or the tour
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def __post_init__(self) -> None:
-        self.include = list(range(self.tour.instance.num_nodes))
-        self.windows = self.tour.instance.windows.copy()
-
-    def run(self, method, *args) -> dict:
-        """``method(*args)`` under the session lock."""
-        with self.lock:
-            return method(*args)
-
-    def current(self) -> dict:
-        """The state, read under the lock."""
-        return self.run(self.state)
-
-    # ---- the tour restricted to the chosen destinations
-    def sub_tour(self, include=None, windows=None) -> Tour:
-        full = self.tour.instance
-        include = self.include if include is None else include
-        instance = TSPTWInstance(
-            coords=full.coords,
-            travel_time=full.travel_time,
-            windows=self.windows if windows is None else windows,
-            service_time=full.service_time,
-        ).subset(include)
-        names = tuple(self.tour.names[i] for i in include)
-        remarks = tuple(self.tour.remarks[i] for i in include)
-        return replace(self.tour, instance=instance, names=names, remarks=remarks)
-
-    def _parse_include(self, include) -> list[int]:
-        names = list(self.tour.names)
-        if include is None:
-            return list(self.include)
-        if not isinstance(include, list) or not all(isinstance(n, str) for n in include):
-            raise RexError("include must be a list of destination names")
-        unknown = [n for n in include if n not in names]
-        if unknown:
-            raise RexError(f"unknown destinations {unknown}; known: {names[1:]}")
-        return [0, *sorted({names.index(n) for n in include if names.index(n) != 0})]
-
-    def _parse_windows(self, windows) -> np.ndarray:
-        names, start = list(self.tour.names), self.tour.start_clock
-        parsed = self.windows.copy()
-        if windows is None:
-            return parsed
-        if not isinstance(windows, dict):
-            raise RexError('windows must map destination names to ["HH:MM", "HH:MM"]')
-        for name, window in windows.items():
-            if name not in names:
-                raise RexError(f"unknown destination {name!r} in windows; known: {names[1:]}")
-            if not isinstance(window, list | tuple) or len(window) != 2:
-                raise RexError(f'{name}: expected ["HH:MM", "HH:MM"], got {window!r}')
-            low, high = (clock_seconds(t) - start for t in window)
-            if low > high:
-                raise RexError(f"{name}: opens at {window[0]}, after it closes at {window[1]}")
-            if high < 0:
-                raise RexError(
-                    f"{name}: closes at {window[1]}, before the tour starts at {self.tour.clock(0)}"
-                )
-            parsed[names.index(name)] = [max(0, low), high]
-        return parsed
-
-    def generate(self, include, windows) -> dict:
-        include, windows = self._parse_include(include), self._parse_windows(windows)
-        tour = self.sub_tour(include, windows)
-        try:
-            routes = default_solver().solve(tour.instance).routes
-        except RexError as exc:
-            raise RexError(self._why_no_route(tour)) from exc
-        self.include, self.windows, self.routes = include, windows, routes
-        self.intentions, self.pending = None, None
-        self.version += 1
-        return self.state()
-
-    @staticmethod
-    def _why_no_route(tour: Tour) -> str:
-        """The failure in the user's terms: which stop's hours cannot be met."""
-        inst = tour.instance
-        late = [
-            j
-            for j in range(1, inst.num_nodes)
-            if inst.windows[0, 0] + inst.earliest_transit[0, j] > inst.windows[j, 1] + 1e-9
-        ]
-        if late:
-            j = late[0]
-            return (
-                f"{tour.names[j]} cannot be reached before it closes at "
-                f"{tour.clock(inst.windows[j, 1])}: the earliest arrival is "
-                f"{tour.clock(inst.windows[0, 0] + inst.earliest_transit[0, j])}. "
-                "Widen its hours or leave it out."
-            )
-        return (
-            "No order of the chosen destinations meets every opening time. "
-            "Widen some hours or leave a destination out."
-        )
-
-    def answer(self, question: str) -> dict:
-        """Explain ``question`` about the current route (computed outside the lock)."""
-        with self.lock:
-            if self.routes is None:
-                raise RexError("generate a route first")
-            tour, routes, version = self.sub_tour(), self.routes, self.version
-        parsed = self._parse_question(question, tour, routes)
-        units = Units(tour.clock, tour.remarks)
-        e = explain(tour.instance, routes, parsed, names=tour.names)
-        written = llm_text(e, units) if self.use_llm else None
-        with self.lock:
-            if version != self.version:
-                raise RexError("the route changed while the question was answered; ask again")
-            self.pending = e
-            self.intentions = [i.intention for i in e.actual.intentions[0]]
-            state = self.state()
-        return {
-            **state,
-            "text": written.text if written else template_text(e, units),
-            "notice": written.notice if written else None,
-            "counterfactual": self._route_view(
-                tour, e.counterfactual_routes[0], [i.intention for i in e.cf.intentions[0]]
-            ),
-            "explained_step": parsed.step,
-            "missed": [tour.names[v] for v in e.comparison.newly_missed_if_cf],
-        }
-
-    def _parse_question(self, question: str, tour: Tour, routes):
-        try:
-            if self.use_llm:
-                return llm_question(question, routes[0], tour.names)
-            return parse_question(question, routes[0], tour.names)
-        except RexError as exc:
-            # a destination of the full tour that the user left out: say so, not "unknown"
-            left_out = [
-                self.tour.names[i]
-                for i in range(1, self.tour.instance.num_nodes)
-                if i not in self.include and self.tour.names[i].lower() in question.lower()
-            ]
-            if left_out:
-                raise RexError(
-                    f"{left_out[0]} is not in the tour: tick it and generate the route first"
-                ) from exc
-            raise
-
-    def accept(self) -> dict:
-        if self.pending is None:
-            raise RexError("there is no counterfactual route to accept; ask a question first")
-        e, tour = self.pending, self.sub_tour()
-        visited = sorted({v for r in e.counterfactual_routes for v in r})
-        remap = {v: k for k, v in enumerate(visited)}
-        self.include = [self.include[i] for i in visited]
-        self.routes = tuple(tuple(remap[v] for v in r) for r in e.counterfactual_routes)
-        self.intentions = [i.intention for i in e.cf.intentions[0]]
-        self.pending = None
-        self.version += 1
-        return {
-            **self.state(),
-            "dropped": sorted(set(tour.names) - {tour.names[v] for v in visited}),
-        }
-
-    def keep(self) -> dict:
-        self.pending = None
-        return self.state()
-
-    def reset(self) -> dict:
-        """Back to the packaged tour: every destination, its own hours, no route."""
-        self.include = list(range(self.tour.instance.num_nodes))
-        self.windows = self.tour.instance.windows.copy()
-        self.routes = self.intentions = self.pending = None
-        self.version += 1
-        return self.state()
-
-    def _route_view(self, tour: Tour, route, intentions) -> dict:
-        """A route as the page shows it: stops with their itinerary, edge intentions, travel."""
-        inst = tour.instance
-        evaluation = inst.evaluate([route])
-        states = evaluation.states[0]
-        windows, stay = inst.windows[list(route)], inst.service_time[list(route)]
-        late = [bool(a > w[1] + 1e-6) for a, w in zip(states.arrival, windows, strict=True)]
-        return {
-            "stops": [tour.names[v] for v in route],
-            "arrivals": [tour.clock(a) for a in states.arrival],
-            "starts": [tour.clock(t) for t in states.time],
-            "departures": [tour.clock(t + d) for t, d in zip(states.time, stay, strict=True)],
-            "waits": [
-                round(float(t - a) / 60) for t, a in zip(states.time, states.arrival, strict=True)
-            ],
-            "stays": [round(float(d) / 60) for d in stay],
-            "windows": [[tour.clock(w[0]), tour.clock(w[1])] for w in windows],
-            "late": late,
-            "intentions": intentions,  # class names, or None before any question
-            "travel": Units(tour.clock).duration(float(evaluation.length)),
-        }
-
-    def state(self) -> dict:
-        tour = self.sub_tour()
-        destinations = [
-            {
-                "name": self.tour.names[i],
-                "open": self.tour.clock(self.windows[i][0]),
-                "close": self.tour.clock(self.windows[i][1]),
-                "stay_hours": float(self.tour.instance.service_time[i]) / 3600,
-                "remarks": self.tour.remarks[i],
-                "included": i in self.include,
-                "x": float(self.tour.instance.coords[i][0]),
-                "y": float(self.tour.instance.coords[i][1]),
-            }
-            for i in range(self.tour.instance.num_nodes)
-        ]
-        route = None
-        if self.routes is not None:
-            route = self._route_view(tour, self.routes[0], self.intentions)
-        return {"destinations": destinations, "route": route}
-
-
-def _page() -> bytes:
-    return resources.files("rex.explain").joinpath("static", "app.html").read_bytes()
-
+from rex.explain.kyoto import Tour, kyoto_tour
+from rex.explain.server import AppServer
+from rex.explain.sessions import Session, Sessions
 
 MAX_BODY = 64 * 1024  # bytes; every request the page sends is far smaller
-MAX_SESSIONS = 64
 COOKIE = "rex_session"
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
-
-
-class Sessions:
-    """One :class:`Session` per browser (a cookie); cookie-less API clients share one."""
-
-    def __init__(self, tour: Tour, use_llm: bool) -> None:
-        self.tour, self.use_llm = tour, use_llm
-        self.lock = threading.Lock()
-        self.by_token: dict[str, Session] = {}
-        self.shared = Session(tour, use_llm=use_llm)
-
-    def get(self, token: str | None) -> Session:
-        with self.lock:
-            return self.by_token.get(token, self.shared) if token else self.shared
-
-    def resolve(self, token: str | None) -> tuple[Session, str | None]:
-        """The session of ``token``, and a new cookie when ``token`` names none: a browser
-        whose session expired (evicted, or the app restarted) gets a fresh session of its own,
-        never the shared one of cookie-less clients."""
-        if token is None:
-            return self.shared, None
-        with self.lock:
-            if token in self.by_token:
-                return self.by_token[token], None
-        cookie, session = self.new()
-        return session, cookie
-
-    def new(self) -> tuple[str, Session]:
-        with self.lock:
-            while len(self.by_token) >= MAX_SESSIONS:  # forget the oldest browser
-                self.by_token.pop(next(iter(self.by_token)))
-            token = secrets.token_urlsafe(18)
-            self.by_token[token] = Session(self.tour, use_llm=self.use_llm)
-            return token, self.by_token[token]
-
-
-def _expired(answer: dict, cookie: str | None) -> dict:
-    """``answer``, with a notice when the browser's earlier session was gone (a new cookie)."""
-    if cookie is None:
-        return answer
-    return {**answer, "notice": "your earlier session had expired; this is a new one"}
+EXPIRED_NOTICE = "your earlier session had expired; this is a new one"
 
 
 class RequestRefused(Exception):
@@ -324,154 +47,163 @@ class RequestRefused(Exception):
         self.status = status
 
 
-def make_handler(sessions: Sessions, port_of):
-    """The request handler serving ``sessions`` (``port_of()``: the port the server listens on)."""
-
-    class Handler(BaseHTTPRequestHandler):
-        def log_message(self, *args):  # quiet: the app prints its address once
-            pass
-
-        def _send(self, status: int, body: bytes, kind: str, cookie: str | None = None) -> None:
-            self.send_response(status)
-            self.send_header("Content-Type", kind)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("X-Content-Type-Options", "nosniff")
-            self.send_header("Cache-Control", "no-store")
-            if cookie:
-                self.send_header(
-                    "Set-Cookie", f"{COOKIE}={cookie}; Path=/; HttpOnly; SameSite=Strict"
-                )
-            self.end_headers()
-            self.wfile.write(body)
-
-        def _json(self, status: int, data: dict, cookie: str | None = None) -> None:
-            self._send(status, json.dumps(data).encode(), "application/json", cookie)
-
-        def _token(self) -> str | None:
-            jar = cookies.SimpleCookie()
-            try:
-                jar.load(self.headers.get("Cookie") or "")
-            except cookies.CookieError:
-                return None
-            return jar[COOKIE].value if COOKIE in jar else None
-
-        def _check_host(self) -> None:
-            """Only loopback names: a page on another site cannot reach us by DNS rebinding."""
-            host = (self.headers.get("Host") or "").strip().lower()
-            allowed = {f"{h}:{port_of()}" for h in LOOPBACK_HOSTS}
-            if host not in allowed:
-                raise RequestRefused(
-                    403, f"host {host!r} is not served; open http://127.0.0.1:{port_of()}/"
-                )
-
-        def _check_post(self) -> dict:
-            """JSON from the app's own page only, of bounded size; the body as a dict."""
-            origin = self.headers.get("Origin")
-            if origin is not None and origin.lower() not in {
-                f"http://{h}:{port_of()}" for h in LOOPBACK_HOSTS
-            }:
-                raise RequestRefused(403, f"requests from {origin!r} are not accepted")
-            kind = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
-            if kind != "application/json":
-                raise RequestRefused(415, f"expected Content-Type application/json, got {kind!r}")
-            if (self.headers.get("Transfer-Encoding") or "").strip():
-                # never read as empty: a body this server does not parse is refused
-                self.close_connection = True
-                raise RequestRefused(
-                    411, "chunked request bodies are not accepted; send Content-Length"
-                )
-            given = self.headers.get("Content-Length")
-            if given is None:
-                self.close_connection = True
-                raise RequestRefused(411, "a request body needs a Content-Length")
-            try:
-                length = int(given)
-            except ValueError:
-                self.close_connection = True
-                raise RequestRefused(400, "Content-Length is not a number") from None
-            if length < 0:
-                self.close_connection = True
-                raise RequestRefused(400, f"Content-Length {length} is negative")
-            if length > MAX_BODY:
-                self.close_connection = True
-                raise RequestRefused(413, f"request body of {length} bytes; at most {MAX_BODY}")
-            try:
-                body = json.loads(self.rfile.read(length) or b"{}")
-            except (ValueError, UnicodeDecodeError):
-                raise RequestRefused(400, "the request body is not valid JSON") from None
-            except RecursionError:
-                raise RequestRefused(400, "the request body nests too deeply") from None
-            if not isinstance(body, dict):
-                raise RequestRefused(400, f"expected a JSON object, got {type(body).__name__}")
-            return body
-
-        def _serve(self, work) -> None:
-            """Run ``work()`` and answer; every failure is an answer, never a dropped connection."""
-            try:
-                self._check_host()
-                work()
-            except RequestRefused as exc:
-                self._json(exc.status, {"error": str(exc)})
-            except RexError as exc:
-                self._json(400, {"error": str(exc)})
-            except Exception as exc:
-                self._json(500, {"error": f"internal error ({type(exc).__name__}): {exc}"})
-
-        def do_GET(self):
-            def work():
-                if self.path in ("/", "/index.html"):
-                    token = self._token()
-                    cookie = None
-                    if token is None or token not in sessions.by_token:
-                        cookie, _ = sessions.new()
-                    self._send(200, _page(), "text/html; charset=utf-8", cookie)
-                elif self.path == "/api/state":
-                    session, cookie = sessions.resolve(self._token())
-                    self._json(200, _expired(session.current(), cookie), cookie)
-                else:
-                    self._json(404, {"error": f"no page {self.path}"})
-
-            self._serve(work)
-
-        def do_POST(self):
-            def work():
-                body = self._check_post()
-                session, cookie = sessions.resolve(self._token())
-                if self.path == "/api/generate":
-                    answer = session.run(session.generate, body.get("include"), body.get("windows"))
-                elif self.path == "/api/ask":
-                    question = body.get("question", "")
-                    if not isinstance(question, str):
-                        raise RequestRefused(400, "question must be a string")
-                    answer = session.answer(question)
-                elif self.path == "/api/accept":
-                    answer = session.run(session.accept)
-                elif self.path == "/api/keep":
-                    answer = session.run(session.keep)
-                elif self.path == "/api/reset":
-                    answer = session.run(session.reset)
-                else:
-                    raise RequestRefused(404, f"no endpoint {self.path}")
-                self._json(200, _expired(answer, cookie), cookie)
-
-            self._serve(work)
-
-    return Handler
+def _page() -> bytes:
+    return resources.files("rex.explain").joinpath("static", "app.html").read_bytes()
 
 
-class AppServer(ThreadingHTTPServer):
-    """The app's HTTP server: threads per request, a listen backlog for bursts."""
+def _respond(status: int, body: dict | bytes, cookie: str | None = None) -> Response:
+    """An answer that is never sniffed or cached, with the browser's new cookie if any."""
+    if isinstance(body, bytes):
+        response: Response = Response(body, status, media_type="text/html; charset=utf-8")
+    else:
+        response = JSONResponse(body, status)
+    response.headers["X-Content-Type-Options"] = "nosniff"
+    response.headers["Cache-Control"] = "no-store"
+    if cookie:
+        response.set_cookie(COOKIE, cookie, path="/", httponly=True, samesite="strict")
+    return response
 
-    daemon_threads = True
-    request_queue_size = 128
+
+def _port(request: Request) -> int:
+    return request.scope["server"][1]
 
 
-def serve(port: int = 8501, use_llm: bool = False, tour: Tour | None = None) -> ThreadingHTTPServer:
+def _check_host(request: Request) -> None:
+    """Only loopback names: a page on another site cannot reach us by DNS rebinding.
+
+    Not Starlette's TrustedHostMiddleware: it ignores the port and answers in plain text,
+    where the app names the address to open instead.
+    """
+    host = (request.headers.get("host") or "").strip().lower()
+    port = _port(request)
+    if host not in {f"{h}:{port}" for h in LOOPBACK_HOSTS}:
+        raise RequestRefused(403, f"host {host!r} is not served; open http://127.0.0.1:{port}/")
+
+
+async def _json_body(request: Request) -> dict:
+    """JSON from the app's own page only, of bounded size; the body as a dict.
+
+    uvicorn's parser has already refused malformed lengths (a negative or non-numeric
+    Content-Length is a 400 before any byte of the body is read); chunked bodies are
+    read, but never past :data:`MAX_BODY`.
+    """
+    origin = request.headers.get("origin")
+    port = _port(request)
+    if origin is not None and origin.lower() not in {f"http://{h}:{port}" for h in LOOPBACK_HOSTS}:
+        raise RequestRefused(403, f"requests from {origin!r} are not accepted")
+    kind = (request.headers.get("content-type") or "").split(";")[0].strip().lower()
+    if kind != "application/json":
+        raise RequestRefused(415, f"expected Content-Type application/json, got {kind!r}")
+    given = request.headers.get("content-length")
+    chunked = "chunked" in (request.headers.get("transfer-encoding") or "").lower()
+    if given is None and not chunked:
+        # HTTP reads no length as no body; the page always sends one, so this is a client bug
+        raise RequestRefused(411, "a request body needs a Content-Length (or chunked encoding)")
+    if given is not None and int(given) > MAX_BODY:
+        raise RequestRefused(413, f"request body of {given} bytes; at most {MAX_BODY}")
+    raw = bytearray()
+    async for chunk in request.stream():
+        raw += chunk
+        if len(raw) > MAX_BODY:
+            raise RequestRefused(413, f"request body over {MAX_BODY} bytes")
+    try:
+        body = json.loads(bytes(raw) or b"{}")
+    except (ValueError, UnicodeDecodeError):
+        raise RequestRefused(400, "the request body is not valid JSON") from None
+    except RecursionError:
+        raise RequestRefused(400, "the request body nests too deeply") from None
+    if not isinstance(body, dict):
+        raise RequestRefused(400, f"expected a JSON object, got {type(body).__name__}")
+    return body
+
+
+def _with_notice(answer: dict, cookie: str | None) -> dict:
+    """``answer``, with a notice when the browser's earlier session was gone (a new cookie)."""
+    return answer if cookie is None else {**answer, "notice": EXPIRED_NOTICE}
+
+
+def _post_action(session: Session, action: str, body: dict) -> dict:
+    """What ``POST /api/<action>`` does to ``session`` (run in a worker thread)."""
+    if action == "generate":
+        return session.run(session.generate, body.get("include"), body.get("windows"))
+    if action == "ask":
+        question = body.get("question", "")
+        if not isinstance(question, str):
+            raise RequestRefused(400, "question must be a string")
+        return session.answer(question)  # outside the lock: an LLM call may take seconds
+    if action == "accept":
+        return session.run(session.accept)
+    if action == "keep":
+        return session.run(session.keep)
+    if action == "reset":
+        return session.run(session.reset)
+    raise RequestRefused(404, f"no endpoint /api/{action}")
+
+
+def create_app(sessions: Sessions) -> Starlette:
+    """The ASGI application serving ``sessions``."""
+
+    async def guarded(request: Request, work) -> Response:
+        """Check the host, run ``work``; every failure is a JSON answer, never a dropped
+        connection or a traceback in the server's log."""
+        try:
+            _check_host(request)
+            return await work()
+        except RequestRefused as exc:
+            return _respond(exc.status, {"error": str(exc)})
+        except RexError as exc:
+            return _respond(400, {"error": str(exc)})
+        except Exception as exc:  # a fault of the app: said, and the app keeps serving
+            return _respond(500, {"error": f"internal error ({type(exc).__name__}): {exc}"})
+
+    async def page(request: Request) -> Response:
+        async def work():
+            token = request.cookies.get(COOKIE)
+            cookie = None if sessions.known(token) else sessions.new()[0]
+            return _respond(200, _page(), cookie)
+
+        return await guarded(request, work)
+
+    async def state(request: Request) -> Response:
+        async def work():
+            session, cookie = sessions.resolve(request.cookies.get(COOKIE))
+            answer = await run_in_threadpool(session.current)
+            return _respond(200, _with_notice(answer, cookie), cookie)
+
+        return await guarded(request, work)
+
+    async def post(request: Request) -> Response:
+        async def work():
+            body = await _json_body(request)
+            session, cookie = sessions.resolve(request.cookies.get(COOKIE))
+            action = request.path_params["action"]
+            answer = await run_in_threadpool(_post_action, session, action, body)
+            return _respond(200, _with_notice(answer, cookie), cookie)
+
+        return await guarded(request, work)
+
+    async def not_found(request: Request, exc: Exception) -> Response:
+        async def work():
+            return _respond(404, {"error": f"no page {request.url.path}"})
+
+        return await guarded(request, work)
+
+    async def not_allowed(request: Request, exc: Exception) -> Response:
+        async def work():
+            return _respond(405, {"error": f"{request.method} is not served on {request.url.path}"})
+
+        return await guarded(request, work)
+
+    routes = [
+        Route("/", page, methods=["GET"]),
+        Route("/index.html", page, methods=["GET"]),
+        Route("/api/state", state, methods=["GET"]),
+        Route("/api/{action}", post, methods=["POST"]),
+    ]
+    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_allowed})
+
+
+def serve(port: int = 8501, use_llm: bool = False, tour: Tour | None = None) -> AppServer:
     """A server on 127.0.0.1:``port`` (0: any free port); call ``serve_forever`` on it."""
     sessions = Sessions(tour or kyoto_tour(), use_llm=use_llm)
-    holder: list[AppServer] = []
-    server = AppServer(
-        ("127.0.0.1", port), make_handler(sessions, lambda: holder[0].server_address[1])
-    )
-    holder.append(server)
-    return server
+    return AppServer(create_app(sessions), port)

@@ -110,7 +110,8 @@ def as_array(
     try:
         array = np.array(value, dtype=dtype, copy=True)
     except (TypeError, ValueError) as exc:
-        raise InstanceError(f"{name} must be numeric, got {value!r:.80}") from exc
+        shown = " ".join(repr(value).split())  # numpy's repr spans lines; an error is one
+        raise InstanceError(f"{name} must be numeric, got {shown:.80}") from exc
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):
@@ -122,12 +123,13 @@ def as_array(
     if minimum is not None and array.size and array.min() < minimum:
         bad = np.unravel_index(np.argmin(array), array.shape)
         raise InstanceError(
-            f"{name} must be >= {minimum}, got {array[bad]!r} at index {tuple(int(i) for i in bad)}"
+            f"{name} must be >= {minimum}, got {array[bad]:g} at index {tuple(int(i) for i in bad)}"
         )
     if dtype is np.int64 and value is not None:
         original = np.asarray(value)
         if np.issubdtype(original.dtype, np.floating) and not np.array_equal(original, array):
-            raise InstanceError(f"{name} must hold integers, got {original.ravel()[:5]!r}...")
+            shown = " ".join(repr(original.ravel()[:5].tolist()).split())
+            raise InstanceError(f"{name} must hold integers, got {shown}...")
     array.setflags(write=False)
     return array
 
@@ -434,6 +436,16 @@ class RoutingInstance:
             raise InstanceError(
                 f"unknown {cls.problem} instance keys {unknown}; expected some of {sorted(names)}"
             )
+        missing = sorted(
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.init
+            and f.name not in data
+            and f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+        )
+        if missing:
+            raise InstanceError(f"{cls.problem} instance data lacks {missing}")
         return cls(**data)
 
     def same_as(self, other: RoutingInstance) -> bool:

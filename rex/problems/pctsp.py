@@ -8,7 +8,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.problems.base import RouteStates, RoutingInstance, Violation, check_customers, make_rng
+from rex.problems.base import (
+    RouteStates,
+    RoutingInstance,
+    Violation,
+    as_array,
+    check_customers,
+    make_rng,
+)
 from rex.problems.prizes import (
     cap_min_prize,
     draw_prizes,
@@ -52,7 +59,8 @@ class PCTSPInstance(RoutingInstance):
     def _validate(self, n: int) -> None:
         validate_prize_fields(self, n)
         if self.max_length is not None:
-            self._set("max_length", float(self.max_length))
+            limit = as_array("max_length", self.max_length, shape=(), minimum=0.0)
+            self._set("max_length", float(limit))
 
     @classmethod
     def generate(cls, customers: int, seed: int, *, penalty_factor: float = 3.0) -> PCTSPInstance:

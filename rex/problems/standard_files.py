@@ -86,6 +86,17 @@ def read_standard(path: str | os.PathLike) -> RoutingInstance:
         data = vrplib.read_instance(str(path))
     except Exception as exc:
         raise InstanceError(f"cannot read {str(path)!r} as VRPLIB/TSPLIB: {exc}") from None
+    try:
+        return _instance_of(data, path)
+    except (TypeError, ValueError, IndexError, KeyError) as exc:
+        if isinstance(exc, InstanceError):
+            raise
+        # the sections checked below are named; this is the net for the ones vrplib parses
+        raise InstanceError(f"{path}: malformed section ({type(exc).__name__}: {exc})") from None
+
+
+def _instance_of(data: dict, path: Path) -> RoutingInstance:
+    """The instance of ``data`` (a parsed VRPLIB/TSPLIB file), each section checked."""
     kind = str(data.get("type", "")).upper().split()[0] if data.get("type") else ""
     matrix = _distances(data, path)
     nodes = matrix.shape[0]
@@ -93,7 +104,18 @@ def read_standard(path: str | os.PathLike) -> RoutingInstance:
     if dimension is not None and int(dimension) != nodes:
         raise InstanceError(f"{path}: DIMENSION {dimension}, but the file describes {nodes} nodes")
     coords = data.get("node_coord")
-    coords = None if coords is None else np.asarray(coords, dtype=np.float64)
+    if coords is not None:
+        try:
+            coords = np.asarray(coords, dtype=np.float64)
+        except ValueError:
+            raise InstanceError(
+                f"{path}: NODE_COORD_SECTION rows must each hold a node id and two coordinates"
+            ) from None
+        if coords.shape != (nodes, 2):
+            raise InstanceError(
+                f"{path}: NODE_COORD_SECTION gives {len(coords)} nodes of "
+                f"{coords.shape[1] if coords.ndim == 2 else 0} coordinates; expected {nodes} of 2"
+            )
     if kind == "CVRP":
         depots = np.atleast_1d(data.get("depot", [0]))
         if depots.size != 1:

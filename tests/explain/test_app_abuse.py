@@ -7,8 +7,11 @@ import json
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from rex.explain.app import MAX_BODY
+from rex.explain.kyoto import kyoto_tour
 from tests.explain.conftest import QUESTION
 
 
@@ -22,7 +25,7 @@ def request(port, method, path, body=None, headers=None, raw=None):
     data = answer.read()
     connection.close()
     is_json = answer.getheader("Content-Type", "").startswith("application/json")
-    return answer.status, json.loads(data) if is_json else data, dict(answer.getheaders())
+    return answer.status, json.loads(data) if is_json else data, answer.headers  # any case
 
 
 def test_a_failed_generate_changes_nothing(port):
@@ -165,40 +168,60 @@ def test_a_slow_llm_does_not_freeze_the_page(monkeypatch):
         llm.shutdown()
 
 
-def raw_exchange(port, data: bytes) -> tuple[int, dict]:
-    """Send ``data`` as it is on a socket; the answer's status and JSON body."""
+def raw_exchange(port, data: bytes) -> tuple[int, str]:
+    """Send ``data`` as it is on a socket (``Connection: close``); the status and body text."""
     import socket
 
     with socket.create_connection(("127.0.0.1", port), timeout=60) as s:
         s.sendall(data)
-        s.shutdown(socket.SHUT_WR)
         reply = b""
         while chunk := s.recv(65536):
             reply += chunk
     head, _, body = reply.partition(b"\r\n\r\n")
-    return int(head.split()[1]), json.loads(body)
+    return int(head.split()[1]), body.decode()
 
 
 def post_head(port, extra: str) -> bytes:
     return (
-        f"POST /api/generate HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+        f"POST /api/generate HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n"
         f"Content-Type: application/json\r\n{extra}\r\n"
     ).encode()
 
 
+def chunked(payload: bytes, size: int = 7) -> bytes:
+    """``payload`` in HTTP/1.1 chunks of ``size`` bytes."""
+    parts = [payload[i : i + size] for i in range(0, len(payload), size)]
+    return b"".join(b"%x\r\n%s\r\n" % (len(p), p) for p in parts) + b"0\r\n\r\n"
+
+
+@pytest.mark.parametrize("length", ["-1", "12abc", "1e3"])
+def test_a_malformed_length_is_refused_before_the_body_is_read(port, length):
+    """Only the head is sent: the 400 comes without waiting for a body that never arrives."""
+    got, _ = raw_exchange(port, post_head(port, f"Content-Length: {length}\r\n"))
+    assert got == 400
+    assert request(port, "GET", "/api/state")[0] == 200  # the app still serves
+
+
+def test_an_absent_length_is_411_not_an_empty_body(port):
+    got, answer = raw_exchange(port, post_head(port, "") + b"{}")
+    assert got == 411 and "needs a Content-Length" in answer
+
+
 @pytest.mark.parametrize(
-    ("extra", "body", "status", "message"),
+    ("payload", "status", "message"),
     [
-        ("Content-Length: -1\r\n", b"x" * 200_000, 400, "Content-Length -1 is negative"),
-        ("Transfer-Encoding: chunked\r\n", b"5\r\n[1,2]\r\n0\r\n\r\n", 411, "chunked"),
-        ("", b"{}", 411, "needs a Content-Length"),
+        (b"[1,2]", 400, "expected a JSON object, got list"),
+        (b'{"include": "Kinkaku-ji Temple"}', 400, "include must be a list"),
+        (b" " * (MAX_BODY + 1), 413, f"over {MAX_BODY} bytes"),
     ],
 )
-def test_bodies_the_server_does_not_measure_are_refused_unread(port, extra, body, status, message):
-    """Negative, absent or chunked lengths: refused before reading, never taken as ``{}``."""
-    got, answer = raw_exchange(port, post_head(port, extra) + body)
-    assert got == status and message in answer["error"]
-    assert request(port, "GET", "/api/state")[0] == 200  # the app still serves
+def test_chunked_bodies_are_read_as_sent_and_capped(port, payload, status, message):
+    """A chunked body is parsed, never taken as ``{}``; past the cap it is refused."""
+    size = 4096 if len(payload) > 100 else 3
+    extra = "Transfer-Encoding: chunked\r\n"
+    got, answer = raw_exchange(port, post_head(port, extra) + chunked(payload, size))
+    assert got == status and message in json.loads(answer)["error"]
+    assert request(port, "GET", "/api/state")[1]["route"] is None  # nothing was generated
 
 
 def test_json_nested_too_deeply_is_400_not_500(port):
@@ -220,3 +243,48 @@ def test_an_unknown_cookie_gets_a_fresh_session_of_its_own(port):
     assert request(port, "GET", "/api/state")[1] == shared  # the shared session is untouched
     status, again, headers = request(port, "GET", "/api/state", headers={"Cookie": cookie})
     assert status == 200 and "notice" not in again and "Set-Cookie" not in headers
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-3, 30) | st.floats() | st.text(max_size=12),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=10,
+)
+KYOTO_NAMES = list(kyoto_tour().names)
+API_BODIES = st.fixed_dictionaries(
+    {},
+    optional={
+        "include": JSON_VALUES | st.lists(st.sampled_from(KYOTO_NAMES) | st.text(max_size=6)),
+        "windows": JSON_VALUES
+        | st.dictionaries(
+            st.sampled_from(KYOTO_NAMES),
+            st.lists(
+                st.sampled_from(["09:00", "9:00", "24:00", "０９:００", "25:00", "17:30", ""])
+                | JSON_VALUES,
+                max_size=3,
+            ),
+            max_size=3,
+        ),
+        "question": JSON_VALUES | st.text(max_size=40),
+    },
+)
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    path=st.sampled_from(["/api/generate", "/api/ask", "/api/accept", "/api/keep", "/api/nope"]),
+    body=API_BODIES | JSON_VALUES,
+)
+def test_any_json_body_gets_an_answer_or_a_4xx_and_a_failure_changes_nothing(port, path, body):
+    """Generated bodies on every endpoint: 200, or a 4xx naming the problem in one line with
+    the session unchanged; never a 5xx."""
+    _, before, _ = request(port, "GET", "/api/state")
+    status, answer, _ = request(port, "POST", path, raw=json.dumps(body).encode())
+    assert status == 200 or 400 <= status < 500, (status, answer)
+    if status != 200:
+        assert answer["error"] and "\n" not in answer["error"]
+        assert request(port, "GET", "/api/state")[1] == before

@@ -52,11 +52,14 @@ def test_a_failed_generate_changes_nothing_on_the_page(app):
             "cannot be reached before it closes" in page.locator("#chat .error").last.inner_text()
         )
         assert page.locator("#itinerary").inner_text() == before
-        assert row.locator("input").nth(2).input_value() == "17:00"  # the hours in effect again
+        assert row.locator("input").nth(2).input_value() == "07:05"  # the user's edit is kept
+        assert "wrong" in row.get_attribute("class")  # and the row the message is about marked
+        assert page.locator("#destinations tr.wrong").count() == 1
         row.locator("input").nth(1).fill("4pm")
         page.click("#generate")
         page.wait_for_function("document.querySelectorAll('#chat .error').length === 2")
         assert "use HH:MM" in page.locator("#chat .error").last.inner_text()
+        assert page.locator("#destinations tr.wrong").count() == 1
 
 
 def test_two_tabs_do_not_see_each_others_route(app):
