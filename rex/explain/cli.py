@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -110,7 +111,7 @@ def run(args) -> dict | None:
     from rex.explain.text import Units, template_text
 
     solver = default_solver()
-    names, units = None, Units()
+    names, units, deadline = None, Units(), None
     tour = _tour(args)
     if tour is not None:
         instance, names, units = tour.instance, tour.names, Units(tour.clock, tour.remarks)
@@ -124,10 +125,11 @@ def run(args) -> dict | None:
         if names is None:
             names = tuple(f"node {i}" for i in range(instance.num_nodes))
         if args.llm:  # the LLM reads the question too; its JSON answer is validated
-            from rex.explain.llm import llm_question
+            from rex.explain.llm import LLMConfig, llm_question
 
+            deadline = time.monotonic() + LLMConfig().resolved().timeout  # one, for question and text
             question = llm_question(
-                args.question, routes[args.vehicle], names, vehicle=args.vehicle
+                args.question, routes[args.vehicle], names, vehicle=args.vehicle, deadline=deadline
             )
         else:
             question = parse_question(args.question, routes[args.vehicle], names, args.vehicle)
@@ -144,7 +146,7 @@ def run(args) -> dict | None:
         annotator=args.annotator,
         names=names,
     )
-    written = llm_text(explanation, units) if args.llm else None
+    written = llm_text(explanation, units, deadline=deadline) if args.llm else None
     text = written.text if written else template_text(explanation, units)
     picture = None
     if not args.no_picture and instance.coords is not None:

@@ -7,7 +7,8 @@ error, a refused or malformed answer, the template text is returned with a
 visible notice saying why.
 
 Configuration: arguments, else ``REX_LLM_BASE_URL`` / ``OPENAI_BASE_URL``,
-``REX_LLM_MODEL`` / ``OPENAI_MODEL`` and ``OPENAI_API_KEY``.
+``REX_LLM_MODEL`` / ``OPENAI_MODEL``, ``OPENAI_API_KEY`` and ``REX_LLM_TIMEOUT`` (seconds
+for a whole answer, retries included; 20 by default).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import urllib.error
 import urllib.request
 from dataclasses import asdict, dataclass
 
+from rex.errors import RexError
 from rex.explain.explanation import Explanation
 from rex.explain.text import Units, template_text
 
@@ -65,17 +67,26 @@ class LLMConfig:
     base_url: str | None = None
     model: str | None = None
     api_key: str | None = None
-    timeout: float = 20.0
+    timeout: float | None = None  # seconds for a whole answer; REX_LLM_TIMEOUT, else 20
     retries: int = 1
 
     def resolved(self) -> LLMConfig:
         """Fill unset fields from the environment."""
         env = os.environ
+        timeout = self.timeout
+        if timeout is None:
+            given = env.get("REX_LLM_TIMEOUT", "20")
+            try:
+                timeout = float(given)
+            except ValueError:
+                timeout = -1.0
+            if not 0 < timeout < float("inf"):
+                raise RexError(f"REX_LLM_TIMEOUT={given!r}: expected a number of seconds above 0")
         return LLMConfig(
             base_url=self.base_url or env.get("REX_LLM_BASE_URL") or env.get("OPENAI_BASE_URL"),
             model=self.model or env.get("REX_LLM_MODEL") or env.get("OPENAI_MODEL"),
             api_key=self.api_key or env.get("OPENAI_API_KEY"),
-            timeout=self.timeout,
+            timeout=timeout,
             retries=self.retries,
         )
 
@@ -135,17 +146,26 @@ class LLMError(RuntimeError):
     """The endpoint did not give a usable answer."""
 
 
-def _ask(config: LLMConfig, chat: list[dict]) -> str:
-    """The endpoint's answer within ``config.timeout`` seconds in all (not per read).
+def _deadline(config: LLMConfig, deadline: float | None) -> float:
+    """The monotonic time by which the whole answer is due (retries included)."""
+    return time.monotonic() + config.timeout if deadline is None else deadline
 
-    A server that trickles bytes would keep a per-read timeout alive for ever,
-    so the request runs in a daemon thread and is abandoned at the deadline.
+
+def _ask(config: LLMConfig, chat: list[dict], deadline: float | None = None) -> str:
+    """The endpoint's answer by ``deadline`` (monotonic; default ``config.timeout`` from now).
+
+    The deadline holds for the whole answer, not per read: a server that trickles
+    bytes would keep a per-read timeout alive for ever, so the request runs in a
+    daemon thread and is abandoned at the deadline.
     """
     outcome: dict = {}
+    left = _deadline(config, deadline) - time.monotonic()
+    if left <= 0:
+        raise LLMError(f"no answer from {config.base_url} within {config.timeout:g} s")
 
     def run() -> None:
         try:
-            outcome["text"] = _request(config, chat)
+            outcome["text"] = _request(config, chat, left)
         except LLMError as exc:
             outcome["error"] = exc
         except Exception as exc:
@@ -153,7 +173,7 @@ def _ask(config: LLMConfig, chat: list[dict]) -> str:
 
     worker = threading.Thread(target=run, daemon=True)
     worker.start()
-    worker.join(config.timeout)
+    worker.join(left)
     if worker.is_alive():
         raise LLMError(f"no answer from {config.base_url} within {config.timeout:g} s")
     if "error" in outcome:
@@ -161,7 +181,7 @@ def _ask(config: LLMConfig, chat: list[dict]) -> str:
     return outcome["text"]
 
 
-def _request(config: LLMConfig, chat: list[dict]) -> str:
+def _request(config: LLMConfig, chat: list[dict], timeout: float) -> str:
     body = json.dumps({"model": config.model, "messages": chat, "temperature": 0}).encode()
     request = urllib.request.Request(
         config.base_url.rstrip("/") + "/chat/completions",
@@ -172,7 +192,7 @@ def _request(config: LLMConfig, chat: list[dict]) -> str:
         },
     )
     try:
-        with urllib.request.urlopen(request, timeout=config.timeout) as answer:
+        with urllib.request.urlopen(request, timeout=timeout) as answer:
             payload = json.loads(answer.read())
     except urllib.error.HTTPError as exc:
         raise LLMError(f"HTTP {exc.code} from {config.base_url}") from None
@@ -190,9 +210,24 @@ def _request(config: LLMConfig, chat: list[dict]) -> str:
 
 
 def llm_text(
-    explanation: Explanation, units: Units | None = None, config: LLMConfig | None = None
+    explanation: Explanation,
+    units: Units | None = None,
+    config: LLMConfig | None = None,
+    deadline: float | None = None,
 ) -> WrittenText:
-    """The LLM's explanation, or the template's with a notice when the LLM cannot give one."""
+    """The LLM's explanation, or the template's with a notice when the LLM cannot give one.
+
+    Parameters
+    ----------
+    explanation, units
+        What to explain, and how numbers are shown.
+    config
+        The endpoint (unset fields from the environment).
+    deadline
+        Monotonic time by which the text is due, retries included; default
+        ``config.timeout`` seconds from now. A caller that also reads the question with
+        the LLM passes one deadline to both.
+    """
     units = units or Units()
     config = (config or LLMConfig()).resolved()
     fallback = template_text(explanation, units)
@@ -200,13 +235,17 @@ def llm_text(
         notice = "no LLM configured (set REX_LLM_BASE_URL and REX_LLM_MODEL): template text"
         return WrittenText(fallback, "template", notice)
     chat = messages(explanation, units)
+    deadline = _deadline(config, deadline)
     reason = ""
     for attempt in range(config.retries + 1):
         try:
-            text = _ask(config, chat)
+            text = _ask(config, chat, deadline)
         except LLMError as exc:
             reason = str(exc)
-            time.sleep(0.2 * (attempt + 1))
+            pause = 0.2 * (attempt + 1)
+            if time.monotonic() + pause >= deadline:
+                break  # no time left for another try: the notice's deadline is the real one
+            time.sleep(pause)
             continue
         wrong = check_text(text, explanation)
         if wrong is None:
@@ -233,6 +272,50 @@ def check_text(text: str, explanation: Explanation) -> str | None:
     steps = {int(n) for n in re.findall(r"\bsteps?\s+(\d+)", text, flags=re.IGNORECASE)}
     if steps - {e.question.step}:
         return f"it speaks of step {sorted(steps - {e.question.step})[0]}, the question is step {e.question.step}"
+    return swapped_roles(text, explanation) if e.names else None
+
+
+def swapped_roles(text: str, explanation: Explanation) -> str | None:
+    """Why ``text`` gives the asked stops each other's roles (None when it does not).
+
+    Naming both stops is not enough: "the route goes to <alternative> after <previous>,
+    not to <next stop>" names them and says the opposite of the route. Each sentence is
+    read with the stops' names replaced by their roles, and the claims that fix a role
+    are checked: "X after <previous>", "after <previous> it goes to X", "the route goes
+    to X ..., not (to) Y" and "why not (go to) X". Hypotheticals ("going to X instead of
+    Y saves ...") fix no role and pass.
+    """
+    from rex.explain.questions import normalise
+
+    e = explanation
+    previous, actual, alternative = e.actual.edge[0], e.actual.edge[1], e.cf.edge[1]
+    names = sorted(range(len(e.names)), key=lambda v: -len(normalise(e.names[v])))
+    role = {previous: "prevstop", actual: "nextstop", alternative: "altstop"}
+    go = r"(?:goes|heads|continues|moves|visits|travels|proceeds)(?: on)?(?: to)?"
+    claims = [
+        (r"\baltstop after prevstop\b", "next"),
+        (rf"\bafter prevstop(?: the route| it| we)? {go} altstop\b", "next"),
+        (
+            rf"\b(?:route|it|we) (?:\w+ ){{0,2}}{go} altstop\b.*\bnot(?: to| going to)? nextstop\b",
+            "next",
+        ),
+        (r"\bwhy not(?: go to| visit| going to)? nextstop\b", "alternative"),
+    ]
+    for sentence in re.split(r"[.!?;\n]+", text):
+        plain = f" {normalise(sentence)} "
+        for v in names:
+            plain = plain.replace(f" {normalise(e.names[v])} ", f" {role.get(v, 'otherstop')} ")
+        for pattern, claimed in claims:
+            if re.search(pattern, plain):
+                if claimed == "next":
+                    return (
+                        f"it says the route goes to {e.name(alternative)} after "
+                        f"{e.name(previous)}; it goes to {e.name(actual)}"
+                    )
+                return (
+                    f"it calls {e.name(actual)} the alternative; the alternative is "
+                    f"{e.name(alternative)}"
+                )
     return None
 
 
@@ -244,13 +327,20 @@ QUESTION_PROMPT = (
 )
 
 
-def llm_question(text: str, route, names, config: LLMConfig | None = None, vehicle: int = 0):
+def llm_question(
+    text: str,
+    route,
+    names,
+    config: LLMConfig | None = None,
+    vehicle: int = 0,
+    deadline: float | None = None,
+):
     """Read a free-form why-not question with the LLM; its JSON answer is validated.
 
     The names it returns go through the same robust matching as typed names,
     and the edge must exist in ``route``. Raises ``QuestionError`` when the
     answer is not usable; falls back to the pattern parser when no LLM
-    answers at all.
+    answers at all (by ``deadline``, monotonic; default ``config.timeout`` from now).
     """
     from rex.counterfactual import QuestionError
     from rex.explain.questions import match_name, normalise, parse_question
@@ -271,7 +361,7 @@ def llm_question(text: str, route, names, config: LLMConfig | None = None, vehic
         },
     ]
     try:
-        answer = _ask(config, chat)
+        answer = _ask(config, chat, deadline)
     except LLMError:
         return parse_question(text, route, names, vehicle)
     try:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import secrets
 import threading
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -15,7 +16,7 @@ import numpy as np
 from rex.errors import RexError
 from rex.explain.explanation import Explanation, default_solver, explain
 from rex.explain.kyoto import Tour, clock_seconds
-from rex.explain.llm import llm_question, llm_text
+from rex.explain.llm import LLMConfig, llm_question, llm_text
 from rex.explain.questions import parse_question
 from rex.explain.text import Units, template_text
 from rex.problems.tsptw import TSPTWInstance
@@ -143,10 +144,12 @@ class Session:
             if self.routes is None:
                 raise RexError("generate a route first")
             tour, routes, version = self.sub_tour(), self.routes, self.version
-        parsed = self._parse_question(question, tour, routes)
+        # one deadline for the whole answer: reading the question and writing the text
+        deadline = time.monotonic() + LLMConfig().resolved().timeout if self.use_llm else None
+        parsed = self._parse_question(question, tour, routes, deadline)
         units = Units(tour.clock, tour.remarks)
         e = explain(tour.instance, routes, parsed, names=tour.names)
-        written = llm_text(e, units) if self.use_llm else None
+        written = llm_text(e, units, deadline=deadline) if self.use_llm else None
         with self.lock:
             if version != self.version:
                 raise RexError("the route changed while the question was answered; ask again")
@@ -164,10 +167,10 @@ class Session:
             "missed": [tour.names[v] for v in e.comparison.newly_missed_if_cf],
         }
 
-    def _parse_question(self, question: str, tour: Tour, routes):
+    def _parse_question(self, question: str, tour: Tour, routes, deadline: float | None):
         try:
             if self.use_llm:
-                return llm_question(question, routes[0], tour.names)
+                return llm_question(question, routes[0], tour.names, deadline=deadline)
             return parse_question(question, routes[0], tour.names)
         except RexError as exc:
             # a destination of the full tour that the user left out: say so, not "unknown"

@@ -225,3 +225,93 @@ def test_a_rewritten_question_does_not_replace_what_was_typed(server):
             llm_question("I'd rather see the shrine later, why not?", ROUTE, names, config(server))
     finally:
         FakeChat.content = None
+
+
+SWAPPED = (
+    "### Summary\nThe route goes to Kiyomizu-dera Temple after Fushimi Inari-taisha Shrine, "
+    "not to Ginkaku-ji Temple."
+)
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (SWAPPED, "says the route goes to Kiyomizu-dera Temple after Fushimi Inari-taisha Shrine"),
+        (
+            "After Fushimi Inari-taisha Shrine the route heads to Kiyomizu-dera Temple; "
+            "Ginkaku-ji Temple waits.",
+            "says the route goes to Kiyomizu-dera Temple",
+        ),
+        (
+            "### Summary\nWhy not Ginkaku-ji Temple? Because Kiyomizu-dera Temple is better.",
+            "calls Ginkaku-ji Temple the alternative",
+        ),
+    ],
+)
+def test_an_answer_that_swaps_the_asked_stops_is_rejected(server, kyoto, content, reason):
+    """Both names present, roles swapped: refused, with the roles the route really has."""
+    FakeChat.mode, FakeChat.content = "ok", content
+    try:
+        written = llm_text(*kyoto, config(server))
+    finally:
+        FakeChat.content = None
+    assert written.writer == "template" and reason in written.notice
+
+
+def test_a_hypothetical_naming_both_stops_is_accepted(server, kyoto):
+    """'Going to X instead of Y' fixes no role: the good answer's wording passes."""
+    FakeChat.mode, FakeChat.content = (
+        "ok",
+        (
+            "### Summary\nThe route goes to Ginkaku-ji Temple after Fushimi Inari-taisha Shrine. "
+            "Going to Kiyomizu-dera Temple instead of Ginkaku-ji Temple would miss Kyoto Geishinkan."
+        ),
+    )
+    try:
+        written = llm_text(*kyoto, config(server))
+    finally:
+        FakeChat.content = None
+    assert written.writer == "llm", written.notice
+
+
+def test_retries_share_one_deadline_and_the_notice_says_it(server, kyoto):
+    """A trickling endpoint with a retry: cut off at the one deadline, not per attempt."""
+    FakeChat.mode = "trickle"
+    started = time.monotonic()
+    try:
+        written = llm_text(*kyoto, LLMConfig(base_url=server, model="m", timeout=1.0, retries=2))
+    finally:
+        FakeChat.mode = "ok"
+    assert time.monotonic() - started < 1.6  # three attempts allowed, one second in all
+    assert written.writer == "template" and "within 1 s" in written.notice
+
+
+def test_the_question_and_the_text_share_one_deadline(server, monkeypatch):
+    """The app reads the question and writes the text with the LLM: one deadline for both."""
+    from rex.explain.sessions import Session
+
+    monkeypatch.setenv("REX_LLM_BASE_URL", server)
+    monkeypatch.setenv("REX_LLM_MODEL", "fake-model")
+    monkeypatch.setenv("REX_LLM_TIMEOUT", "1")
+    session = Session(kyoto_tour(), use_llm=True)
+    session.run(session.generate, None, None)
+    FakeChat.mode = "trickle"
+    started = time.monotonic()
+    try:
+        answer = session.answer("I wonder about the shrine, why that way?")
+    except QuestionError:
+        answer = None  # the question could not be read by the deadline: refused, in time
+    finally:
+        FakeChat.mode = "ok"
+    assert time.monotonic() - started < 2.5  # one second of LLM, plus the solves
+    if answer is not None:
+        assert "within 1 s" in answer["notice"]
+
+
+@pytest.mark.parametrize("given", ["soon", "0", "-3", "inf"])
+def test_a_bad_llm_timeout_is_named(monkeypatch, given):
+    from rex.errors import RexError
+
+    monkeypatch.setenv("REX_LLM_TIMEOUT", given)
+    with pytest.raises(RexError, match=f"REX_LLM_TIMEOUT='{given}'"):
+        LLMConfig().resolved()
