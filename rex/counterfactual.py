@@ -17,7 +17,7 @@ others back).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,9 +120,22 @@ def _may_return(instance: RoutingInstance, route: tuple[int, ...], step: int) ->
 
 
 def check_question(
-    instance: RoutingInstance, routes: Sequence[Sequence[int]], question: WhyNotQuestion
+    instance: RoutingInstance,
+    routes: Sequence[Sequence[int]],
+    question: WhyNotQuestion,
+    names: Sequence[str] | None = None,
+    clock: Callable[[float], str] | None = None,
 ) -> Routes:
     """Validate ``question`` against the solution; returns the routes as tuples.
+
+    Parameters
+    ----------
+    instance, routes, question
+        The solution and the question about it.
+    names, clock
+        Stop names and a clock formatter: with them, a refusal speaks of stops and
+        clock times ("Kyoto Geishinkan is visited earlier in the route"), as a tour's
+        user knows them, instead of node ids and steps.
 
     Raises
     ------
@@ -145,9 +158,15 @@ def check_question(
         raise QuestionError(
             f"node {node} does not exist; the instance has nodes 0..{instance.num_nodes - 1}"
         )
+    named = names is not None
+    stop = (lambda v: names[v]) if named else (lambda v: f"node {v}")
+    when = clock or (lambda t: f"{t:.6g}")
+    after = f"after {stop(route[q.step - 1])}" if named else f"at step {q.step}"
     if node == route[q.step]:
         raise QuestionError(
-            f"node {node} is the actual next node at step {q.step}; ask about another node"
+            f"{stop(node)} is where the route goes {after}; ask about another stop"
+            if named
+            else f"node {node} is the actual next node at step {q.step}; ask about another node"
         )
     allowed = alternatives(instance, routes, q.vehicle, q.step)
     if node in allowed:
@@ -155,12 +174,20 @@ def check_question(
     prefix = route[: q.step]
     if node == 0:
         raise QuestionError(
-            f"the depot is no alternative at step {q.step}: {instance.problem} must visit every customer first"
+            f"the route cannot return to {stop(0)} {after}: every destination comes first"
+            if named
+            else f"the depot is no alternative at step {q.step}: {instance.problem} must visit "
+            "every customer first"
         )
     if node in prefix:
-        raise QuestionError(f"node {node} is already visited before step {q.step}")
+        raise QuestionError(
+            f"{stop(node)} is visited earlier in the route; {after} it can only go to a stop "
+            "not yet visited"
+            if named
+            else f"node {node} is already visited before step {q.step}"
+        )
     if any(node in r for r in routes[: q.vehicle]):
-        raise QuestionError(f"customer {node} is served by an earlier vehicle")
+        raise QuestionError(f"customer {stop(node)} is served by an earlier vehicle")
     states, _ = instance.walk(prefix)
     if instance.has_windows:
         arrival = (
@@ -169,15 +196,15 @@ def check_question(
             + instance.distances[prefix[-1], node]
         )
         raise QuestionError(
-            f"node {node} cannot be reached in time at step {q.step}: arrival {arrival:.6g} "
-            f"after its window closes at {instance.windows[node, 1]:.6g}"
+            f"{stop(node)} cannot be reached in time {after}: arrival {when(arrival)}, after it "
+            f"closes at {when(instance.windows[node, 1])}"
         )
     if instance.has_capacity:
         raise QuestionError(
-            f"customer {node}'s demand {int(instance.demands[node])} does not fit the remaining "
-            f"capacity {int(states.remaining_capacity[-1])} at step {q.step}"
+            f"customer {stop(node)}'s demand {int(instance.demands[node])} does not fit the "
+            f"remaining capacity {int(states.remaining_capacity[-1])} {after}"
         )
-    raise QuestionError(f"node {node} is no alternative at step {q.step}")  # pragma: no cover
+    raise QuestionError(f"{stop(node)} is no alternative {after}")  # pragma: no cover
 
 
 def _cf_prefix(routes: Routes, question: WhyNotQuestion) -> tuple[int, ...]:

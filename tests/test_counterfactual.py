@@ -11,6 +11,7 @@ from rex.counterfactual import (
     QuestionError,
     WhyNotQuestion,
     alternatives,
+    check_question,
     counterfactual,
     sample_question,
 )
@@ -132,6 +133,12 @@ def test_visited_late_and_overfull_alternatives_are_refused():
     assert late
     with pytest.raises(QuestionError, match="cannot be reached in time"):
         counterfactual(pc, [pc_route], WhyNotQuestion(0, step, late[0]))
+    names = [f"stop-{chr(65 + v)}" for v in range(pc.num_nodes)]
+    with pytest.raises(QuestionError) as refused:  # with names and a clock: the user's words
+        check_question(pc, [pc_route], WhyNotQuestion(0, step, late[0]), names, "t={:.1f}".format)
+    assert refused.value.args[0].startswith(f"{names[late[0]]} cannot be reached in time after ")
+    assert f"closes at t={pc.windows[late[0], 1]:.1f}" in str(refused.value)
+    assert "node " not in str(refused.value)
     cvrp = generate("cvrp", 12, 0)
     sol = ROUTE_SOLVER.solve(cvrp)
     route, first = sol.routes[0], sol.routes[1]

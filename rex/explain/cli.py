@@ -127,7 +127,9 @@ def run(args) -> dict | None:
         if args.llm:  # the LLM reads the question too; its JSON answer is validated
             from rex.explain.llm import LLMConfig, llm_question
 
-            deadline = time.monotonic() + LLMConfig().resolved().timeout  # one, for question and text
+            deadline = (
+                time.monotonic() + LLMConfig().resolved().timeout
+            )  # one, for question and text
             question = llm_question(
                 args.question, routes[args.vehicle], names, vehicle=args.vehicle, deadline=deadline
             )
@@ -145,6 +147,7 @@ def run(args) -> dict | None:
         classifier=_classifier(args.classifier),
         annotator=args.annotator,
         names=names,
+        clock=tour.clock if tour is not None else None,
     )
     written = llm_text(explanation, units, deadline=deadline) if args.llm else None
     text = written.text if written else template_text(explanation, units)

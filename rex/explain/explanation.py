@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
-from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
+from rex.counterfactual import (
+    CounterfactualRoute,
+    WhyNotQuestion,
+    check_question,
+    counterfactual,
+)
 from rex.errors import RouteError
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
@@ -102,6 +107,7 @@ def explain(
     classifier=None,
     annotator: str = "exact",
     names: Sequence[str] | None = None,
+    clock: Callable[[float], str] | None = None,
 ) -> Explanation:
     """Explain why the route takes its edge at ``question.step`` and not the alternative.
 
@@ -121,6 +127,9 @@ def explain(
         Annotator name used without a classifier (``exact``, ``lkh``, ``ortools``).
     names
         Node names for display.
+    clock
+        Formats a time of the instance as a clock time; with ``names``, a question the
+        route cannot take is refused in stop names and clock times.
     """
     routes = solution.routes if isinstance(solution, Solution) else instance.check_routes(solution)
     violation = instance.evaluate(routes).violation
@@ -128,6 +137,8 @@ def explain(
         # a route that leaves out customers every route must visit is no solution to explain
         # (the annotator refuses it too); one that breaks a window or the load is explained
         raise RouteError(f"cannot explain this route: {violation.message}")
+    if names is not None:
+        check_question(instance, routes, question, names, clock)  # refused in the user's words
     cf = counterfactual(
         instance,
         routes,

@@ -148,7 +148,7 @@ class Session:
         deadline = time.monotonic() + LLMConfig().resolved().timeout if self.use_llm else None
         parsed = self._parse_question(question, tour, routes, deadline)
         units = Units(tour.clock, tour.remarks)
-        e = explain(tour.instance, routes, parsed, names=tour.names)
+        e = explain(tour.instance, routes, parsed, names=tour.names, clock=tour.clock)
         written = llm_text(e, units, deadline=deadline) if self.use_llm else None
         with self.lock:
             if version != self.version:

@@ -288,3 +288,19 @@ def test_any_json_body_gets_an_answer_or_a_4xx_and_a_failure_changes_nothing(por
     if status != 200:
         assert answer["error"] and "\n" not in answer["error"]
         assert request(port, "GET", "/api/state")[1] == before
+
+
+def test_questions_the_route_cannot_take_are_refused_in_stop_names(port):
+    """An earlier stop, the start, the stop the route takes: each refusal names stops,
+    never node ids or steps."""
+    _, state, _ = request(port, "POST", "/api/generate", {})
+    stops = state["route"]["stops"]
+    questions = {
+        f"Why {stops[3]} after {stops[2]} instead of {stops[1]}?": "visited earlier in the route",
+        f"Why {stops[2]} after {stops[1]} instead of {stops[0]}?": "cannot return to Kyoto Station",
+        f"Why {stops[2]} after {stops[1]} instead of {stops[2]}?": "is where the route goes",
+    }
+    for question, message in questions.items():
+        status, answer, _ = request(port, "POST", "/api/ask", {"question": question})
+        assert status == 400 and message in answer["error"], (question, answer)
+        assert "node " not in answer["error"] and "step " not in answer["error"]
