@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
-import threading
 import time
+from types import SimpleNamespace
 
 from pipeline.card import audit_failure, audit_summary, write_card
 from pipeline.config import SPLIT_NAMES as SPLITS
@@ -27,6 +26,7 @@ from pipeline.progress import dataset_progress
 from pipeline.ray_driver import ShardFailed, make_dataset
 from pipeline.shards import verify
 from rex.errors import RexError
+from rex.stopping import EXIT_CTRL_C, EXIT_SIGTERM, Stopped, sigterm_raises
 
 # small enough to finish in seconds on a laptop
 EMBEDDED_DEFAULTS = [
@@ -39,14 +39,6 @@ EMBEDDED_DEFAULTS = [
     "shard_size=4",
     "output=data/tsptw20",
 ]
-
-
-class Stopped(BaseException):
-    """SIGTERM, raised in the main thread so that every ``finally`` (Ray, the lock) runs."""
-
-
-def _stop_on_sigterm(signum, frame):
-    raise Stopped
 
 
 def main(argv=None) -> int:
@@ -62,56 +54,58 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_intermixed_args(argv)
-    config, todo = None, []
-    in_main = threading.current_thread() is threading.main_thread()  # signals need it
-    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
+    known = SimpleNamespace(config=None, todo=[])
     try:
-        defaults = [] if args.config else EMBEDDED_DEFAULTS
-        config = load_config(args.config, defaults + args.overrides)
-        todo = missing_shards(config)
-        total = sum(shard_count(config, s) for s in SPLITS)
-        print(
-            f"{config.problem}-{config.customers} -> {config.output}: "
-            f"{len(todo)} of {total} shards to make",
-            file=sys.stderr,
-            flush=True,
-        )
-        if todo and len(todo) < total:  # a resumed run: what the earlier runs made and cost
-            print(f"  so far: {dataset_progress(config).line()}", file=sys.stderr, flush=True)
-        started = time.perf_counter()
-        run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
-        reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
-        card = write_card(config)
-        audit = audit_summary(config)
-        summary = {
-            "output": config.output,
-            "card": str(card),
-            "config_hash": config.hash(),
-            "shards_made": run.shards,
-            "instances_made": run.instances,
-            "rejected": run.rejected,
-            "seconds": round(time.perf_counter() - started, 2),
-            "verified": {s: r.ok for s, r in reports.items()},
-            "label_agreement": audit.agreement if audit else None,
-        }
-        print(json.dumps(summary))
-        for split, report in reports.items():
-            for problem in report.problems:
-                print(f"annotate: {split}: {problem}", file=sys.stderr)
-        failure = audit_failure(config)
-        if failure:
-            print(f"annotate: error: {failure}", file=sys.stderr)
-            return 1
-        return 0 if all(r.ok for r in reports.values()) else 1
+        with sigterm_raises():
+            return _run(args, known)
     except (RexError, ShardFailed) as exc:
         print(f"annotate: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Stopped) as stop:
-        print(f"annotate: {_stopped_line(stop, config, todo)}", file=sys.stderr)
-        return 143 if isinstance(stop, Stopped) else 130
-    finally:
-        if in_main:
-            signal.signal(signal.SIGTERM, previous)
+        print(f"annotate: {_stopped_line(stop, known.config, known.todo)}", file=sys.stderr)
+        return EXIT_SIGTERM if isinstance(stop, Stopped) else EXIT_CTRL_C
+
+
+def _run(args, known: SimpleNamespace) -> int:
+    """Make the dataset; its exit status. ``known`` gets the config and the shards left as
+    soon as they are known, for the line a stop prints."""
+    defaults = [] if args.config else EMBEDDED_DEFAULTS
+    config = known.config = load_config(args.config, defaults + args.overrides)
+    todo = known.todo = missing_shards(config)
+    total = sum(shard_count(config, s) for s in SPLITS)
+    print(
+        f"{config.problem}-{config.customers} -> {config.output}: "
+        f"{len(todo)} of {total} shards to make",
+        file=sys.stderr,
+        flush=True,
+    )
+    if todo and len(todo) < total:  # a resumed run: what the earlier runs made and cost
+        print(f"  so far: {dataset_progress(config).line()}", file=sys.stderr, flush=True)
+    started = time.perf_counter()
+    run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
+    reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
+    card = write_card(config)
+    audit = audit_summary(config)
+    summary = {
+        "output": config.output,
+        "card": str(card),
+        "config_hash": config.hash(),
+        "shards_made": run.shards,
+        "instances_made": run.instances,
+        "rejected": run.rejected,
+        "seconds": round(time.perf_counter() - started, 2),
+        "verified": {s: r.ok for s, r in reports.items()},
+        "label_agreement": audit.agreement if audit else None,
+    }
+    print(json.dumps(summary))
+    for split, report in reports.items():
+        for problem in report.problems:
+            print(f"annotate: {split}: {problem}", file=sys.stderr)
+    failure = audit_failure(config)
+    if failure:
+        print(f"annotate: error: {failure}", file=sys.stderr)
+        return 1
+    return 0 if all(r.ok for r in reports.values()) else 1
 
 
 def _stopped_line(stop: BaseException, config, todo) -> str:

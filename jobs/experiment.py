@@ -15,19 +15,10 @@ exits 130, SIGTERM 143, and the same command resumes.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 
 from rex.errors import RexError
-
-
-class Stopped(BaseException):
-    """SIGTERM, raised in the main thread so that every ``finally`` runs."""
-
-
-def _stop_on_sigterm(signum, frame):
-    raise Stopped
+from rex.stopping import EXIT_CTRL_C, EXIT_SIGTERM, Stopped, sigterm_raises
 
 
 def main(argv=None) -> int:
@@ -39,19 +30,9 @@ def main(argv=None) -> int:
         "--status", action="store_true", help="print every step's state as JSON and exit"
     )
     args = parser.parse_intermixed_args(argv)
-    in_main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
     try:
-        from pipeline.experiment import load_experiment
-        from pipeline.experiment_runner import run_experiment, status_json, status_line
-
-        plan = load_experiment(args.config, args.overrides)
-        if args.status:
-            print(status_json(plan))
-            return 0
-        status = run_experiment(plan)
-        print(status_line(status))
-        return 0
+        with sigterm_raises():
+            return _run(args)
     except RexError as exc:
         print(f"experiment: error: {exc}", file=sys.stderr)
         return 2
@@ -60,13 +41,24 @@ def main(argv=None) -> int:
         return 1
     except KeyboardInterrupt:
         print("experiment: interrupted (Ctrl-C); rerun the same command to resume", file=sys.stderr)
-        return 130
+        return EXIT_CTRL_C
     except Stopped:
         print("experiment: stopped by SIGTERM; rerun the same command to resume", file=sys.stderr)
-        return 143
-    finally:
-        if in_main:
-            signal.signal(signal.SIGTERM, previous)
+        return EXIT_SIGTERM
+
+
+def _run(args) -> int:
+    """Report on the experiment, or run it; its exit status."""
+    from pipeline.experiment import load_experiment
+    from pipeline.experiment_runner import run_experiment, status_json, status_line
+
+    plan = load_experiment(args.config, args.overrides)
+    if args.status:
+        print(status_json(plan))
+        return 0
+    status = run_experiment(plan)
+    print(status_line(status))
+    return 0
 
 
 if __name__ == "__main__":

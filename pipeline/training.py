@@ -45,6 +45,7 @@ from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
+from rex.stopping import Stopped, sigterm_raises
 
 
 @dataclass(frozen=True)
@@ -311,79 +312,94 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
             f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})",
             exit_code=130,
         ) from None
-    fit_seconds = time.perf_counter() - started
-    val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")
-    trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
-    test = module.results["test"]
+    # the test, the files and the registration: SIGTERM here is one line and 143 as well
+    # (Lightning's own handler only covers the epochs)
+    try:
+        with sigterm_raises():
+            fit_seconds = time.perf_counter() - started
+            val_f1 = (
+                float(best.best_model_score) if best.best_model_score is not None else float("nan")
+            )
+            trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
+            test = module.results["test"]
 
-    save_classifier(module.model, run_dir / "classifier.pt")
-    figure = plot_sequential_confusion(
-        test["confusion"], module.class_names, run_dir / "confusion_test.png"
-    )
-    routes_per_second = module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
-    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+            save_classifier(module.model, run_dir / "classifier.pt")
+            figure = plot_sequential_confusion(
+                test["confusion"], module.class_names, run_dir / "confusion_test.png"
+            )
+            routes_per_second = (
+                module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
+            )
+            peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    client.log_metric(run_id, "train_routes_per_second", routes_per_second)
-    client.log_metric(run_id, "test_routes", test["routes"])
-    client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
-    metrics_file = run_dir / "test_metrics.json"
-    _write_json(
-        metrics_file,
-        {
-            "macro_f1": test["macro_f1"],
-            "per_class_f1": dict(zip(module.class_names, test["per_class_f1"], strict=True)),
-            "f1_per_step": test["f1_per_step"],
-            "confusion_per_step": test["confusion"].tolist(),
-            "routes": test["routes"],
-        },
-    )
-    client.log_artifact(run_id, str(metrics_file), "metrics")
-    client.log_artifact(run_id, str(figure), "figures")
-    card_plot = data_dir / "class_ratio_train.png"
-    if card_plot.exists():
-        client.log_artifact(run_id, str(card_plot), "figures")
-    client.log_artifact(run_id, str(run_dir / "config.yaml"))
-    client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
-    client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
-    registered = config.tracking.registered_model or f"ec-{problem}{customers}"
-    import mlflow
+            client.log_metric(run_id, "train_routes_per_second", routes_per_second)
+            client.log_metric(run_id, "test_routes", test["routes"])
+            client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
+            metrics_file = run_dir / "test_metrics.json"
+            _write_json(
+                metrics_file,
+                {
+                    "macro_f1": test["macro_f1"],
+                    "per_class_f1": dict(
+                        zip(module.class_names, test["per_class_f1"], strict=True)
+                    ),
+                    "f1_per_step": test["f1_per_step"],
+                    "confusion_per_step": test["confusion"].tolist(),
+                    "routes": test["routes"],
+                },
+            )
+            client.log_artifact(run_id, str(metrics_file), "metrics")
+            client.log_artifact(run_id, str(figure), "figures")
+            card_plot = data_dir / "class_ratio_train.png"
+            if card_plot.exists():
+                client.log_artifact(run_id, str(card_plot), "figures")
+            client.log_artifact(run_id, str(run_dir / "config.yaml"))
+            client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
+            client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
+            registered = config.tracking.registered_model or f"ec-{problem}{customers}"
+            import mlflow
 
-    mlflow.set_tracking_uri(uri)  # log_model is MLflow's fluent API
-    model_uri, model_id = log_classifier_model(
-        run_id, run_dir / "classifier.pt", module.class_names
-    )
-    version = register_model(client, registered, run_id, model_uri, model_id)
-    client.set_terminated(run_id)
+            mlflow.set_tracking_uri(uri)  # log_model is MLflow's fluent API
+            model_uri, model_id = log_classifier_model(
+                run_id, run_dir / "classifier.pt", module.class_names
+            )
+            version = register_model(client, registered, run_id, model_uri, model_id)
+            client.set_terminated(run_id)
 
-    result = TrainResult(
-        run_dir=str(run_dir),
-        run_id=run_id,
-        tracking_uri=uri,
-        experiment=config.tracking.experiment,
-        problem=problem,
-        customers=customers,
-        name=config.name,
-        best_checkpoint=str(best.best_model_path),
-        classifier=str(run_dir / "classifier.pt"),
-        val_macro_f1=val_f1,
-        test_macro_f1=float(test["macro_f1"]),
-        registered_model=registered,
-        model_version=str(version),
-        train_routes_per_second=routes_per_second,
-        peak_rss_mb=peak_rss_mb,
-        epochs=trainer.current_epoch,
-        train_routes=data.train_size(),
-        precision=config.trainer.precision,
-        hardware=hardware(config.trainer.threads),
-        train_seconds=clock.total if clock.seconds else None,
-        augment=config.data.augment,
-        wall_seconds=time.time() - started_at,
-        data_version=dataset_version(data_dir),
-        commit=code_commit(),
-        data=str(data_dir),
-    )
-    client.log_artifact(run_id, str(run_dir / HISTORY))
-    _write_json(run_dir / "run.json", asdict(result))
+            result = TrainResult(
+                run_dir=str(run_dir),
+                run_id=run_id,
+                tracking_uri=uri,
+                experiment=config.tracking.experiment,
+                problem=problem,
+                customers=customers,
+                name=config.name,
+                best_checkpoint=str(best.best_model_path),
+                classifier=str(run_dir / "classifier.pt"),
+                val_macro_f1=val_f1,
+                test_macro_f1=float(test["macro_f1"]),
+                registered_model=registered,
+                model_version=str(version),
+                train_routes_per_second=routes_per_second,
+                peak_rss_mb=peak_rss_mb,
+                epochs=trainer.current_epoch,
+                train_routes=data.train_size(),
+                precision=config.trainer.precision,
+                hardware=hardware(config.trainer.threads),
+                train_seconds=clock.total if clock.seconds else None,
+                augment=config.data.augment,
+                wall_seconds=time.time() - started_at,
+                data_version=dataset_version(data_dir),
+                commit=code_commit(),
+                data=str(data_dir),
+            )
+            client.log_artifact(run_id, str(run_dir / HISTORY))
+            _write_json(run_dir / "run.json", asdict(result))
+    except Stopped:
+        raise TrainingInterrupted(
+            "stopped by SIGTERM after training, during the test or the registration; rerun "
+            f"the same command to finish from the last checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
+        ) from None
     return result
 
 

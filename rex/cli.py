@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
-import threading
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 
@@ -30,6 +28,7 @@ from rex.problems import parse_route_text, split_flat_route
 from rex.problems.base import RoutingInstance
 from rex.problems.io import save_instance
 from rex.solvers import CAPABILITIES, SOLVERS, make_solver
+from rex.stopping import EXIT_SIGTERM, Stopped, sigterm_raises
 
 # CLI flag -> (solver names it applies to, option name)
 SOLVER_FLAGS = {
@@ -234,27 +233,15 @@ def _evaluate(args) -> dict:
     return describe(instance, routes, {"seed": None if args.instance else args.seed})
 
 
-class Stopped(BaseException):
-    """SIGTERM, raised in the main thread so the command stops as on Ctrl-C, in one line."""
-
-
-def _stop_on_sigterm(signum, frame):
-    raise Stopped
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rex`` console script."""
     args = build_parser().parse_args(argv)
-    in_main = threading.current_thread() is threading.main_thread()  # signals need it
-    previous = signal.signal(signal.SIGTERM, _stop_on_sigterm) if in_main else None
     try:
-        return _run(args)
+        with sigterm_raises():
+            return _run(args)
     except Stopped:
         print(f"rex {args.command}: stopped by SIGTERM", file=sys.stderr)
-        return 143
-    finally:
-        if in_main:
-            signal.signal(signal.SIGTERM, previous)
+        return EXIT_SIGTERM
 
 
 def _run(args) -> int:

@@ -171,3 +171,29 @@ def test_a_resumed_run_may_change_its_stopping_rule_and_threads(tiny_dataset, tm
     # the epoch before the kill is counted too: its time came back with the checkpoint
     clock = torch.load(result.best_checkpoint.replace("best", "last"), weights_only=False)
     assert len(clock["callbacks"]["EpochClock"]["seconds"]) == result.epochs
+
+
+@pytest.mark.slow
+def test_sigterm_after_the_epochs_is_one_line_and_143(tiny_dataset, tmp_path):
+    """SIGTERM during the final test, files or registration (after the classifier is written,
+    before run.json): one line, exit 143, no traceback, and the rerun finishes the run."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    out = tmp_path / "final"
+    args = command(tiny_dataset, out, uri)
+    args = [a for a in args if not a.startswith("trainer.max_epochs=")] + ["trainer.max_epochs=1"]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint
+    )
+    deadline = time.monotonic() + 240
+    while not (out / "classifier.pt").exists() and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=240)
+    if (out / "run.json").exists():
+        pytest.skip("the run finished before the signal arrived")
+    assert proc.returncode == 143, stderr[-3000:]
+    assert "stopped by SIGTERM after training" in stderr and "Traceback" not in stderr
+    resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert json.loads(resumed.stdout)["test_macro_f1"] >= 0
