@@ -3,10 +3,16 @@
 #   CUDA: docker build -f docker/Dockerfile --build-arg TORCH_INDEX=https://download.pytorch.org/whl/cu126 \
 #           --build-arg TORCH_VERSION=2.13.0 -t rex:cuda .
 # (the CUDA wheels bundle their CUDA libraries; the host needs the NVIDIA container runtime)
-FROM python:3.11.7-slim-bookworm
+# Offline builds: --build-arg BASE_IMAGE=<a local Debian bookworm image with python3 and pip>
+# and wheels in docker/wheelhouse/ (pip download; see docker/wheelhouse/README.md) are
+# installed instead of the package indexes. .ci/image-check builds it that way.
+ARG BASE_IMAGE=python:3.11.7-slim-bookworm
+FROM ${BASE_IMAGE}
 
 ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
 ARG TORCH_VERSION=2.13.0+cpu
+# a folder of the build context; wheels in it replace the package indexes
+ARG WHEELHOUSE=docker/wheelhouse
 ENV PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PYTHONUNBUFFERED=1 \
@@ -21,8 +27,15 @@ RUN useradd --create-home --uid 1000 --shell /bin/bash rex
 WORKDIR /opt/rex
 
 COPY docker/requirements.txt /tmp/requirements.txt
-RUN pip install --index-url "${TORCH_INDEX}" "torch==${TORCH_VERSION}" \
-    && pip install -r /tmp/requirements.txt
+# the wheelhouse is mounted for this step only: its wheels never become a layer
+RUN --mount=type=bind,source=${WHEELHOUSE},target=/tmp/wheelhouse \
+    if ls /tmp/wheelhouse/*.whl >/dev/null 2>&1; then \
+      pip install --no-index --find-links /tmp/wheelhouse "torch==${TORCH_VERSION}" \
+        -r /tmp/requirements.txt; \
+    else \
+      pip install --index-url "${TORCH_INDEX}" "torch==${TORCH_VERSION}" \
+      && pip install -r /tmp/requirements.txt; \
+    fi
 
 COPY pyproject.toml README.md ./
 COPY rex ./rex
