@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
 from pathlib import Path
 
-sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from rex.counterfactual import sample_question  # noqa: E402
-from rex.explain.explanation import default_solver, explain  # noqa: E402
-from rex.explain.kyoto import kyoto_tour  # noqa: E402
-from rex.explain.questions import parse_question  # noqa: E402
-from rex.explain.text import Units, template_text  # noqa: E402
-from rex.problems import generate  # noqa: E402
-from rex.solvers import OrToolsSolver  # noqa: E402
+from rex.counterfactual import sample_question
+from rex.explain.explanation import default_solver, explain
+from rex.explain.kyoto import kyoto_tour
+from rex.explain.questions import parse_question
+from rex.explain.text import Units, template_text
+from rex.problems import generate
+from rex.solvers import OrToolsSolver
 
 KYOTO_QUESTION = (
     "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instead of Kiyomizu-dera?"

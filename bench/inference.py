@@ -25,20 +25,17 @@ from __future__ import annotations
 
 import argparse
 import copy
-import sys
 import time
 from functools import partial
 from pathlib import Path
 
-sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
+import numpy as np
+import torch
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from pipeline.train_config import cpu_has_native_bf16  # noqa: E402
-from rex.annotate import annotate, make_annotator  # noqa: E402
-from rex.metrics import macro_f1  # noqa: E402
-from rex.model import (  # noqa: E402
+from pipeline.train_config import cpu_has_native_bf16
+from rex.annotate import annotate, make_annotator
+from rex.metrics import macro_f1
+from rex.model import (
     ClassifierConfig,
     EdgeClassifier,
     classify,
@@ -47,7 +44,7 @@ from rex.model import (  # noqa: E402
     examples_from_routes,
     load_classifier,
 )
-from rex.problems.tsptw import TSPTWInstance  # noqa: E402
+from rex.problems.tsptw import TSPTWInstance
 
 
 def generated_routes(count: int, customers: int = 20):

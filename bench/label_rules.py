@@ -20,16 +20,12 @@ Usage: ``python bench/label_rules.py [--instances 150] [--customers 20]``
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
-sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from rex.annotate import annotate, make_annotator  # noqa: E402
-from rex.problems import generate  # noqa: E402
-from rex.solvers import PyVrpSolver  # noqa: E402
+from rex.annotate import annotate, make_annotator
+from rex.problems import generate
+from rex.solvers import PyVrpSolver
 
 # paper Table 2, by problem and N
 PAPER = {

@@ -21,23 +21,19 @@ Usage: ``python bench/loss_weights.py DATA_SPLIT [DATA_SPLIT ...] [--routes 2048
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-# bench/pipeline.py would shadow the pipeline package
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+# bench/dataset_cost.py would shadow the pipeline package
+import torch
 
-import torch  # noqa: E402
-
-from pipeline.routes_data import RouteShards, first_sample, sample_problem  # noqa: E402
-from rex.errors import RexError  # noqa: E402
-from rex.model import ClassifierConfig  # noqa: E402
-from rex.model.inputs import IGNORE, collate  # noqa: E402
-from rex.model.losses import class_balanced_weight, stepwise_weights  # noqa: E402
+from pipeline.routes_data import RouteShards, first_sample, sample_problem
+from rex.errors import RexError
+from rex.model import ClassifierConfig
+from rex.model.inputs import IGNORE, collate
+from rex.model.losses import class_balanced_weight, stepwise_weights
 
 BATCH = 256
 SMALL_CELL = 5

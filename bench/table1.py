@@ -18,15 +18,13 @@ import sys
 import time
 from pathlib import Path
 
-sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
-
-from pipeline.evaluation import evaluate  # noqa: E402
-from pipeline.routes_data import dataset_problem  # noqa: E402
-from pipeline.train_config import load_train_config  # noqa: E402
-from pipeline.training import train  # noqa: E402
+from pipeline.evaluation import evaluate
+from pipeline.paper import PAPER
+from pipeline.routes_data import dataset_problem
+from pipeline.train_config import load_train_config
+from pipeline.training import train
 
 VARIANTS = ("ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce")
-from pipeline.paper import PAPER  # noqa: E402
 
 
 def main() -> None:

@@ -19,19 +19,14 @@ Usage: ``python bench/train.py [--data data/tsptw20/train] [--routes 4096] [--ep
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+import torch
+from torch import nn
 
-import torch  # noqa: E402
-from torch import nn  # noqa: E402
-
-from pipeline.routes_data import RouteShards  # noqa: E402
-from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  # noqa: E402
-from rex.model.inputs import collate  # noqa: E402
+from pipeline.routes_data import RouteShards
+from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
+from rex.model.inputs import collate
 
 
 def previous_forward(model: EdgeClassifier, batch) -> torch.Tensor:

@@ -26,23 +26,18 @@ from __future__ import annotations
 
 import argparse
 import copy
-import os
 import statistics
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+import torch
 
-import torch  # noqa: E402
-
-import rex.model.classifier as classifier  # noqa: E402
-from pipeline.routes_data import RouteShards  # noqa: E402
-from rex.errors import RexError  # noqa: E402
-from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  # noqa: E402
-from rex.model.inputs import collate  # noqa: E402
+import rex.model.classifier as classifier
+from pipeline.routes_data import RouteShards
+from rex.errors import RexError
+from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
+from rex.model.inputs import collate
 
 
 def split_transpose_heads(qkv, heads):

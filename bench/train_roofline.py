@@ -23,20 +23,15 @@ Usage: ``python bench/train_roofline.py [--data data/tsptw20/train] [--routes 20
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+import torch
+from torch.utils.flop_counter import FlopCounterMode
 
-import torch  # noqa: E402
-from torch.utils.flop_counter import FlopCounterMode  # noqa: E402
-
-from pipeline.routes_data import RouteShards  # noqa: E402
-from rex.errors import RexError  # noqa: E402
-from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss  # noqa: E402
-from rex.model.inputs import collate  # noqa: E402
+from pipeline.routes_data import RouteShards
+from rex.errors import RexError
+from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
+from rex.model.inputs import collate
 
 GOAL = 2000  # routes per second, fp32 (issue 12)
 

@@ -27,8 +27,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
-# bench/pipeline.py would shadow the pipeline package (in the child too)
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 _LIBS = (Path("/usr/lib/x86_64-linux-gnu"), Path("/usr/lib64"), Path("/usr/lib"))
 
 

@@ -260,7 +260,7 @@ class Annotator:
         self.kept_rule = kept_rule
         self.pctsptw_compared = pctsptw_compared
         self.solves = 0
-        #: CPU seconds spent in each compared problem's solver (what bench/pipeline.py splits)
+        #: CPU seconds spent in each compared problem's solver (what bench/dataset_cost.py splits)
         self.cpu_by_kind: dict[str, float] = {}
         self.step = 0  # the step being labelled, named in errors
 

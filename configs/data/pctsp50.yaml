@@ -1,7 +1,7 @@
 # pctsp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by PyVRP (500 iterations, fixed seed; its prize model needs the full neighbourhood);
 # labels by LKH on each step's contracted residual, audited against exact labels on 1 % of
-# every shard (the job fails below 99.5 % agreement). bench/pipeline.py measures the settings.
+# every shard (the job fails below 99.5 % agreement). bench/dataset_cost.py measures the settings.
 problem: pctsp
 customers: 50
 splits:

@@ -1,7 +1,7 @@
 # pctsptw with 20 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by PyVRP (100 iterations, fixed seed; the minimum prize modelled exactly by a skip vehicle):
 # +0.14 % mean gap to OR-Tools' 5 s GLS; 4.3 CPU-h for the dataset where OR-Tools at 500 solutions
-# was +2.67 % and 24.7 CPU-h in the same run (bench/pipeline.py); labels by LKH (TSP) and PyVRP
+# was +2.67 % and 24.7 CPU-h in the same run (bench/dataset_cost.py); labels by LKH (TSP) and PyVRP
 # (TSPTW, each solve started from the last TSPTW route, 30 iterations; 100 from scratch for the
 # first), audited against exact labels (100 % agreement on 40 routes).
 problem: pctsptw

@@ -1,7 +1,7 @@
 # pctsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by PyVRP (500 iterations, fixed seed; its prize model needs the full neighbourhood);
 # labels by LKH on each step's contracted residual (TSPTW by PyVRP), audited against exact
-# labels on 1 % of every shard (the job fails below 99.5 %). bench/pipeline.py measures them.
+# labels on 1 % of every shard (the job fails below 99.5 %). bench/dataset_cost.py measures them.
 problem: pctsptw
 customers: 50
 splits:

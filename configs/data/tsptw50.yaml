@@ -1,7 +1,7 @@
 # tsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by PyVRP (100 iterations over a 20-neighbour granular neighbourhood, fixed seed);
 # labels by LKH on each step's contracted residual, audited against exact labels on 1 % of
-# every shard (the job fails below 99.5 % agreement). bench/pipeline.py measures the settings.
+# every shard (the job fails below 99.5 % agreement). bench/dataset_cost.py measures the settings.
 problem: tsptw
 customers: 50
 splits:

@@ -61,7 +61,7 @@ class PyVrpOptions:
         Size of the granular neighbourhood each local-search move looks at
         (``pyvrp.search.NeighbourhoodParams.num_neighbours``; None: PyVRP's
         default of 50, every other client at N = 50). A smaller one makes each
-        iteration cheaper; ``bench/pipeline.py`` measures the gap it costs.
+        iteration cheaper; ``bench/dataset_cost.py`` measures the gap it costs.
     load_scale : int or None
         Common factor for demands and capacity (keeps loads on the scale of
         the integer distances, which PyVRP's penalties assume). None: the

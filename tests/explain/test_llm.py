@@ -92,6 +92,15 @@ def kyoto():
     return e, Units(tour.clock, tour.remarks)
 
 
+def written_for(server, kyoto, content: str):
+    """What ``llm_text`` makes of an endpoint that answers ``content``."""
+    FakeChat.mode, FakeChat.content = "ok", content
+    try:
+        return llm_text(*kyoto, config(server))
+    finally:
+        FakeChat.content = None
+
+
 def config(url, **kw):
     return LLMConfig(
         base_url=url, model="fake-model", api_key="sk-test", timeout=1.0, retries=0, **kw
@@ -195,11 +204,7 @@ def test_a_trickling_endpoint_is_cut_off_at_one_overall_deadline(server, kyoto):
     ],
 )
 def test_an_answer_about_another_question_is_rejected(server, kyoto, content, reason):
-    FakeChat.mode, FakeChat.content = "ok", content
-    try:
-        written = llm_text(*kyoto, config(server))
-    finally:
-        FakeChat.content = None
+    written = written_for(server, kyoto, content)
     assert written.writer == "template" and reason in written.notice
     assert "Kyoto Geishinkan" in written.text
 
@@ -250,27 +255,18 @@ SWAPPED = (
 )
 def test_an_answer_that_swaps_the_asked_stops_is_rejected(server, kyoto, content, reason):
     """Both names present, roles swapped: refused, with the roles the route really has."""
-    FakeChat.mode, FakeChat.content = "ok", content
-    try:
-        written = llm_text(*kyoto, config(server))
-    finally:
-        FakeChat.content = None
+    written = written_for(server, kyoto, content)
     assert written.writer == "template" and reason in written.notice
 
 
 def test_a_hypothetical_naming_both_stops_is_accepted(server, kyoto):
     """'Going to X instead of Y' fixes no role: the good answer's wording passes."""
-    FakeChat.mode, FakeChat.content = (
-        "ok",
-        (
-            "### Summary\nThe route goes to Ginkaku-ji Temple after Fushimi Inari-taisha Shrine. "
-            "Going to Kiyomizu-dera Temple instead of Ginkaku-ji Temple would miss Kyoto Geishinkan."
-        ),
+    written = written_for(
+        server,
+        kyoto,
+        "### Summary\nThe route goes to Ginkaku-ji Temple after Fushimi Inari-taisha Shrine. "
+        "Going to Kiyomizu-dera Temple instead of Ginkaku-ji Temple would miss Kyoto Geishinkan.",
     )
-    try:
-        written = llm_text(*kyoto, config(server))
-    finally:
-        FakeChat.content = None
     assert written.writer == "llm", written.notice
 
 

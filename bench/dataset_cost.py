@@ -20,27 +20,20 @@ routes (what the audit measures). Figures are CPU seconds
 (``time.process_time``); other busy processes disturb them less than wall
 time, but run it on an idle machine for clean numbers.
 
-Usage: ``python bench/pipeline.py [--instances 20] [--cf 5] [--problems tsptw50 ...]``
+Usage: ``python bench/dataset_cost.py [--instances 20] [--cf 5] [--problems tsptw50 ...]``
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 
-# run as a script, this file's folder comes first on sys.path and its name would
-# shadow the `pipeline` package: drop the folder so the package is found
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from pipeline.config import AuditConfig, DataConfig, SolverConfig, load_config  # noqa: E402
-from pipeline.generate import (  # noqa: E402
+from pipeline.config import AuditConfig, DataConfig, SolverConfig, load_config
+from pipeline.generate import (
     ShardTools,
     _counterfactual_of,
     audit_size,
@@ -48,9 +41,9 @@ from pipeline.generate import (  # noqa: E402
     shard_count,
     split_sizes,
 )
-from rex.annotate import annotate, annotate_visited, make_annotator  # noqa: E402
-from rex.problems import generate  # noqa: E402
-from rex.solvers import make_solver  # noqa: E402
+from rex.annotate import annotate, annotate_visited, make_annotator
+from rex.problems import generate
+from rex.solvers import make_solver
 
 PAPER_ACTUAL = 128_000 + 10_000 + 10_000
 PAPER_CF = 10_000
