@@ -18,9 +18,13 @@ ENV PIP_NO_CACHE_DIR=1 \
     PYTHONUNBUFFERED=1 \
     MPLBACKEND=Agg
 
-# libgomp for OR-Tools / torch, curl for health checks; no recommends, lists removed
+# libgomp for OR-Tools / torch, curl for health checks; no recommends, lists removed.
+# Not pinned to Debian package versions: the archive keeps only the newest build of each
+# (a security update removes the pinned one and the build fails); the base image's tag
+# fixes the release, apt takes its current fixes.
+# hadolint ignore=DL3008
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends libgomp1=12.2.0-14+deb12u1 curl=7.88.1-10+deb12u14 \
+    && apt-get install -y --no-install-recommends libgomp1 curl \
     && rm -rf /var/lib/apt/lists/*
 
 RUN useradd --create-home --uid 1000 --shell /bin/bash rex
@@ -42,7 +46,12 @@ COPY rex ./rex
 COPY pipeline ./pipeline
 COPY jobs ./jobs
 COPY configs ./configs
-RUN pip install --no-deps . \
+# (the build backend, setuptools, comes from the wheelhouse too when there is one)
+RUN --mount=type=bind,source=${WHEELHOUSE},target=/tmp/wheelhouse \
+    if ls /tmp/wheelhouse/*.whl >/dev/null 2>&1; then \
+      export PIP_NO_INDEX=1 PIP_FIND_LINKS=/tmp/wheelhouse; \
+    fi \
+    && pip install --no-deps . \
     && mkdir -p /data /runs /mlruns \
     && chown -R rex:rex /opt/rex /data /runs /mlruns
 

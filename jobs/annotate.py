@@ -26,7 +26,7 @@ from pipeline.progress import dataset_progress
 from pipeline.ray_driver import ShardFailed, make_dataset
 from pipeline.shards import verify
 from rex.errors import RexError
-from rex.stopping import EXIT_CTRL_C, EXIT_SIGTERM, Stopped, sigterm_raises
+from rex.stopping import run_job
 
 # small enough to finish in seconds on a laptop
 EMBEDDED_DEFAULTS = [
@@ -55,15 +55,12 @@ def main(argv=None) -> int:
     parser.add_argument("--no-ray", action="store_true", help="make the shards in this process")
     args = parser.parse_intermixed_args(argv)
     known = SimpleNamespace(config=None, todo=[])
-    try:
-        with sigterm_raises():
-            return _run(args, known)
-    except (RexError, ShardFailed) as exc:
-        print(f"annotate: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, Stopped) as stop:
-        print(f"annotate: {_stopped_line(stop, known.config, known.todo)}", file=sys.stderr)
-        return EXIT_SIGTERM if isinstance(stop, Stopped) else EXIT_CTRL_C
+    return run_job(
+        "annotate",
+        lambda: _run(args, known),
+        on_stop=lambda _stop: _kept_and_left(known.config, known.todo),
+        errors=(RexError, ShardFailed),
+    )
 
 
 def _run(args, known: SimpleNamespace) -> int:
@@ -108,15 +105,13 @@ def _run(args, known: SimpleNamespace) -> int:
     return 0 if all(r.ok for r in reports.values()) else 1
 
 
-def _stopped_line(stop: BaseException, config, todo) -> str:
-    """What an interrupted run made, and how to go on."""
-    what = "stopped by SIGTERM" if isinstance(stop, Stopped) else "interrupted"
+def _kept_and_left(config, todo) -> str:
+    """What an interrupted run made and kept, and how to go on."""
     if config is None or not todo:
-        return what
+        return "rerun the same command to resume"
     made = len(todo) - len(missing_shards(config))
-    left = len(todo) - made
     return (
-        f"{what}: {made} of the {len(todo)} missing shards made and kept, {left} left "
+        f"{made} of the {len(todo)} missing shards made and kept, {len(todo) - made} left "
         "(shards in progress were discarded); rerun the same command to resume"
     )
 

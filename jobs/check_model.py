@@ -17,6 +17,7 @@ import json
 import sys
 
 from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -28,18 +29,18 @@ def main(argv=None) -> int:
     which.add_argument("--all", action="store_true", help="regenerate the whole test split")
     parser.add_argument("--data", help="where the regenerated shards go (default: a temp dir)")
     args = parser.parse_args(argv)
-    try:
-        from pipeline.shipping import check
+    return run_job("check_model", lambda: _check(args), on_stop="rerun the same command")
 
-        if not args.all and args.shards < 1:
-            raise RexError(f"--shards {args.shards}: expected at least 1")
-        result = check(
-            args.model, shards=None if args.all else args.shards, data_dir=args.data,
-            progress=sys.stderr,
-        )  # fmt: skip
-    except RexError as exc:
-        print(f"check_model: error: {exc}", file=sys.stderr)
-        return 2
+
+def _check(args) -> int:
+    from pipeline.shipping import check
+
+    if not args.all and args.shards < 1:
+        raise RexError(f"--shards {args.shards}: expected at least 1")
+    result = check(
+        args.model, shards=None if args.all else args.shards, data_dir=args.data,
+        progress=sys.stderr,
+    )  # fmt: skip
     print(
         json.dumps(
             {

@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -27,32 +28,35 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="output=DIR limit=N baseline_limit=N ...")
     args = parser.parse_intermixed_args(argv)
-    try:
-        from pipeline.config import key_values, split_key_values
-        from pipeline.evaluation import evaluate
+    # its tables are written once, at the end: a stop leaves nothing half-written
+    return run_job(
+        "evaluate",
+        lambda: _evaluate(args),
+        on_stop="nothing written, rerun to evaluate",
+        errors=(RexError, ValueError),
+    )
 
-        args.annotators, swallowed = split_key_values(args.annotators)
-        options = key_values(
-            args.overrides + swallowed,
-            ("output", "limit", "baseline_limit", "tracking", "experiment"),
-        )
-        result = evaluate(
-            args.data,
-            args.run,
-            options.get("output", "eval"),
-            annotators=tuple(args.annotators),
-            limit=int(options["limit"]) if "limit" in options else None,
-            baseline_limit=int(options.get("baseline_limit", 200)),
-            tracking=options.get("tracking"),
-            experiment=options.get("experiment", "rex"),
-            progress=sys.stderr,
-        )
-    except KeyboardInterrupt:  # its tables are written once, at the end: nothing half-written
-        print("evaluate: interrupted (Ctrl-C); nothing written, rerun to evaluate", file=sys.stderr)
-        return 130
-    except (RexError, ValueError) as exc:
-        print(f"evaluate: error: {exc}", file=sys.stderr)
-        return 2
+
+def _evaluate(args) -> int:
+    from pipeline.config import key_values, split_key_values
+    from pipeline.evaluation import evaluate
+
+    args.annotators, swallowed = split_key_values(args.annotators)
+    options = key_values(
+        args.overrides + swallowed,
+        ("output", "limit", "baseline_limit", "tracking", "experiment"),
+    )
+    result = evaluate(
+        args.data,
+        args.run,
+        options.get("output", "eval"),
+        annotators=tuple(args.annotators),
+        limit=int(options["limit"]) if "limit" in options else None,
+        baseline_limit=int(options.get("baseline_limit", 200)),
+        tracking=options.get("tracking"),
+        experiment=options.get("experiment", "rex"),
+        progress=sys.stderr,
+    )
     print(result.table_markdown)
     print(f"written to {result.output}/table.md and table.csv", file=sys.stderr)
     return 0

@@ -17,8 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rex.errors import RexError
-from rex.stopping import EXIT_CTRL_C, EXIT_SIGTERM, Stopped, sigterm_raises
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -30,25 +29,11 @@ def main(argv=None) -> int:
         "--status", action="store_true", help="print every step's state as JSON and exit"
     )
     args = parser.parse_intermixed_args(argv)
-    try:
-        with sigterm_raises():
-            return _run(args)
-    except RexError as exc:
-        print(f"experiment: error: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:
-        print(f"experiment: failed: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("experiment: interrupted (Ctrl-C); rerun the same command to resume", file=sys.stderr)
-        return EXIT_CTRL_C
-    except Stopped:
-        print("experiment: stopped by SIGTERM; rerun the same command to resume", file=sys.stderr)
-        return EXIT_SIGTERM
+    return run_job("experiment", lambda: _run(args))
 
 
 def _run(args) -> int:
-    """Report on the experiment, or run it; its exit status."""
+    """Report on the experiment, or run it; its exit status (1: a step failed, said why)."""
     from pipeline.experiment import load_experiment
     from pipeline.experiment_runner import run_experiment, status_json, status_line
 
@@ -56,7 +41,11 @@ def _run(args) -> int:
     if args.status:
         print(status_json(plan))
         return 0
-    status = run_experiment(plan)
+    try:
+        status = run_experiment(plan)
+    except RuntimeError as exc:
+        print(f"experiment: failed: {exc}", file=sys.stderr)
+        return 1
     print(status_line(status))
     return 0
 

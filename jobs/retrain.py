@@ -14,7 +14,7 @@ import argparse
 import contextlib
 import sys
 
-from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -30,36 +30,31 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_intermixed_args(argv)
-    from pipeline.retrain import RetrainBusy, result_json, retrain
-    from pipeline.train_config import load_train_config
-    from pipeline.training import TrainingInterrupted
+    from pipeline.retrain import RetrainBusy
 
-    try:
-        config = load_train_config(args.model, args.overrides)
-        with contextlib.redirect_stdout(sys.stderr):
-            result = retrain(
-                config,
-                args.data,
-                args.name,
-                margin=args.margin,
-                max_slowdown=args.max_slowdown,
-                val_limit=args.val_limit,
-            )
-    except RetrainBusy as exc:
-        print(f"retrain: {exc}", file=sys.stderr)
-        return 3
-    except TrainingInterrupted as exc:  # the alias moves only after the candidate is scored
-        print(f"retrain: stopped: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print(
-            "retrain: interrupted (Ctrl-C); promotion is its last step: rerun to retrain",
-            file=sys.stderr,
+    # the alias moves only after the candidate is scored: a stop promotes nothing
+    return run_job(
+        "retrain",
+        lambda: _retrain(args),
+        on_stop="promotion is its last step: rerun to retrain",
+        exit_codes={RetrainBusy: 3},
+    )
+
+
+def _retrain(args) -> int:
+    from pipeline.retrain import result_json, retrain
+    from pipeline.train_config import load_train_config
+
+    config = load_train_config(args.model, args.overrides)
+    with contextlib.redirect_stdout(sys.stderr):
+        result = retrain(
+            config,
+            args.data,
+            args.name,
+            margin=args.margin,
+            max_slowdown=args.max_slowdown,
+            val_limit=args.val_limit,
         )
-        return 130
-    except RexError as exc:
-        print(f"retrain: error: {exc}", file=sys.stderr)
-        return 2
     print(f"retrain: {result.action}: {result.reason}", file=sys.stderr)
     print(result_json(result))
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve().parent]
 
-from rex.errors import RexError  # noqa: E402
+from rex.stopping import run_job  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -55,41 +55,34 @@ def main(argv=None) -> int:
     )
     if code:
         return code
-    from pipeline.training import TrainingInterrupted
+    return run_job("run_all", lambda: _train_and_evaluate(args, out, data))
 
-    try:
-        from pipeline.evaluation import evaluate
-        from pipeline.tracking import ui_hint
-        from pipeline.train_config import load_train_config
-        from pipeline.training import train
 
-        # small batches: a 200-route dataset gives a few optimiser steps per epoch
-        overrides = [
-            f"trainer.max_epochs={args.epochs}",
-            "optim.batch_size=32",
-            f"output={out / 'ec_scbce'}",
-        ]
-        if args.tracking:
-            overrides.append(f"tracking.uri={args.tracking}")
-        run = train(load_train_config("configs/model/ec_scbce.yaml", overrides), data)
-        result = evaluate(
-            data,
-            [run.run_dir],
-            out / "table",
-            annotators=("lkh", "exact", "ortools"),
-            baseline_limit=20,
-            tracking=args.tracking,
-            progress=sys.stderr,
-        )
-    except TrainingInterrupted as exc:
-        print(f"run_all: stopped: {exc}", file=sys.stderr)
-        return exc.exit_code  # what a shell reports for that signal, not "error"
-    except KeyboardInterrupt:  # Ctrl-C outside the epochs (reading data, the evaluation)
-        print("run_all: interrupted (Ctrl-C); rerun the same command to resume", file=sys.stderr)
-        return 130
-    except RexError as exc:
-        print(f"run_all: error: {exc}", file=sys.stderr)
-        return 2
+def _train_and_evaluate(args, out: Path, data: Path) -> int:
+    """Train the EC on the dataset and write its table; the exit status."""
+    from pipeline.evaluation import evaluate
+    from pipeline.tracking import ui_hint
+    from pipeline.train_config import load_train_config
+    from pipeline.training import train
+
+    # small batches: a 200-route dataset gives a few optimiser steps per epoch
+    overrides = [
+        f"trainer.max_epochs={args.epochs}",
+        "optim.batch_size=32",
+        f"output={out / 'ec_scbce'}",
+    ]
+    if args.tracking:
+        overrides.append(f"tracking.uri={args.tracking}")
+    run = train(load_train_config("configs/model/ec_scbce.yaml", overrides), data)
+    result = evaluate(
+        data,
+        [run.run_dir],
+        out / "table",
+        annotators=("lkh", "exact", "ortools"),
+        baseline_limit=20,
+        tracking=args.tracking,
+        progress=sys.stderr,
+    )
     print()
     print(result.table_markdown)
     print(f"dataset: {data} (card: {data / 'README.md'})")

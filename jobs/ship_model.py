@@ -15,7 +15,7 @@ import argparse
 import json
 import sys
 
-from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -27,17 +27,17 @@ def main(argv=None) -> int:
     parser.add_argument("--shards", type=int, default=2, help="first test shards to record")
     parser.add_argument("overrides", nargs="*", help="the dataset config's dot-list overrides")
     args = parser.parse_intermixed_args(argv)
-    try:
-        from dataclasses import asdict
+    return run_job("ship_model", lambda: _ship(args), on_stop="rerun the same command")
 
-        from pipeline.config import load_config
-        from pipeline.shipping import ship
 
-        record = ship(args.run, load_config(args.data_config, args.overrides), args.out,
-                      shards=args.shards)  # fmt: skip
-    except RexError as exc:
-        print(f"ship_model: error: {exc}", file=sys.stderr)
-        return 2
+def _ship(args) -> int:
+    from dataclasses import asdict
+
+    from pipeline.config import load_config
+    from pipeline.shipping import ship
+
+    record = ship(args.run, load_config(args.data_config, args.overrides), args.out,
+                  shards=args.shards)  # fmt: skip
     print(json.dumps({k: v for k, v in asdict(record).items() if k not in ("recipe", "dataset")}))
     return 0
 

@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -57,53 +58,52 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="baseline_limit=N limit=N tracking=URI")
     args = parser.parse_intermixed_args(argv)
-    try:
-        from pipeline.config import key_values, split_key_values
-        from pipeline.routes_data import first_sample, sample_problem
-        from pipeline.table1 import build_table
+    # the new rows go to evaluation.new first: a stop leaves the table intact
+    return run_job(
+        "table1",
+        lambda: _table(args),
+        on_stop="the table is as it was, rerun the same command",
+        errors=(RexError, ValueError),
+    )
 
-        args.annotators, swallowed = split_key_values(args.annotators)
-        options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
-        first = first_sample(Path(args.data) / "test")
-        problem, customers = sample_problem(first)
-        table, missing = build_table(
-            problem,
-            customers,
-            args.data,
-            args.run,
-            args.out,
-            annotators=args.annotators,
-            reuse_annotators=args.reuse_annotators,
-            reuse_classifiers=args.reuse_classifiers,
-            baseline_limit=int(options.get("baseline_limit", 1000)),
-            limit=int(options["limit"]) if "limit" in options else None,
-            tracking=options.get("tracking"),
-            cvrp_kept=first.cvrp_kept,
-            pctsptw_compared=first.pctsptw_compared,
-            progress=sys.stderr,
-        )
-        if missing:
-            partial = len(missing) < len(args.run)
-            print(
-                f"table1: no learning curve on record for {', '.join(missing)} (no curve.json in "
-                "its run record, and its MLflow store does not hold it): "
-                + (
-                    "learning_curves.png is left as it was; learning_curves_partial.png has the "
-                    "others"
-                    if partial
-                    else "learning_curves.png is left as it was"
-                ),
-                file=sys.stderr,
-            )
-    except KeyboardInterrupt:  # the new rows go to evaluation.new first: the table is intact
+
+def _table(args) -> int:
+    from pipeline.config import key_values, split_key_values
+    from pipeline.routes_data import first_sample, sample_problem
+    from pipeline.table1 import build_table
+
+    args.annotators, swallowed = split_key_values(args.annotators)
+    options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
+    first = first_sample(Path(args.data) / "test")
+    problem, customers = sample_problem(first)
+    table, missing = build_table(
+        problem,
+        customers,
+        args.data,
+        args.run,
+        args.out,
+        annotators=args.annotators,
+        reuse_annotators=args.reuse_annotators,
+        reuse_classifiers=args.reuse_classifiers,
+        baseline_limit=int(options.get("baseline_limit", 1000)),
+        limit=int(options["limit"]) if "limit" in options else None,
+        tracking=options.get("tracking"),
+        cvrp_kept=first.cvrp_kept,
+        pctsptw_compared=first.pctsptw_compared,
+        progress=sys.stderr,
+    )
+    if missing:
+        partial = len(missing) < len(args.run)
         print(
-            "table1: interrupted (Ctrl-C); the table is as it was, rerun the same command",
+            f"table1: no learning curve on record for {', '.join(missing)} (no curve.json in "
+            "its run record, and its MLflow store does not hold it): "
+            + (
+                "learning_curves.png is left as it was; learning_curves_partial.png has the others"
+                if partial
+                else "learning_curves.png is left as it was"
+            ),
             file=sys.stderr,
         )
-        return 130
-    except (RexError, ValueError) as exc:
-        print(f"table1: error: {exc}", file=sys.stderr)
-        return 2
     print(table)
     return 0
 

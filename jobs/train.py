@@ -18,7 +18,7 @@ import json
 import sys
 from dataclasses import asdict
 
-from rex.errors import RexError
+from rex.stopping import run_job
 
 
 def main(argv=None) -> int:
@@ -28,9 +28,8 @@ def main(argv=None) -> int:
     parser.add_argument("--model", help="model config YAML (default: EC with step-wise CBCE)")
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_intermixed_args(argv)
-    from pipeline.training import TrainingInterrupted
 
-    try:
+    def work() -> int:
         from pipeline.train_config import load_train_config
         from pipeline.training import train
 
@@ -38,21 +37,14 @@ def main(argv=None) -> int:
         # Lightning's progress bar writes to stdout; keep stdout for the JSON summary
         with contextlib.redirect_stdout(sys.stderr):
             result = train(config, args.data)
-    except TrainingInterrupted as exc:
-        print(f"train: stopped: {exc}", file=sys.stderr)
-        return exc.exit_code  # as a shell reports a process ended by that signal
-    except KeyboardInterrupt:  # Ctrl-C outside the epochs (reading data, the final test)
-        print(
-            "train: interrupted (Ctrl-C); rerun the same command to resume from the last "
-            "checkpoint",
-            file=sys.stderr,
-        )
-        return 130
-    except RexError as exc:
-        print(f"train: error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps(asdict(result)))
-    return 0
+        print(json.dumps(asdict(result)))
+        return 0
+
+    # a stop inside the epochs is the training's own line (TrainingInterrupted); outside
+    # them (reading data, the final test) the wrapper's
+    return run_job(
+        "train", work, on_stop="rerun the same command to resume from the last checkpoint"
+    )
 
 
 if __name__ == "__main__":

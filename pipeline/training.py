@@ -45,7 +45,7 @@ from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
-from rex.stopping import Stopped, sigterm_raises
+from rex.stopping import Interrupted, Stopped, sigterm_raises
 
 
 @dataclass(frozen=True)
@@ -90,16 +90,12 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-class TrainingInterrupted(RexError):
+class TrainingInterrupted(Interrupted, RexError):
     """Training was stopped by a signal; the run can be resumed by rerunning its command.
 
     ``exit_code``: what the job exits with, as a shell reports the signal (143
     SIGTERM, 130 Ctrl-C).
     """
-
-    def __init__(self, message: str, exit_code: int = 143):
-        super().__init__(message)
-        self.exit_code = exit_code
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
+
+from rex.errors import RexError
 
 EXIT_SIGTERM = 143
 EXIT_CTRL_C = 130
@@ -40,3 +43,57 @@ def sigterm_raises() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+class Interrupted(Exception):
+    """Work stopped by a signal that the same command resumes; ``exit_code`` as a shell
+    reports that signal (143 SIGTERM, 130 Ctrl-C)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_SIGTERM) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def run_job(
+    name: str,
+    work: Callable[[], int],
+    *,
+    on_stop: str | Callable[[BaseException], str] = "rerun the same command to resume",
+    errors: tuple[type[BaseException], ...] = (RexError,),
+    exit_codes: Mapping[type[BaseException], int] | None = None,
+) -> int:
+    """Run a job's ``work()`` and turn every way it ends into one line and an exit status.
+
+    Parameters
+    ----------
+    name
+        The job's name, the first word of each line (``"train: error: ..."``).
+    work
+        The job; returns its exit status.
+    on_stop
+        What a stop by Ctrl-C (130) or SIGTERM (143) adds after the reason: what was kept
+        and how to go on; or a function of the stop giving that text.
+    errors
+        Exceptions that are the user's to fix: one line, exit 2.
+    exit_codes
+        Further exceptions with their own status (a busy lock, say), said as they are.
+    """
+    hint = on_stop if callable(on_stop) else (lambda _stop: on_stop)
+    try:
+        with sigterm_raises():
+            return work()
+    except Interrupted as exc:
+        print(f"{name}: stopped: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt as stop:
+        print(f"{name}: interrupted (Ctrl-C); {hint(stop)}", file=sys.stderr)
+        return EXIT_CTRL_C
+    except Stopped as stop:
+        print(f"{name}: stopped by SIGTERM; {hint(stop)}", file=sys.stderr)
+        return EXIT_SIGTERM
+    except errors as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 2
+    except tuple(exit_codes or ()) as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        return next(code for kind, code in exit_codes.items() if isinstance(exc, kind))

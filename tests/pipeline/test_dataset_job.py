@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -149,7 +150,7 @@ def _stop_after_first_shard(signum, *args):
 @pytest.mark.parametrize(
     ("signum", "code", "said", "ray"),
     [
-        (signal.SIGINT, 130, "interrupted", False),
+        (signal.SIGINT, 130, "interrupted (Ctrl-C)", False),
         (signal.SIGTERM, 143, "stopped by SIGTERM", True),
     ],
 )
@@ -167,8 +168,8 @@ def test_a_stopped_job_says_what_it_kept_and_the_same_command_resumes(
         time.sleep(0.5)
     assert not [pid for pid in children if pid_alive(pid)]
     last = stderr.strip().splitlines()[-1]
-    assert last.startswith(f"annotate: {said}: ") and "rerun the same command" in last
-    made = int(last.split(": ")[2].split(" of ")[0])
+    assert last.startswith(f"annotate: {said}; ") and "rerun the same command" in last
+    made = int(re.search(r"; (\d+) of the \d+ missing shards made and kept", last)[1])
     assert 1 <= made < 33 and "Traceback" not in stderr
     assert len(read_manifest(tmp_path / "ds" / "train")) == made
     assert not list((tmp_path / "ds").rglob(".*.tmp"))
