@@ -63,13 +63,3 @@ def _git(*args: str) -> str:
         check=True,
     )
     return done.stdout.strip()
-
-
-def dataset_version(data_dir: str | os.PathLike) -> int | None:
-    """The data version of a dataset's training split (None when it mixes versions or has
-    no manifest)."""
-    from pipeline.shards import read_manifest
-
-    entries = read_manifest(Path(data_dir) / "train").values()
-    versions = {e.version for e in entries}
-    return versions.pop() if len(versions) == 1 else None

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.provenance import UNVERSIONED
 from rex.errors import RexError
 from rex.problems import instance_from_dict
 from rex.problems.base import RoutingInstance
@@ -82,8 +83,6 @@ class ShardEntry:
     @property
     def version(self) -> int:
         """The data version of the shard (entries without one are version 1)."""
-        from pipeline.provenance import UNVERSIONED
-
         return UNVERSIONED if self.data_version is None else self.data_version
 
 
@@ -367,3 +366,11 @@ def check_dataset(directory: str | os.PathLike) -> None:
         raise ShardError(
             f"{root} mixes shards of data versions ({parts}): made by different sample-making code"
         )
+
+
+def dataset_version(data_dir: str | os.PathLike) -> int | None:
+    """The data version of a dataset's training split (None when it mixes versions or has
+    no manifest)."""
+    entries = read_manifest(Path(data_dir) / "train").values()
+    versions = {e.version for e in entries}
+    return versions.pop() if len(versions) == 1 else None

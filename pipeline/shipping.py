@@ -118,7 +118,7 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         per_shard[shard_name(index)] = score(model, part)
     dataset = OmegaConf.to_container(OmegaConf.structured(data_config))
     dataset.pop("output")
-    from pipeline.provenance import dataset_version
+    from pipeline.shards import dataset_version
 
     recipe_path = Path(run_dir) / "config.yaml"
     record = ShippedModel(

@@ -30,10 +30,10 @@ from pipeline.epoch_clock import EpochClock, hardware
 from pipeline.epoch_history import HISTORY, EpochHistory
 from pipeline.lit_classifier import EdgeClassifierModule
 from pipeline.mlflow_logger import FailSafeMLFlowLogger
-from pipeline.provenance import code_commit, dataset_version
+from pipeline.provenance import code_commit
 from pipeline.registry import log_classifier_model
 from pipeline.routes_data import RouteDataModule, dataset_problem
-from pipeline.shards import check_dataset
+from pipeline.shards import check_dataset, dataset_version
 from pipeline.tracking import (
     artifact_location,
     check_tracking,

@@ -66,6 +66,7 @@ from rex.errors import RexError, RouteError, SolveError, UnsupportedError
 from rex.problems import PROBLEMS, PCTSPInstance, TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
 from rex.problems.prizes import cap_min_prize
+from rex.problems.scaling import IntegerData
 from rex.solvers import (
     ExactPCTSPSolver,
     ExactSolver,
@@ -76,7 +77,6 @@ from rex.solvers import (
     Solver,
     make_solver,
 )
-from rex.solvers.scaling import IntegerData
 
 # declared by each problem class (rex/problems): read here, never restated
 CLASS_NAMES: dict[str, tuple[str, ...]] = {

@@ -27,8 +27,8 @@ from rex.problems import (
     generate,
     split_flat_route,
 )
+from rex.problems.scaling import IntegerData
 from rex.solvers import OrToolsSolver, make_solver
-from rex.solvers.scaling import IntegerData
 
 ROUTE_SOLVER = OrToolsSolver(time_limit=None, solution_limit=60)
 # four corners of a square plus a node just off the depot: the TSP goes around the square

@@ -15,8 +15,8 @@ import pytest
 
 from rex.annotate import annotate
 from rex.problems import PCTSPTWInstance, TSPTWInstance
+from rex.problems.scaling import IntegerData
 from rex.solvers import make_solver
-from rex.solvers.scaling import IntegerData
 
 
 def random_instance(seed: int, customers: int = 5, *, prize_collecting: bool = False):

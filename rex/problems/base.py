@@ -23,14 +23,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from rex.errors import InstanceError, RouteError
+from rex.problems.timing import earliest_transit, reachable_after, window_feature_scale
+from rex.problems.validation import FEASIBILITY_TOLERANCE as FEASIBILITY_TOLERANCE  # re-exported
+from rex.problems.validation import Violation, as_array
 
 Route = tuple[int, ...]
 Routes = tuple[Route, ...]
-
-# Float sums taken in a different order differ by ~1e-16 relative; 1e-9 keeps
-# "arrival == close" and "prize == min_prize" feasible without admitting any
-# violation a solver could exploit (solvers work on integers scaled by 1e6).
-FEASIBILITY_TOLERANCE = 1e-9
 
 
 def make_rng(seed: int) -> np.random.Generator:
@@ -95,45 +93,6 @@ def interpolate_table(table: dict[int, float], customers: int) -> float:
 # --------------------------------------------------------------------------- arrays
 
 
-def as_array(
-    name: str,
-    value: Any,
-    *,
-    shape: tuple[int | None, ...],
-    dtype: type = np.float64,
-    minimum: float | None = None,
-) -> np.ndarray:
-    """Convert ``value`` to a read-only array, checking shape, NaN and range.
-
-    ``None`` in ``shape`` accepts any length on that axis.
-    """
-    try:
-        array = np.array(value, dtype=dtype, copy=True)
-    except (TypeError, ValueError) as exc:
-        shown = " ".join(repr(value).split())  # numpy's repr spans lines; an error is one
-        raise InstanceError(f"{name} must be numeric, got {shown:.80}") from exc
-    if array.ndim != len(shape) or any(
-        want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
-    ):
-        want_text = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
-        raise InstanceError(f"{name} must have shape {want_text}, got {array.shape}")
-    if np.issubdtype(array.dtype, np.floating) and not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[0]
-        raise InstanceError(f"{name} has a non-finite value at index {tuple(bad.tolist())}")
-    if minimum is not None and array.size and array.min() < minimum:
-        bad = np.unravel_index(np.argmin(array), array.shape)
-        raise InstanceError(
-            f"{name} must be >= {minimum}, got {array[bad]:g} at index {tuple(int(i) for i in bad)}"
-        )
-    if dtype is np.int64 and value is not None:
-        original = np.asarray(value)
-        if np.issubdtype(original.dtype, np.floating) and not np.array_equal(original, array):
-            shown = " ".join(repr(original.ravel()[:5].tolist()).split())
-            raise InstanceError(f"{name} must hold integers, got {shown}...")
-    array.setflags(write=False)
-    return array
-
-
 def euclidean_matrix(coords: np.ndarray) -> np.ndarray:
     """Pairwise Euclidean distances of ``(n, 2)`` coordinates."""
     diff = coords[:, None, :] - coords[None, :, :]
@@ -190,17 +149,6 @@ class RouteStates:
             for name in names
             if getattr(self, name) is not None
         }
-
-
-@dataclass(frozen=True)
-class Violation:
-    """The first constraint a route breaks, named and located."""
-
-    constraint: str  # "time_window", "capacity", "min_prize", "coverage"
-    message: str
-    vehicle: int | None = None
-    position: int | None = None
-    node: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -387,7 +335,6 @@ class RoutingInstance:
     @cached_property
     def window_scale(self) -> tuple[float, float]:
         """(low, high) of the min-max scaling of window features (computed once per instance)."""
-        from rex.problems.timing import window_feature_scale
 
         return window_feature_scale(self.windows)
 
@@ -398,7 +345,6 @@ class RoutingInstance:
         Service times count (zero where the problem has none); see
         :func:`rex.problems.timing.earliest_transit`.
         """
-        from rex.problems.timing import earliest_transit
 
         service = getattr(self, "service_time", None)
         return earliest_transit(
@@ -604,8 +550,6 @@ class RoutingInstance:
             [j for j in range(1, self.num_nodes) if j not in served], dtype=np.int64
         )
         if candidates.size and self.has_windows:
-            from rex.problems.timing import reachable_after
-
             candidates = candidates[reachable_after(self, prefix, candidates)]
         if candidates.size and self.has_capacity:
             remaining = self.capacity - int(self.demands[list(prefix)].sum())

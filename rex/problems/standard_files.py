@@ -13,7 +13,7 @@ Files are read with the ``vrplib`` package and mean what the formats say:
 
 Writing keeps rex's own distances exactly: an instance with a matrix is
 written as an ``EXPLICIT FULL_MATRIX`` of its integer costs
-(:class:`~rex.solvers.scaling.IntegerData`, distances x ``scale``), with the
+(:class:`~rex.problems.scaling.IntegerData`, distances x ``scale``), with the
 coordinates as ``NODE_COORD_SECTION`` for display; reading such a file back
 gives the same optimal routes (objectives ``scale`` times larger).
 """
@@ -28,6 +28,7 @@ import numpy as np
 from rex.errors import InstanceError, RouteError
 from rex.problems.base import RoutingInstance
 from rex.problems.cvrp import CVRPInstance
+from rex.problems.scaling import IntegerData
 from rex.problems.tsp import TSPInstance
 
 STANDARD_SUFFIXES = (".vrp", ".tsp")
@@ -142,7 +143,6 @@ def write_standard(instance: RoutingInstance, path: str | os.PathLike, scale: in
 
     ``scale`` multiplies distances before rounding to the integers the formats hold.
     """
-    from rex.solvers.scaling import IntegerData
 
     path = Path(path)
     expected = {"tsp": ".tsp", "cvrp": ".vrp"}.get(instance.problem)

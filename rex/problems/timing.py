@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rex.problems.base import FEASIBILITY_TOLERANCE, Violation, as_array
+from rex.problems.validation import FEASIBILITY_TOLERANCE, Violation, as_array
 
 
 def walk_times(

@@ -20,8 +20,8 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import Routes, RoutingInstance, join_routes, split_flat_route
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.problems.timing import reachable_after
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
+from rex.problems.scaling import IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes
-from rex.solvers.scaling import IntegerData
 
 # Concorde's integer edge weights are 32-bit: keep n * (max cost + M) below 2**31.
 _CONCORDE_MAX_TOTAL = 2**31 - 1

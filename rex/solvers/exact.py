@@ -3,7 +3,7 @@
 With prefix ``(0, ..., c)`` fixed, the rest is the cheapest path from ``c``
 through every free customer back to the depot. Three methods, picked by the
 number ``k`` of free customers, all on the same integer costs
-(:class:`~rex.solvers.scaling.IntegerData`), so their optimal values agree
+(:class:`~rex.problems.scaling.IntegerData`), so their optimal values agree
 exactly:
 
 - ``k <= brute_force_max``: every permutation, vectorised;
@@ -26,8 +26,8 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, merge_options
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 _INF = np.iinfo(np.int64).max // 4
 

@@ -7,7 +7,7 @@ rest is a path from ``c`` through a *chosen* subset ``S`` of the free
 customers back to the depot, minimising its length plus the penalties of the
 free customers left out, with the prizes of the prefix and ``S`` reaching the
 minimum prize. Two methods, on the same integer data as every other solver
-(:class:`~rex.solvers.scaling.IntegerData`: prizes rounded down, the target
+(:class:`~rex.problems.scaling.IntegerData`: prizes rounded down, the target
 up, so a proven route is feasible in floats):
 
 - ``k <= dp_max`` free customers: Held-Karp over subsets, whose table holds
@@ -27,6 +27,7 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
 from rex.solvers.exact import (
     PathResult,
@@ -36,7 +37,6 @@ from rex.solvers.exact import (
     held_karp_table,
     solve_circuit,
 )
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 _INF = np.iinfo(np.int64).max // 4
 

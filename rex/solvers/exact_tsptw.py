@@ -2,7 +2,7 @@
 
 The annotator of PCTSPTW compares each edge with a TSPTW over the nodes still
 reachable; where few nodes are free this proves the optimum. Times use the
-conservative integer rounding of :class:`~rex.solvers.scaling.IntegerData`
+conservative integer rounding of :class:`~rex.problems.scaling.IntegerData`
 (travel up, closes down), so a proven-feasible route is feasible in floats.
 """
 
@@ -13,9 +13,9 @@ from typing import ClassVar
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
 from rex.solvers.exact import cp_sat_solver
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
 @dataclass(frozen=True)

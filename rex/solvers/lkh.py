@@ -25,9 +25,9 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, split_flat_route
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, merge_options
 from rex.solvers.exact import ExactSolver, brute_force_path
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 # LKH multiplies costs by PRECISION (100) in an int: keep cost * 100 below 2**31.
 _LKH_MAX_COST = (2**31 - 1) // 100

@@ -27,8 +27,8 @@ from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, join_routes, prefix_segments, split_flat_route
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 FIRST_SOLUTION_STRATEGIES = tuple(
     name for name in routing_enums_pb2.FirstSolutionStrategy.Value.keys() if name not in ("UNSET",)

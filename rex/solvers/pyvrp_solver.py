@@ -4,7 +4,7 @@ A prefix is never modelled node by node: the vehicle starts at a depot placed
 on the prefix's last node, at the prefix's time (TSPTW) or with the capacity
 the prefix left (CVRP); earlier CVRP vehicles keep their routes and their
 customers leave the model. Everything runs on the same integer data as the
-other solvers (:class:`~rex.solvers.scaling.IntegerData`): costs rounded to
+other solvers (:class:`~rex.problems.scaling.IntegerData`): costs rounded to
 nearest, travel times (service included) rounded up, closes rounded down, so
 a route PyVRP finds feasible is feasible in floating point too.
 
@@ -40,8 +40,8 @@ import numpy as np
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance, prefix_segments
+from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
-from rex.solvers.scaling import DEFAULT_SCALE, IntegerData
 
 
 @dataclass(frozen=True)

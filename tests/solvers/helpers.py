@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from rex.problems.base import RoutingInstance, join_routes
+from rex.problems.scaling import IntegerData
 from rex.solvers import Solution
-from rex.solvers.scaling import IntegerData
 
 
 def assert_valid_completion(instance: RoutingInstance, prefix, solution: Solution) -> None:

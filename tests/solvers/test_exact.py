@@ -9,9 +9,9 @@ import pytest
 
 from rex.errors import UnsupportedError
 from rex.problems import TSPInstance, generate
+from rex.problems.scaling import IntegerData
 from rex.solvers import ExactSolver, IsolatedSolver, LkhSolver, OrToolsSolver
 from rex.solvers.exact import brute_force_path, cp_sat_path, held_karp_path
-from rex.solvers.scaling import IntegerData
 from tests.conftest import completable_prefix
 from tests.solvers.helpers import assert_valid_completion
 

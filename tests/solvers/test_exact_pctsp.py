@@ -9,9 +9,9 @@ import pytest
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems import PCTSPInstance
+from rex.problems.scaling import IntegerData
 from rex.solvers import CAPABILITIES, ExactPCTSPSolver, make_solver
 from rex.solvers.exact_pctsp import cp_sat_prize_path, held_karp_prize_path
-from rex.solvers.scaling import IntegerData
 from tests.solvers.helpers import assert_valid_completion
 
 SQUARE = [[0, 0], [0, 1], [1, 1], [1, 0], [0.5, 0.05]]

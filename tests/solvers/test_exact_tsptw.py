@@ -8,8 +8,8 @@ import pytest
 
 from rex.errors import SolveError, UnsupportedError
 from rex.problems import TSPTWInstance
+from rex.problems.scaling import IntegerData
 from rex.solvers import ExactTSPTWSolver
-from rex.solvers.scaling import IntegerData
 from tests.solvers.helpers import assert_valid_completion
 
 

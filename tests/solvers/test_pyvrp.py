@@ -16,9 +16,9 @@ from rex.problems import (
     TSPTWInstance,
     generate,
 )
+from rex.problems.scaling import IntegerData
 from rex.solvers import ExactSolver, PyVrpSolver, make_solver
 from rex.solvers.exact_tsptw import ExactTSPTWSolver
-from rex.solvers.scaling import IntegerData
 from tests.conftest import completable_prefix
 from tests.solvers.helpers import assert_valid_completion
 
