@@ -18,10 +18,11 @@ import time
 
 import numpy as np
 
-from rex.annotate import CLASS_NAMES, annotate, class_ratio_per_step, make_annotator
+from rex.annotate import annotate, class_ratio_per_step, make_annotator
 from rex.errors import SolveError
 from rex.metrics import accuracy, macro_f1
 from rex.problems import generate
+from rex.problems.compared import CLASS_NAMES
 from rex.solvers import OrToolsSolver
 
 # paper Table 2, N = 20, in class order

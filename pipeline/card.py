@@ -16,7 +16,8 @@ from pipeline.config import DataConfig
 from pipeline.generate import label_rules, read_timings
 from pipeline.provenance import DATA_VERSION
 from pipeline.shards import iter_dataset, read_manifest
-from rex.annotate import CLASS_NAMES, class_ratio_per_step
+from rex.annotate import class_ratio_per_step
+from rex.problems.compared import CLASS_NAMES
 
 
 @dataclass(frozen=True)

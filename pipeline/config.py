@@ -16,9 +16,10 @@ from typing import Any
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rex.annotate import ANNOTATORS, CLASS_NAMES, KEPT_RULES, PCTSPTW_COMPARED, make_annotator
+from rex.annotate import ANNOTATORS, KEPT_RULES, make_annotator
 from rex.errors import RexError
 from rex.problems.base import check_size
+from rex.problems.compared import CLASS_NAMES, PCTSPTW_COMPARED
 from rex.solvers import SOLVERS
 
 

@@ -26,10 +26,11 @@ from pipeline.shards import Sample, check_dataset, iter_dataset
 from pipeline.tracking import prepare_store, tracking_uri
 from pipeline.train_config import cpu_has_native_bf16
 from pipeline.training import read_run
-from rex.annotate import CLASS_NAMES, annotate_visited, check_annotator_name, make_annotator
+from rex.annotate import annotate_visited, check_annotator_name, make_annotator
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_many, load_classifier
+from rex.problems.compared import CLASS_NAMES
 
 SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
 # the CF split again, by whether the counterfactual could still visit every customer

@@ -30,10 +30,11 @@ from pipeline.config import ACTUAL_SPLITS as SPLITS
 from pipeline.config import SPLIT_NAMES, ConfigError, DataConfig
 from pipeline.provenance import DATA_VERSION, code_commit
 from pipeline.shards import Sample, ShardError, read_manifest, shard_name, write_shard
-from rex.annotate import CLASS_NAMES, annotate, annotate_visited, make_annotator
+from rex.annotate import annotate, annotate_visited, make_annotator
 from rex.counterfactual import counterfactual, sample_question
 from rex.errors import RexError
 from rex.problems import generate
+from rex.problems.compared import CLASS_NAMES
 from rex.solvers import make_solver
 
 # replacement seeds live far above the instance seeds, one block per split and shard

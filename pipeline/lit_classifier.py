@@ -8,9 +8,9 @@ import lightning as L
 import numpy as np
 import torch
 
-from rex.annotate import CLASS_NAMES
 from rex.metrics import f1_per_step, macro_f1, per_class_f1, sequential_confusion
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, RouteBatch, edge_loss
+from rex.problems.compared import CLASS_NAMES
 
 
 def route_sequences(batch: RouteBatch, predicted: torch.Tensor) -> tuple[list, list]:

@@ -39,9 +39,9 @@ with warnings.catch_warnings(record=True):
             """Label sequences of every row's routes (JSON strings, one per row)."""
             import numpy as np
 
-            from rex.annotate import CLASS_NAMES
             from rex.model import classify, examples_from_many
             from rex.problems import instance_from_dict
+            from rex.problems.compared import CLASS_NAMES
 
             rows = (
                 model_input.to_dict("records") if hasattr(model_input, "to_dict") else model_input

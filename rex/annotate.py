@@ -63,9 +63,14 @@ from typing import ClassVar
 import numpy as np
 
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError
-from rex.problems import PROBLEMS, PCTSPInstance, TSPInstance, TSPTWInstance
 from rex.problems.base import RoutingInstance
-from rex.problems.prizes import cap_min_prize
+from rex.problems.compared import (
+    CLASS_NAMES,
+    Comparison,
+    check_pctsptw_compared,
+    compared_instance,
+    comparison,
+)
 from rex.problems.scaling import IntegerData
 from rex.solvers import (
     ExactPCTSPSolver,
@@ -78,13 +83,6 @@ from rex.solvers import (
     make_solver,
 )
 
-# declared by each problem class (rex/problems): read here, never restated
-CLASS_NAMES: dict[str, tuple[str, ...]] = {
-    name: cls.class_names for name, cls in PROBLEMS.items() if cls.class_names
-}
-COMPARED: dict[str, tuple[str, ...]] = {
-    name: cls.compared for name, cls in PROBLEMS.items() if cls.compared
-}
 STRATEGIES = ("fast", "per_step")
 _INFEASIBLE = None  # the value of a compared problem with no feasible completion
 
@@ -139,51 +137,6 @@ def check_kept_rule(rule: str) -> None:
         raise UnsupportedError(f"unknown kept rule {rule!r}; expected one of {list(KEPT_RULES)}")
 
 
-#: what a PCTSPTW edge is compared with after the TSP (module docstring)
-PCTSPTW_COMPARED = ("tsptw", "pctsp")
-
-
-def check_pctsptw_compared(kind: str) -> None:
-    """Raise :class:`UnsupportedError` naming ``kind`` unless it is one of :data:`PCTSPTW_COMPARED`."""
-    if kind not in PCTSPTW_COMPARED:
-        raise UnsupportedError(
-            f"unknown PCTSPTW compared problem {kind!r}; expected one of {list(PCTSPTW_COMPARED)}"
-        )
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """The compared problems of one problem's edges and the label each agreement gives.
-
-    Attributes
-    ----------
-    kinds : tuple of str
-        Compared problems in the order they are tried (``tsp``, ``tsptw``, ``pctsp``).
-    labels : tuple of int
-        The label of an edge that agrees with ``kinds[k]`` (and with none before it).
-    otherwise : int
-        The label of an edge that agrees with none of them.
-    """
-
-    kinds: tuple[str, ...]
-    labels: tuple[int, ...]
-    otherwise: int
-
-
-def comparison(problem: str, pctsptw_compared: str = "tsptw") -> Comparison:
-    """The compared problems of ``problem``'s edges under the chosen PCTSPTW rule."""
-    check_pctsptw_compared(pctsptw_compared)
-    if problem == "pctsptw" and pctsptw_compared == "pctsp":
-        names = CLASS_NAMES[problem]
-        return Comparison(
-            ("tsp", "pctsp"),
-            (names.index("route_length"), names.index("prize_penalty")),
-            names.index("time_window"),
-        )
-    kinds = COMPARED[problem]
-    return Comparison(kinds, tuple(range(len(kinds))), len(kinds))
-
-
 def kept_nodes(
     instance: RoutingInstance,
     routes: Sequence[Sequence[int]],
@@ -211,25 +164,6 @@ def kept_nodes(
     else:
         candidates = instance.open_customers(routes, vehicle, step)
     return np.array(sorted({0, *prefix, *candidates.tolist()}), dtype=np.int64)
-
-
-def compared_instance(instance: RoutingInstance, kept: np.ndarray, kind: str) -> RoutingInstance:
-    """The compared problem ``kind`` (``tsp``, ``tsptw``, ``pctsp``) on the kept nodes, renumbered.
-
-    The ``pctsp`` of a PCTSPTW instance drops the windows and keeps prizes,
-    penalties and the minimum prize (capped at what the kept nodes offer).
-    """
-    sub = {"coords": None if instance.coords is None else instance.coords[kept]}
-    if instance.travel_time is not None:
-        sub["travel_time"] = instance.travel_time[np.ix_(kept, kept)]
-    if kind == "tsp":
-        return TSPInstance(**sub)
-    if kind == "pctsp":
-        prizes = {"prizes": instance.prizes[kept], "penalties": instance.penalties[kept]}
-        return PCTSPInstance(**cap_min_prize({**sub, **prizes, "min_prize": instance.min_prize}))
-    return TSPTWInstance(
-        **sub, windows=instance.windows[kept], service_time=instance.service_time[kept]
-    )
 
 
 # --------------------------------------------------------------------------- annotators

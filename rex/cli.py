@@ -13,9 +13,7 @@ from importlib.metadata import entry_points
 
 from rex.annotate import (
     ANNOTATORS,
-    CLASS_NAMES,
     KEPT_RULES,
-    PCTSPTW_COMPARED,
     STRATEGIES,
     annotate,
     annotate_visited,
@@ -26,6 +24,7 @@ from rex.counterfactual import WhyNotQuestion, counterfactual
 from rex.errors import RexError
 from rex.problems import parse_route_text, split_flat_route
 from rex.problems.base import RoutingInstance
+from rex.problems.compared import CLASS_NAMES, PCTSPTW_COMPARED
 from rex.problems.io import save_instance
 from rex.solvers import CAPABILITIES, SOLVERS, make_solver
 from rex.stopping import EXIT_SIGTERM, Stopped, sigterm_raises

@@ -8,16 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from rex.annotate import (
-    CLASS_NAMES,
-    COMPARED,
-    AnnotationError,
-    annotate,
-    class_ratio_per_step,
-    compared_instance,
-    kept_nodes,
-    make_annotator,
-)
+from rex.annotate import AnnotationError, annotate, class_ratio_per_step, kept_nodes, make_annotator
 from rex.errors import RouteError, UnsupportedError
 from rex.problems import (
     CVRPInstance,
@@ -27,6 +18,7 @@ from rex.problems import (
     generate,
     split_flat_route,
 )
+from rex.problems.compared import CLASS_NAMES, COMPARED, compared_instance
 from rex.problems.scaling import IntegerData
 from rex.solvers import OrToolsSolver, make_solver
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from rex.annotate import CLASS_NAMES, annotate_visited, make_annotator
+from rex.annotate import annotate_visited, make_annotator
 from rex.counterfactual import (
     CounterfactualRoute,
     WhyNotQuestion,
@@ -15,6 +15,7 @@ from rex.counterfactual import (
 from rex.errors import RouteError
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
+from rex.problems.compared import CLASS_NAMES
 from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver, Solution, Solver
 from rex.solvers.chain import SolverChain
 

@@ -18,16 +18,13 @@ from rex.problems.base import (
     parse_route_text,
     split_flat_route,
 )
+from rex.problems.compared import CLASS_NAMES, COMPARED, PCTSPTW_COMPARED
 from rex.problems.cvrp import CVRPInstance
 from rex.problems.pctsp import PCTSPInstance
 from rex.problems.pctsptw import PCTSPTWInstance
+from rex.problems.registry import PROBLEMS
 from rex.problems.tsp import TSPInstance
 from rex.problems.tsptw import TSPTWInstance
-
-PROBLEMS: dict[str, type[RoutingInstance]] = {
-    cls.problem: cls
-    for cls in (TSPInstance, TSPTWInstance, PCTSPInstance, PCTSPTWInstance, CVRPInstance)
-}
 
 
 def get_problem(name: str) -> type[RoutingInstance]:
@@ -54,6 +51,9 @@ def instance_from_dict(data: dict) -> RoutingInstance:
 
 
 __all__ = [
+    "CLASS_NAMES",
+    "COMPARED",
+    "PCTSPTW_COMPARED",
     "PROBLEMS",
     "CVRPInstance",
     "Evaluation",

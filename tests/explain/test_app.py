@@ -75,8 +75,8 @@ def test_one_question_in_headless_chromium(app):
         page.fill("#question", QUESTION)
         page.click("#ask")
         page.wait_for_function("document.getElementById('chat').textContent.includes('Geishinkan')")
-        assert page.locator("#cf line[data-step]").count() == 8  # the counterfactual route's edges
-        assert page.locator("#actual line[data-step='2']").get_attribute("stroke") == "#d62728"
+        assert page.locator("#cf line.edge").count() == 8  # the counterfactual route's edges
+        assert page.locator("#actual line.edge[data-step='2']").get_attribute("stroke") == "#d62728"
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         shot = SCREENSHOTS / "app-kyoto-question.png"
         page.screenshot(path=str(shot), full_page=True)
