@@ -111,7 +111,18 @@ def _whynot(args) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rex`` command."""
-    parser = _Parser(prog="rex", description="Explain vehicle routes.")
+    parser = _Parser(
+        prog="rex",
+        description="Explain vehicle routes.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="""examples:
+  rex explain --demo kyoto "Why Ginkaku-ji after Fushimi Inari instead of Kiyomizu-dera?"
+  rex solve --problem tsptw --customers 20 --seed 1
+  rex annotate --problem cvrp --customers 20 --seed 1 --solver ortools
+  rex app                                   # the Kyoto tour app on http://127.0.0.1:8501/
+  rex data verify data/tsptw20/train        # with the pipeline extra
+""",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     solve = sub.add_parser("solve", help="solve an instance, optionally after a fixed prefix")
@@ -232,9 +243,25 @@ def _evaluate(args) -> dict:
     return describe(instance, routes, {"seed": None if args.instance else args.seed})
 
 
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parsed arguments; a word left over is refused by the sub-command it belongs to, with
+    its usage line and, for a question in words, the hint to quote it."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        command = sub.choices[args.command]
+        hint = ""
+        if getattr(args, "question", None) and not any(w.startswith("-") for w in extra):
+            hint = f' (put the question in quotes: "{args.question} {" ".join(extra)}")'
+        command.print_usage(sys.stderr)
+        command.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rex`` console script."""
-    args = build_parser().parse_args(argv)
+    args = _parse(argv)
     try:
         with sigterm_raises():
             return _run(args)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -228,6 +229,30 @@ def test_explain_kyoto_prints_the_answer_and_draws_it(capsys, tmp_path):
     assert picture.read_bytes()[:4] == b"\x89PNG" and f"picture: {picture}" in out
 
 
+def test_explain_on_a_terminal_is_plain_text_with_units_and_writes_no_file_unasked(
+    capsys, tmp_path, monkeypatch
+):
+    """Plain text by default (Markdown with --format markdown), a unit on every number of an
+    instance without a clock, no picture unless --picture names one."""
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = run_cli(capsys, "explain", "--demo", "kyoto", KYOTO_QUESTION)
+    assert code == 0 and "**" not in out and "####" not in out and "Details:" in out
+    assert "misses Kyoto Geishinkan, though it travels" in out and "->" not in out
+    assert list(tmp_path.iterdir()) == []  # nothing written into the current directory
+    code, out, _ = run_cli(
+        capsys, "explain", "--demo", "kyoto", KYOTO_QUESTION, "--format", "markdown"
+    )
+    assert code == 0 and "**In short.**" in out and "#### Details" in out
+    code, out, _ = run_cli(
+        capsys, "explain", "--problem", "tsptw", "--customers", "8", "--seed", "3",
+        "--step", "2", "--node", "5",
+    )  # fmt: skip
+    assert code == 0
+    for line in out.splitlines():  # a length or a time without its unit reads as nothing
+        if line.startswith(("Travel so far", "Long term")):
+            assert re.search(r"\d\.\d{3} units", line), line
+
+
 def test_explain_json_on_a_generated_instance(capsys):
     code, out, _ = run_cli(
         capsys, "explain", "--problem", "cvrp", "--customers", "10", "--seed", "2",
@@ -399,3 +424,24 @@ def test_an_instance_file_that_cannot_be_written_leaves_nothing_behind(tmp_path)
     with pytest.raises(InstanceError, match="cannot write"):
         save_instance(generate("tsp", 5, 1), tmp_path / "x.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]
+
+
+def refused(capsys, *args) -> str:
+    """The stderr of a command line argparse refuses (exit status 2)."""
+    with pytest.raises(SystemExit) as stop:
+        main(list(args))
+    assert stop.value.code == 2
+    return capsys.readouterr().err
+
+
+def test_an_unquoted_question_is_refused_by_explain_with_the_hint_to_quote_it(capsys):
+    """Leftover words: the sub-command's usage and name, and the quoted question to type."""
+    err = refused(capsys, "explain", "--demo", "kyoto", "Why", "Ginkaku-ji", "after")
+    assert err.startswith("usage: rex explain")
+    assert (
+        "rex explain: error: unrecognized arguments: Ginkaku-ji after "
+        '(put the question in quotes: "Why Ginkaku-ji after")'
+    ) in err
+    err = refused(capsys, "explain", "--demo", "kyoto", "Why?", "--alternative", "x")
+    assert "rex explain: error: unrecognized arguments: --alternative x" in err
+    assert "quotes" not in err

@@ -29,17 +29,32 @@ def register(sub) -> None:
         help="trained run directory, classifier.pt, an MLflow models:/ URI, or the name of a "
         "shipped classifier (tsptw20, tsptw20/ec_scbce)",
     )
-    parser.add_argument("--annotator", default="exact", choices=ANNOTATORS)
+    parser.add_argument(
+        "--annotator",
+        default="exact",
+        choices=ANNOTATORS,
+        help="labels the edges' intentions when no --classifier is given (default: exact)",
+    )
     parser.add_argument("--llm", action="store_true", help="write the text with the configured LLM")
     parser.add_argument("--json", action="store_true", help="print the explanation as JSON")
     parser.add_argument(
-        "--picture", default="explanation.png", help="where to draw both routes (.png or .svg)"
+        "--format",
+        choices=("text", "markdown"),
+        default="text",
+        help="plain text for a terminal (default) or the Markdown the app renders",
     )
-    parser.add_argument("--no-picture", action="store_true")
+    parser.add_argument(
+        "--picture", help="draw both routes into this file (.png or .svg); none when not given"
+    )
+    parser.add_argument(
+        "--no-picture", action="store_true", help="draw no picture (the default without --picture)"
+    )
     parser.set_defaults(handler=run)
 
     app = sub.add_parser("app", help="serve the tour app on 127.0.0.1")
-    app.add_argument("--port", type=int, default=8501)
+    app.add_argument(
+        "--port", type=int, default=8501, help="port on 127.0.0.1 (default 8501; 0: any free one)"
+    )
     app.add_argument(
         "--llm", action="store_true", help="write explanations with the configured LLM"
     )
@@ -108,7 +123,7 @@ def run(args) -> dict | None:
     from rex.explain.explanation import default_solver, explain
     from rex.explain.llm import llm_text
     from rex.explain.questions import parse_question
-    from rex.explain.text import Units, template_text
+    from rex.explain.text import Units, plain_text, template_text
 
     solver = default_solver()
     names, units, deadline = None, Units(), None
@@ -152,7 +167,7 @@ def run(args) -> dict | None:
     written = llm_text(explanation, units, deadline=deadline) if args.llm else None
     text = written.text if written else template_text(explanation, units)
     picture = None
-    if not args.no_picture and instance.coords is not None:
+    if args.picture and not args.no_picture and instance.coords is not None:
         from rex.explain.pictures import draw_explanation
 
         picture = str(draw_explanation(explanation, args.picture))
@@ -172,7 +187,7 @@ def run(args) -> dict | None:
         }
     if written and written.notice:
         print(f"[{written.notice}]\n")
-    print(text)
+    print(text if args.format == "markdown" else plain_text(text))
     if picture:
         print(f"picture: {picture}")
     return None

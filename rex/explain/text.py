@@ -5,6 +5,7 @@ Field signs follow :class:`rex.explain.values.Comparison` (``cf - actual``).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from rex.explain.explanation import Explanation
@@ -20,7 +21,7 @@ class Units:
     def duration(self, value: float) -> str:
         """A duration (seconds with a clock, instance units otherwise)."""
         if self.clock is None:
-            return f"{abs(value):.3f}"
+            return f"{abs(value):.3f} units"
         seconds = abs(value)
         if seconds < 60:
             return f"{seconds:.0f} s"
@@ -48,7 +49,12 @@ def _window(explanation: Explanation, node: int, units: Units) -> str:
     text = explanation.name(node)
     if instance.has_windows:
         low, high = instance.windows[node]
-        text += f" within its window {units.time(low)}-{units.time(high)}"
+        span = (
+            f"{units.time(low)}-{units.time(high)}"
+            if units.clock is not None
+            else f"from {units.time(low)} to {units.time(high)}"  # a '-' would read as a sign
+        )
+        text += f" within its window {span}"
     if units.remarks and units.remarks[node]:
         text += f' ("{units.remarks[node]}")'
     return text
@@ -83,9 +89,18 @@ def template_text(explanation: Explanation, units: Units | None = None) -> str:
         "",
         f"**In short.** {_summary(e, units)}",
         "",
-        f"- Going {e.name(tail)} -> {e.name(head)} {intent(actual_intent)}.",
-        f"- Going {e.name(tail)} -> {e.name(alternative)} instead {intent(cf_intent)}; the rest "
-        "of that route is the best one from there.",
+        *(
+            [
+                f"- Both edges have the same intention: each {intent(actual_intent)}; the "
+                "difference is in what follows them.",
+            ]
+            if actual_intent.intention == cf_intent.intention
+            else [
+                f"- Going from {e.name(tail)} to {e.name(head)} {intent(actual_intent)}.",
+                f"- Going from {e.name(tail)} to {e.name(alternative)} instead "
+                f"{intent(cf_intent)}; the rest of that route is the best one from there.",
+            ]
+        ),
         "",
     ]
     # short term: right after the edge
@@ -155,15 +170,15 @@ def _summary(e: Explanation, units: Units) -> str:
     if c.newly_missed_if_cf:
         names = ", ".join(e.name(v) for v in c.newly_missed_if_cf)
         saving = (
-            f" although it travels {units.duration(c.extra_length_if_cf)} less"
+            f", though it travels {units.duration(c.extra_length_if_cf)} less"
             if c.extra_length_if_cf < 0
             else ""
         )
         return (
-            f"Going to {e.name(alternative)} instead of {e.name(head)} costs {names}{saving}; "
+            f"Going to {e.name(alternative)} instead of {e.name(head)} misses {names}{saving}; "
             f"the actual edge keeps every stop."
             if not e.actual.missed_windows and not e.actual.skipped
-            else f"Going to {e.name(alternative)} instead of {e.name(head)} costs {names}{saving}."
+            else f"Going to {e.name(alternative)} instead of {e.name(head)} misses {names}{saving}."
         )
     what = (
         "travel"
@@ -181,3 +196,13 @@ def _summary(e: Explanation, units: Units) -> str:
             "the actual route is not the best one here."
         )
     return "Both choices are equally good: the actual edge is one of several optimal ones."
+
+
+def plain_text(markdown: str) -> str:
+    """The template's Markdown as plain text for a terminal: no ``**``, headings as lines."""
+    lines = []
+    for line in markdown.splitlines():
+        line = re.sub(r"\*\*(.+?)\*\*", r"\1", line)
+        heading = re.match(r"#+\s+(.*)", line)
+        lines.append(heading[1] + ":" if heading else line)
+    return "\n".join(lines) + ("\n" if markdown.endswith("\n") else "")
