@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from pipeline.generate import label_rules, read_timings
 from pipeline.provenance import DATA_VERSION
 from pipeline.shards import iter_dataset, read_manifest
 from rex.annotate import class_ratio_per_step
+from rex.atomic import write_atomic
 from rex.problems.compared import CLASS_NAMES
 
 
@@ -179,11 +179,7 @@ def write_manifest_summary(
     root = Path(config.output)
     summaries = summaries or {split: split_summary(config, split) for split in SPLITS}
     payload = {split: asdict(summary) for split, summary in summaries.items()}
-    path = root / "manifest_summary.json"
-    tmp = root / ".manifest_summary.json.tmp"
-    tmp.write_text(json.dumps(payload, indent=1) + "\n")
-    os.replace(tmp, path)
-    return path
+    return write_atomic(root / "manifest_summary.json", json.dumps(payload, indent=1) + "\n")
 
 
 def write_card(config: DataConfig) -> Path:
@@ -247,11 +243,7 @@ def write_card(config: DataConfig) -> Path:
     lines += _counterfactual_lines(root / "cf")
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
-    card = root / "README.md"
-    tmp = root / ".README.md.tmp"
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, card)
-    return card
+    return write_atomic(root / "README.md", "\n".join(lines) + "\n")
 
 
 def _as_given(config: DataConfig) -> DataConfig:

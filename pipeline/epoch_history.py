@@ -9,6 +9,8 @@ from pathlib import Path
 
 from lightning.pytorch.callbacks import Callback
 
+from rex.atomic import write_atomic
+
 HISTORY = "history.json"
 
 #: the per-epoch figures of a run's history (``EdgeClassifierModule``'s epoch results)
@@ -58,9 +60,7 @@ class EpochHistory(Callback):
     def write(self) -> None:
         """Write ``history.json`` atomically."""
         payload = {"max_epochs": self.max_epochs, "epochs": self.rows}
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
-        tmp.write_text(json.dumps(payload, indent=1) + "\n")
-        os.replace(tmp, self.path)
+        write_atomic(self.path, json.dumps(payload, indent=1) + "\n")
 
     def state_dict(self) -> dict:
         return {"rows": list(self.rows)}

@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import re
 import time
 from dataclasses import asdict, dataclass, replace
@@ -27,6 +26,7 @@ from pipeline.tracking import prepare_store, tracking_uri
 from pipeline.train_config import cpu_has_native_bf16
 from pipeline.training import read_run
 from rex.annotate import annotate_visited, check_annotator_name, make_annotator
+from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_many, load_classifier
@@ -246,12 +246,6 @@ def csv_table(rows: list[Row]) -> str:
     return buffer.getvalue()
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 @dataclass(frozen=True)
 class EvaluationResult:
     """Where the table went and its rows."""
@@ -343,9 +337,9 @@ def evaluate(
     table += note
     if any(EMULATED in r.note for r in rows):
         table += BF16_REMARK
-    _atomic_write(output / "table.md", table)
-    _atomic_write(output / "table.csv", csv_table(rows))
-    _atomic_write(
+    write_atomic(output / "table.md", table)
+    write_atomic(output / "table.csv", csv_table(rows))
+    write_atomic(
         output / "results.json",
         json.dumps({"rows": [asdict(r) for r in rows], "feature_seconds_per_10k": feature}),
     )

@@ -34,6 +34,7 @@ from pipeline.epoch_history import read_history
 from pipeline.experiment import Plan, TableStep, TrainingStep
 from pipeline.generate import missing_shards, shard_count
 from pipeline.train_config import TrainConfig
+from rex.atomic import write_atomic
 
 PROGRESS_SECONDS = 60.0
 #: Ray retries a training or evaluation task whose worker died this often (each retry
@@ -171,9 +172,7 @@ def _write_driver(plan: Plan, in_flight: list[str]) -> None:
     directory = experiment_dir(plan)
     directory.mkdir(parents=True, exist_ok=True)
     payload = {"pid": os.getpid(), "in_flight": sorted(in_flight), "time": time.time()}
-    tmp = directory / f".{DRIVER}.tmp"
-    tmp.write_text(json.dumps(payload) + "\n")
-    os.replace(tmp, directory / DRIVER)
+    write_atomic(directory / DRIVER, json.dumps(payload) + "\n")
 
 
 # --------------------------------------------------------------------------- tasks
@@ -261,10 +260,7 @@ def parent_run(plan: Plan) -> str | None:
         run_name=f"experiment {plan.config.name}",
         tags={"kind": "experiment", "experiment": plan.config.name},
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps({"run_id": run.info.run_id, "tracking_uri": uri}) + "\n")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps({"run_id": run.info.run_id, "tracking_uri": uri}) + "\n")
     return run.info.run_id
 
 

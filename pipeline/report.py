@@ -19,6 +19,7 @@ from pathlib import Path
 from pipeline.markdown_html import markdown_to_html
 from pipeline.paper import LABELS_NOTE, paper_f1
 from pipeline.tracking import check_tracking, tracking_uri
+from rex.atomic import write_atomic
 from rex.errors import RexError
 
 
@@ -208,13 +209,7 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
         f'<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>rex report: {html.escape(experiment)}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
     )
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    target = out / "index.html"
-    tmp = out / ".index.html.tmp"
-    tmp.write_text(page)
-    os.replace(tmp, target)
-    return target
+    return write_atomic(Path(out) / "index.html", page)
 
 
 def register(subparsers) -> None:

@@ -14,7 +14,6 @@ one, the whole split's within :data:`FULL_TOLERANCE` of the row.
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ from pipeline.config import DataConfig
 from pipeline.generate import ShardTools, make_shard, save_shard, shard_count
 from pipeline.shards import iter_dataset, shard_name
 from pipeline.training import read_run
+from rex.atomic import atomic_file
 from rex.errors import RexError
 from rex.metrics import macro_f1
 from rex.model import classify, examples_from_many, load_classifier, save_classifier
@@ -76,9 +76,8 @@ def _half(path: Path, out: Path) -> None:
         k: v.half() if v.is_floating_point() else v for k, v in saved["state_dict"].items()
     }
     saved["digest"] = weights_digest(saved["state_dict"])
-    tmp = out.with_name(f".{out.name}.tmp")
-    torch.save(saved, tmp)
-    os.replace(tmp, out)
+    with atomic_file(out, "wb") as handle:
+        torch.save(saved, handle)
 
 
 def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | None = None):

@@ -17,6 +17,7 @@ from pathlib import Path
 from pipeline.evaluation import BF16_REMARK, EMULATED, Row
 from pipeline.paper import paper_f1, paper_size, task_difference
 from pipeline.training import TrainResult, read_run
+from rex.atomic import write_atomic
 from rex.errors import RexError
 
 
@@ -83,7 +84,7 @@ def merge_evaluation(evaluation_dir, new_dir, run_dirs, kept: dict[str, list[Row
     """
     import shutil
 
-    from pipeline.evaluation import _atomic_write, csv_table, markdown_table, row_names
+    from pipeline.evaluation import csv_table, markdown_table, row_names
 
     evaluation_dir, new_dir = Path(evaluation_dir), Path(new_dir)
     if not kept:
@@ -100,15 +101,15 @@ def merge_evaluation(evaluation_dir, new_dir, run_dirs, kept: dict[str, list[Row
             old = json.loads((evaluation_dir / "results.json").read_text())
             feature = old.get("feature_seconds_per_10k", feature)
         note = f"\nRows of {len(kept)} run(s) kept from the previous evaluation (same run id).\n"
-        _atomic_write(evaluation_dir / "table.md", markdown_table(rows, title) + note)
-        _atomic_write(evaluation_dir / "table.csv", csv_table(rows))
-        _atomic_write(
+        write_atomic(evaluation_dir / "table.md", markdown_table(rows, title) + note)
+        write_atomic(evaluation_dir / "table.csv", csv_table(rows))
+        write_atomic(
             evaluation_dir / "results.json",
             json.dumps({"rows": [asdict(r) for r in rows], "feature_seconds_per_10k": feature}),
         )
         shutil.rmtree(new_dir, ignore_errors=True)
     ids = {name: read_run(d).run_id for d, name in zip(run_dirs, row_names(run_dirs), strict=True)}
-    _atomic_write(evaluation_dir / SCORED_RUNS, json.dumps(ids, indent=1))
+    write_atomic(evaluation_dir / SCORED_RUNS, json.dumps(ids, indent=1))
 
 
 def method_lines(rows: list[Row], runs: dict[str, TrainResult]) -> list[MethodLine]:
@@ -400,7 +401,7 @@ def write_table(
     (str, list of str)
         The table's markdown, and the names of runs with no learning curve on record.
     """
-    from pipeline.evaluation import _atomic_write, row_names
+    from pipeline.evaluation import row_names
     from pipeline.paper import paper_f1
     from rex.figures import plot_learning_curves
 
@@ -414,7 +415,7 @@ def write_table(
         cvrp_kept=cvrp_kept,
         pctsptw_compared=pctsptw_compared,
     )
-    _atomic_write(out / "table1.md", kept_header(out / "table1.md") + table)
+    write_atomic(out / "table1.md", kept_header(out / "table1.md") + table)
     runs = [read_run(d) for d in run_dirs]
     names = row_names(run_dirs)  # the table's: a repeated variant names its directory
     curves = validation_curves(runs, names)

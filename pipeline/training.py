@@ -42,6 +42,7 @@ from pipeline.tracking import (
     tracking_uri,
 )
 from pipeline.train_config import SCHEDULE_KEYS, TrainConfig
+from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
@@ -85,9 +86,7 @@ RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
 
 
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data, indent=1))
 
 
 class TrainingInterrupted(Interrupted, RexError):

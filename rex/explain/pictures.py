@@ -6,9 +6,9 @@ tiles, nothing fetched from the internet.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
+from rex.atomic import atomic_file
 from rex.explain.explanation import Explanation
 
 COLOURS = {
@@ -84,13 +84,10 @@ def draw_explanation(explanation: Explanation, path: str | Path) -> Path:
     ]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")  # the suffix picks the format
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except OSError as exc:  # no half-written picture is left behind
-        tmp.unlink(missing_ok=True)
+        with atomic_file(path, "wb") as handle:  # no half-written picture is left behind
+            fig.savefig(handle, dpi=110, format=path.suffix.lstrip(".") or "png")
+    except OSError as exc:
         raise OSError(f"cannot write the picture {str(path)!r}: {exc.strerror or exc}") from None
     finally:
         plt.close(fig)

@@ -242,19 +242,19 @@ def weights_digest(state_dict: dict) -> str:
 
 def save_classifier(model: EdgeClassifier, path) -> None:
     """Write ``model`` as a plain torch file (config + weights), atomically."""
-    import os
     from dataclasses import asdict
     from pathlib import Path
 
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
+    from rex.atomic import atomic_file
+
     state = model.state_dict()
     # the digest lets load_classifier refuse weights altered on disk (a flipped byte inside a
     # tensor still loads and would be scored silently)
-    torch.save(
-        {"config": asdict(model.config), "state_dict": state, "digest": weights_digest(state)}, tmp
-    )
-    os.replace(tmp, path)
+    with atomic_file(Path(path), "wb") as handle:
+        torch.save(
+            {"config": asdict(model.config), "state_dict": state, "digest": weights_digest(state)},
+            handle,
+        )
 
 
 def load_classifier(path, map_location="cpu") -> EdgeClassifier:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rex.atomic import atomic_file, write_atomic
 from rex.errors import InstanceError
 from rex.problems import instance_from_dict
 from rex.problems.base import RoutingInstance
@@ -26,7 +27,6 @@ def save_instance(instance: RoutingInstance, path: str | os.PathLike) -> Path:
     """Write ``instance`` to ``path`` (``.json`` or ``.npz``) atomically."""
     path = Path(path)
     data = instance.to_dict()
-    tmp = path.with_name(f".{path.name}.tmp")
     if path.suffix in (".vrp", ".tsp"):
         from rex.problems.standard_files import write_standard
 
@@ -36,13 +36,11 @@ def save_instance(instance: RoutingInstance, path: str | os.PathLike) -> Path:
     try:
         if path.suffix == ".json":
             payload = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in data.items()}
-            tmp.write_text(json.dumps(payload, indent=1) + "\n")
+            write_atomic(path, json.dumps(payload, indent=1) + "\n")
         else:
-            with open(tmp, "wb") as f:
+            with atomic_file(path, "wb") as f:
                 np.savez(f, **{k: np.asarray(v) for k, v in data.items()})
-        os.replace(tmp, path)
     except OSError as exc:  # a full disk or a read-only folder: nothing half-written is left
-        tmp.unlink(missing_ok=True)
         raise InstanceError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
     return path
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rex.atomic import write_atomic
 from rex.errors import InstanceError, RouteError
 from rex.problems.base import RoutingInstance
 from rex.problems.cvrp import CVRPInstance
@@ -173,10 +174,7 @@ def write_standard(instance: RoutingInstance, path: str | os.PathLike, scale: in
         lines += [f"{i + 1} {int(q)}" for i, q in enumerate(instance.demands)]
         lines += ["DEPOT_SECTION", "1", "-1"]
     lines.append("EOF")
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
-    return path
+    return write_atomic(path, "\n".join(lines) + "\n")
 
 
 def read_solution(
@@ -206,7 +204,4 @@ def write_solution(routes, path: str | os.PathLike, cost: float | None = None) -
     ]
     if cost is not None:
         lines.append(f"Cost {cost:g}")
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
-    return path
+    return write_atomic(path, "\n".join(lines) + "\n")
