@@ -29,6 +29,12 @@ _WHY_NOT = re.compile(
     r"(?P<previous>.+?)(?:\s*,?\s+(?:instead\s+of|rather\s+than)\s+(?P<actual>.+?))?\s*[?.!]*$",
     re.IGNORECASE,
 )
+# "why not X first?", "why not start with X?": the route's first edge, from the start
+_WHY_NOT_FIRST = re.compile(
+    r"why\s+not\s+(?:(?:visit|go\s+to|see)\s+(?P<a>.+?)\s+first|start\s+(?:with|at)\s+(?P<b>.+?)"
+    r"|(?P<c>.+?)\s+first)\s*[?.!]*$",
+    re.IGNORECASE,
+)
 
 
 def normalise(text: str) -> str:
@@ -88,9 +94,14 @@ def parse_question(
     """Turn a why-not question about ``route`` into a :class:`WhyNotQuestion`.
 
     Accepted forms: "Why X after Y instead of Z?", "Why do we visit X after
-    Y, and not Z?", "Why not Z after Y?" (X, Y, Z are names of ``names``).
+    Y, and not Z?", "Why not Z after Y?", "Why not Z first?" / "Why not start
+    with Z?" (the first edge; X, Y, Z are names of ``names``).
     """
     found = _AFTER.match(text.strip()) or _WHY_NOT.match(text.strip())
+    first = None if found else _WHY_NOT_FIRST.match(text.strip())
+    if first is not None:
+        alternative = match_name(first["a"] or first["b"] or first["c"], names)
+        return WhyNotQuestion(vehicle, 1, alternative)
     if found is None:
         raise QuestionError(
             f"cannot read the question {text!r}; ask e.g. 'Why {names[1]} after {names[0]} "

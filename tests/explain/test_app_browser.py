@@ -174,3 +174,19 @@ def test_the_map_reads_and_clicks_at_laptop_and_phone_width(app, width, height):
             page.mouse.click(x, y)
             expected = f"Why {stops[step]} after {stops[step - 1]}, instead of "
             assert page.input_value("#question") == expected, f"edge {step} at ({x:.0f}, {y:.0f})"
+
+
+def test_the_example_question_the_app_offers_is_one_it_answers(app):
+    """The example after Generate is built from the route shown, and asking it works."""
+    with headless_browser() as browser:
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(app)
+        page.click("#generate")
+        page.wait_for_selector("#itinerary li")
+        offered = page.locator("#chat .msg").last.inner_text()
+        example = offered.split("e.g. “")[1].split("”")[0]
+        page.fill("#question", example)
+        page.click("#ask")
+        # the opening line, the route's, the question, then its answer or an error
+        page.wait_for_function("document.querySelectorAll('#chat .msg').length >= 4")
+        assert page.locator("#chat .error").count() == 0, page.locator("#chat").inner_text()

@@ -59,3 +59,17 @@ def test_a_question_about_an_edge_the_route_does_not_take_is_refused():
 def test_an_unreadable_question_shows_an_example():
     with pytest.raises(QuestionError, match=r"ask e\.g\. 'Why"):
         parse_question("Is this a good route?", ROUTE, NAMES)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "why not go to Kinkaku-ji first?",
+        "Why not Kinkakuji first",
+        "why not start with Kinkaku-ji?",
+    ],
+)
+def test_why_not_x_first_asks_about_the_first_edge(text):
+    """ "Why not X first?": the edge out of the start, X the alternative."""
+    question = parse_question(text, ROUTE, NAMES)
+    assert (question.step, question.alternative) == (1, 1)
