@@ -170,7 +170,7 @@ def run(args) -> dict | None:
     if args.picture and not args.no_picture and instance.coords is not None:
         from rex.explain.pictures import draw_explanation
 
-        picture = str(draw_explanation(explanation, args.picture))
+        picture = str(draw_explanation(explanation, args.picture, units))
     if args.json:
         return {
             "question": asdict(question),

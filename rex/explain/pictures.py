@@ -10,6 +10,7 @@ from pathlib import Path
 
 from rex.atomic import atomic_file
 from rex.explain.explanation import Explanation
+from rex.explain.text import Units
 
 COLOURS = {
     "route_length": "#2ca02c",
@@ -47,17 +48,23 @@ def _panel(ax, explanation: Explanation, routes, values, title: str, marked: str
                 },
                 zorder=2,
             )
-    if explanation.names:
-        for node, (x, y) in enumerate(coords):
-            ax.annotate(explanation.names[node], (x, y), fontsize=7, xytext=(4, 4),
-                        textcoords="offset points")  # fmt: skip
+    for node, (x, y) in enumerate(coords):  # the ids the text speaks of, with the names
+        label = f"{node} {explanation.names[node]}" if explanation.names else str(node)
+        ax.annotate(label, (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points")
     ax.set_title(title, fontsize=10)
     ax.set_aspect("equal", adjustable="datalim")
     ax.tick_params(labelsize=7)
 
 
-def draw_explanation(explanation: Explanation, path: str | Path) -> Path:
-    """Write the two-panel picture to ``path`` (format from the suffix: .png or .svg)."""
+def draw_explanation(
+    explanation: Explanation, path: str | Path, units: Units | None = None
+) -> Path:
+    """Write the two-panel picture to ``path`` (format from the suffix: .png or .svg).
+
+    ``units`` shows the routes' travel as the text does (``2 h 12 min`` for a tour); a
+    tour's axes are longitude and latitude.
+    """
+    units = units or Units()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,9 +79,13 @@ def draw_explanation(explanation: Explanation, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
     e = explanation
     _panel(axes[0], e, e.actual_routes, e.actual,
-           f"actual (length {e.actual.long_term_length:.4g})", ACTUAL_EDGE)  # fmt: skip
+           f"actual: {units.duration(e.actual.long_term_length)} of travel", ACTUAL_EDGE)  # fmt: skip
     _panel(axes[1], e, e.counterfactual_routes, e.cf,
-           f"counterfactual (length {e.cf.long_term_length:.4g})", CF_EDGE)  # fmt: skip
+           f"counterfactual: {units.duration(e.cf.long_term_length)} of travel", CF_EDGE)  # fmt: skip
+    for ax in axes:
+        tour = units.clock is not None
+        ax.set_xlabel("longitude (°)" if tour else "x", fontsize=8)
+        ax.set_ylabel("latitude (°)" if tour else "y", fontsize=8)
     used = sorted({i.intention for v in (e.actual, e.cf) for r in v.intentions for i in r})
     handles = [Line2D([0], [0], color=COLOURS.get(n, "#7f7f7f"), lw=2, label=n) for n in used]
     handles += [

@@ -80,7 +80,10 @@ class Session:
         unknown = [n for n in include if n not in names]
         if unknown:
             raise RexError(f"unknown destinations {unknown}; known: {names[1:]}")
-        return [0, *sorted({names.index(n) for n in include if names.index(n) != 0})]
+        chosen = sorted({names.index(n) for n in include if names.index(n) != 0})
+        if not chosen:
+            raise RexError("Choose at least one destination to visit.")
+        return [0, *chosen]
 
     def _parse_windows(self, windows) -> np.ndarray:
         names, start = list(self.tour.names), self.tour.start_clock

@@ -304,3 +304,8 @@ def test_questions_the_route_cannot_take_are_refused_in_stop_names(port):
         status, answer, _ = request(port, "POST", "/api/ask", {"question": question})
         assert status == 400 and message in answer["error"], (question, answer)
         assert "node " not in answer["error"] and "step " not in answer["error"]
+
+
+def test_no_destination_chosen_is_said_in_tour_words(port):
+    status, answer, _ = request(port, "POST", "/api/generate", {"include": []})
+    assert status == 400 and answer["error"] == "Choose at least one destination to visit."

@@ -38,3 +38,20 @@ def test_unknown_format_and_matrix_instances_are_refused(explained, tmp_path):
 
     with pytest.raises(ValueError, match="no coordinates"):
         draw_explanation(replace(explained, instance=matrix), tmp_path / "m.png")
+
+
+def test_a_tour_picture_has_node_ids_travel_in_the_text_s_units_and_labelled_axes(tmp_path):
+    """The ids the text speaks of, the travel as the text gives it, longitude and latitude."""
+    from rex.explain.kyoto import kyoto_tour
+    from rex.explain.text import Units
+    from rex.solvers import OrToolsSolver
+
+    tour = kyoto_tour()
+    solver = OrToolsSolver(time_limit=None, solution_limit=100)
+    routes = solver.solve(tour.instance).routes
+    e = explain(tour.instance, routes, WhyNotQuestion(0, 2, routes[0][3]), solver=solver,
+                names=tour.names)  # fmt: skip
+    units = Units(tour.clock, tour.remarks)
+    text = draw_explanation(e, tmp_path / "kyoto.svg", units).read_text()
+    assert f"actual: {units.duration(e.actual.long_term_length)} of travel" in text
+    assert "6 Kyoto Geishinkan" in text and "longitude (°)" in text and "latitude (°)" in text
