@@ -117,6 +117,23 @@ def _timed_classify(model, examples, batch_size: int, dtype=None) -> tuple[list,
     return predicted, (time.perf_counter() - started) / (repeats * routes), repeats * routes
 
 
+def classifier_macro_f1(model, samples) -> float:
+    """Macro-F1 of ``model`` on the samples' labels, untimed (what a shipped model's check
+    recomputes; :func:`score_classifier` is the timed table row)."""
+    from rex.model.classifier import check_fits
+
+    check_fits(model, samples[0].instance.problem)
+    examples = examples_from_many(
+        [s.instance for s in samples],
+        [s.routes for s in samples],
+        join_vehicles=model.config.join_vehicles,
+    )
+    predicted = classify(model, examples)
+    truth = _flat(labels for s in samples for labels in s.labels)
+    guess = _flat(route for p in predicted for route in p.labels)
+    return float(macro_f1(truth, guess, model.config.num_classes))
+
+
 def score_classifier(model, name: str, samples, split, batch_size: int = 512) -> tuple[Row, float]:
     """Score ``model`` on ``samples``; also returns feature-building s / 10K routes.
 

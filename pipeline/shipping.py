@@ -18,19 +18,18 @@ import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 from omegaconf import OmegaConf
 
 from pipeline.config import DataConfig
+from pipeline.evaluation import classifier_macro_f1
 from pipeline.generate import ShardTools, make_shard, save_shard, shard_count
 from pipeline.shards import iter_dataset, shard_name
 from pipeline.training import read_run
 from rex.atomic import atomic_file
 from rex.errors import RexError
-from rex.metrics import macro_f1
-from rex.model import classify, examples_from_many, load_classifier, save_classifier
-from rex.model.classifier import check_fits, weights_digest
+from rex.model import load_classifier, save_classifier
+from rex.model.classifier import weights_digest
 
 FP16_TOLERANCE = 0.0005  # 0.05 pp of macro-F1: fp16 weights ship only within it
 FULL_TOLERANCE = 0.0005  # the whole test split against the row
@@ -54,20 +53,6 @@ class ShippedModel:
     train_routes: int | None
     epochs: int
     recipe: dict  # the resolved training config
-
-
-def score(model, samples) -> float:
-    """Macro-F1 of ``model`` on the samples' labels."""
-    check_fits(model, samples[0].instance.problem)
-    examples = examples_from_many(
-        [s.instance for s in samples],
-        [s.routes for s in samples],
-        join_vehicles=model.config.join_vehicles,
-    )
-    predicted = classify(model, examples)
-    truth = np.concatenate([np.asarray(y) for s in samples for y in s.labels])
-    guess = np.concatenate([np.asarray(y) for p in predicted for y in p.labels])
-    return float(macro_f1(truth, guess, model.config.num_classes))
 
 
 def _half(path: Path, out: Path) -> None:
@@ -102,11 +87,11 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
     if not samples:
         raise RexError(f"{test_dir} holds no test samples to score the shipped model on")
     full = load_classifier(run.classifier)
-    reference = score(full, samples)
+    reference = classifier_macro_f1(full, samples)
     _half(Path(run.classifier), out / "classifier.pt")
     half = load_classifier(out / "classifier.pt")
     weights = "float16"
-    shipped_f1 = score(half, samples)
+    shipped_f1 = classifier_macro_f1(half, samples)
     if abs(shipped_f1 - reference) > FP16_TOLERANCE:  # half precision changed the row
         save_classifier(full, out / "classifier.pt")
         weights, shipped_f1 = "float32", reference
@@ -114,7 +99,7 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
     per_shard = {}
     for index in range(min(shards, shard_count(data_config, "test"))):
         part = list(iter_dataset_shard(test_dir, index))
-        per_shard[shard_name(index)] = score(model, part)
+        per_shard[shard_name(index)] = classifier_macro_f1(model, part)
     dataset = OmegaConf.to_container(OmegaConf.structured(data_config))
     dataset.pop("output")
     from pipeline.shards import dataset_version
@@ -231,11 +216,11 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
             parts += part
             key = shard_name(index)
             if key in record.shard_macro_f1:
-                compared[key] = (record.shard_macro_f1[key], score(model, part))
+                compared[key] = (record.shard_macro_f1[key], classifier_macro_f1(model, part))
             if progress is not None:
                 print(f"  test shard {index + 1}/{count} ready", file=progress, flush=True)
         if count == total:
-            compared["test"] = (record.test_macro_f1, score(model, parts))
+            compared["test"] = (record.test_macro_f1, classifier_macro_f1(model, parts))
     ok = all(
         abs(a - b) <= (FULL_TOLERANCE if key == "test" else SHARD_TOLERANCE)
         for key, (a, b) in compared.items()
