@@ -16,6 +16,14 @@ from rex.problems import generate
 from rex.problems.base import RoutingInstance
 
 PROBLEM_NAMES = ("tsp", "tsptw", "pctsp", "pctsptw", "cvrp")
+HEAVY = ("training", "mlflow", "ray", "browser")  # each implies "slow": the fast loop skips it
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test that trains, uses MLflow, starts Ray or drives a browser is slow."""
+    for item in items:
+        if any(item.get_closest_marker(name) for name in HEAVY):
+            item.add_marker(pytest.mark.slow)
 
 
 def feasible_route(instance: RoutingInstance, rng: np.random.Generator, seed: int) -> tuple:

@@ -370,6 +370,7 @@ def test_sigterm_stops_the_app_in_one_line_with_status_143():
     assert err.strip() == "rex app: stopped by SIGTERM"
 
 
+@pytest.mark.mlflow
 def test_a_tracking_server_that_is_not_mlflow_or_not_there_fails_in_seconds(tmp_path):
     """``rex report --tracking`` at a plain web server, or at a closed port: one line, exit 2."""
     import socket

@@ -13,6 +13,8 @@ pytest.importorskip("torch")
 
 from tests.pipeline.conftest import default_sigint
 
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])

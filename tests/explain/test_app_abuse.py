@@ -127,6 +127,7 @@ def test_an_unreachable_window_is_explained_in_clock_times(port):
     assert "infeasible prefix" not in answer["error"]
 
 
+@pytest.mark.slow  # it waits out a hanging endpoint
 def test_a_slow_llm_does_not_freeze_the_page(monkeypatch):
     """While a question waits for a hanging LLM endpoint, the state still answers at once."""
     import threading

@@ -10,7 +10,7 @@ from rex.explain.kyoto import kyoto_tour
 from tests.browser import SCREENSHOTS, headless_browser
 from tests.explain.conftest import QUESTION, running_app
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.browser
 
 
 def ask(page, question=QUESTION, expect="Geishinkan"):

@@ -15,6 +15,8 @@ from jobs.evaluate import main as evaluate_main  # noqa: E402
 from pipeline.evaluation import Row, evaluate, markdown_table  # noqa: E402
 from tests.pipeline.conftest import train_tiny  # noqa: E402
 
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
 
 @pytest.fixture(scope="module")
 def evaluated(tiny_dataset, tmp_path_factory):

@@ -16,6 +16,8 @@ import yaml
 from pipeline.config import ConfigError
 from pipeline.experiment import load_experiment
 
+pytestmark = [pytest.mark.ray, pytest.mark.training]
+
 TINY = Path("configs/experiments/tiny.yaml")
 
 

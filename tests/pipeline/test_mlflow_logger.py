@@ -5,7 +5,11 @@ from __future__ import annotations
 import logging
 import sys
 
+import pytest
+
 from pipeline.mlflow_logger import CtrlCAftermath
+
+pytestmark = pytest.mark.mlflow
 
 
 def record_of(exc: BaseException) -> logging.LogRecord:

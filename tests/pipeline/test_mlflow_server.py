@@ -13,7 +13,7 @@ from pipeline.train_config import load_train_config
 from pipeline.training import train
 from tests.pipeline.conftest import TINY_MODEL
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.mlflow
 
 
 def test_a_training_run_lands_on_the_server_with_its_artifacts(

@@ -30,7 +30,7 @@ SMALL = [
     "route_solver.options.solution_limit=30",
 ]
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.ray
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -17,6 +17,8 @@ from rex.errors import RexError  # noqa: E402
 from rex.model import classify, examples_from_routes, load_classifier  # noqa: E402
 from tests.pipeline.conftest import train_tiny  # noqa: E402
 
+pytestmark = pytest.mark.mlflow
+
 
 @pytest.fixture(scope="module")
 def registered(tiny_dataset, tmp_path_factory):

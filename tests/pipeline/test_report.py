@@ -14,6 +14,8 @@ from rex.errors import RexError
 from tests.browser import SCREENSHOTS, headless_page
 from tests.pipeline.conftest import TINY_MODEL
 
+pytestmark = pytest.mark.mlflow
+
 
 @pytest.fixture(scope="module")
 def report(tiny_dataset, tmp_path_factory):

@@ -15,7 +15,7 @@ from pipeline.retrain import RetrainBusy, _Lock, retrain
 from pipeline.train_config import load_train_config
 from tests.pipeline.conftest import TINY, TINY_MODEL
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 NAME = "ec-retrain-test"
 
 

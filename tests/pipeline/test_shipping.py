@@ -16,6 +16,8 @@ from rex.errors import RexError
 from rex.model import load_classifier
 from tests.pipeline.conftest import TINY, train_tiny
 
+pytestmark = pytest.mark.training
+
 
 @pytest.fixture(scope="module")
 def shipped(tiny_dataset, tmp_path_factory):

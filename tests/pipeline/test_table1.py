@@ -15,6 +15,8 @@ from pipeline.evaluation import Row
 from pipeline.table1 import method_lines, table1_markdown
 from tests.pipeline.conftest import train_tiny
 
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
 
 def test_rows_are_grouped_by_method_with_classifiers_first():
     rows = [

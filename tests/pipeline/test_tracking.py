@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import multiprocessing
 
+import pytest
+
 from pipeline.tracking import prepare_store
+
+pytestmark = pytest.mark.mlflow
 
 _JOBS = 4
 

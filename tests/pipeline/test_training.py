@@ -20,6 +20,8 @@ from pipeline.training import read_run, train  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
 from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
 
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
 
 def tiny_config(tmp_path, name="run", *extra):
     uri = f"sqlite:///{tmp_path}/mlflow.db"

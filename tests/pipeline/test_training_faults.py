@@ -22,6 +22,8 @@ from rex.errors import RexError  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
 from tests.pipeline.conftest import TINY_MODEL, default_sigint  # noqa: E402
 
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
 EPOCHS = 6
 SLOW_STEPS = [*TINY_MODEL, "optim.batch_size=1", f"trainer.max_epochs={EPOCHS}"]
 
