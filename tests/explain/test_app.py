@@ -74,6 +74,8 @@ def test_one_question_in_headless_chromium(app):
         page.wait_for_selector("#itinerary li")
         page.fill("#question", QUESTION)
         page.click("#ask")
+        # the answer's map, not the example question the route message offers, says it came
+        page.wait_for_selector("#cf line.edge")
         page.wait_for_function("document.getElementById('chat').textContent.includes('Geishinkan')")
         assert page.locator("#cf line.edge").count() == 8  # the counterfactual route's edges
         assert page.locator("#actual line.edge[data-step='2']").get_attribute("stroke") == "#d62728"

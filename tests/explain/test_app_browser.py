@@ -14,9 +14,14 @@ pytestmark = pytest.mark.browser
 
 
 def ask(page, question=QUESTION, expect="Geishinkan"):
+    """Ask ``question`` and wait for its answer (the message after the question's own)."""
+    before = page.locator("#chat .msg").count()
     page.fill("#question", question)
     page.click("#ask")
-    page.wait_for_function(f"document.getElementById('chat').textContent.includes({expect!r})")
+    page.wait_for_function(
+        f"document.querySelectorAll('#chat .msg').length >= {before + 2}"
+        f" && document.querySelector('#chat .msg:last-child').textContent.includes({expect!r})"
+    )
 
 
 def test_a_phone_sees_the_whole_app_without_sideways_scrolling(app):
