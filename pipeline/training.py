@@ -150,6 +150,23 @@ def _comparable(config: dict) -> dict:
     return config
 
 
+@dataclass(frozen=True)
+class _Run:
+    """What every step of one training needs to know about it."""
+
+    config: TrainConfig
+    data_dir: Path
+    run_dir: Path
+    uri: str
+    problem: str
+    customers: int
+    started_at: float = 0.0
+
+    @property
+    def last_checkpoint(self) -> Path:
+        return self.run_dir / "checkpoints" / "last.ckpt"
+
+
 def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     """Train ``config``'s variant on ``data_dir`` (a dataset with train / val / test splits).
 
@@ -157,6 +174,41 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     continues it from its last checkpoint (``checkpoints/last.ckpt``, written at
     every epoch end) in the same MLflow run.
     """
+    run = _prepare(config, data_dir)
+    resume = resume_point(run.run_dir, config)
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
+    module = _module(config, run.problem)
+    data = _data_module(config, run.data_dir)
+    logger = _logger(run, resume)
+    _log_start(logger, module, run, resume)
+    run = replace(
+        run, started_at=resume.started_at if resume and resume.started_at else time.time()
+    )
+    _write_json(
+        run.run_dir / RUN_STATE,
+        {
+            "run_id": logger.run_id,
+            "config": OmegaConf.to_container(OmegaConf.structured(config)),
+            "started_at": run.started_at,
+        },
+    )
+    best, clock = _checkpoint(run.run_dir), EpochClock()
+    trainer = _trainer(config, logger, _callbacks(config, run.run_dir, best, clock))
+    fit_seconds = _fit(trainer, module, data, resume, run)
+    # the test, the files and the registration: SIGTERM here is one line and 143 as well
+    # (Lightning's own handler only covers the epochs)
+    try:
+        with sigterm_raises():
+            return _finish(run, trainer, module, data, logger, best, clock, fit_seconds)
+    except Stopped:
+        raise TrainingInterrupted(
+            "stopped by SIGTERM after training, during the test or the registration; rerun "
+            f"the same command to finish from the last checkpoint ({run.last_checkpoint})"
+        ) from None
+
+
+def _prepare(config: TrainConfig, data_dir: str | os.PathLike) -> _Run:
+    """Check what the run needs before any work: hardware, tracking store, dataset; seed."""
     config.check_hardware()
     uri = tracking_uri(config.tracking.uri)
     check_tracking(uri)
@@ -170,16 +222,20 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     problem, customers = dataset_problem(data_dir / "train")
     run_dir = Path(config.output)
     run_dir.mkdir(parents=True, exist_ok=True)
-    resume = resume_point(run_dir, config)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
+    return _Run(config, data_dir, run_dir, uri, problem, customers)
 
-    module = EdgeClassifierModule(
+
+def _module(config: TrainConfig, problem: str) -> EdgeClassifierModule:
+    return EdgeClassifierModule(
         config.model_kwargs(problem),
         config.loss_kwargs(),
         lr=config.optim.lr,
         schedule=config.schedule_kwargs(),
     )
-    data = RouteDataModule(
+
+
+def _data_module(config: TrainConfig, data_dir: Path) -> RouteDataModule:
+    return RouteDataModule(
         str(data_dir),
         batch_size=config.optim.batch_size,
         num_workers=config.data.num_workers,
@@ -191,17 +247,22 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         test_limit=config.data.test_limit,
         augment=config.data.augment,
     )
-    prepare_store(uri, config.tracking.experiment)  # another job may be creating it too
+
+
+def _logger(run: _Run, resume) -> FailSafeMLFlowLogger:
+    """The run's MLflow logger: a new run, or the interrupted one being resumed."""
+    config = run.config
+    prepare_store(run.uri, config.tracking.experiment)  # another job may be creating it too
     logger = FailSafeMLFlowLogger(
         experiment_name=config.tracking.experiment,
-        run_name=f"{config.name} {problem}{customers}",
-        tracking_uri=uri,
-        artifact_location=artifact_location(uri, config.tracking.experiment),
+        run_name=f"{config.name} {run.problem}{run.customers}",
+        tracking_uri=run.uri,
+        artifact_location=artifact_location(run.uri, config.tracking.experiment),
         tags={
-            "problem": problem,
-            "customers": str(customers),
+            "problem": run.problem,
+            "customers": str(run.customers),
             "variant": config.name,
-            "data_version": str(dataset_version(data_dir)),
+            "data_version": str(dataset_version(run.data_dir)),
             **(
                 {"mlflow.parentRunId": config.tracking.parent_run_id}
                 if config.tracking.parent_run_id
@@ -210,51 +271,48 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         },
         run_id=resume.run_id if resume else None,
     )
-    client, run_id = logger.experiment, logger.run_id
     # the UI's "model training" view, not its GenAI one
-    client.set_experiment_tag(
+    logger.experiment.set_experiment_tag(
         logger.experiment_id, "mlflow.experimentKind", "custom_model_development"
     )
+    return logger
+
+
+def _log_start(logger, module: EdgeClassifierModule, run: _Run, resume) -> None:
+    """Parameters of a new run (first: a run that crashes still says what it was), or the
+    resume and any schedule change of a resumed one."""
+    config, client, run_id = run.config, logger.experiment, logger.run_id
     if resume is None:
-        # parameters first: a run that crashes still says what it was
         logger.log_hyperparams(
             {
                 **module.describe(),
                 "batch_size": config.optim.batch_size,
                 "max_epochs": config.trainer.max_epochs,
                 "precision": config.trainer.precision,
-                "data": str(data_dir),
+                "data": str(run.data_dir),
                 "train_limit": config.data.train_limit,
                 "augment": config.data.augment,
                 "seed": config.seed,
             }
         )
-    else:
-        client.set_tag(run_id, "resumed_from", resume.checkpoint)
-        before = {key: resume.config["optim"][key] for key in SCHEDULE_KEYS}
-        now = config.schedule_kwargs()
-        if before != now:
-            import torch
+        return
+    client.set_tag(run_id, "resumed_from", resume.checkpoint)
+    before = {key: resume.config["optim"][key] for key in SCHEDULE_KEYS}
+    now = config.schedule_kwargs()
+    if before != now:
+        import torch
 
-            epoch = int(
-                torch.load(resume.checkpoint, weights_only=False, map_location="cpu")["epoch"]
-            )
-            # from epoch (1-based) epoch + 2 on; the earlier epochs ran with `before`
-            client.set_tag(
-                run_id,
-                f"optim.schedule from epoch {epoch + 2}",
-                ", ".join(f"{k}={v}" for k, v in now.items()),
-            )
-    started_at = resume.started_at if resume and resume.started_at else time.time()
-    _write_json(
-        run_dir / RUN_STATE,
-        {
-            "run_id": run_id,
-            "config": OmegaConf.to_container(OmegaConf.structured(config)),
-            "started_at": started_at,
-        },
-    )
-    best = ModelCheckpoint(
+        epoch = int(torch.load(resume.checkpoint, weights_only=False, map_location="cpu")["epoch"])
+        # from epoch (1-based) epoch + 2 on; the earlier epochs ran with `before`
+        client.set_tag(
+            run_id,
+            f"optim.schedule from epoch {epoch + 2}",
+            ", ".join(f"{k}={v}" for k, v in now.items()),
+        )
+
+
+def _checkpoint(run_dir: Path) -> ModelCheckpoint:
+    return ModelCheckpoint(
         dirpath=run_dir / "checkpoints",
         filename="best",
         monitor="val_macro_f1",
@@ -263,7 +321,9 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         save_last=True,  # last.ckpt at every epoch end: what a rerun resumes from
         enable_version_counter=False,
     )
-    clock = EpochClock()
+
+
+def _callbacks(config: TrainConfig, run_dir: Path, best, clock: EpochClock) -> list:
     history = EpochHistory(run_dir, config.trainer.max_epochs, clock)
     # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
     callbacks = [best, clock, history, LearningRateMonitor(logging_interval="epoch")]
@@ -276,7 +336,11 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
                 min_delta=config.trainer.early_stop_min_delta,
             )
         )
-    trainer = L.Trainer(
+    return callbacks
+
+
+def _trainer(config: TrainConfig, logger, callbacks: list) -> L.Trainer:
+    return L.Trainer(
         max_epochs=config.trainer.max_epochs,
         accelerator=config.trainer.accelerator,
         devices=config.trainer.devices,
@@ -288,6 +352,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         log_every_n_steps=config.trainer.log_every_n_steps,
         enable_model_summary=False,
     )
+
+
+def _fit(trainer: L.Trainer, module, data, resume, run: _Run) -> float:
+    """Fit (resuming the checkpoint if any); the seconds it took. A stop is resumable."""
     started = time.perf_counter()
     try:
         trainer.fit(module, datamodule=data, ckpt_path=resume.checkpoint if resume else None)
@@ -295,7 +363,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         # Lightning stops at the next batch and marks the MLflow run failed; checkpoints stay
         raise TrainingInterrupted(
             "training stopped by SIGTERM; rerun the same command to resume from the last "
-            f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
+            f"checkpoint ({run.last_checkpoint})"
         ) from None
     except SystemExit as exc:
         # Lightning answers Ctrl-C by sys.exit(1) from inside its KeyboardInterrupt handler
@@ -304,97 +372,89 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
             raise
         raise TrainingInterrupted(
             "training interrupted (Ctrl-C); rerun the same command to resume from the last "
-            f"checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})",
+            f"checkpoint ({run.last_checkpoint})",
             exit_code=130,
         ) from None
-    # the test, the files and the registration: SIGTERM here is one line and 143 as well
-    # (Lightning's own handler only covers the epochs)
-    try:
-        with sigterm_raises():
-            fit_seconds = time.perf_counter() - started
-            val_f1 = (
-                float(best.best_model_score) if best.best_model_score is not None else float("nan")
-            )
-            trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
-            test = module.results["test"]
+    return time.perf_counter() - started
 
-            save_classifier(module.model, run_dir / "classifier.pt")
-            figure = plot_sequential_confusion(
-                test["confusion"], module.class_names, run_dir / "confusion_test.png"
-            )
-            routes_per_second = (
-                module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
-            )
-            peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-            client.log_metric(run_id, "train_routes_per_second", routes_per_second)
-            client.log_metric(run_id, "test_routes", test["routes"])
-            client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
-            metrics_file = run_dir / "test_metrics.json"
-            _write_json(
-                metrics_file,
-                {
-                    "macro_f1": test["macro_f1"],
-                    "per_class_f1": dict(
-                        zip(module.class_names, test["per_class_f1"], strict=True)
-                    ),
-                    "f1_per_step": test["f1_per_step"],
-                    "confusion_per_step": test["confusion"].tolist(),
-                    "routes": test["routes"],
-                },
-            )
-            client.log_artifact(run_id, str(metrics_file), "metrics")
-            client.log_artifact(run_id, str(figure), "figures")
-            card_plot = data_dir / "class_ratio_train.png"
-            if card_plot.exists():
-                client.log_artifact(run_id, str(card_plot), "figures")
-            client.log_artifact(run_id, str(run_dir / "config.yaml"))
-            client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
-            client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
-            registered = config.tracking.registered_model or f"ec-{problem}{customers}"
-            import mlflow
+def _finish(
+    run: _Run, trainer, module, data, logger, best, clock, fit_seconds: float
+) -> TrainResult:
+    """Test the best checkpoint, write the files, log and register the model, write the record."""
+    config, run_dir, client, run_id = run.config, run.run_dir, logger.experiment, logger.run_id
+    val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")
+    trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
+    test = module.results["test"]
 
-            mlflow.set_tracking_uri(uri)  # log_model is MLflow's fluent API
-            model_uri, model_id = log_classifier_model(
-                run_id, run_dir / "classifier.pt", module.class_names
-            )
-            version = register_model(client, registered, run_id, model_uri, model_id)
-            client.set_terminated(run_id)
+    save_classifier(module.model, run_dir / "classifier.pt")
+    figure = plot_sequential_confusion(
+        test["confusion"], module.class_names, run_dir / "confusion_test.png"
+    )
+    routes_per_second = module.train_routes / fit_seconds if fit_seconds > 0 else float("nan")
+    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-            result = TrainResult(
-                run_dir=str(run_dir),
-                run_id=run_id,
-                tracking_uri=uri,
-                experiment=config.tracking.experiment,
-                problem=problem,
-                customers=customers,
-                name=config.name,
-                best_checkpoint=str(best.best_model_path),
-                classifier=str(run_dir / "classifier.pt"),
-                val_macro_f1=val_f1,
-                test_macro_f1=float(test["macro_f1"]),
-                registered_model=registered,
-                model_version=str(version),
-                train_routes_per_second=routes_per_second,
-                peak_rss_mb=peak_rss_mb,
-                epochs=trainer.current_epoch,
-                train_routes=data.train_size(),
-                precision=config.trainer.precision,
-                hardware=hardware(config.trainer.threads),
-                train_seconds=clock.total if clock.seconds else None,
-                augment=config.data.augment,
-                wall_seconds=time.time() - started_at,
-                data_version=dataset_version(data_dir),
-                commit=code_commit(),
-                data=str(data_dir),
-            )
-            client.log_artifact(run_id, str(run_dir / HISTORY))
-            _write_json(run_dir / "run.json", asdict(result))
-    except Stopped:
-        raise TrainingInterrupted(
-            "stopped by SIGTERM after training, during the test or the registration; rerun "
-            f"the same command to finish from the last checkpoint ({run_dir / 'checkpoints' / 'last.ckpt'})"
-        ) from None
+    client.log_metric(run_id, "train_routes_per_second", routes_per_second)
+    client.log_metric(run_id, "test_routes", test["routes"])
+    client.log_metric(run_id, "peak_rss_mb", peak_rss_mb)
+    metrics_file = run_dir / "test_metrics.json"
+    _write_json(
+        metrics_file,
+        {
+            "macro_f1": test["macro_f1"],
+            "per_class_f1": dict(zip(module.class_names, test["per_class_f1"], strict=True)),
+            "f1_per_step": test["f1_per_step"],
+            "confusion_per_step": test["confusion"].tolist(),
+            "routes": test["routes"],
+        },
+    )
+    client.log_artifact(run_id, str(metrics_file), "metrics")
+    client.log_artifact(run_id, str(figure), "figures")
+    card_plot = run.data_dir / "class_ratio_train.png"
+    if card_plot.exists():
+        client.log_artifact(run_id, str(card_plot), "figures")
+    client.log_artifact(run_id, str(run_dir / "config.yaml"))
+    client.log_artifact(run_id, str(best.best_model_path), "checkpoint")
+    client.log_artifact(run_id, str(run_dir / "classifier.pt"), "checkpoint")
+    registered = config.tracking.registered_model or f"ec-{run.problem}{run.customers}"
+    import mlflow
+
+    mlflow.set_tracking_uri(run.uri)  # log_model is MLflow's fluent API
+    model_uri, model_id = log_classifier_model(
+        run_id, run_dir / "classifier.pt", module.class_names
+    )
+    version = register_model(client, registered, run_id, model_uri, model_id)
+    client.set_terminated(run_id)
+
+    result = TrainResult(
+        run_dir=str(run_dir),
+        run_id=run_id,
+        tracking_uri=run.uri,
+        experiment=config.tracking.experiment,
+        problem=run.problem,
+        customers=run.customers,
+        name=config.name,
+        best_checkpoint=str(best.best_model_path),
+        classifier=str(run_dir / "classifier.pt"),
+        val_macro_f1=val_f1,
+        test_macro_f1=float(test["macro_f1"]),
+        registered_model=registered,
+        model_version=str(version),
+        train_routes_per_second=routes_per_second,
+        peak_rss_mb=peak_rss_mb,
+        epochs=trainer.current_epoch,
+        train_routes=data.train_size(),
+        precision=config.trainer.precision,
+        hardware=hardware(config.trainer.threads),
+        train_seconds=clock.total if clock.seconds else None,
+        augment=config.data.augment,
+        wall_seconds=time.time() - run.started_at,
+        data_version=dataset_version(run.data_dir),
+        commit=code_commit(),
+        data=str(run.data_dir),
+    )
+    client.log_artifact(run_id, str(run_dir / HISTORY))
+    _write_json(run_dir / "run.json", asdict(result))
     return result
 
 
