@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     return run_job(
         "annotate",
         lambda: _run(args, known),
-        on_stop=lambda _stop: _kept_and_left(known.config, known.todo),
+        on_stop=lambda: _kept_and_left(known.config, known.todo),
         errors=(RexError, ShardFailed),
     )
 

@@ -220,6 +220,8 @@ def counterfactual(
     solver: Solver | None = None,
     *,
     defer_solver: Solver | None = None,
+    names: Sequence[str] | None = None,
+    clock: Callable[[float], str] | None = None,
 ) -> CounterfactualRoute:
     """Solve the counterfactual route of a why-not question (module docstring).
 
@@ -238,6 +240,9 @@ def counterfactual(
     defer_solver : Solver, optional
         Tries the "skip another customer instead of the displaced one" variants
         (one solve per candidate, so it should be fast); ``solver`` by default.
+    names, clock : optional
+        Stop names and a clock formatter: a question the route cannot take is then
+        refused in them (:func:`check_question`).
 
     Raises
     ------
@@ -247,7 +252,7 @@ def counterfactual(
         When not even a best-effort completion exists.
     """
     routes = solution.routes if isinstance(solution, Solution) else solution
-    routes = check_question(instance, routes, question)
+    routes = check_question(instance, routes, question, names, clock)
     solver = solver or OrToolsSolver.deterministic(100)
     prefix = _cf_prefix(routes, question)
     try:

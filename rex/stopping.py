@@ -58,7 +58,7 @@ def run_job(
     name: str,
     work: Callable[[], int],
     *,
-    on_stop: str | Callable[[BaseException], str] = "rerun the same command to resume",
+    on_stop: str | Callable[[], str] = "rerun the same command to resume",
     errors: tuple[type[BaseException], ...] = (RexError,),
     exit_codes: Mapping[type[BaseException], int] | None = None,
 ) -> int:
@@ -72,24 +72,24 @@ def run_job(
         The job; returns its exit status.
     on_stop
         What a stop by Ctrl-C (130) or SIGTERM (143) adds after the reason: what was kept
-        and how to go on; or a function of the stop giving that text.
+        and how to go on; or a function giving that text when the stop comes.
     errors
         Exceptions that are the user's to fix: one line, exit 2.
     exit_codes
         Further exceptions with their own status (a busy lock, say), said as they are.
     """
-    hint = on_stop if callable(on_stop) else (lambda _stop: on_stop)
+    hint = on_stop if callable(on_stop) else (lambda: on_stop)
     try:
         with sigterm_raises():
             return work()
     except Interrupted as exc:
         print(f"{name}: stopped: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt as stop:
-        print(f"{name}: interrupted (Ctrl-C); {hint(stop)}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted (Ctrl-C); {hint()}", file=sys.stderr)
         return EXIT_CTRL_C
-    except Stopped as stop:
-        print(f"{name}: stopped by SIGTERM; {hint(stop)}", file=sys.stderr)
+    except Stopped:
+        print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
         return EXIT_SIGTERM
     except errors as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)

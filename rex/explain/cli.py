@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -140,11 +139,9 @@ def run(args) -> dict | None:
         if names is None:
             names = tuple(f"node {i}" for i in range(instance.num_nodes))
         if args.llm:  # the LLM reads the question too; its JSON answer is validated
-            from rex.explain.llm import LLMConfig, llm_question
+            from rex.explain.llm import answer_deadline, llm_question
 
-            deadline = (
-                time.monotonic() + LLMConfig().resolved().timeout
-            )  # one, for question and text
+            deadline = answer_deadline()  # one, for the question and the text
             question = llm_question(
                 args.question, routes[args.vehicle], names, vehicle=args.vehicle, deadline=deadline
             )

@@ -6,12 +6,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from rex.annotate import annotate_visited, make_annotator
-from rex.counterfactual import (
-    CounterfactualRoute,
-    WhyNotQuestion,
-    check_question,
-    counterfactual,
-)
+from rex.counterfactual import CounterfactualRoute, WhyNotQuestion, counterfactual
 from rex.errors import RouteError
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
@@ -138,8 +133,6 @@ def explain(
         # a route that leaves out customers every route must visit is no solution to explain
         # (the annotator refuses it too); one that breaks a window or the load is explained
         raise RouteError(f"cannot explain this route: {violation.message}")
-    if names is not None:
-        check_question(instance, routes, question, names, clock)  # refused in the user's words
     cf = counterfactual(
         instance,
         routes,
@@ -148,6 +141,8 @@ def explain(
         # one solve per customer it could skip instead: exact when small, else PyVRP only
         # (OR-Tools searching in vain for each took 20 s on TSPTW-20 seed 404531)
         defer_solver=SolverChain([ExactTSPTWSolver(time_limit=10.0), PyVrpSolver(iterations=200)]),
+        names=names,  # a question the route cannot take is refused in the user's words
+        clock=clock,
     )
     if classifier is not None:
         actual_intentions = _classified(instance, routes, classifier)

@@ -79,8 +79,8 @@ class LLMConfig:
             try:
                 timeout = float(given)
             except ValueError:
-                timeout = -1.0
-            if not 0 < timeout < float("inf"):
+                timeout = None
+            if timeout is None or not 0 < timeout < float("inf"):
                 raise RexError(f"REX_LLM_TIMEOUT={given!r}: expected a number of seconds above 0")
         return LLMConfig(
             base_url=self.base_url or env.get("REX_LLM_BASE_URL") or env.get("OPENAI_BASE_URL"),
@@ -149,6 +149,12 @@ class LLMError(RuntimeError):
 def _deadline(config: LLMConfig, deadline: float | None) -> float:
     """The monotonic time by which the whole answer is due (retries included)."""
     return time.monotonic() + config.timeout if deadline is None else deadline
+
+
+def answer_deadline(config: LLMConfig | None = None) -> float:
+    """The one deadline (monotonic) of an answer that reads the question and writes the
+    text with the LLM: pass it to :func:`llm_question` and :func:`llm_text` both."""
+    return _deadline((config or LLMConfig()).resolved(), None)
 
 
 def _ask(config: LLMConfig, chat: list[dict], deadline: float | None = None) -> str:

@@ -82,8 +82,8 @@ def draw_explanation(
            f"actual: {units.duration(e.actual.long_term_length)} of travel", ACTUAL_EDGE)  # fmt: skip
     _panel(axes[1], e, e.counterfactual_routes, e.cf,
            f"counterfactual: {units.duration(e.cf.long_term_length)} of travel", CF_EDGE)  # fmt: skip
+    tour = units.clock is not None
     for ax in axes:
-        tour = units.clock is not None
         ax.set_xlabel("longitude (°)" if tour else "x", fontsize=8)
         ax.set_ylabel("latitude (°)" if tour else "y", fontsize=8)
     used = sorted({i.intention for v in (e.actual, e.cf) for r in v.intentions for i in r})
@@ -97,7 +97,7 @@ def draw_explanation(
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     try:
         with atomic_file(path, "wb") as handle:  # no half-written picture is left behind
-            fig.savefig(handle, dpi=110, format=path.suffix.lstrip(".") or "png")
+            fig.savefig(handle, dpi=110, format=path.suffix.lower().lstrip("."))
     except OSError as exc:
         raise OSError(f"cannot write the picture {str(path)!r}: {exc.strerror or exc}") from None
     finally:

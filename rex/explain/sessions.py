@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import secrets
 import threading
-import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,7 +15,7 @@ import numpy as np
 from rex.errors import RexError
 from rex.explain.explanation import Explanation, default_solver, explain
 from rex.explain.kyoto import Tour, clock_seconds
-from rex.explain.llm import LLMConfig, llm_question, llm_text
+from rex.explain.llm import answer_deadline, llm_question, llm_text
 from rex.explain.questions import parse_question
 from rex.explain.text import Units, template_text
 from rex.problems.tsptw import TSPTWInstance
@@ -148,7 +147,7 @@ class Session:
                 raise RexError("generate a route first")
             tour, routes, version = self.sub_tour(), self.routes, self.version
         # one deadline for the whole answer: reading the question and writing the text
-        deadline = time.monotonic() + LLMConfig().resolved().timeout if self.use_llm else None
+        deadline = answer_deadline() if self.use_llm else None
         parsed = self._parse_question(question, tour, routes, deadline)
         units = Units(tour.clock, tour.remarks)
         e = explain(tour.instance, routes, parsed, names=tour.names, clock=tour.clock)

@@ -13,6 +13,20 @@ from tests.explain.conftest import QUESTION, running_app
 pytestmark = pytest.mark.browser
 
 
+def page_with_route(browser, url, width, height):
+    """A page of the app at ``url`` in a ``width`` x ``height`` window, its route generated."""
+    page = browser.new_page(viewport={"width": width, "height": height})
+    page.goto(url)
+    generate(page)
+    return page
+
+
+def generate(page):
+    """Click Generate and wait for the itinerary."""
+    page.click("#generate")
+    page.wait_for_selector("#itinerary li")
+
+
 def ask(page, question=QUESTION, expect="Geishinkan"):
     """Ask ``question`` and wait for its answer (the message after the question's own)."""
     before = page.locator("#chat .msg").count()
@@ -26,10 +40,7 @@ def ask(page, question=QUESTION, expect="Geishinkan"):
 
 def test_a_phone_sees_the_whole_app_without_sideways_scrolling(app):
     with headless_browser() as browser:
-        page = browser.new_page(viewport={"width": 390, "height": 844})
-        page.goto(app)
-        page.click("#generate")
-        page.wait_for_selector("#itinerary li")
+        page = page_with_route(browser, app, 390, 844)
         ask(page)
         width = page.evaluate("document.documentElement.scrollWidth")
         assert width <= 391, f"the page is {width} px wide on a 390 px screen"
@@ -46,10 +57,7 @@ def test_a_phone_sees_the_whole_app_without_sideways_scrolling(app):
 
 def test_a_failed_generate_changes_nothing_on_the_page(app):
     with headless_browser() as browser:
-        page = browser.new_page(viewport={"width": 1366, "height": 900})
-        page.goto(app)
-        page.click("#generate")
-        page.wait_for_selector("#itinerary li")
+        page = page_with_route(browser, app, 1366, 900)
         before = page.locator("#itinerary").inner_text()
         # Kinkaku-ji can only be reached after 07:05: the server refuses, nothing changes
         row = page.locator("#destinations tbody tr").nth(1)
@@ -76,8 +84,7 @@ def test_two_tabs_do_not_see_each_others_route(app):
         first, second = browser.new_context().new_page(), browser.new_context().new_page()
         first.goto(app)
         second.goto(app)
-        first.click("#generate")
-        first.wait_for_selector("#itinerary li")
+        generate(first)
         ask(first)
         first.click("#accept")
         first.wait_for_function(
@@ -86,8 +93,7 @@ def test_two_tabs_do_not_see_each_others_route(app):
         second.reload()
         second.wait_for_selector("#status")
         assert second.locator("#itinerary li").count() == 0  # the second tab has no route yet
-        second.click("#generate")
-        second.wait_for_selector("#itinerary li")
+        generate(second)
         ask(second)  # its own route still has Kyoto Geishinkan to lose
 
 
@@ -103,8 +109,7 @@ def test_markdown_is_rendered_and_names_are_never_markup():
         dialogs = []
         page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
         page.goto(url)
-        page.click("#generate")
-        page.wait_for_selector("#itinerary li")
+        generate(page)
         ask(page)
         assert page.locator("#chat strong").count() >= 1  # **bold** rendered, not printed
         assert "**" not in page.locator("#chat").inner_text()
@@ -160,10 +165,7 @@ def test_the_map_reads_and_clicks_at_laptop_and_phone_width(app, width, height):
     """One numbering for map and itinerary, no label over another, text legible at 390 px,
     arrow heads of one size, and a click at every edge's midpoint starts its question."""
     with headless_browser() as browser:
-        page = browser.new_page(viewport={"width": width, "height": height})
-        page.goto(app)
-        page.click("#generate")
-        page.wait_for_selector("#itinerary li")
+        page = page_with_route(browser, app, width, height)
         page.locator("#actual").scroll_into_view_if_needed()
         facts = page.evaluate(MAP_FACTS)
         assert facts["overlapping"] == [], facts
@@ -184,10 +186,7 @@ def test_the_map_reads_and_clicks_at_laptop_and_phone_width(app, width, height):
 def test_the_example_question_the_app_offers_is_one_it_answers(app):
     """The example after Generate is built from the route shown, and asking it works."""
     with headless_browser() as browser:
-        page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(app)
-        page.click("#generate")
-        page.wait_for_selector("#itinerary li")
+        page = page_with_route(browser, app, 1280, 800)
         offered = page.locator("#chat .msg").last.inner_text()
         example = offered.split("e.g. “")[1].split("”")[0]
         page.fill("#question", example)
