@@ -17,7 +17,7 @@ from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from rex.annotate import ANNOTATORS, KEPT_RULES, make_annotator
-from rex.errors import RexError
+from rex.errors import RexError, check_choice
 from rex.problems.base import check_size
 from rex.problems.compared import CLASS_NAMES, PCTSPTW_COMPARED
 from rex.solvers import SOLVERS
@@ -126,8 +126,7 @@ class DataConfig:
 
     def check(self) -> DataConfig:
         """Raise :class:`ConfigError` for values the schema's types cannot catch."""
-        if self.problem not in CLASS_NAMES:
-            raise ConfigError(f"problem={self.problem!r}: expected one of {sorted(CLASS_NAMES)}")
+        check_choice(self.problem, sorted(CLASS_NAMES), "problem=", ConfigError)
         if self.customers < 1:
             raise ConfigError(f"customers={self.customers}: expected a positive integer")
         try:  # the size every instance would have: refused before any worker allocates one
@@ -139,13 +138,9 @@ class DataConfig:
                 raise ConfigError(f"splits.{name}={getattr(self.splits, name)}: expected >= 0")
         if self.splits.cf > self.splits.test:
             raise ConfigError(f"splits.cf={self.splits.cf}: at most splits.test={self.splits.test}")
-        if self.route_solver.name not in SOLVERS:
-            raise ConfigError(
-                f"route_solver.name={self.route_solver.name!r}: expected one of {sorted(SOLVERS)}"
-            )
+        check_choice(self.route_solver.name, sorted(SOLVERS), "route_solver.name=", ConfigError)
         self.route_solver.check("route_solver")
-        if self.annotator not in ANNOTATORS:
-            raise ConfigError(f"annotator={self.annotator!r}: expected one of {list(ANNOTATORS)}")
+        check_choice(self.annotator, ANNOTATORS, "annotator=", ConfigError)
         try:
             make_annotator(self.annotator, **self.annotator_options)
         except (TypeError, RexError) as exc:
@@ -153,17 +148,9 @@ class DataConfig:
                 f"annotator_options={dict(self.annotator_options)}: not options of the "
                 f"{self.annotator} annotator ({exc})"
             ) from None
-        if self.cvrp_kept not in KEPT_RULES:
-            raise ConfigError(f"cvrp_kept={self.cvrp_kept!r}: expected one of {list(KEPT_RULES)}")
-        if self.pctsptw_compared not in PCTSPTW_COMPARED:
-            raise ConfigError(
-                f"pctsptw_compared={self.pctsptw_compared!r}: expected one of "
-                f"{list(PCTSPTW_COMPARED)}"
-            )
-        if self.audit.annotator not in ANNOTATORS:
-            raise ConfigError(
-                f"audit.annotator={self.audit.annotator!r}: expected one of {list(ANNOTATORS)}"
-            )
+        check_choice(self.cvrp_kept, KEPT_RULES, "cvrp_kept=", ConfigError)
+        check_choice(self.pctsptw_compared, PCTSPTW_COMPARED, "pctsptw_compared=", ConfigError)
+        check_choice(self.audit.annotator, ANNOTATORS, "audit.annotator=", ConfigError)
         if not 0.0 <= self.audit.fraction <= 1.0:
             raise ConfigError(f"audit.fraction={self.audit.fraction}: expected a share in [0, 1]")
         if self.audit.min_routes < 0:
@@ -172,16 +159,14 @@ class DataConfig:
             raise ConfigError(
                 f"audit.min_agreement={self.audit.min_agreement}: expected a share in [0, 1]"
             )
-        if self.counterfactual.skipping not in SKIPPING:
-            raise ConfigError(
-                f"counterfactual.skipping={self.counterfactual.skipping!r}: expected one of {list(SKIPPING)}"
-            )
+        check_choice(
+            self.counterfactual.skipping, SKIPPING, "counterfactual.skipping=", ConfigError
+        )
         cf_solver = self.counterfactual.solver
         if cf_solver is not None:
-            if cf_solver.name not in SOLVERS:
-                raise ConfigError(
-                    f"counterfactual.solver.name={cf_solver.name!r}: expected one of {sorted(SOLVERS)}"
-                )
+            check_choice(
+                cf_solver.name, sorted(SOLVERS), "counterfactual.solver.name=", ConfigError
+            )
             cf_solver.check("counterfactual.solver")
         if self.shard_size < 1:
             raise ConfigError(f"shard_size={self.shard_size}: expected a positive integer")

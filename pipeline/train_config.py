@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pipeline.config import ConfigError, load_structured
-from rex.errors import RexError
+from rex.errors import RexError, check_choice
 from rex.model.augment import AUGMENTATIONS
 from rex.model.config import Architecture
 from rex.model.losses import LossConfig
@@ -109,8 +109,7 @@ class TrainConfig:
                 f"({self.optim.batch_size}) >= 1"
             )
         o = self.optim
-        if o.schedule not in SCHEDULES:
-            raise ConfigError(f"optim.schedule {o.schedule!r}: expected one of {list(SCHEDULES)}")
+        check_choice(o.schedule, SCHEDULES, "optim.schedule", ConfigError)
         if not 0 < o.plateau_factor < 1 or o.plateau_patience < 0 or o.plateau_threshold < 0:
             raise ConfigError(
                 f"optim.plateau_factor ({o.plateau_factor}) must be in (0, 1), "
@@ -121,14 +120,8 @@ class TrainConfig:
             raise ConfigError(f"optim.min_lr must be >= 0, got {o.min_lr}")
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
-        if self.trainer.precision not in PRECISIONS:
-            raise ConfigError(
-                f"trainer.precision {self.trainer.precision!r}: expected one of {list(PRECISIONS)}"
-            )
-        if self.trainer.accelerator not in ACCELERATORS:
-            raise ConfigError(
-                f"trainer.accelerator {self.trainer.accelerator!r}: expected one of {list(ACCELERATORS)}"
-            )
+        check_choice(self.trainer.precision, PRECISIONS, "trainer.precision", ConfigError)
+        check_choice(self.trainer.accelerator, ACCELERATORS, "trainer.accelerator", ConfigError)
         if self.trainer.threads is not None and self.trainer.threads < 1:
             raise ConfigError(f"trainer.threads must be >= 1 or null, got {self.trainer.threads}")
         if self.trainer.early_stop_patience is not None and self.trainer.early_stop_patience < 1:
@@ -143,10 +136,7 @@ class TrainConfig:
             value = getattr(self.data, name)
             if value is not None and value < 1:
                 raise ConfigError(f"data.{name} must be >= 1 or null (all), got {value}")
-        if self.data.augment not in AUGMENTATIONS:
-            raise ConfigError(
-                f"data.augment {self.data.augment!r}: expected one of {list(AUGMENTATIONS)}"
-            )
+        check_choice(self.data.augment, AUGMENTATIONS, "data.augment", ConfigError)
         if self.data.num_workers < 0:
             raise ConfigError(f"data.num_workers must be >= 0, got {self.data.num_workers}")
         return self

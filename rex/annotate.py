@@ -62,7 +62,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.errors import RexError, RouteError, SolveError, UnsupportedError
+from rex.errors import RexError, RouteError, SolveError, UnsupportedError, check_choice
 from rex.problems.base import RoutingInstance
 from rex.problems.compared import (
     CLASS_NAMES,
@@ -133,8 +133,7 @@ KEPT_RULES = ("unserved", "reference")
 
 def check_kept_rule(rule: str) -> None:
     """Raise :class:`UnsupportedError` naming ``rule`` unless it is one of :data:`KEPT_RULES`."""
-    if rule not in KEPT_RULES:
-        raise UnsupportedError(f"unknown kept rule {rule!r}; expected one of {list(KEPT_RULES)}")
+    check_choice(rule, KEPT_RULES, "unknown kept rule", UnsupportedError)
 
 
 def kept_nodes(
@@ -186,8 +185,7 @@ class Annotator:
     def __init__(
         self, strategy: str = "fast", kept_rule: str = "unserved", pctsptw_compared: str = "tsptw"
     ) -> None:
-        if strategy not in STRATEGIES:
-            raise UnsupportedError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
+        check_choice(strategy, STRATEGIES, "unknown strategy", UnsupportedError)
         check_kept_rule(kept_rule)
         check_pctsptw_compared(pctsptw_compared)
         self.strategy = strategy
@@ -496,8 +494,7 @@ ANNOTATORS = ("exact", "lkh", "ortools", "concorde")
 
 def check_annotator_name(name: str) -> None:
     """Raise :class:`UnsupportedError` naming ``name`` unless it is one of :data:`ANNOTATORS`."""
-    if name not in ANNOTATORS:
-        raise UnsupportedError(f"unknown annotator {name!r}; expected one of {list(ANNOTATORS)}")
+    check_choice(name, ANNOTATORS, "unknown annotator", UnsupportedError)
 
 
 def make_annotator(

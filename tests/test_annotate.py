@@ -107,7 +107,7 @@ def test_reference_kept_rule_keeps_other_vehicles_customers_that_fit():
     tw = TSPTWInstance(coords=SQUARE, windows=[[0, 100], [0, 100], [0, 1.5], [0, 100], [0, 100]])
     route = [(0, 1, 2, 3, 4, 0)]
     assert kept_nodes(tw, route, 0, 2, "reference").tolist() == kept_nodes(tw, route, 0, 2).tolist()
-    with pytest.raises(UnsupportedError, match="unknown kept rule 'others'; expected one of"):
+    with pytest.raises(UnsupportedError, match="unknown kept rule 'others': expected one of"):
         kept_nodes(inst, routes, 1, 1, "others")
     with pytest.raises(UnsupportedError, match="unknown kept rule 'others'"):
         make_annotator("lkh", kept_rule="others")

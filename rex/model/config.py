@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rex.errors import RexError
+from rex.errors import RexError, check_choice
 from rex.problems import PROBLEMS
 
 # (node feature width D, state width D_st) per problem, as the reference code has them
@@ -72,17 +72,14 @@ class Architecture:
     positional_encoding: str = "none"
 
     def __post_init__(self) -> None:
-        if self.node_encoder not in NODE_ENCODERS:
-            raise ModelConfigError(
-                f"model.node_encoder {self.node_encoder!r}: expected one of {NODE_ENCODERS}"
-            )
-        if self.decoder not in DECODERS:
-            raise ModelConfigError(f"model.decoder {self.decoder!r}: expected one of {DECODERS}")
-        if self.positional_encoding not in POSITIONAL_ENCODINGS:
-            raise ModelConfigError(
-                f"model.positional_encoding {self.positional_encoding!r}: expected one of "
-                f"{POSITIONAL_ENCODINGS}"
-            )
+        check_choice(self.node_encoder, NODE_ENCODERS, "model.node_encoder", ModelConfigError)
+        check_choice(self.decoder, DECODERS, "model.decoder", ModelConfigError)
+        check_choice(
+            self.positional_encoding,
+            POSITIONAL_ENCODINGS,
+            "model.positional_encoding",
+            ModelConfigError,
+        )
         if self.positional_encoding != "none" and self.decoder != "transformer":
             raise ModelConfigError(
                 f"model.positional_encoding {self.positional_encoding!r} is the transformer "
@@ -112,10 +109,9 @@ class ClassifierConfig(Architecture):
     problem: str
 
     def __post_init__(self) -> None:
-        if self.problem not in FEATURE_DIMS:
-            raise ModelConfigError(
-                f"no classifier for problem {self.problem!r}; expected one of {sorted(FEATURE_DIMS)}"
-            )
+        check_choice(
+            self.problem, sorted(FEATURE_DIMS), "no classifier for problem", ModelConfigError
+        )
         super().__post_init__()
 
     @property

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from rex.errors import RexError
+from rex.errors import RexError, check_choice
 from rex.model.inputs import IGNORE
 
 LOSSES = ("ce", "cbce", "scbce")
@@ -44,14 +44,10 @@ class LossConfig:
     scbce_form: str = "paper"
 
     def __post_init__(self) -> None:
-        if self.name not in LOSSES:
-            raise LossConfigError(f"loss.name {self.name!r}: expected one of {LOSSES}")
+        check_choice(self.name, LOSSES, "loss.name", LossConfigError)
         if not 0.0 <= self.beta < 1.0:
             raise LossConfigError(f"loss.beta must lie in [0, 1), got {self.beta}")
-        if self.scbce_form not in SCBCE_FORMS:
-            raise LossConfigError(
-                f"loss.scbce_form {self.scbce_form!r}: expected one of {SCBCE_FORMS}"
-            )
+        check_choice(self.scbce_form, SCBCE_FORMS, "loss.scbce_form", LossConfigError)
 
 
 def class_balanced_weight(counts: torch.Tensor, beta: float) -> torch.Tensor:

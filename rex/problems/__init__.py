@@ -6,7 +6,7 @@ an instance of the reference distributions.
 
 from __future__ import annotations
 
-from rex.errors import InstanceError
+from rex.errors import InstanceError, check_choice
 from rex.problems.base import (
     Evaluation,
     Route,
@@ -29,12 +29,10 @@ from rex.problems.tsptw import TSPTWInstance
 
 def get_problem(name: str) -> type[RoutingInstance]:
     """The instance class of problem ``name`` (``tsp``, ``tsptw``, ``pctsp``, ``pctsptw``, ``cvrp``)."""
-    try:
-        return PROBLEMS[str(name).lower()]
-    except KeyError:
-        raise InstanceError(
-            f"unknown problem {name!r}; expected one of {sorted(PROBLEMS)}"
-        ) from None
+    key = str(name).lower()
+    if key not in PROBLEMS:
+        check_choice(name, sorted(PROBLEMS), "unknown problem", InstanceError)
+    return PROBLEMS[key]
 
 
 def generate(problem: str, customers: int, seed: int, **options) -> RoutingInstance:

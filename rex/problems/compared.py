@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rex.errors import UnsupportedError
+from rex.errors import UnsupportedError, check_choice
 from rex.problems.base import RoutingInstance
 from rex.problems.pctsp import PCTSPInstance
 from rex.problems.prizes import cap_min_prize
@@ -38,10 +38,7 @@ PCTSPTW_COMPARED = ("tsptw", "pctsp")
 
 def check_pctsptw_compared(kind: str) -> None:
     """Raise :class:`UnsupportedError` naming ``kind`` unless it is one of :data:`PCTSPTW_COMPARED`."""
-    if kind not in PCTSPTW_COMPARED:
-        raise UnsupportedError(
-            f"unknown PCTSPTW compared problem {kind!r}; expected one of {list(PCTSPTW_COMPARED)}"
-        )
+    check_choice(kind, PCTSPTW_COMPARED, "unknown PCTSPTW compared problem", UnsupportedError)
 
 
 @dataclass(frozen=True)

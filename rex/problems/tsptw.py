@@ -8,7 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.errors import InstanceError
+from rex.errors import InstanceError, check_choice
 from rex.problems.base import (
     RouteStates,
     RoutingInstance,
@@ -46,6 +46,7 @@ def random_tour_windows(
     n = distances.shape[0]
     tour = rng.permutation(np.arange(1, n))
     windows = np.zeros((n, 2))
+    check_choice(distribution, DISTRIBUTIONS, "unknown TSPTW distribution", InstanceError)
     if distribution == "da_silva":
         previous, arrival = 0, 0.0
         for node in tour:
@@ -60,10 +61,6 @@ def random_tour_windows(
             windows[node, 0] = rng.uniform(low, low + 0.1)
             windows[node, 1] = rng.uniform(windows[node, 0], windows[node, 0] + 1.0)
             previous, previous_open = node, windows[node, 0]
-    else:
-        raise InstanceError(
-            f"unknown TSPTW distribution {distribution!r}; expected one of {DISTRIBUTIONS}"
-        )
     return windows, tour
 
 

@@ -6,7 +6,7 @@ builds one by name with its options.
 
 from __future__ import annotations
 
-from rex.errors import UnsupportedError
+from rex.errors import UnsupportedError, check_choice
 from rex.solvers.base import RawResult, Solution, Solver
 from rex.solvers.concorde import ConcordeSolver, concorde_available
 from rex.solvers.exact import ExactOptions, ExactSolver
@@ -40,12 +40,7 @@ def make_solver(name: str, **options) -> Solver:
     UnsupportedError
         For an unknown name, an unknown option, or Concorde without pyconcorde.
     """
-    try:
-        cls = SOLVERS[name]
-    except KeyError:
-        raise UnsupportedError(
-            f"unknown solver {name!r}; expected one of {sorted(SOLVERS)}"
-        ) from None
+    cls = SOLVERS[check_choice(name, sorted(SOLVERS), "unknown solver", UnsupportedError)]
     try:
         return cls(**options)
     except TypeError as exc:

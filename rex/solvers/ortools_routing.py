@@ -25,7 +25,7 @@ from typing import ClassVar
 import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-from rex.errors import SolveError, UnsupportedError
+from rex.errors import SolveError, UnsupportedError, check_choice
 from rex.problems.base import RoutingInstance, join_routes, prefix_segments, split_flat_route
 from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
@@ -79,19 +79,14 @@ class OrToolsOptions:
     backstop_seconds: float = 20.0
 
     def __post_init__(self) -> None:
-        if self.first_solution_strategy not in FIRST_SOLUTION_STRATEGIES:
-            raise UnsupportedError(
-                f"unknown first_solution_strategy {self.first_solution_strategy!r}; "
-                f"expected one of {list(FIRST_SOLUTION_STRATEGIES)}"
-            )
-        if self.metaheuristic not in METAHEURISTICS:
-            raise UnsupportedError(
-                f"unknown metaheuristic {self.metaheuristic!r}; expected one of {list(METAHEURISTICS)}"
-            )
-        if self.prefix_mode not in PREFIX_MODES:
-            raise UnsupportedError(
-                f"unknown prefix_mode {self.prefix_mode!r}; expected one of {PREFIX_MODES}"
-            )
+        check_choice(
+            self.first_solution_strategy,
+            FIRST_SOLUTION_STRATEGIES,
+            "unknown first_solution_strategy",
+            UnsupportedError,
+        )
+        check_choice(self.metaheuristic, METAHEURISTICS, "unknown metaheuristic", UnsupportedError)
+        check_choice(self.prefix_mode, PREFIX_MODES, "unknown prefix_mode", UnsupportedError)
         if self.time_limit is not None and not self.time_limit > 0:
             raise UnsupportedError(
                 f"time_limit must be positive seconds or None, got {self.time_limit!r}"
