@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.config import AuditConfig, DataConfig, SolverConfig, load_config
-from pipeline.generate import (
+from pipeline.dataset.config import AuditConfig, DataConfig, SolverConfig, load_config
+from pipeline.dataset.samples import (
     ShardTools,
     _counterfactual_of,
     audit_size,

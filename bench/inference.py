@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.train_config import cpu_has_native_bf16
+from pipeline.training.config import cpu_has_native_bf16
 from rex.annotate import annotate, make_annotator
 from rex.metrics import macro_f1
 from rex.model import (
@@ -58,7 +58,7 @@ def generated_routes(count: int, customers: int = 20):
 
 def dataset_routes(data_dir: Path, count: int):
     """(instance, routes, labels) of the first ``count`` test samples."""
-    from pipeline.shards import iter_dataset
+    from pipeline.dataset.shards import iter_dataset
 
     out = []
     for sample in iter_dataset(data_dir / "test", checked=True):
@@ -108,7 +108,7 @@ def main() -> None:
 
     rows = dataset_routes(args.data, args.routes) if args.data else generated_routes(args.routes)
     if args.run:
-        from pipeline.training import read_run
+        from pipeline.training.train import read_run
 
         model = load_classifier(read_run(args.run).classifier)
     else:

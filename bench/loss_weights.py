@@ -29,7 +29,7 @@ from pathlib import Path
 # bench/dataset_cost.py would shadow the pipeline package
 import torch
 
-from pipeline.routes_data import RouteShards, first_sample, sample_problem
+from pipeline.training.data import RouteShards, first_sample, sample_problem
 from rex.errors import RexError
 from rex.model import ClassifierConfig
 from rex.model.inputs import IGNORE, collate

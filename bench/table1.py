@@ -18,11 +18,11 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline.evaluation import evaluate
-from pipeline.paper import PAPER
-from pipeline.routes_data import dataset_problem
-from pipeline.train_config import load_train_config
-from pipeline.training import train
+from pipeline.table1.evaluation import evaluate
+from pipeline.table1.paper import PAPER
+from pipeline.training.config import load_train_config
+from pipeline.training.data import dataset_problem
+from pipeline.training.train import train
 
 VARIANTS = ("ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce")
 

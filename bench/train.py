@@ -24,7 +24,7 @@ import time
 import torch
 from torch import nn
 
-from pipeline.routes_data import RouteShards
+from pipeline.training.data import RouteShards
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
 from rex.model.inputs import collate
 

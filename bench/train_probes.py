@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import torch
 
 import rex.model.classifier as classifier
-from pipeline.routes_data import RouteShards
+from pipeline.training.data import RouteShards
 from rex.errors import RexError
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
 from rex.model.inputs import collate

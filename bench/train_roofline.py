@@ -28,7 +28,7 @@ import time
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from pipeline.routes_data import RouteShards
+from pipeline.training.data import RouteShards
 from rex.errors import RexError
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
 from rex.model.inputs import collate

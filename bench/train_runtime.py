@@ -76,7 +76,7 @@ def child(data: str, routes: int, threads: int, passes: int) -> float:
     spec.loader.exec_module(probes)
     import torch
 
-    from pipeline.routes_data import RouteShards
+    from pipeline.training.data import RouteShards
     from rex.model import ClassifierConfig, EdgeClassifier, LossConfig
     from rex.model.inputs import collate
 
@@ -113,7 +113,7 @@ def main() -> None:
             )
         )
         return
-    from pipeline.routes_data import first_sample
+    from pipeline.training.data import first_sample
     from rex.errors import RexError
 
     try:

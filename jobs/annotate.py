@@ -18,13 +18,13 @@ import sys
 import time
 from types import SimpleNamespace
 
-from pipeline.card import audit_failure, audit_summary, write_card
-from pipeline.config import SPLIT_NAMES as SPLITS
-from pipeline.config import load_config
-from pipeline.generate import missing_shards, shard_count
-from pipeline.progress import dataset_progress
-from pipeline.ray_driver import ShardFailed, make_dataset
-from pipeline.shards import verify
+from pipeline.dataset.card import audit_failure, audit_summary, write_card
+from pipeline.dataset.config import SPLIT_NAMES as SPLITS
+from pipeline.dataset.config import load_config
+from pipeline.dataset.make import ShardFailed, make_dataset
+from pipeline.dataset.progress import dataset_progress
+from pipeline.dataset.samples import missing_shards, shard_count
+from pipeline.dataset.shards import verify
 from rex.errors import RexError
 from rex.stopping import run_job
 

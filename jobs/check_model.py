@@ -33,7 +33,7 @@ def main(argv=None) -> int:
 
 
 def _check(args) -> int:
-    from pipeline.shipping import check
+    from pipeline.operations.shipping import check
 
     if not args.all and args.shards < 1:
         raise RexError(f"--shards {args.shards}: expected at least 1")

@@ -38,8 +38,8 @@ def main(argv=None) -> int:
 
 
 def _evaluate(args) -> int:
-    from pipeline.config import key_values, split_key_values
-    from pipeline.evaluation import evaluate
+    from pipeline.dataset.config import key_values, split_key_values
+    from pipeline.table1.evaluation import evaluate
 
     args.annotators, swallowed = split_key_values(args.annotators)
     options = key_values(

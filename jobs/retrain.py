@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     )
     parser.add_argument("overrides", nargs="*", help="OmegaConf dot-list overrides")
     args = parser.parse_intermixed_args(argv)
-    from pipeline.retrain import RetrainBusy
+    from pipeline.operations.retrain import RetrainBusy
 
     # the alias moves only after the candidate is scored: a stop promotes nothing
     return run_job(
@@ -42,8 +42,8 @@ def main(argv=None) -> int:
 
 
 def _retrain(args) -> int:
-    from pipeline.retrain import result_json, retrain
-    from pipeline.train_config import load_train_config
+    from pipeline.operations.retrain import result_json, retrain
+    from pipeline.training.config import load_train_config
 
     config = load_train_config(args.model, args.overrides)
     with contextlib.redirect_stdout(sys.stderr):

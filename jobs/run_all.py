@@ -60,10 +60,10 @@ def main(argv=None) -> int:
 
 def _train_and_evaluate(args, out: Path, data: Path) -> int:
     """Train the EC on the dataset and write its table; the exit status."""
-    from pipeline.evaluation import evaluate
-    from pipeline.tracking import ui_hint
-    from pipeline.train_config import load_train_config
-    from pipeline.training import train
+    from pipeline.operations.tracking import ui_hint
+    from pipeline.table1.evaluation import evaluate
+    from pipeline.training.config import load_train_config
+    from pipeline.training.train import train
 
     # small batches: a 200-route dataset gives a few optimiser steps per epoch
     overrides = [

@@ -33,8 +33,8 @@ def main(argv=None) -> int:
 def _ship(args) -> int:
     from dataclasses import asdict
 
-    from pipeline.config import load_config
-    from pipeline.shipping import ship
+    from pipeline.dataset.config import load_config
+    from pipeline.operations.shipping import ship
 
     record = ship(args.run, load_config(args.data_config, args.overrides), args.out,
                   shards=args.shards)  # fmt: skip

@@ -10,7 +10,7 @@ takes their rows from that evaluation (``OUT/evaluation`` of the first call), so
 the slow baselines run once, beside training; ``--reuse-classifiers`` keeps the rows of
 runs ``OUT/evaluation`` already scored (the same MLflow run id) and scores only the new ones.
 Writes ``OUT/evaluation/`` (``jobs/evaluate.py``'s table.md, table.csv,
-results.json), ``OUT/table1.md`` (:mod:`pipeline.table1`) and
+results.json), ``OUT/table1.md`` (:mod:`pipeline.table1.table`) and
 ``OUT/learning_curves.png`` (validation macro-F1 per epoch of every run, the
 paper's test macro-F1 dashed) and ``OUT/runs/<run>/`` for every run (its
 ``run.json``, test metrics and curve: commit them; a later call on another
@@ -68,9 +68,9 @@ def main(argv=None) -> int:
 
 
 def _table(args) -> int:
-    from pipeline.config import key_values, split_key_values
-    from pipeline.routes_data import first_sample, sample_problem
-    from pipeline.table1 import build_table
+    from pipeline.dataset.config import key_values, split_key_values
+    from pipeline.table1.table import build_table
+    from pipeline.training.data import first_sample, sample_problem
 
     args.annotators, swallowed = split_key_values(args.annotators)
     options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))

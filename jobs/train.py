@@ -30,8 +30,8 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
 
     def work() -> int:
-        from pipeline.train_config import load_train_config
-        from pipeline.training import train
+        from pipeline.training.config import load_train_config
+        from pipeline.training.train import train
 
         config = load_train_config(args.model, args.overrides)
         # Lightning's progress bar writes to stdout; keep stdout for the JSON summary

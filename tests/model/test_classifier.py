@@ -265,13 +265,13 @@ def test_a_classifier_of_another_problem_is_refused_by_scoring_and_explaining():
     cvrp = EdgeClassifier(ClassifierConfig(problem="cvrp", hidden=16, heads=2))
     with pytest.raises(RexError, match="trained on cvrp, the routes are tsptw"):
         check_fits(cvrp, "tsptw")
-    from pipeline.evaluation import score_classifier
+    from pipeline.table1.evaluation import score_classifier
     from rex.problems import generate
     from rex.solvers import make_solver
 
     inst = generate("tsptw", 6, 1)
     route = make_solver("pyvrp", iterations=20).solve(inst).routes
-    from pipeline.shards import Sample
+    from pipeline.dataset.shards import Sample
 
     sample = Sample("x", inst, route, tuple(tuple(0 for _ in r[1:]) for r in route))
     with pytest.raises(RexError, match="trained on cvrp"):

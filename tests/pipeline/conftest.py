@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.card import write_card
-from pipeline.config import load_config
-from pipeline.generate import ShardTools, make_shard, missing_shards, save_shard
+from pipeline.dataset.card import write_card
+from pipeline.dataset.config import load_config
+from pipeline.dataset.samples import ShardTools, make_shard, missing_shards, save_shard
 
 TINY = [
     "problem=tsptw",
@@ -47,8 +47,8 @@ TINY_MODEL = ["model.hidden=16", "model.heads=2", "model.feedforward=16", "optim
 def train_tiny(dataset, directory: Path, epochs: int = 1, name: str = "run"):
     """A tiny EC_ce trained on ``dataset`` into ``directory/name``, tracked in
     ``directory/mlflow.db`` (its URI is the result's ``tracking_uri``)."""
-    from pipeline.train_config import load_train_config
-    from pipeline.training import train
+    from pipeline.training.config import load_train_config
+    from pipeline.training.train import train
 
     uri = f"sqlite:///{directory}/mlflow.db"
     config = load_train_config(

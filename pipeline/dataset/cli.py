@@ -1,0 +1,107 @@
+"""``rex data verify|stats DIR`` and ``rex data progress --config C``, in the ``rex`` command.
+
+The library never imports the pipeline (docs/architecture.md); the ``rex`` command finds
+this module through the ``rex.commands`` entry point instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.dataset.config import SPLIT_NAMES as SPLITS
+from pipeline.dataset.shards import MANIFEST, check_dataset, iter_dataset, verify
+from rex.errors import RexError
+
+
+def register(subparsers) -> None:
+    """Add the ``data`` command group to the ``rex`` parser."""
+    data = subparsers.add_parser("data", help="verify or summarise a dataset directory")
+    commands = data.add_subparsers(dest="data_command", required=True, parser_class=type(data))
+    check = commands.add_parser("verify", help="recompute hashes and counts against the manifest")
+    check.add_argument("directory")
+    check.set_defaults(handler=_verify)
+    stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
+    stats.add_argument("directory")
+    stats.set_defaults(handler=_stats)
+    progress = commands.add_parser(
+        "progress", help="shards made so far and the worker-hours left, of a dataset config"
+    )
+    progress.add_argument(
+        "--config", required=True, help="dataset config YAML (as given to jobs/annotate.py)"
+    )
+    progress.add_argument("overrides", nargs="*", help="the same dot-list overrides")
+    progress.set_defaults(handler=_progress)
+
+
+def split_directories(directory: str) -> list[Path]:
+    """A split directory itself, or every split of a dataset root (what ``--data`` takes)."""
+    root = Path(directory)
+    check_dataset(root)  # one root (or split), one config and data version, for every command
+    if (root / MANIFEST).exists():
+        return [root]
+    splits = [root / s for s in SPLITS if (root / s / MANIFEST).exists()]
+    if not splits:
+        raise RexError(
+            f"{directory} has no manifest.json and no split directories with one "
+            f"({', '.join(SPLITS)}): not a dataset"
+        )
+    return splits
+
+
+def _verify(args: argparse.Namespace) -> dict:
+    checked, versions = {}, set()
+    for split in split_directories(args.directory):
+        report = verify(split)
+        if not report.ok:
+            raise RexError(f"{split} fails verification: " + "; ".join(report.problems))
+        checked[split.name] = len(report.good)
+        versions |= set(report.data_versions)
+    if len(versions) > 1:
+        raise RexError(
+            f"{args.directory} mixes data versions {sorted(versions)} across its splits "
+            "(made by different sample-making code)"
+        )
+    return {
+        "directory": args.directory,
+        "ok": True,
+        "shards": checked,
+        "data_version": next(iter(versions), None),
+    }
+
+
+def _stats(args: argparse.Namespace) -> dict:
+    splits = split_directories(args.directory)
+    if len(splits) > 1:
+        return {"directory": args.directory, "splits": {s.name: _split_stats(s) for s in splits}}
+    return {"directory": args.directory, **_split_stats(splits[0])}
+
+
+def _split_stats(directory: Path) -> dict:
+    """Counts and class ratios of one split, read through the manifest check."""
+    problems, classes, samples, edges = Counter(), Counter(), 0, 0
+    for sample in iter_dataset(directory, checked=True):
+        samples += 1
+        problems[sample.instance.problem] += 1
+        for labels in sample.labels:
+            edges += len(labels)
+            classes.update(labels)
+    return {
+        "samples": samples,
+        "edges": edges,
+        "problems": dict(problems),
+        "class_ratio": {str(c): float(np.round(n / edges, 4)) for c, n in sorted(classes.items())}
+        if edges
+        else {},
+    }
+
+
+def _progress(args: argparse.Namespace) -> dict:
+    from pipeline.dataset.config import load_config
+    from pipeline.dataset.progress import dataset_progress
+
+    config = load_config(args.config, args.overrides)
+    return {"output": config.output, **dataset_progress(config).as_dict()}

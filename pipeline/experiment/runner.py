@@ -1,0 +1,419 @@
+"""Run an experiment's plan on Ray: datasets, then trainings side by side, then tables.
+
+:func:`run_experiment` makes every dataset that is missing or incomplete (the
+dataset job's own driver, resumed), then submits every unfinished training as a
+Ray task with the CPUs and GPUs its variant declares (Ray runs as many side by
+side as the cluster has room for, never more), and writes each table once all of
+its trainings are done (its evaluation as a Ray task when something is left to
+score; from the records alone when not). A step whose result exists is skipped,
+so rerunning the same command after a kill, a reboot or the next day continues:
+shards are made once, trainings go on from their last checkpoint (a killed Ray
+worker is retried by Ray and resumes the same way), tables are rewritten.
+
+Every minute (and at each step's end) it prints one line of what is done,
+running (epoch, validation macro-F1, ETA) and waiting; :func:`experiment_status`
+says the same as a dict, from the files alone, for ``jobs/experiment.py --status``.
+All trainings and evaluations are children of one MLflow parent run per
+experiment (its id is kept in the experiment's run directory, so a resumed
+experiment keeps its parent).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from pipeline.dataset.config import ConfigError
+from pipeline.dataset.samples import missing_shards, shard_count
+from pipeline.experiment.spec import Plan, TableStep, TrainingStep
+from pipeline.training.config import TrainConfig
+from pipeline.training.epoch_history import read_history
+from rex.atomic import write_atomic
+
+PROGRESS_SECONDS = 60.0
+#: Ray retries a training or evaluation task whose worker died this often (each retry
+#: resumes the training from its last checkpoint)
+TASK_RETRIES = 3
+DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time
+
+
+def experiment_dir(plan: Plan) -> Path:
+    """``<runs>/<name>``: the experiment's trainings, its parent run id and driver state."""
+    return Path(plan.config.runs) / plan.config.name
+
+
+# --------------------------------------------------------------------------- status
+
+
+def training_state(step: TrainingStep) -> dict:
+    """What one training has done: ``state`` (done / started / waiting), epoch, validation
+    macro-F1 and, when started, an ETA from its mean epoch time (to max_epochs)."""
+    finished = step.finished_dir()
+    if finished is not None:
+        run = json.loads((finished / "run.json").read_text())
+        return {
+            "state": "done",
+            "epochs": run.get("epochs"),
+            "val_macro_f1": run.get("val_macro_f1"),
+            "record": str(finished),
+        }
+    history = read_history(step.run_dir)
+    if not history or not history.get("epochs"):
+        started = (step.run_dir / "run_state.json").exists()
+        return {"state": "started" if started else "waiting"}
+    rows = history["epochs"]
+    seconds = [r["seconds"] for r in rows if r.get("seconds")]
+    left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
+    return {
+        "state": "started",
+        "epoch": rows[-1]["epoch"],
+        "max_epochs": history.get("max_epochs"),
+        "val_macro_f1": rows[-1].get("val_macro_f1"),
+        "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
+    }
+
+
+def experiment_status(plan: Plan) -> dict:
+    """Every step's state, from the files (what ``jobs/experiment.py --status`` prints).
+
+    A started training is ``running`` while the experiment's driver is alive and
+    has it in flight, ``stopped`` otherwise (a rerun resumes it).
+    """
+    driver = _read_driver(plan)
+    in_flight = set(driver.get("in_flight", [])) if driver.get("alive") else set()
+    needed = needed_datasets(plan)
+    datasets = {}
+    for step in plan.datasets:
+        total = sum(shard_count(step.config, s) for s in ("train", "val", "test", "cf"))
+        try:
+            left = len(missing_shards(step.config))
+        except ConfigError as exc:
+            datasets[step.name] = {"state": "refused", "reason": str(exc)}
+            continue
+        state = "done" if left == 0 else ("running" if step.name in in_flight else "waiting")
+        if state == "waiting" and step.name not in needed:
+            state = "not needed"  # every step that reads it is done
+        datasets[step.name] = {"state": state, "shards": total - left, "of": total}
+    trainings = {}
+    for step in plan.trainings:
+        state = training_state(step)
+        if state["state"] == "started":
+            state["state"] = "running" if step.key in in_flight else "stopped"
+        trainings[step.key] = state
+    tables = {}
+    for table in plan.tables:
+        done = (Path(table.entry.out) / "table1.md").exists() and all(
+            trainings[t.key]["state"] == "done" for t in table.trainings
+        )
+        state = "done" if done else ("running" if table.name in in_flight else "waiting")
+        tables[table.name] = {"state": state, "out": table.entry.out}
+    counts: dict[str, int] = {}
+    for group in (datasets, trainings, tables):
+        for entry in group.values():
+            counts[entry["state"]] = counts.get(entry["state"], 0) + 1
+    return {
+        "experiment": plan.config.name,
+        "driver": driver,
+        "counts": counts,
+        "datasets": datasets,
+        "trainings": trainings,
+        "tables": tables,
+    }
+
+
+def status_line(status: dict) -> str:
+    """One line: counts by state, then every running training's epoch, F1 and ETA."""
+    counts = ", ".join(f"{n} {state}" for state, n in sorted(status["counts"].items()))
+    running = []
+    for key, entry in status["trainings"].items():
+        if entry["state"] != "running" or "epoch" not in entry:
+            continue
+        f1 = entry.get("val_macro_f1")
+        eta = entry.get("eta_seconds")
+        running.append(
+            f"{key} epoch {entry['epoch']}/{entry.get('max_epochs')}"
+            + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
+            + (f" ETA <= {eta / 60:.0f} min" if eta is not None else "")
+        )
+    return f"experiment {status['experiment']}: {counts}" + (
+        " | " + "; ".join(running) if running else ""
+    )
+
+
+def _read_driver(plan: Plan) -> dict:
+    path = experiment_dir(plan) / DRIVER
+    try:
+        driver = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {"alive": False}
+    driver["alive"] = _pid_alive(driver.get("pid"))
+    return driver
+
+
+def _pid_alive(pid) -> bool:
+    if not isinstance(pid, int):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _write_driver(plan: Plan, in_flight: list[str]) -> None:
+    directory = experiment_dir(plan)
+    directory.mkdir(parents=True, exist_ok=True)
+    payload = {"pid": os.getpid(), "in_flight": sorted(in_flight), "time": time.time()}
+    write_atomic(directory / DRIVER, json.dumps(payload) + "\n")
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+def _train_task(config: dict, data: str) -> str:
+    """Ray task: train one variant (resuming its run directory), its log in ``train.log``."""
+    from pipeline.training.train import train
+
+    train_config: TrainConfig = OmegaConf.to_object(
+        OmegaConf.merge(OmegaConf.structured(TrainConfig), config)
+    )
+    run_dir = Path(train_config.output)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "worker.pid").write_text(f"{os.getpid()}\n")
+    with open(run_dir / "train.log", "a") as log, contextlib.redirect_stdout(log):
+        with contextlib.redirect_stderr(log):
+            train(train_config, data)
+    return str(run_dir)
+
+
+def _table_task(table: TableStep, run_dirs: list[str], tracking, experiment, parent) -> str:
+    """Ray task (or in-process call): score what the table lacks and write it."""
+    from pipeline.table1.table import build_table
+
+    entry, data = table.entry, table.dataset.config
+    out = Path(entry.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "evaluation.log", "a") as log:
+        build_table(
+            data.problem,
+            data.customers,
+            data.output,
+            run_dirs,
+            out,
+            annotators=entry.baselines,
+            reuse_annotators=entry.reuse_annotators,
+            reuse_classifiers=True,
+            baseline_limit=entry.baseline_limit,
+            limit=entry.limit,
+            tracking=tracking,
+            experiment=experiment,
+            parent_run_id=parent,
+            cvrp_kept=data.cvrp_kept,
+            pctsptw_compared=data.pctsptw_compared,
+            progress=log,
+        )
+    return str(out / "table1.md")
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def check_resources(plan: Plan) -> None:
+    """Refuse a step that asks for more CPUs or GPUs than the (started) cluster has."""
+    import ray
+
+    have = ray.cluster_resources()
+    cpus, gpus = have.get("CPU", 0.0), have.get("GPU", 0.0)
+    for step in plan.trainings:
+        if step.cpus > cpus or step.gpus > gpus:
+            raise ConfigError(
+                f"variant {step.variant} asks for {step.cpus:g} CPU(s) and {step.gpus:g} GPU(s); "
+                f"the cluster has {cpus:g} CPU(s) and {gpus:g} GPU(s)"
+            )
+
+
+def parent_run(plan: Plan) -> str | None:
+    """The experiment's MLflow parent run (created once, its id kept in the experiment dir)."""
+    from mlflow.tracking import MlflowClient
+
+    from pipeline.operations.tracking import prepare_store, tracking_uri
+
+    tracking = plan.config.tracking
+    if tracking.uri == "off":
+        return None
+    path = experiment_dir(plan) / "parent_run.json"
+    if path.exists():
+        return json.loads(path.read_text())["run_id"]
+    uri = tracking_uri(tracking.uri)
+    experiment_id = prepare_store(uri, tracking.experiment)
+    client = MlflowClient(uri)
+    run = client.create_run(
+        experiment_id,
+        run_name=f"experiment {plan.config.name}",
+        tags={"kind": "experiment", "experiment": plan.config.name},
+    )
+    write_atomic(path, json.dumps({"run_id": run.info.run_id, "tracking_uri": uri}) + "\n")
+    return run.info.run_id
+
+
+def needed_datasets(plan: Plan) -> set[str]:
+    """Datasets some unfinished step reads: a training not done, or a table with scores to
+    make. A table whose rows are all on record is rewritten without its dataset."""
+    from pipeline.table1.table import evaluation_needed
+
+    needed = set()
+    for table in plan.tables:
+        finished = [t.finished_dir() for t in table.trainings]
+        entry = table.entry
+        if None in finished or evaluation_needed(
+            entry.out, [str(d) for d in finished], entry.baselines, entry.reuse_annotators
+        ):
+            needed.add(table.dataset.name)
+    return needed
+
+
+def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS_SECONDS) -> dict:
+    """Run every step of ``plan`` that is not done; the final :func:`experiment_status`.
+
+    Raises
+    ------
+    ConfigError
+        A step asks for more resources than the cluster has (before anything runs),
+        or a dataset output holds another config or data version.
+    RuntimeError
+        A training or table failed after Ray's retries (the others still finished;
+        the message names every failed step and its reason).
+    """
+    import ray
+
+    from pipeline.dataset.make import make_dataset, start_ray
+
+    needed = needed_datasets(plan)
+    if needed:  # some step trains or scores; otherwise every table is rewritten from records
+        start_ray()
+        check_resources(plan)
+    for step in plan.datasets:
+        if step.name in needed:
+            missing_shards(step.config)  # refuses another config or data version now
+    parent = parent_run(plan) if needed else None
+    say = _Reporter(plan, progress, progress_seconds)
+    for step in plan.datasets:
+        if step.name not in needed:
+            continue  # every step that reads it is done: the shards need not be here
+        if missing_shards(step.config):
+            say.flight([step.name])
+            make_dataset(step.config, workers=step.workers, progress=progress)
+        from pipeline.dataset.card import write_card
+
+        write_card(step.config)
+    say.flight([])
+    if needed:
+        train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
+        table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
+    pending: dict = {}  # object ref -> step key
+    for step in plan.trainings:
+        if step.finished_dir() is None:
+            config = OmegaConf.to_container(OmegaConf.structured(step.config))
+            config["tracking"]["parent_run_id"] = parent
+            ref = train_remote.options(num_cpus=step.cpus, num_gpus=step.gpus).remote(
+                config, step.data
+            )
+            pending[ref] = step.key
+    tracking = plan.config.tracking
+    failed: dict[str, str] = {}
+    tables_left = list(plan.tables)
+    while True:
+        for table in list(tables_left):
+            keys = {t.key for t in table.trainings}
+            if keys & set(pending.values()):
+                continue  # a training of it is still running
+            tables_left.remove(table)
+            if keys & set(failed):
+                failed[table.name] = "a training of this table failed"
+                continue
+            run_dirs = [str(t.finished_dir()) for t in table.trainings]
+            from pipeline.table1.table import evaluation_needed, write_table
+
+            entry = table.entry
+            if evaluation_needed(entry.out, run_dirs, entry.baselines, entry.reuse_annotators):
+                ref = table_remote.remote(
+                    table, run_dirs, tracking.uri, tracking.experiment, parent
+                )
+                pending[ref] = table.name
+            else:  # every score is on record: the table is rewritten from them
+                data = table.dataset.config
+                write_table(
+                    data.problem,
+                    data.customers,
+                    run_dirs,
+                    entry.out,
+                    reuse_annotators=entry.reuse_annotators,
+                    cvrp_kept=data.cvrp_kept,
+                    pctsptw_compared=data.pctsptw_compared,
+                )
+                say.line(f"table {table.name}: rewritten from its records -> {entry.out}")
+        if not pending:
+            break
+        say.flight(list(pending.values()))
+        done, _ = ray.wait(list(pending), num_returns=1, timeout=progress_seconds)
+        for ref in done:
+            key = pending.pop(ref)
+            try:
+                where = ray.get(ref)
+                say.line(f"{key}: done -> {where}")
+            except Exception as exc:  # a step's own error: recorded, the others go on
+                failed[key] = _reason(exc)
+                say.line(f"{key}: FAILED: {failed[key]}")
+        say.tick()
+    say.flight([])
+    status = experiment_status(plan)
+    say.line(status_line(status))
+    if failed:
+        raise RuntimeError(
+            "; ".join(f"{key}: {reason}" for key, reason in failed.items())
+            + " (the other steps are done; fix and rerun the same command to resume)"
+        )
+    return status
+
+
+def _reason(exc: BaseException) -> str:
+    """The innermost message of a Ray task error (its cause's last line)."""
+    cause = getattr(exc, "cause", None) or exc
+    text = str(cause).strip().splitlines()
+    return text[-1] if text else type(cause).__name__
+
+
+class _Reporter:
+    """Progress lines: one per finished step, and the status line every ``seconds``."""
+
+    def __init__(self, plan: Plan, stream, seconds: float) -> None:
+        self.plan, self.stream, self.seconds = plan, stream, seconds
+        self.last = 0.0
+        self.in_flight: list[str] = []
+
+    def line(self, text: str) -> None:
+        print(text, file=self.stream, flush=True)
+
+    def flight(self, keys: list[str]) -> None:
+        self.in_flight = keys
+        _write_driver(self.plan, keys)
+        self.tick()
+
+    def tick(self) -> None:
+        now = time.monotonic()
+        if now - self.last >= self.seconds:
+            self.last = now
+            self.line(status_line(experiment_status(self.plan)))
+
+
+def status_json(plan: Plan) -> str:
+    """:func:`experiment_status` as indented JSON."""
+    return json.dumps(experiment_status(plan), indent=1)

@@ -1,0 +1,263 @@
+"""An experiment declared in one file: its datasets, trainings and Table-1 tables.
+
+An experiment config (``configs/experiments/*.yaml``) names
+
+- ``datasets``: dataset configs (``configs/data/*.yaml``) with overrides;
+- ``variants``: model configs (``configs/model/*.yaml``) with overrides and the
+  Ray resources (CPUs, GPUs) one training of it asks for;
+- ``tables``: per table, its dataset, the variants trained on it, the
+  annotator baselines and where the table goes (``results/table1/<table>``).
+
+:func:`plan` turns it into steps (one per dataset, training and table) and
+says which are done: a dataset whose manifests list every shard, a training
+whose run directory (or committed run record, ``<out>/runs/<variant>``) holds
+a finished ``run.json``, a table whose evaluation scored every run.
+:mod:`pipeline.experiment.runner` runs the steps that are not.
+
+Everything is checked before anything runs (:func:`load_experiment`): an
+unknown key, variant or override, a missing config file, a table naming an
+unknown dataset or variant.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pipeline.dataset.config import ConfigError, DataConfig, load_config, load_structured
+from pipeline.training.config import TrainConfig, load_train_config
+
+#: the annotator baselines a table scores unless told otherwise
+DEFAULT_BASELINES = ["lkh", "exact", "ortools", "concorde"]
+
+
+@dataclass
+class DatasetEntry:
+    """A dataset of the experiment: its config file, overrides (its output among them) and
+    how many shard makers it asks for."""
+
+    config: str = ""
+    overrides: list[str] = field(default_factory=list)
+    workers: int | None = None  # shard makers (None: one per CPU of the cluster)
+
+
+@dataclass
+class VariantEntry:
+    """A classifier variant: its model config, overrides, and what one training asks of Ray."""
+
+    model: str = ""
+    overrides: list[str] = field(default_factory=list)
+    cpus: float = 1.0
+    gpus: float = 0.0
+
+
+@dataclass
+class TableEntry:
+    """One Table-1 table: a dataset, the variants trained on it, baselines, where it goes.
+
+    ``reuse_annotators``: an earlier evaluation directory whose annotator rows the
+    table takes instead of labelling again (they do not depend on the classifiers).
+    """
+
+    dataset: str = ""
+    variants: list[str] = field(default_factory=list)
+    out: str = ""
+    baselines: list[str] = field(default_factory=lambda: list(DEFAULT_BASELINES))
+    baseline_limit: int = 500
+    limit: int | None = None
+    reuse_annotators: str | None = None
+    # overrides every training of this table gets (after the experiment's and the variant's)
+    train_overrides: list[str] = field(default_factory=list)
+    # overrides of one variant on this table only (its training size or precision here)
+    variant_overrides: dict[str, list[str]] = field(default_factory=dict)
+
+
+@dataclass
+class TrackingEntry:
+    """Where the experiment's MLflow runs go (default: the trainings' own default store)."""
+
+    uri: str | None = None
+    experiment: str = "rex"
+
+
+@dataclass
+class ExperimentConfig:
+    """A whole experiment (module docstring)."""
+
+    name: str = "experiment"
+    runs: str = "runs/experiments"  # training run directories: <runs>/<name>/<table>/<variant>
+    tracking: TrackingEntry = field(default_factory=TrackingEntry)
+    train_overrides: list[str] = field(default_factory=list)  # every training gets these
+    datasets: dict[str, DatasetEntry] = field(default_factory=dict)
+    variants: dict[str, VariantEntry] = field(default_factory=dict)
+    tables: dict[str, TableEntry] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DatasetStep:
+    """Make (or finish) one dataset."""
+
+    name: str
+    config: DataConfig
+    workers: int | None
+
+
+@dataclass(frozen=True)
+class TrainingStep:
+    """Train one variant for one table (or use its committed record)."""
+
+    table: str
+    variant: str
+    config: TrainConfig
+    data: str
+    cpus: float
+    gpus: float
+    records: Path  # <table out>/runs: a committed record of this variant stands in for the run
+
+    @property
+    def key(self) -> str:
+        """``<table>/<variant>``: the step's name in progress and status."""
+        return f"{self.table}/{self.variant}"
+
+    @property
+    def run_dir(self) -> Path:
+        """Where the training runs (its checkpoints, MLflow run, run.json)."""
+        return Path(self.config.output)
+
+    def finished_dir(self) -> Path | None:
+        """The run directory, or else the table's committed record of this variant (a
+        ``runs/*/run.json`` whose name is the variant's), that holds a finished run."""
+        if (self.run_dir / "run.json").exists():
+            return self.run_dir
+        for path in sorted(self.records.glob("*/run.json")):
+            try:
+                name = json.loads(path.read_text()).get("name")
+            except ValueError:
+                continue
+            if name == self.variant:
+                return path.parent
+        return None
+
+
+@dataclass(frozen=True)
+class TableStep:
+    """Evaluate one table's runs and annotators, write its table and figures."""
+
+    name: str
+    entry: TableEntry
+    dataset: DatasetStep
+    trainings: tuple[TrainingStep, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Every step of an experiment, in the order they depend on each other."""
+
+    config: ExperimentConfig
+    datasets: tuple[DatasetStep, ...]
+    trainings: tuple[TrainingStep, ...]
+    tables: tuple[TableStep, ...]
+
+    @property
+    def max_cpus(self) -> float:
+        """The most CPUs one step asks for (a cluster with fewer cannot run it)."""
+        return max((t.cpus for t in self.trainings), default=1.0)
+
+    @property
+    def max_gpus(self) -> float:
+        """The most GPUs one step asks for."""
+        return max((t.gpus for t in self.trainings), default=0.0)
+
+
+def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Plan:
+    """Read an experiment config and check everything it names; its :class:`Plan`.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key, a missing config file, an unknown variant, dataset or
+        override, or a resource request that is not positive; the message names it.
+    """
+    config: ExperimentConfig = load_structured(ExperimentConfig, path, overrides, "experiment")
+    if not config.tables:
+        raise ConfigError(f"experiment {config.name!r} declares no tables")
+    datasets = {}
+    for name, entry in config.datasets.items():
+        if not entry.config:
+            raise ConfigError(f"datasets.{name}.config: a dataset config file is required")
+        try:
+            data = load_config(entry.config, entry.overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"datasets.{name}: {exc}") from None
+        datasets[name] = DatasetStep(name, data, entry.workers)
+    for name, entry in config.variants.items():
+        if not entry.model or not Path(entry.model).is_file():
+            raise ConfigError(f"variants.{name}.model: model config {entry.model!r} does not exist")
+        if entry.cpus <= 0 or entry.gpus < 0:
+            raise ConfigError(
+                f"variants.{name}: cpus must be > 0 and gpus >= 0, got {entry.cpus} and {entry.gpus}"
+            )
+    trainings, tables = [], []
+    for table, entry in config.tables.items():
+        if entry.dataset not in datasets:
+            raise ConfigError(
+                f"tables.{table}.dataset {entry.dataset!r}: not one of the experiment's "
+                f"datasets {sorted(datasets)}"
+            )
+        if not entry.out:
+            raise ConfigError(f"tables.{table}.out: the table's output directory is required")
+        dataset = datasets[entry.dataset]
+        stray = sorted(set(entry.variant_overrides) - set(entry.variants))
+        if stray:
+            raise ConfigError(
+                f"tables.{table}.variant_overrides names {stray[0]!r}, not one of its variants"
+            )
+        steps = []
+        for variant in entry.variants:
+            if variant not in config.variants:
+                raise ConfigError(
+                    f"tables.{table}.variants: unknown variant {variant!r}; declared: "
+                    f"{sorted(config.variants)}"
+                )
+            steps.append(_training(config, table, entry, variant, dataset))
+        trainings += steps
+        tables.append(TableStep(table, entry, dataset, tuple(steps)))
+    used = {t.dataset.name for t in tables}
+    return Plan(
+        config,
+        tuple(d for n, d in datasets.items() if n in used),
+        tuple(trainings),
+        tuple(tables),
+    )
+
+
+def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetStep):
+    """The training step of ``variant`` on ``table``'s dataset (its config checked now)."""
+    spec = config.variants[variant]
+    run_dir = Path(config.runs) / config.name / table / variant
+    tracking = [f"tracking.experiment={config.tracking.experiment}"]
+    if config.tracking.uri:
+        tracking.append(f"tracking.uri={config.tracking.uri}")
+    overrides = [
+        *config.train_overrides,
+        *spec.overrides,
+        *entry.train_overrides,
+        *entry.variant_overrides.get(variant, []),
+        *tracking,
+        f"name={variant}",
+        f"output={run_dir}",
+    ]
+    try:
+        train = load_train_config(spec.model, overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"tables.{table} variant {variant}: {exc}") from None
+    return TrainingStep(
+        table,
+        variant,
+        train,
+        dataset.config.output,
+        spec.cpus,
+        spec.gpus,
+        Path(entry.out) / "runs",
+    )

@@ -1,0 +1,230 @@
+"""Ship a trained classifier with the repository, and check a shipped one against its row.
+
+:func:`ship` copies a finished run's classifier into ``models/<table>/<variant>/``
+in half precision when that keeps its test macro-F1 within
+:data:`FP16_TOLERANCE` (float32 otherwise), with ``model.json`` (the dataset
+config it was trained and scored on, its data version, the training recipe,
+its Table-1 figure and the macro-F1 of each of the first test shards) and a
+model card. :func:`check` regenerates the test split, or its first ``k``
+shards (datasets are pure functions of config, split and index), scores the
+shipped classifier and compares: each shard's macro-F1 equal to the recorded
+one, the whole split's within :data:`FULL_TOLERANCE` of the row.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+
+from pipeline.dataset.config import DataConfig
+from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_count
+from pipeline.dataset.shards import iter_dataset, shard_name
+from pipeline.table1.evaluation import classifier_macro_f1
+from pipeline.training.train import read_run
+from rex.atomic import atomic_file
+from rex.errors import RexError
+from rex.model import load_classifier, save_classifier
+from rex.model.classifier import weights_digest
+
+FP16_TOLERANCE = 0.0005  # 0.05 pp of macro-F1: fp16 weights ship only within it
+FULL_TOLERANCE = 0.0005  # the whole test split against the row
+SHARD_TOLERANCE = 1e-9  # a shard's figure is recomputed on the same bytes: equal
+MODEL_JSON = "model.json"
+
+
+@dataclass(frozen=True)
+class ShippedModel:
+    """What ``model.json`` says of a shipped classifier."""
+
+    name: str
+    problem: str
+    customers: int
+    dataset: dict  # the dataset config (as given to the dataset job, output left out)
+    data_version: int | None
+    weights: str  # "float16" or "float32"
+    test_macro_f1: float  # on the whole test split, as the row reports it
+    shard_macro_f1: dict  # the first test shards' macro-F1, by shard name
+    run_id: str
+    train_routes: int | None
+    epochs: int
+    recipe: dict  # the resolved training config
+
+
+def _half(path: Path, out: Path) -> None:
+    saved = torch.load(path, map_location="cpu", weights_only=True)
+    saved["state_dict"] = {
+        k: v.half() if v.is_floating_point() else v for k, v in saved["state_dict"].items()
+    }
+    saved["digest"] = weights_digest(saved["state_dict"])
+    with atomic_file(out, "wb") as handle:
+        torch.save(saved, handle)
+
+
+def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | None = None):
+    """Ship the classifier of finished run ``run_dir`` (trained on ``data_config``'s dataset).
+
+    Parameters
+    ----------
+    run_dir
+        A finished training run (its ``classifier.pt`` and ``run.json``).
+    data_config : DataConfig
+        The dataset it was trained and scored on (its test split must be on disk).
+    out
+        The model's folder (``models/<table>/<variant>``).
+    shards : int
+        How many first test shards get a recorded figure (what a quick check regenerates).
+    """
+    run = read_run(run_dir)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    test_dir = Path(data_config.output) / "test"
+    samples = list(iter_dataset(test_dir, checked=True))
+    if not samples:
+        raise RexError(f"{test_dir} holds no test samples to score the shipped model on")
+    full = load_classifier(run.classifier)
+    reference = classifier_macro_f1(full, samples)
+    _half(Path(run.classifier), out / "classifier.pt")
+    half = load_classifier(out / "classifier.pt")
+    weights = "float16"
+    shipped_f1 = classifier_macro_f1(half, samples)
+    if abs(shipped_f1 - reference) > FP16_TOLERANCE:  # half precision changed the row
+        save_classifier(full, out / "classifier.pt")
+        weights, shipped_f1 = "float32", reference
+    model = load_classifier(out / "classifier.pt")
+    per_shard = {}
+    for index in range(min(shards, shard_count(data_config, "test"))):
+        part = list(iter_dataset_shard(test_dir, index))
+        per_shard[shard_name(index)] = classifier_macro_f1(model, part)
+    dataset = OmegaConf.to_container(OmegaConf.structured(data_config))
+    dataset.pop("output")
+    from pipeline.dataset.shards import dataset_version
+
+    recipe_path = Path(run_dir) / "config.yaml"
+    record = ShippedModel(
+        name=name or f"{out.parent.name}/{out.name}",
+        problem=run.problem,
+        customers=run.customers,
+        dataset=dataset,
+        data_version=dataset_version(data_config.output),
+        weights=weights,
+        test_macro_f1=shipped_f1,
+        shard_macro_f1=per_shard,
+        run_id=run.run_id,
+        train_routes=run.train_routes,
+        epochs=run.epochs,
+        recipe=OmegaConf.to_container(OmegaConf.load(recipe_path)) if recipe_path.exists() else {},
+    )
+    (out / MODEL_JSON).write_text(json.dumps(asdict(record), indent=1) + "\n")
+    (out / "README.md").write_text(model_card(record))
+    return record
+
+
+def iter_dataset_shard(split_dir: Path, index: int):
+    """The samples of shard ``index`` of a split, checked against its manifest."""
+    from pipeline.dataset.shards import iter_checked_shard, read_manifest
+
+    entry = read_manifest(split_dir)[shard_name(index)]
+    return iter_checked_shard(split_dir / shard_name(index), entry)
+
+
+def model_card(record: ShippedModel) -> str:
+    """The shipped model's README: what it is, how it was made, what it scores."""
+    data = record.dataset
+    rules = []
+    if data.get("cvrp_kept", "unserved") != "unserved":
+        rules.append(f"CVRP kept set {data['cvrp_kept']}")
+    if data.get("pctsptw_compared", "tsptw") != "tsptw":
+        rules.append(f"PCTSPTW compared with {data['pctsptw_compared']}")
+    model = record.recipe.get("model", {})
+    loss = record.recipe.get("loss", {})
+    shards = ", ".join(f"{k}: {100 * v:.2f} %" for k, v in record.shard_macro_f1.items())
+    return "\n".join(
+        [
+            f"# {record.name}",
+            "",
+            f"Edge classifier for {record.problem.upper()}-{record.customers} "
+            f"(label rule: {', '.join(rules) or 'rex default'}), {record.weights} weights.",
+            "",
+            f"- Training: {record.train_routes or '?'} instances, {record.epochs} epochs, loss "
+            f"`{loss.get('name', '?')}`, decoder `{model.get('decoder', '?')}` "
+            f"(causal: {model.get('decoder_causal', '?')}); run {record.run_id}.",
+            f"- Data: seed {data.get('seed')}, routes by {data.get('route_solver', {}).get('name')}, "
+            f"labels by {data.get('annotator')}; data version {record.data_version}.",
+            f"- Table 1: test macro-F1 {100 * record.test_macro_f1:.2f} % on the whole test split; "
+            f"first shards: {shards or 'none recorded'}.",
+            "",
+            "```python",
+            "from rex.model import load_classifier",
+            f'model = load_classifier("{record.name}")',
+            "```",
+            "",
+            f"Check it against its row: `python jobs/check_model.py --model {record.name} "
+            "--shards 2` (regenerates the first test shards and compares).",
+            "",
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """A check's figures: recomputed against recorded, and whether they agree."""
+
+    name: str
+    compared: dict  # shard name (or "test") -> (recorded, recomputed)
+    ok: bool
+
+
+def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) -> CheckResult:
+    """Regenerate the shipped model's test split (its first ``shards``; None: all), score, compare.
+
+    ``data_dir``: where the regenerated shards go (a temporary folder by default; an
+    existing dataset of the same config there is read, not remade).
+    """
+    from rex.model.shipped import shipped_dir
+
+    folder = shipped_dir(name)
+    record = ShippedModel(**json.loads((folder / MODEL_JSON).read_text()))
+    from pipeline.dataset.provenance import DATA_VERSION
+
+    if record.data_version is not None and record.data_version != DATA_VERSION:
+        raise RexError(
+            f"{record.name} was scored on data version {record.data_version}; this code makes "
+            f"data version {DATA_VERSION}, so its test split cannot be regenerated as it was"
+        )
+    model = load_classifier(folder / "classifier.pt")
+    with tempfile.TemporaryDirectory(prefix="rex-check-") as scratch:
+        output = Path(data_dir) if data_dir else Path(scratch) / "data"
+        dataset = {**record.dataset, "output": str(output)}
+        config: DataConfig = OmegaConf.to_object(
+            OmegaConf.merge(OmegaConf.structured(DataConfig), dataset)
+        ).check()
+        total = shard_count(config, "test")
+        count = total if shards is None else min(shards, total)
+        tools = None
+        compared = {}
+        parts = []
+        for index in range(count):
+            if not (output / "test" / shard_name(index)).exists():
+                tools = tools or ShardTools.for_config(config)
+                save_shard(config, make_shard(config, "test", index, tools))
+            part = list(iter_dataset_shard(output / "test", index))
+            parts += part
+            key = shard_name(index)
+            if key in record.shard_macro_f1:
+                compared[key] = (record.shard_macro_f1[key], classifier_macro_f1(model, part))
+            if progress is not None:
+                print(f"  test shard {index + 1}/{count} ready", file=progress, flush=True)
+        if count == total:
+            compared["test"] = (record.test_macro_f1, classifier_macro_f1(model, parts))
+    ok = all(
+        abs(a - b) <= (FULL_TOLERANCE if key == "test" else SHARD_TOLERANCE)
+        for key, (a, b) in compared.items()
+    )
+    if not compared:
+        raise RexError(f"{record.name} records no figure for the first {count} test shard(s)")
+    return CheckResult(record.name, compared, ok)

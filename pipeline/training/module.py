@@ -1,0 +1,156 @@
+"""The edge classifier as a LightningModule: one shared step for train / val / test."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import lightning as L
+import numpy as np
+import torch
+
+from rex.metrics import f1_per_step, macro_f1, per_class_f1, sequential_confusion
+from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, RouteBatch, edge_loss
+from rex.problems.compared import CLASS_NAMES
+
+
+def route_sequences(batch: RouteBatch, predicted: torch.Tensor) -> tuple[list, list]:
+    """(truth, prediction) label sequences of every route of a batch, padding dropped."""
+    lengths = batch.step_mask.sum(dim=1).tolist()
+    truth = batch.labels.cpu().numpy()
+    pred = predicted.cpu().numpy()
+    return (
+        [truth[i, :k] for i, k in enumerate(lengths)],
+        [pred[i, :k] for i, k in enumerate(lengths)],
+    )
+
+
+class EdgeClassifierModule(L.LightningModule):
+    """Trains an :class:`~rex.model.EdgeClassifier` with the configured loss (Adam).
+
+    Parameters
+    ----------
+    model
+        Keyword arguments of :class:`~rex.model.ClassifierConfig` (``problem`` included).
+    loss
+        Keyword arguments of :class:`~rex.model.LossConfig`.
+    lr
+        Adam learning rate (paper: 1e-3; 1e-4 for CVRP-50).
+    schedule
+        Keyword arguments of :class:`~pipeline.training.config.OptimSection`'s
+        schedule fields (``schedule``, ``plateau_*``, ``min_lr``); None: constant.
+    """
+
+    def __init__(
+        self, model: dict, loss: dict, lr: float = 1e-3, schedule: dict | None = None
+    ) -> None:
+        super().__init__()
+        # in the checkpoint, not in the logger: training logs its own flat parameters once
+        self.save_hyperparameters(logger=False)
+        self.model_config = ClassifierConfig(**model)
+        self.loss_config = LossConfig(**loss)
+        self.model = EdgeClassifier(self.model_config)
+        self.class_names = CLASS_NAMES[self.model_config.problem]
+        self._seen: dict[str, tuple[list, list]] = {}
+        self.results: dict[str, dict] = {}
+        self.train_routes = 0  # routes trained on, for the throughput figure
+        self._losses: dict[str, list[float]] = {}  # per stage: [sum of loss x routes, routes]
+        #: each stage's mean loss over its last finished epoch (the epoch history reads it)
+        self.epoch_loss: dict[str, float] = {}
+
+    def forward(self, batch: RouteBatch) -> torch.Tensor:
+        return self.model(batch)
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        schedule = self.hparams.schedule or {}
+        if schedule.get("schedule", "constant") == "constant":
+            return optimizer
+        plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            optimizer,
+            mode="max",
+            factor=schedule["plateau_factor"],
+            patience=schedule["plateau_patience"],
+            threshold=schedule["plateau_threshold"],
+            threshold_mode="abs",  # macro-F1 points, not a share of the score
+            min_lr=schedule["min_lr"],
+        )
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": plateau, "monitor": "val_macro_f1", "interval": "epoch"},
+        }
+
+    def _common_step(self, batch: RouteBatch, stage: str) -> torch.Tensor:
+        logits = self.model(batch)
+        loss = edge_loss(logits, batch.labels, self.loss_config)
+        self.log(
+            f"{stage}_loss",
+            loss,
+            batch_size=batch.num_routes,
+            on_step=stage == "train",
+            on_epoch=True,
+            prog_bar=True,
+        )
+        total = self._losses.setdefault(stage, [0.0, 0])
+        total[0] += float(loss.detach()) * batch.num_routes
+        total[1] += batch.num_routes
+        truth, predicted = route_sequences(batch, logits.detach().argmax(dim=-1))
+        seen = self._seen.setdefault(stage, ([], []))
+        seen[0].extend(truth)
+        seen[1].extend(predicted)
+        return loss
+
+    def training_step(self, batch, batch_idx):
+        self.train_routes += batch.num_routes
+        return self._common_step(batch, "train")
+
+    def validation_step(self, batch, batch_idx):
+        self._common_step(batch, "val")
+
+    def test_step(self, batch, batch_idx):
+        self._common_step(batch, "test")
+
+    def _epoch_metrics(self, stage: str) -> None:
+        truth, predicted = self._seen.pop(stage, ([], []))
+        loss_sum, routes = self._losses.pop(stage, (0.0, 0))
+        if routes:
+            self.epoch_loss[stage] = loss_sum / routes
+        if not truth:
+            return
+        c = self.model_config.num_classes
+        flat_truth, flat_pred = np.concatenate(truth), np.concatenate(predicted)
+        self.log(f"{stage}_macro_f1", macro_f1(flat_truth, flat_pred, c), prog_bar=True)
+        for name, score in zip(
+            self.class_names, per_class_f1(flat_truth, flat_pred, c), strict=True
+        ):
+            if not np.isnan(score):
+                self.log(f"{stage}_f1_{name}", float(score))
+        self.results[stage] = {
+            "macro_f1": macro_f1(flat_truth, flat_pred, c),
+            "per_class_f1": per_class_f1(flat_truth, flat_pred, c).tolist(),
+            "f1_per_step": f1_per_step(truth, predicted, c).tolist(),
+            "confusion": sequential_confusion(truth, predicted, c),
+            "routes": len(truth),
+        }
+
+    def on_validation_epoch_start(self) -> None:
+        # validation runs after the epoch's training batches and before on_train_epoch_end:
+        # the training figures are complete here, so one epoch's history row holds both
+        if not self.trainer.sanity_checking:
+            self._epoch_metrics("train")
+
+    def on_train_epoch_end(self) -> None:
+        self._epoch_metrics("train")  # an epoch without validation; otherwise nothing left
+
+    def on_validation_epoch_end(self) -> None:
+        self._epoch_metrics("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._epoch_metrics("test")
+
+    def describe(self) -> dict:
+        """The model and loss settings as flat parameters (for tracking)."""
+        params = {f"model.{k}": v for k, v in asdict(self.model_config).items()}
+        params.update({f"loss.{k}": v for k, v in asdict(self.loss_config).items()})
+        params["lr"] = self.hparams.lr
+        params["parameters"] = self.model.parameter_count()
+        return params

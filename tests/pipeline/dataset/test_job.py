@@ -1,0 +1,180 @@
+"""The dataset job's one shard loop, in process: progress, locking, bad options, the audit gate."""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from pipeline.dataset import make as ray_driver
+from pipeline.dataset.card import audit_failure
+from pipeline.dataset.config import ConfigError, load_config
+from pipeline.dataset.make import make_dataset, output_lock
+from pipeline.dataset.shards import read_manifest, verify
+from tests.pipeline.conftest import SMALL_TSPTW8, default_sigint, pid_alive
+
+SMALL = SMALL_TSPTW8
+
+
+def test_in_process_run_reports_shards_in_flight(tmp_path, monkeypatch):
+    """Progress of a shard in flight (done/total, rate, ETA) is printed while it is made."""
+    monkeypatch.setattr(ray_driver, "PROGRESS_SECONDS", 0.0)
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    log = io.StringIO()
+    summary = make_dataset(config, use_ray=False, progress=log)
+    assert summary.shards == 5 and summary.instances == 10
+    text = log.getvalue()
+    assert "in flight: train shard 0: 1/2" in text and "inst/s, ETA" in text
+    assert "[5/5] cf shard 0" in text
+    assert all(verify(tmp_path / s).ok for s in ("train", "val", "test", "cf"))
+
+
+def test_a_second_job_on_the_same_output_is_refused(tmp_path):
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    with output_lock(tmp_path), pytest.raises(ConfigError, match="another job is writing"):
+        make_dataset(config, use_ray=False)
+
+
+@pytest.mark.parametrize("workers", [0, -3])
+def test_worker_count_must_be_positive(tmp_path, workers):
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    with pytest.raises(ConfigError, match=f"workers={workers}"):
+        make_dataset(config, workers=workers)
+
+
+def run_job(*args):
+    return subprocess.run(
+        [sys.executable, "jobs/annotate.py", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_a_bad_solver_option_fails_on_the_driver_in_one_line(tmp_path):
+    """Exit 2, one line naming the option, and no worker (no Ray) started."""
+    done = run_job(*SMALL, "route_solver.options.foo=1", f"output={tmp_path}")
+    assert done.returncode == 2
+    lines = [x for x in done.stderr.splitlines() if x.startswith("annotate:")]
+    assert len(lines) == 1 and "foo" in lines[0]
+    assert "Traceback" not in done.stderr and "Ray" not in done.stderr
+
+
+def test_the_job_reports_label_agreement_and_passes_the_gate(tmp_path):
+    done = run_job(
+        *SMALL,
+        "annotator=lkh",
+        "audit.min_routes=0",
+        "audit.fraction=1.0",
+        f"output={tmp_path}",
+        "--no-ray",
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout.splitlines()[-1])
+    assert 0.995 <= summary["label_agreement"] <= 1.0
+    card = (tmp_path / "README.md").read_text()
+    assert "Annotator: lkh (fast): TSP compared problems by lkh (runs=1, max_trials=10" in card
+    assert "TSPTW by" not in card  # a TSPTW edge is compared with the TSP alone
+
+
+def test_the_audit_gate_fails_below_the_threshold(tmp_path):
+    """Disagreeing audit counts (manifest edited as a bad annotator would leave it) fail the gate."""
+    config = load_config(
+        None,
+        [*SMALL, "annotator=lkh", "audit.min_routes=0", "audit.fraction=1.0", f"output={tmp_path}"],
+    )
+    make_dataset(config, use_ray=False, progress=io.StringIO())
+    assert audit_failure(config) is None
+    path = tmp_path / "train" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    for entry in manifest["shards"]:
+        (a, b), (c, d) = entry["audit"]["confusion"]
+        entry["audit"]["confusion"] = [[0, a + b], [c + d, 0]]  # every edge the other class
+    path.write_text(json.dumps(manifest))
+    message = audit_failure(config)
+    assert message is not None and "below audit.min_agreement=99.50 %" in message
+
+
+def test_a_full_disk_is_one_line_and_leaves_no_partial_shard(tmp_path):
+    """ENOSPC while a shard is written (its temporary file is /dev/full): a clear error, no .tmp."""
+    from pipeline.dataset.samples import make_shard
+    from pipeline.dataset.shards import ShardError, shard_name, write_shard
+
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    result = make_shard(config, "val", 0)
+    (tmp_path / "val").mkdir()
+    tmp = tmp_path / "val" / f".{shard_name(0)}.tmp"
+    tmp.symlink_to("/dev/full")
+    with pytest.raises(ShardError, match="No space left on device"):
+        write_shard(tmp_path / "val", 0, result.samples, config.hash())
+    assert not tmp.exists() and not tmp.is_symlink()
+    assert not (tmp_path / "val" / shard_name(0)).exists()
+
+
+def test_an_output_that_cannot_be_written_is_one_line(tmp_path):
+    (tmp_path / "a-file").write_text("not a directory")
+    done = run_job(*SMALL, f"output={tmp_path}/a-file/dataset", "--no-ray")
+    assert done.returncode == 2 and "cannot be written" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def _stop_after_first_shard(signum, *args):
+    """Run the job, send ``signum`` once its first shard is saved.
+
+    Returns (returncode, stderr, the job's child processes when it was signalled).
+    """
+    from pipeline.ray_watchdog import descendants
+
+    proc = subprocess.Popen(
+        [sys.executable, "jobs/annotate.py", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_sigint,  # as in a terminal, also where this suite ignores SIGINT
+    )
+    lines, children = [], []
+    for line in proc.stderr:
+        lines.append(line)
+        if line.startswith("[1/"):
+            children = descendants(proc.pid)
+            proc.send_signal(signum)
+            break
+    lines.extend(proc.stderr)
+    return proc.wait(timeout=120), "".join(lines), children
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("signum", "code", "said", "ray"),
+    [
+        (signal.SIGINT, 130, "interrupted (Ctrl-C)", False),
+        (signal.SIGTERM, 143, "stopped by SIGTERM", True),
+    ],
+)
+def test_a_stopped_job_says_what_it_kept_and_the_same_command_resumes(
+    tmp_path, signum, code, said, ray
+):
+    """Ctrl-C or SIGTERM mid-run: one line, no partial shard, and a rerun completes the dataset."""
+    args = [*SMALL, "splits.train=60", "shard_size=2", f"output={tmp_path}/ds"]
+    args += [] if ray else ["--no-ray"]
+    returncode, stderr, children = _stop_after_first_shard(signum, *args)
+    assert returncode == code, stderr[-2000:]
+    assert bool(children) is ray  # Ray's processes, all ended with the job
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(pid_alive(pid) for pid in children):
+        time.sleep(0.5)
+    assert not [pid for pid in children if pid_alive(pid)]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith(f"annotate: {said}; ") and "rerun the same command" in last
+    made = int(re.search(r"; (\d+) of the \d+ missing shards made and kept", last)[1])
+    assert 1 <= made < 33 and "Traceback" not in stderr
+    assert len(read_manifest(tmp_path / "ds" / "train")) == made
+    assert not list((tmp_path / "ds").rglob(".*.tmp"))
+    again = run_job(*SMALL, "splits.train=60", "shard_size=2", f"output={tmp_path}/ds", "--no-ray")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"{33 - made} of 33 shards to make" in again.stderr
+    assert f"so far: {made} of 33 shards made; " in again.stderr and "worker-hours" in again.stderr
+    assert all(verify(tmp_path / "ds" / s).ok for s in ("train", "val", "test", "cf"))

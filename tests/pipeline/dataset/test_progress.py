@@ -1,0 +1,70 @@
+"""Dataset progress: shards and instances made per split, and the worker-hours left."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pipeline.dataset.config import load_config
+from pipeline.dataset.progress import dataset_progress
+from pipeline.dataset.samples import make_shard, read_timings, save_shard
+from pipeline.dataset.shards import shard_name
+from rex.cli import main
+from tests.pipeline.conftest import SMALL_TSPTW8
+
+SMALL = SMALL_TSPTW8
+
+
+def test_a_new_output_has_nothing_made_and_no_rate(tmp_path):
+    """Before the first shard every split is empty and no time is guessed."""
+    progress = dataset_progress(load_config(None, [*SMALL, f"output={tmp_path}"]))
+    assert (progress.shards_made, progress.shards) == (0, 5)
+    assert [s.split for s in progress.splits] == ["train", "val", "test", "cf"]
+    assert progress.seconds_per_instance is None and progress.worker_hours_left is None
+    assert progress.line() == "0 of 5 shards made; no rate measured yet"
+
+
+@pytest.fixture(scope="module")
+def one_shard_made(tmp_path_factory):
+    root = tmp_path_factory.mktemp("progress")
+    config = load_config(None, [*SMALL, f"output={root}"])
+    save_shard(config, make_shard(config, "train", 0))
+    # the sidecar of a shard interrupted before the manifest listed it
+    orphan = root / "train" / f"{shard_name(1)}.timings.json"
+    orphan.write_text(json.dumps([{"key": "x", "solve_seconds": 99.0, "annotate_seconds": 1.0}]))
+    return config
+
+
+def test_made_shards_count_and_their_measured_rate_prices_the_rest(one_shard_made):
+    """One train shard made: its samples' mean seconds price the 8 instances left."""
+    progress = dataset_progress(one_shard_made)
+    train = progress.splits[0]
+    assert (train.shards_made, train.instances_made, train.instances_left) == (1, 2, 2)
+    listed = read_timings(one_shard_made.output + "/train")
+    made = [t for t in listed if t.key != "x"]  # the orphan sidecar is not the shard's
+    rate = sum(t.solve_seconds + t.annotate_seconds for t in made) / len(made)
+    assert train.seconds_per_instance == pytest.approx(rate)
+    assert progress.seconds_per_instance == pytest.approx(rate)
+    assert progress.worker_hours_left == pytest.approx(8 * rate / 3600)
+    assert progress.line().startswith("1 of 5 shards made; 8 instances left, about ")
+
+
+def test_rex_data_progress_prints_the_summary_of_a_config(one_shard_made, capsys):
+    """The command takes the job's config and overrides and prints JSON per split."""
+    args = ["data", "progress", *SMALL, f"output={one_shard_made.output}"]
+    assert main([*args[:2], "--config", "configs/data/tsptw20.yaml", *args[2:]]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["output"] == one_shard_made.output
+    assert (out["shards_made"], out["shards"]) == (1, 5)
+    assert out["splits"]["train"]["instances_made"] == 2
+    assert out["splits"]["val"]["seconds_per_instance"] is None
+    assert out["worker_hours_left"] is not None
+
+
+def test_rex_data_progress_names_a_bad_override(tmp_path, capsys):
+    """A key the dataset config does not have is an error in one line."""
+    args = ["data", "progress", "--config", "configs/data/tsptw20.yaml", "splits.nope=3"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "nope" in err and err.count("\n") == 1

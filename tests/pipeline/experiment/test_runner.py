@@ -1,0 +1,227 @@
+"""The experiment job: a declared experiment runs on a real local Ray, resumes, and refuses bad files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipeline.dataset.config import ConfigError
+from pipeline.experiment.spec import load_experiment
+
+pytestmark = [pytest.mark.ray, pytest.mark.training]
+
+TINY = Path("configs/experiments/tiny.yaml")
+
+
+def tiny_config(tmp_path: Path, **changes) -> Path:
+    """The shipped tiny experiment with every output under ``tmp_path`` (and ``changes``)."""
+    data = yaml.safe_load(TINY.read_text())
+    data["runs"] = str(tmp_path / "runs")
+    data["tracking"]["uri"] = f"sqlite:///{tmp_path}/mlflow.db"
+    dataset = data["datasets"]["tsptw8"]
+    dataset["overrides"] = [o for o in dataset["overrides"] if not o.startswith("output=")]
+    dataset["overrides"].append(f"output={tmp_path}/data/tsptw8")
+    data["tables"]["tsptw8"]["out"] = str(tmp_path / "table1" / "tsptw8")
+    for key, value in changes.items():
+        data[key] = value
+    path = tmp_path / "experiment.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def run_job(config: Path, *args, timeout=900, **popen) -> subprocess.CompletedProcess:
+    """``jobs/experiment.py --config CONFIG ARGS`` in a fresh interpreter."""
+    return subprocess.run(
+        [sys.executable, "jobs/experiment.py", "--config", str(config), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        **popen,
+    )
+
+
+@pytest.mark.slow
+def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
+    """Dataset, two trainings side by side, one table; complete records; a rerun redoes nothing."""
+    config = tiny_config(tmp_path)
+    done = run_job(config)
+    assert done.returncode == 0, done.stderr[-3000:]
+    table = (tmp_path / "table1" / "tsptw8" / "table1.md").read_text()
+    for row in ("| ec_ce |", "| ec_scbce |", "| lkh |", "| exact |"):
+        assert row in table
+    for variant in ("ec_ce", "ec_scbce"):
+        record = tmp_path / "table1" / "tsptw8" / "runs" / variant
+        run = json.loads((record / "run.json").read_text())
+        history = json.loads((record / "history.json").read_text())
+        assert (
+            [r["epoch"] for r in history["epochs"]]
+            == [1, 2, 3]
+            == list(range(1, run["epochs"] + 1))
+        )
+        assert all(
+            r["train_macro_f1"] is not None and r["val_loss"] is not None for r in history["epochs"]
+        )
+        assert run["data_version"] == 2 and run["commit"] and run["wall_seconds"] > 0
+        assert "decoder_causal" in (record / "config.yaml").read_text()
+    # every training and the evaluation are children of the experiment's parent run
+    from mlflow.tracking import MlflowClient
+
+    parent = json.loads((tmp_path / "runs" / "tiny" / "parent_run.json").read_text())["run_id"]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    experiment = client.get_experiment_by_name("rex-tiny")
+    children = client.search_runs(
+        [experiment.experiment_id], f"tags.mlflow.parentRunId = '{parent}'"
+    )
+    kinds = sorted(r.data.tags.get("kind", r.data.tags.get("variant")) for r in children)
+    assert kinds == ["ec_ce", "ec_scbce", "evaluation"]
+    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("shard-*.tar")}
+    runs = {
+        v: json.loads((tmp_path / "runs/tiny/tsptw8" / v / "run.json").read_text())["run_id"]
+        for v in ("ec_ce", "ec_scbce")
+    }
+    again = run_job(config)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "rewritten from its records" in again.stderr
+    assert before == {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("shard-*.tar")}
+    assert runs == {
+        v: json.loads((tmp_path / "runs/tiny/tsptw8" / v / "run.json").read_text())["run_id"]
+        for v in ("ec_ce", "ec_scbce")
+    }
+    status = json.loads(run_job(config, "--status").stdout)
+    assert status["counts"] == {"done": 4}
+
+
+@pytest.mark.slow
+def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
+    """SIGKILL of the Ray worker mid-training: Ray retries it and it resumes its checkpoint."""
+    config = tiny_config(
+        tmp_path,
+        train_overrides=[
+            "trainer.max_epochs=12", "trainer.threads=1", "model.hidden=16", "model.heads=2",
+            "model.feedforward=16", "optim.batch_size=4",
+        ],
+    )  # fmt: skip
+    data = yaml.safe_load(config.read_text())
+    data["tables"]["tsptw8"]["variants"] = ["ec_ce"]
+    data["tables"]["tsptw8"]["baselines"] = []
+    config.write_text(yaml.safe_dump(data))
+    job = subprocess.Popen(
+        [sys.executable, "jobs/experiment.py", "--config", str(config)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    run_dir = tmp_path / "runs" / "tiny" / "tsptw8" / "ec_ce"
+    deadline, killed_after = time.monotonic() + 600, None
+    while time.monotonic() < deadline and job.poll() is None:
+        history = run_dir / "history.json"
+        checkpoint = run_dir / "checkpoints" / "last.ckpt"  # an epoch to resume from
+        if history.exists() and checkpoint.exists() and (run_dir / "worker.pid").exists():
+            epochs = len(json.loads(history.read_text())["epochs"])
+            if 1 <= epochs < 10:  # mid-training, whatever the machine's speed
+                os.kill(int((run_dir / "worker.pid").read_text()), signal.SIGKILL)
+                killed_after = json.loads(history.read_text())["epochs"]
+                break
+        time.sleep(0.05)
+    assert killed_after is not None, "the training was never seen between its epochs 1 and 10"
+    _, err = job.communicate(timeout=900)
+    assert job.returncode == 0, err[-3000:]
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["epochs"] == 12
+    state = json.loads((run_dir / "run_state.json").read_text())
+    assert state["run_id"] == run["run_id"]  # the same MLflow run went on
+    from mlflow.tracking import MlflowClient
+
+    tags = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db").get_run(run["run_id"]).data.tags
+    resumed = tags["resumed_from"]
+    assert resumed.endswith("last.ckpt")
+    history = json.loads((run_dir / "history.json").read_text())["epochs"]
+    assert [r["epoch"] for r in history] == list(range(1, 13))
+    # the epochs before the one in flight were not trained again: their rows (seconds
+    # included) are the ones written before the kill; at most the last one was redone
+    assert history[: len(killed_after) - 1] == killed_after[:-1]
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"tables": {"tsptw8": {"variants": ["ec_magic"]}}}, "unknown variant 'ec_magic'"),
+        ({"variants": {"ec_ce": {"overrides": ["optim.learning=1"]}}}, "optim.learning"),
+        (
+            {"datasets": {"tsptw8": {"config": "configs/data/nope.yaml"}}},
+            "config file 'configs/data/nope.yaml' does not exist",
+        ),
+        ({"tables": {"tsptw8": {"dataset": "cvrp9"}}}, "dataset 'cvrp9': not one of"),
+        ({"colour": "red"}, "colour"),
+    ],
+)
+def test_a_bad_experiment_file_names_what_is_wrong(tmp_path, change, message):
+    """Unknown variants, overrides, keys and missing configs are refused before anything runs."""
+    import omegaconf
+
+    base = omegaconf.OmegaConf.load(tiny_config(tmp_path))
+    path = tmp_path / "bad.yaml"
+    omegaconf.OmegaConf.save(omegaconf.OmegaConf.merge(base, change), path)
+    with pytest.raises(ConfigError, match=message):
+        load_experiment(path)
+    done = run_job(path, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and "experiment: error:" in done.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow
+def test_a_variant_asking_for_more_cpus_than_the_cluster_is_refused(tmp_path):
+    """A training that asks for more CPUs than the cluster has: exit 2 before any step."""
+    import omegaconf
+
+    base = omegaconf.OmegaConf.load(tiny_config(tmp_path))
+    path = tmp_path / "greedy.yaml"
+    omegaconf.OmegaConf.save(
+        omegaconf.OmegaConf.merge(base, {"variants": {"ec_ce": {"cpus": 64}}}), path
+    )
+    done = run_job(path, timeout=300)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert "asks for 64 CPU(s)" in done.stderr
+    assert not (tmp_path / "data").exists()
+
+
+def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
+    """Before any run every step waits; the JSON names each dataset, training and table."""
+    done = run_job(tiny_config(tmp_path), "--status", timeout=120)
+    assert done.returncode == 0, done.stderr
+    status = json.loads(done.stdout)
+    assert status["datasets"]["tsptw8"] == {"state": "waiting", "shards": 0, "of": 7}
+    assert {k: v["state"] for k, v in status["trainings"].items()} == {
+        "tsptw8/ec_ce": "waiting",
+        "tsptw8/ec_scbce": "waiting",
+    }
+    assert status["tables"]["tsptw8"]["state"] == "waiting"
+
+
+def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):
+    """The N = 20 experiment rewrites every committed table from its records, unchanged."""
+    import shutil
+
+    shutil.copytree("results/table1", tmp_path / "results" / "table1")
+    shutil.copytree("configs", tmp_path / "configs")
+    done = subprocess.run(
+        [sys.executable, str(Path("jobs/experiment.py").resolve()), "--config",
+         "configs/experiments/table1-n20.yaml", "tracking.uri=off"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "rewritten from its records" in done.stderr
+    for committed in sorted(Path("results/table1").rglob("*")):
+        if committed.is_file():
+            rebuilt = tmp_path / committed
+            assert rebuilt.read_bytes() == committed.read_bytes(), f"{committed} changed"
+    assert not (tmp_path / "data").exists()  # no dataset was needed

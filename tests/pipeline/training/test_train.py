@@ -1,0 +1,219 @@
+"""Training: Lightning run, best checkpoint, MLflow params/metrics/artifacts/registry, seeding."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")
+mlflow = pytest.importorskip("mlflow")
+
+from mlflow.tracking import MlflowClient  # noqa: E402
+
+from pipeline.dataset.config import ConfigError  # noqa: E402
+from pipeline.training.config import load_train_config  # noqa: E402
+from pipeline.training.train import read_run, train  # noqa: E402
+from rex.model import load_classifier  # noqa: E402
+from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
+
+pytestmark = [pytest.mark.training, pytest.mark.mlflow]
+
+
+def tiny_config(tmp_path, name="run", *extra):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    return load_train_config(
+        "configs/model/ec_scbce.yaml",
+        [
+            *TINY_MODEL,
+            "trainer.max_epochs=2",
+            "trainer.accelerator=cpu",
+            f"output={tmp_path}/{name}",
+            f"tracking.uri={uri}",
+            "tracking.experiment=tests",
+            *extra,
+        ],
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_dataset, tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("train")
+    return tmp_path, train(tiny_config(tmp_path), tiny_dataset)
+
+
+def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
+    _, result = trained
+    assert result.problem == "tsptw" and result.customers == 8 and result.epochs == 2
+    assert read_run(result.run_dir) == result
+    model = load_classifier(result.classifier)
+    assert model.config.hidden == 16 and model.config.problem == "tsptw"
+    assert 0.0 <= result.val_macro_f1 <= 1.0 and result.train_routes_per_second > 0
+
+
+def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
+    _, result = trained
+    client = MlflowClient(result.tracking_uri)
+    run = client.get_run(result.run_id)
+    assert run.data.params["model.hidden"] == "16"
+    assert run.data.params["loss.name"] == "scbce"
+    assert run.data.params["augment"] == "none"
+    assert len(client.get_metric_history(result.run_id, "val_macro_f1")) == 2
+    assert run.data.metrics["test_macro_f1"] == pytest.approx(result.test_macro_f1)
+    files = {
+        a.path
+        for folder in ("figures", "checkpoint", "metrics")
+        for a in client.list_artifacts(result.run_id, folder)
+    }
+    assert {
+        "figures/confusion_test.png",
+        "checkpoint/best.ckpt",
+        "checkpoint/classifier.pt",
+        "metrics/test_metrics.json",
+    } <= files
+    metrics = json.loads((Path(result.run_dir) / "test_metrics.json").read_text())
+    assert metrics["macro_f1"] == pytest.approx(result.test_macro_f1)
+    assert len(metrics["f1_per_step"]) == 9
+    assert set(metrics["per_class_f1"]) == {"route_length", "time_window"}
+    # TSPTW routes all have 9 edges: each step's confusion counts every test route once
+    assert sum(map(sum, metrics["confusion_per_step"][0])) == metrics["routes"]
+    version = client.get_model_version(result.registered_model, result.model_version)
+    assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
+
+
+def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset):
+    """run.json: training size, precision, hardware and the wall time of its epochs."""
+    _, result = trained
+    shards = json.loads((Path(tiny_dataset) / "train" / "manifest.json").read_text())["shards"]
+    assert result.train_routes == sum(e["samples"] for e in shards)
+    assert result.precision == "32-true"
+    assert result.hardware.startswith(("CPU ", "GPU "))
+    assert result.train_seconds > 0
+
+
+def test_best_checkpoint_is_the_best_validation_epoch(trained):
+    _, result = trained
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
+    assert result.val_macro_f1 == pytest.approx(max(m.value for m in history))
+
+
+def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained):
+    """Seeded and deterministic: a second run reproduces the weights; it registers version 2."""
+    store, first_run = trained
+    again = train(tiny_config(store, "again"), tiny_dataset)
+    first = load_classifier(first_run.classifier).state_dict()
+    second = load_classifier(again.classifier).state_dict()
+    assert all(torch.equal(first[k], second[k]) for k in first)
+    assert again.run_id != first_run.run_id
+    assert int(again.model_version) == int(first_run.model_version) + 1
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["loss.nmae=ce"], "key 'loss.nmae'"),
+        (["loss.name=focal"], "loss.name 'focal'"),
+        (["model.decoder=mlp", "loss.name=scbce"], "needs the sequential decoder"),
+        (["optim.lr=abc"], "key 'optim.lr'"),
+        (["optim.lr=nan"], "optim.lr \\(nan\\)"),
+        (["trainer.precision=fp7"], "trainer.precision 'fp7'"),
+        (["trainer.accelerator=tpu9"], "trainer.accelerator 'tpu9'"),
+        (["data.train_limit=-1"], "data.train_limit must be >= 1"),
+        (["trainer.threads=0"], "trainer.threads"),
+        (["trainer.early_stop_patience=0"], "trainer.early_stop_patience must be >= 1"),
+        (["optim.schedule=cosine"], "optim.schedule 'cosine'"),
+        (["optim.plateau_factor=1.5"], "optim.plateau_factor \\(1.5\\)"),
+        (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
+        (["data.augment=rotate"], "data.augment 'rotate': expected one of"),
+        (["model.positional_encoding=rope"], "model.positional_encoding 'rope': expected one of"),
+    ],
+)
+def test_bad_training_configs_are_named(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_train_config(None, overrides)
+
+
+def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, tmp_path):
+    """Patience 1 with an unreachable min_delta: epoch 2 cannot improve, so epoch 3 never runs."""
+    config = tiny_config(
+        tmp_path,
+        "early",
+        "trainer.max_epochs=6",
+        "trainer.early_stop_patience=1",
+        "trainer.early_stop_min_delta=1.0",
+    )
+    result = train(config, tiny_dataset)
+    assert result.epochs == 2
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
+    assert len(history) == 2
+
+
+def test_a_plateau_schedule_lowers_the_learning_rate_when_validation_is_flat(
+    tiny_dataset, tmp_path
+):
+    """An unreachable threshold makes every epoch after the first flat: the rate halves each time."""
+    config = tiny_config(
+        tmp_path,
+        "plateau",
+        "trainer.max_epochs=4",
+        "optim.schedule=plateau",
+        "optim.plateau_patience=0",
+        "optim.plateau_factor=0.5",
+        "optim.plateau_threshold=1.0",
+    )
+    result = train(config, tiny_dataset)
+    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "lr-Adam")
+    rates = [m.value for m in sorted(history, key=lambda m: m.step)]
+    # logged at each epoch's start; epoch 1 sets the best score, so epoch 2 still runs at 1e-3
+    assert rates == pytest.approx([1e-3, 1e-3, 5e-4, 2.5e-4])
+
+
+def test_every_shipped_model_config_loads():
+    """The five Table-1 variants, with the ablations named by file."""
+    from pathlib import Path
+
+    names = {p.stem: load_train_config(p) for p in Path("configs/model").glob("*.yaml")}
+    assert set(names) == {"ec_ce", "ec_cbce", "ec_scbce", "ec_minus_enc_scbce", "ec_minus_dec_cbce"}
+    assert names["ec_minus_enc_scbce"].model.node_encoder == "mlp"
+    assert names["ec_minus_dec_cbce"].model.decoder == "mlp"
+
+
+def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "jobs/train.py", "--data", str(tmp_path / "none"), f"output={tmp_path}/r"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith("train: error:")
+    assert "no shards" in proc.stderr
+
+
+def test_a_gpu_asked_for_on_a_machine_without_one_is_refused():
+    config = load_train_config(None, ["trainer.accelerator=gpu"])
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    with pytest.raises(ConfigError, match="no CUDA GPU is visible"):
+        config.check_hardware()
+
+
+def test_cached_examples_are_the_examples_read_from_the_shards(tiny_dataset):
+    """The in-memory cache yields exactly what a fresh read of the shards yields, epoch after epoch."""
+    from pipeline.training.data import RouteShards
+
+    cache: dict = {}
+    fresh = list(RouteShards(tiny_dataset / "train", shuffle=True, seed=3))
+    for epoch in range(2):
+        cached = RouteShards(tiny_dataset / "train", shuffle=True, seed=3, cache=cache)
+        cached.set_epoch(epoch)
+        reference = RouteShards(tiny_dataset / "train", shuffle=True, seed=3)
+        reference.set_epoch(epoch)
+        ours, theirs = list(cached), list(reference)
+        assert [e.tails[0].tolist() for e in ours] == [e.tails[0].tolist() for e in theirs]
+        assert [e.labels[0].tolist() for e in ours] == [e.labels[0].tolist() for e in theirs]
+    assert len(cache) == len(RouteShards(tiny_dataset / "train").slices)
+    assert len(fresh) == 24
