@@ -1,4 +1,4 @@
-# One image for the Ray head, the Ray workers and the jobs (annotate, train, evaluate, retrain).
+# One image for the Ray head, the Ray workers and the jobs (make_dataset, train, evaluate, retrain).
 #   CPU:  docker build -f docker/Dockerfile -t rex:cpu .
 #   CUDA: docker build -f docker/Dockerfile --build-arg TORCH_INDEX=https://download.pytorch.org/whl/cu126 \
 #           --build-arg TORCH_VERSION=2.13.0 -t rex:cuda .

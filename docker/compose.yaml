@@ -4,7 +4,7 @@
 #   docker compose -p rex -f docker/compose.yaml up -d
 #   docker compose -p rex -f docker/compose.yaml exec ray-head ray job submit \
 #     --address http://127.0.0.1:8265 --working-dir /opt/rex -- \
-#     python jobs/annotate.py --config configs/data/tsptw20.yaml output=/data/tsptw20
+#     python jobs/make_dataset.py --config configs/data/tsptw20.yaml output=/data/tsptw20
 # MLflow UI: http://127.0.0.1:5000   Ray dashboard: http://127.0.0.1:8265
 
 x-rex: &rex

@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     data = out / "data" / "tsptw20"
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import annotate as annotate_job
+    import make_dataset as dataset_job
 
     dataset = [
         "problem=tsptw",
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
         "annotator=exact",  # a small demo set: exact labels cost little, and need no audit
         f"output={data}",
     ]
-    code = annotate_job.main(
+    code = dataset_job.main(
         ["--config", "configs/data/tsptw20.yaml", *dataset] + (["--no-ray"] if args.no_ray else [])
     )
     if code:

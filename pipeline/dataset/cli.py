@@ -31,7 +31,7 @@ def register(subparsers) -> None:
         "progress", help="shards made so far and the worker-hours left, of a dataset config"
     )
     progress.add_argument(
-        "--config", required=True, help="dataset config YAML (as given to jobs/annotate.py)"
+        "--config", required=True, help="dataset config YAML (as given to jobs/make_dataset.py)"
     )
     progress.add_argument("overrides", nargs="*", help="the same dot-list overrides")
     progress.set_defaults(handler=_progress)

@@ -98,7 +98,7 @@ def _sigterm_kept():
 
     Ray's core installs a C-level handler that aborts the driver (exit -6) on
     SIGTERM, skipping every ``finally``; a job that handles SIGTERM itself
-    (``jobs/annotate.py``: stop, say what was kept) gets its handler back.
+    (``jobs/make_dataset.py``: stop, say what was kept) gets its handler back.
     """
     own = signal.getsignal(signal.SIGTERM)
     mine = callable(own) and threading.current_thread() is threading.main_thread()

@@ -65,7 +65,7 @@ def test_a_size_no_instance_can_have_is_refused_before_anything_is_made(tmp_path
     with pytest.raises(ConfigError, match=r"customers=20000: .* at most 10000 customers"):
         load_config(None, [*TINY, "customers=20000"])
     done = subprocess.run(
-        [sys.executable, "jobs/annotate.py", "--no-ray", "customers=20000", f"output={tmp_path}/d"],
+        [sys.executable, "jobs/make_dataset.py", "--no-ray", "customers=20000", f"output={tmp_path}/d"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert done.returncode == 2 and "Traceback" not in done.stderr

@@ -50,7 +50,7 @@ def test_worker_count_must_be_positive(tmp_path, workers):
 
 def run_job(*args):
     return subprocess.run(
-        [sys.executable, "jobs/annotate.py", *args], capture_output=True, text=True, timeout=300
+        [sys.executable, "jobs/make_dataset.py", *args], capture_output=True, text=True, timeout=300
     )
 
 
@@ -58,7 +58,7 @@ def test_a_bad_solver_option_fails_on_the_driver_in_one_line(tmp_path):
     """Exit 2, one line naming the option, and no worker (no Ray) started."""
     done = run_job(*SMALL, "route_solver.options.foo=1", f"output={tmp_path}")
     assert done.returncode == 2
-    lines = [x for x in done.stderr.splitlines() if x.startswith("annotate:")]
+    lines = [x for x in done.stderr.splitlines() if x.startswith("make_dataset:")]
     assert len(lines) == 1 and "foo" in lines[0]
     assert "Traceback" not in done.stderr and "Ray" not in done.stderr
 
@@ -129,7 +129,7 @@ def _stop_after_first_shard(signum, *args):
     from pipeline.ray_watchdog import descendants
 
     proc = subprocess.Popen(
-        [sys.executable, "jobs/annotate.py", *args],
+        [sys.executable, "jobs/make_dataset.py", *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -168,7 +168,7 @@ def test_a_stopped_job_says_what_it_kept_and_the_same_command_resumes(
         time.sleep(0.5)
     assert not [pid for pid in children if pid_alive(pid)]
     last = stderr.strip().splitlines()[-1]
-    assert last.startswith(f"annotate: {said}; ") and "rerun the same command" in last
+    assert last.startswith(f"make_dataset: {said}; ") and "rerun the same command" in last
     made = int(re.search(r"; (\d+) of the \d+ missing shards made and kept", last)[1])
     assert 1 <= made < 33 and "Traceback" not in stderr
     assert len(read_manifest(tmp_path / "ds" / "train")) == made

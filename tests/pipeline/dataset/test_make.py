@@ -202,7 +202,7 @@ def test_a_sigkilled_driver_leaves_no_ray_process_behind(tmp_path):
 
     from pipeline.ray_watchdog import descendants
 
-    args = [sys.executable, "jobs/annotate.py", *SMALL, "splits.train=4000", "shard_size=50",
+    args = [sys.executable, "jobs/make_dataset.py", *SMALL, "splits.train=4000", "shard_size=50",
             f"output={tmp_path}/ds"]  # fmt: skip
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120

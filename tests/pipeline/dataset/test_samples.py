@@ -88,7 +88,7 @@ def test_shards_are_pure_functions_of_config_and_index(tmp_path):
 @pytest.mark.slow
 def test_main_job_resumes_and_recomputes_only_missing_shards(tmp_path):
     out = tmp_path / "ds"
-    command = [sys.executable, "jobs/annotate.py", "--no-ray", *SMALL, f"output={out}"]
+    command = [sys.executable, "jobs/make_dataset.py", "--no-ray", *SMALL, f"output={out}"]
     first = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
     assert first["shards_made"] == 5 and all(first["verified"].values())
     kept = (out / "train" / shard_name(0)).read_bytes()
@@ -117,7 +117,7 @@ def test_a_killed_driver_resumes_without_loss_or_duplicates(tmp_path):
 
     out = tmp_path / "ds"
     overrides = [*SMALL, "splits.train=12", "shard_size=2", f"output={out}"]
-    command = [sys.executable, "jobs/annotate.py", "--no-ray", *overrides]
+    command = [sys.executable, "jobs/make_dataset.py", "--no-ray", *overrides]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     while time.time() < deadline and not read_manifest(out / "train"):

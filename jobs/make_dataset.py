@@ -1,8 +1,8 @@
 """The main job: build an annotated route dataset as verified WebDataset shards.
 
-``python jobs/annotate.py [--config configs/data/tsptw20.yaml] [key=value ...]``
+``python jobs/make_dataset.py [--config configs/data/tsptw20.yaml] [key=value ...]``
 runs on an embedded local Ray with small embedded defaults; under ``ray job
-submit -- python jobs/annotate.py ...`` it joins the cluster (``RAY_ADDRESS``).
+submit -- python jobs/make_dataset.py ...`` it joins the cluster (``RAY_ADDRESS``).
 Overrides use OmegaConf's dot-list form (``splits.train=2000
 output=/data/tsptw20``). A rerun makes only the shards the manifests do not
 list yet. ``--no-ray`` makes the shards one after another in this process.
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
     known = SimpleNamespace(config=None, todo=[])
     return run_job(
-        "annotate",
+        "make_dataset",
         lambda: _run(args, known),
         on_stop=lambda: _kept_and_left(known.config, known.todo),
         errors=(RexError, ShardFailed),
@@ -97,10 +97,10 @@ def _run(args, known: SimpleNamespace) -> int:
     print(json.dumps(summary))
     for split, report in reports.items():
         for problem in report.problems:
-            print(f"annotate: {split}: {problem}", file=sys.stderr)
+            print(f"make_dataset: {split}: {problem}", file=sys.stderr)
     failure = audit_failure(config)
     if failure:
-        print(f"annotate: error: {failure}", file=sys.stderr)
+        print(f"make_dataset: error: {failure}", file=sys.stderr)
         return 1
     return 0 if all(r.ok for r in reports.values()) else 1
 
