@@ -293,9 +293,8 @@ class ExactAnnotator(Annotator):
         Largest residual solved by the exact TSPTW; the ``ortools`` solver above it.
     ortools : Solver, optional
         The TSPTW solver for larger residuals: PyVRP (200 iterations, fixed seed) by
-        default. OR-Tools at 100 solutions used to be it, and its weaker TSPTW optima were
-        the only disagreements between these labels and LKH's on PCTSPTW-20 (98.8 % -> 100 %
-        agreement on 336 edges, and 0.63 -> 0.42 CPU-s per route).
+        default, whose TSPTW optima are strong enough that these labels agree with LKH's
+        where both are right (``bench/annotate.py`` measures agreement and cost).
     """
 
     name: ClassVar[str] = "exact"

@@ -194,10 +194,9 @@ def cpu_has_native_bf16() -> bool | None:
 def bf16_hint(precision: str, on_cpu: bool, native_bf16: bool | None) -> str | None:
     """The warning for ``precision`` on a CPU whose bf16 support is ``native_bf16``, or None.
 
-    On a CPU without native bf16 (AVX2 only) torch emulates bf16 matrix products:
-    bf16-mixed training of EC ran at 0.10x the speed of fp32 on such a 2-core AMD
-    EPYC (``bench/train.py``, ``results/bench/train-idle-avx2.txt``), where a CPU
-    with AMX ran it 1.7x faster than fp32.
+    On a CPU without native bf16 (AVX2 only) torch emulates bf16 matrix products, so
+    bf16-mixed training is many times slower than fp32 there, while a CPU with AMX runs
+    it faster than fp32 (``bench/train.py``; figures in ``results/bench/``).
     """
     if not on_cpu or not precision.startswith("bf16") or native_bf16 is not False:
         return None

@@ -4,7 +4,7 @@ Lightning calls ``logger.finalize("failed")`` while it handles whatever stopped
 training (a crash, Ctrl-C). A Ctrl-C that lands inside an MLflow write can leave
 the SQLite store locked (MLflow rolls back on Exception, not on KeyboardInterrupt):
 MLflow then logs the lock error with a traceback and raises it, and that error
-replaces the one being handled (seen in about 1 of 4 interrupted test runs).
+would replace the one being handled.
 """
 
 from __future__ import annotations

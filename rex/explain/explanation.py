@@ -139,7 +139,7 @@ def explain(
         question,
         solver or default_solver(),
         # one solve per customer it could skip instead: exact when small, else PyVRP only
-        # (OR-Tools searching in vain for each took 20 s on TSPTW-20 seed 404531)
+        # (OR-Tools spends its whole time limit proving an infeasible skip infeasible)
         defer_solver=SolverChain([ExactTSPTWSolver(time_limit=10.0), PyVrpSolver(iterations=200)]),
         names=names,  # a question the route cannot take is refused in the user's words
         clock=clock,

@@ -45,8 +45,8 @@ def _encoder_layer(
 
     The same arithmetic as ``nn.TransformerEncoderLayer`` on the same
     parameters, but causality is ``is_causal`` (no mask tensor to build, fill
-    and broadcast over heads) and q, k, v come from one projection, which made
-    a training step about 1.2x faster on CPU (bench/train.py).
+    and broadcast over heads) and q, k, v come from one projection: less work per
+    training step on CPU (``bench/train.py`` measures it).
     """
     attention = layer.self_attn
     b, t, h = x.shape
@@ -69,11 +69,10 @@ def _split_heads(qkv: torch.Tensor, heads: int) -> tuple[torch.Tensor, ...]:
 def _attention(q, k, v, mask, dropout: float, causal: bool) -> torch.Tensor:
     """Fused attention; on CPU in fp32 even under bf16 autocast.
 
-    torch's CPU flash kernel in bf16 took ~10x longer than in fp32 for these
-    short sequences (21 nodes, 16-wide heads), backward most of all, which made
-    bf16-mixed training 3x slower than fp32; with attention in fp32 and the
-    linear layers in bf16 (AMX) a training step was 1.8x faster than fp32
-    (bench/train.py).
+    torch's CPU flash kernel is far slower in bf16 than in fp32 for sequences this
+    short (tens of nodes, 16-wide heads), backward most of all, so bf16-mixed
+    training would lose to fp32; with attention in fp32 and the linear layers in
+    bf16 (AMX) it wins (``bench/train.py`` measures both).
     """
     if q.dtype == torch.bfloat16 and q.device.type == "cpu":
         with torch.autocast("cpu", enabled=False):

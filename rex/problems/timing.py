@@ -31,7 +31,8 @@ def walk_times(
     violation : Violation or None
         The first node reached after its window closed.
     """
-    # plain Python floats in the loop: the same IEEE arithmetic as numpy scalars, ~10x faster
+    # plain Python floats in the loop: the same IEEE arithmetic as numpy scalars, without
+    # numpy's per-scalar overhead on these short loops
     nodes = np.asarray(route, dtype=np.int64)
     legs = distances[nodes[:-1], nodes[1:]].tolist()
     opens, closes = windows[nodes, 0].tolist(), windows[nodes, 1].tolist()
