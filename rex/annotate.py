@@ -63,6 +63,7 @@ from typing import ClassVar
 import numpy as np
 
 from rex.errors import RexError, RouteError, SolveError, UnsupportedError, check_choice
+from rex.problems import get_problem
 from rex.problems.base import RoutingInstance
 from rex.problems.compared import (
     CLASS_NAMES,
@@ -237,7 +238,7 @@ class Annotator:
         start from, when it is a :class:`~rex.solvers.Solver` that uses hints.
         """
         if prefix[-1] == 0 and len(prefix) > 1:  # the prefix closed the tour
-            if kind == "pctsp":  # skipping is allowed: feasible once the prize target is met
+            if not get_problem(kind).visits_all:  # may skip: feasible once the prize is met
                 local = {int(node): i for i, node in enumerate(kept)}
                 closed = tuple(local[v] for v in prefix)
                 data = IntegerData(compared_instance(instance, kept, kind))
@@ -264,7 +265,7 @@ class Annotator:
             else:
                 solution = solver.solve(sub, local_prefix)
         except SolveError:
-            if kind == "tsptw":
+            if get_problem(kind).has_windows:
                 return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
             raise
         finally:
@@ -451,12 +452,18 @@ class HeuristicAnnotator(Annotator):
                     step = previous[1]
                 else:
                     step = (
-                        kind == "tsptw" and self._tsp_meets_windows(instance, kept, prefix, carried)
+                        get_problem(kind).has_windows
+                        and self._tsp_meets_windows(instance, kept, prefix, carried)
                     ) or self._solve(instance, kept, kind, prefix, self._hint(carried, kind))
                 if step.route is None:
                     continue
                 candidate = step.route
-                if t == 1 and candidate[1] != route[1] and kind != "tsptw" and instance.symmetric:
+                if (
+                    t == 1
+                    and candidate[1] != route[1]
+                    and not get_problem(kind).has_windows  # a timed tour has one direction
+                    and instance.symmetric
+                ):
                     candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)
                 carried[kind] = (kept_key, _Step(step.value, candidate))
                 if candidate[t] == route[t]:

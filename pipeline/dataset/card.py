@@ -92,11 +92,13 @@ def plot_ratios(per_step: np.ndarray, names: tuple[str, ...], path: Path) -> Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     fig, ax = plt.subplots(figsize=(7, 3.2))
     steps = np.arange(1, per_step.shape[0] + 1)
     ax.stackplot(steps, per_step.T * 100, labels=names)
     ax.set_xlabel("step")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # steps are whole numbers
     ax.set_ylabel("share of edges (%)")
     ax.set_xlim(1, max(steps[-1], 2))
     ax.set_ylim(0, 100)

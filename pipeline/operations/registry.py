@@ -13,7 +13,9 @@ example of its problem.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import warnings
 from pathlib import Path
 
@@ -82,7 +84,7 @@ def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_pa
         inputs=Schema([ColSpec("string", "instance"), ColSpec("string", "routes")]),
         outputs=Schema([ColSpec("string")]),
     )
-    with mlflow.start_run(run_id=run_id):
+    with mlflow.start_run(run_id=run_id), _quiet("mlflow.pyfunc", "mlflow.models"):
         info = mlflow.pyfunc.log_model(
             name=artifact_path,
             python_model=RexClassifierModel(),
@@ -94,6 +96,24 @@ def log_classifier_model(run_id: str, classifier: Path, class_names, artifact_pa
             metadata={"class_names": list(class_names)},
         )
     return info.model_uri, info.model_id
+
+
+@contextlib.contextmanager
+def _quiet(*loggers: str):
+    """Hold ``loggers`` at ERROR for the block: MLflow's notices while it logs a model.
+
+    It warns on every log that a Python model object is serialised with CloudPickle
+    (the model is rex's own class, loaded by rex) and says that it validates the input
+    example; a failed validation still raises.
+    """
+    saved = {name: logging.getLogger(name).level for name in loggers}
+    for name in loggers:
+        logging.getLogger(name).setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        for name, level in saved.items():
+            logging.getLogger(name).setLevel(level)
 
 
 def input_example(classifier: Path):

@@ -14,10 +14,11 @@ import html
 import io
 import json
 import os
+import re
 from pathlib import Path
 
 from pipeline.operations.markdown_html import markdown_to_html
-from pipeline.operations.tracking import check_tracking, tracking_uri
+from pipeline.operations.tracking import check_tracking, macro_f1_history, tracking_uri
 from pipeline.table1.paper import LABELS_NOTE, paper_f1
 from rex.atomic import write_atomic
 from rex.errors import RexError
@@ -27,10 +28,18 @@ def _img(data: bytes, alt: str) -> str:
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{base64.b64encode(data).decode()}">'
 
 
-CURVES = (
-    ("loss", "loss", (("train_loss_epoch", "train"), ("val_loss", "validation"))),
-    ("macro-F1", "macro-F1 (%)", (("train_macro_f1", "train"), ("val_macro_f1", "validation"))),
-)
+def _loss_points(client, run_id: str, stage: str) -> list[tuple[int, float]]:
+    key = "train_loss_epoch" if stage == "train" else "val_loss"
+    return [(i + 1, m.value) for i, m in enumerate(client.get_metric_history(run_id, key))]
+
+
+def _f1_points(client, run_id: str, stage: str) -> list[tuple[int, float]]:
+    return [(epoch, 100 * f1) for epoch, f1 in macro_f1_history(client, run_id, stage)]
+
+
+#: the two training-curve panels: (title, axis label, the points of one stage)
+CURVES = (("loss", "loss", _loss_points), ("macro-F1", "macro-F1 (%)", _f1_points))
+STAGES = (("train", "train"), ("val", "validation"))
 
 
 def _curves(client, run) -> bytes:
@@ -39,16 +48,17 @@ def _curves(client, run) -> bytes:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3))
-    for ax, (title, label, keys) in zip(axes, CURVES, strict=True):
-        for key, name in keys:
-            history = client.get_metric_history(run.info.run_id, key)
-            if history:
-                values = [m.value * (100 if "f1" in key else 1) for m in history]
-                ax.plot(range(1, len(values) + 1), values, marker="o", label=name)
+    for ax, (title, label, points_of) in zip(axes, CURVES, strict=True):
+        for stage, name in STAGES:
+            points = points_of(client, run.info.run_id, stage)
+            if points:
+                ax.plot(*zip(*points, strict=True), marker="o", label=name)
         ax.set_title(title)
         ax.set_xlabel("epoch")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
     fig.tight_layout()
@@ -75,6 +85,20 @@ COLUMNS = {
     "cf_visits_all": "CF visiting all",
     "cf_skips": "CF skipping customers",
 }
+
+
+def merge_notes(notes: list[str]) -> str:
+    """One row's notes from all its splits, each kind of remark said once.
+
+    Every split of a classifier row repeats the same remarks with its own figures
+    ("timed on 10000 warm routes; bf16 19.07 s / 10K"); a remark that differs from
+    an earlier one only in its numbers is left out, so the first split's stays.
+    """
+    kept: dict[str, str] = {}
+    for note in notes:
+        for part in note.split("; "):
+            kept.setdefault(re.sub(r"\d+(?:\.\d+)?", "#", part), part)
+    return "; ".join(kept.values())
 
 
 def _table(rows: list[dict], problem: str | None, customers: int | None, truth: str | None) -> str:
@@ -106,14 +130,26 @@ def _table(rows: list[dict], problem: str | None, customers: int | None, truth: 
             f'<tr class="{kind}"><td>{html.escape(method)}</td>'
             + "".join(f"<td>{c}</td>" for c in cells)
             + f"<td>{'—' if paper is None else f'{paper:.1f}'}</td>"
-            + f"<td>{html.escape('; '.join(dict.fromkeys(notes)))}</td></tr>"
+            + f"<td>{html.escape(merge_notes(notes))}</td></tr>"
         )
     return (
         f"<table><tr><th>method</th>{head}<th>paper, actual (%)</th><th>notes</th></tr>"
         f"{''.join(body)}</table><p><small>n: vehicle routes scored. Every row is scored "
-        "against the dataset's labels, so the annotator that made them is the ground truth; the "
-        "paper's PCTSPTW labels compare with PCTSP, rex's with TSPTW.</small></p>"
+        "against the dataset's labels, so the annotator that made them is the ground truth."
+        + (PCTSPTW_LABELS if problem == "pctsptw" else "")
+        + "</small></p>"
     )
+
+
+#: what the PCTSPTW table adds to its caption (only there: no other problem has two rules)
+PCTSPTW_LABELS = " The paper's PCTSPTW labels compare with a PCTSP, rex's with a TSPTW."
+
+
+def _pct(metrics: dict, stage: str) -> float:
+    """A run's last ``stage`` macro-F1 in per cent (``nan`` when it logged none)."""
+    if f"{stage}_macro_f1_pct" in metrics:
+        return metrics[f"{stage}_macro_f1_pct"]
+    return 100 * metrics.get(f"{stage}_macro_f1", float("nan"))  # a store from before the unit
 
 
 def _plural(count: int, word: str) -> str:
@@ -161,11 +197,14 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
             f"<p>loss {html.escape(p.get('loss.name', '?'))}, node encoder "
             f"{html.escape(p.get('model.node_encoder', '?'))}, decoder "
             f"{html.escape(p.get('model.decoder', '?'))}, {html.escape(p.get('parameters', '?'))} "
-            f"parameters; val macro-F1 {100 * m.get('val_macro_f1', float('nan')):.1f} %, test "
-            f"{100 * m.get('test_macro_f1', float('nan')):.1f} %, "
+            f"parameters; val macro-F1 {_pct(m, 'val'):.1f} %, test {_pct(m, 'test'):.1f} %, "
             f"{m.get('train_routes_per_second', float('nan')):.0f} routes/s</p>"
         )
-        parts.append(_img(_curves(client, run), "training curves"))
+        parts.append(
+            f"<figure>{_img(_curves(client, run), 'training curves')}<figcaption>Loss and "
+            "macro-F1 per epoch, on the training and validation splits</figcaption></figure>"
+        )
+        card = Path(p["data"]) / "README.md" if p.get("data") else None
         routes = int(m["test_routes"]) if "test_routes" in m else None
         figures = (
             (
@@ -174,10 +213,18 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
                 "Predicted against true class per step, test split"
                 + (f" (n = {routes} routes)" if routes else ""),
             ),
-            (
-                "figures/class_ratio_train.png",
-                "class ratio per step",
-                "Class share per step, train split",
+            # the dataset card below shows this figure; a run whose card is not on this
+            # machine shows its own copy instead
+            *(
+                ()
+                if card is not None and card.exists()
+                else (
+                    (
+                        "figures/class_ratio_train.png",
+                        "class ratio per step",
+                        "Class share per step, train split",
+                    ),
+                )
             ),
         )
         for name, alt, caption in figures:
@@ -186,8 +233,8 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
                 parts.append(
                     f"<figure>{_img(data, alt)}<figcaption>{caption}</figcaption></figure>"
                 )
-        if p.get("data"):
-            datasets[p["data"]] = Path(p["data"]) / "README.md"
+        if card is not None:
+            datasets[p["data"]] = card
     parts.append("<h2>Dataset cards</h2>")
     for source, card in datasets.items():
         body = (

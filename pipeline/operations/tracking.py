@@ -176,3 +176,20 @@ def check_tracking(uri: str, timeout: float = 5.0) -> None:
             f"MLflow tracking server {uri} does not answer ({reason}); start it or set "
             "tracking.uri / MLFLOW_TRACKING_URI to a store that exists"
         ) from None
+
+
+def macro_f1_history(client, run_id: str, stage: str) -> list[tuple[int, float]]:
+    """A training run's ``stage`` macro-F1 per epoch, as ``(epoch, share in [0, 1])`` points.
+
+    Runs log it in per cent (``val_macro_f1_pct``); runs of stores written before that
+    logged the share itself (``val_macro_f1``), which is read when the first is absent.
+    A resumed run may log an epoch again: the last value of each epoch counts.
+    """
+    history = client.get_metric_history(run_id, f"{stage}_macro_f1_pct")
+    scale = 100.0
+    if not history:
+        history, scale = client.get_metric_history(run_id, f"{stage}_macro_f1"), 1.0
+    by_epoch = {}
+    for metric in sorted(history, key=lambda m: (m.step, m.timestamp)):
+        by_epoch[metric.step] = metric.value / scale
+    return [(epoch + 1, by_epoch[step]) for epoch, step in enumerate(sorted(by_epoch))]

@@ -36,6 +36,7 @@ SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
 # the CF split again, by whether the counterfactual could still visit every customer
 PART_NAMES = {"cf_visits_all": "CF visiting all", "cf_skips": "CF skipping customers"}
 COLUMN_NAMES = {**SPLIT_NAMES, **PART_NAMES}
+SPLIT_WIDTH = max(map(len, COLUMN_NAMES))  # progress lines keep their columns for every split
 ANNOTATOR_BASELINES = ("lkh", "exact", "ortools", "concorde")
 PER = 10_000
 
@@ -378,13 +379,17 @@ def evaluate(
 
 def _say_start(progress, split: str, method: str, verb: str, routes: int) -> None:
     if progress is not None:
-        print(f"{split:>4} {method:<22} {verb} {routes} routes ...", file=progress, flush=True)
+        print(
+            f"{split:>{SPLIT_WIDTH}} {method:<22} {verb} {routes} routes ...",
+            file=progress,
+            flush=True,
+        )
 
 
 def _say(progress, row: Row) -> None:
     if progress is not None:
         print(
-            f"{row.split:>4} {row.method:<22} macro-F1 {100 * row.macro_f1:5.1f} %  "
+            f"{row.split:>{SPLIT_WIDTH}} {row.method:<22} macro-F1 {100 * row.macro_f1:5.1f} %  "
             f"{row.seconds_per_10k:9.2f} s / 10K routes  {row.note}",
             file=progress,
             flush=True,
@@ -420,7 +425,7 @@ def _log(
     for r in rows:
         if not np.isnan(r.macro_f1):
             key = f"{metric_safe(r.method)}.{r.split}"
-            client.log_metric(run.info.run_id, f"macro_f1.{key}", r.macro_f1)
+            client.log_metric(run.info.run_id, f"macro_f1_pct.{key}", 100 * r.macro_f1)
             client.log_metric(run.info.run_id, f"s_per_10k.{key}", r.seconds_per_10k)
     for name in ("table.md", "table.csv", "results.json"):
         client.log_artifact(run.info.run_id, str(output / name))

@@ -14,6 +14,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from pipeline.operations.tracking import macro_f1_history
 from pipeline.table1.evaluation import BF16_REMARK, EMULATED, Row
 from pipeline.table1.paper import paper_f1, paper_size, task_difference
 from pipeline.training.train import TrainResult, read_run
@@ -183,17 +184,11 @@ def validation_curves(
         if store != run.tracking_uri and not Path(store).exists():
             continue  # asking MLflow would create an empty store there
         try:
-            history = MlflowClient(run.tracking_uri).get_metric_history(run.run_id, "val_macro_f1")
+            history = macro_f1_history(MlflowClient(run.tracking_uri), run.run_id, "val")
         except MlflowException:
             history = []
-        if not history:
-            continue  # its store is gone (another machine) or no longer holds the run
-        # one point per epoch; a resumed run may log an epoch again: keep the last
-        by_epoch = {}
-        for metric in sorted(history, key=lambda m: (m.step, m.timestamp)):
-            by_epoch[metric.step] = metric.value
-        steps = sorted(by_epoch)
-        curves[name] = [(e + 1, by_epoch[s]) for e, s in enumerate(steps)]
+        if history:  # else its store is gone (another machine) or no longer holds the run
+            curves[name] = history
     return curves
 
 

@@ -118,12 +118,14 @@ class EdgeClassifierModule(L.LightningModule):
             return
         c = self.model_config.num_classes
         flat_truth, flat_pred = np.concatenate(truth), np.concatenate(predicted)
-        self.log(f"{stage}_macro_f1", macro_f1(flat_truth, flat_pred, c), prog_bar=True)
-        for name, score in zip(
-            self.class_names, per_class_f1(flat_truth, flat_pred, c), strict=True
-        ):
-            if not np.isnan(score):
-                self.log(f"{stage}_f1_{name}", float(score))
+        score = macro_f1(flat_truth, flat_pred, c)
+        # callbacks monitor the share (the unit of the config's thresholds); MLflow gets per
+        # cent, the unit of every table, report and CLI line, and its name says so
+        self.log(f"{stage}_macro_f1", score, logger=False)
+        self.log(f"{stage}_macro_f1_pct", 100 * score)
+        for name, f1 in zip(self.class_names, per_class_f1(flat_truth, flat_pred, c), strict=True):
+            if not np.isnan(f1):
+                self.log(f"{stage}_f1_pct_{name}", 100 * float(f1))
         self.results[stage] = {
             "macro_f1": macro_f1(flat_truth, flat_pred, c),
             "per_class_f1": per_class_f1(flat_truth, flat_pred, c).tolist(),

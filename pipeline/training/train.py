@@ -14,10 +14,13 @@ What a run leaves in its output directory (``RUN_DIR``):
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 import os
 import resource
 import time
+import warnings
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -27,7 +30,7 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 from omegaconf import OmegaConf
 
 from pipeline.dataset.provenance import code_commit
-from pipeline.dataset.shards import check_dataset, dataset_version
+from pipeline.dataset.shards import MANIFEST, check_dataset, dataset_version
 from pipeline.operations.registry import log_classifier_model
 from pipeline.operations.tracking import (
     artifact_location,
@@ -40,6 +43,7 @@ from pipeline.training.config import SCHEDULE_KEYS, TrainConfig
 from pipeline.training.data import RouteDataModule, dataset_problem
 from pipeline.training.epoch_clock import EpochClock, hardware
 from pipeline.training.epoch_history import HISTORY, EpochHistory
+from pipeline.training.epoch_line import EpochLine
 from pipeline.training.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.training.module import EdgeClassifierModule
 from rex.atomic import write_atomic
@@ -174,6 +178,7 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     continues it from its last checkpoint (``checkpoints/last.ckpt``, written at
     every epoch end) in the same MLflow run.
     """
+    _quiet_third_party_notices()
     run = _prepare(config, data_dir)
     resume = resume_point(run.run_dir, config)
     (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(config)))
@@ -295,6 +300,7 @@ def _log_start(logger, module: EdgeClassifierModule, run: _Run, resume) -> None:
                 "seed": config.seed,
             }
         )
+        _log_dataset_inputs(client, run_id, run.data_dir)
         return
     client.set_tag(run_id, "resumed_from", resume.checkpoint)
     before = {key: resume.config["optim"][key] for key in SCHEDULE_KEYS}
@@ -309,6 +315,41 @@ def _log_start(logger, module: EdgeClassifierModule, run: _Run, resume) -> None:
             f"optim.schedule from epoch {epoch + 2}",
             ", ".join(f"{k}={v}" for k, v in now.items()),
         )
+
+
+#: the MLflow input context of each split a training reads
+SPLIT_CONTEXTS = {"train": "training", "val": "validation", "test": "test"}
+
+
+def _log_dataset_inputs(client, run_id: str, data_dir: Path) -> None:
+    """Log each split the training reads as an MLflow dataset input (the run's Datasets column).
+
+    Its digest is that of the split's manifest, so two runs on the same shards show the same
+    dataset and a run on a remade or extended split shows another.
+    """
+    from mlflow.data.dataset_source_registry import resolve_dataset_source
+    from mlflow.data.meta_dataset import MetaDataset
+    from mlflow.entities import DatasetInput, InputTag
+
+    inputs = []
+    for split, context in SPLIT_CONTEXTS.items():
+        manifest = data_dir / split / MANIFEST
+        if not manifest.exists():
+            continue
+        with warnings.catch_warnings():
+            # MLflow registers its local source under two schemes ("" and "file") and warns
+            # that a path matches both; either is the same class
+            warnings.filterwarnings("ignore", message="The specified dataset source can be")
+            source = resolve_dataset_source(str((data_dir / split).resolve()))
+        dataset = MetaDataset(
+            source,
+            name=f"{data_dir.name}/{split}",
+            digest=hashlib.sha256(manifest.read_bytes()).hexdigest()[:12],
+        )
+        inputs.append(
+            DatasetInput(dataset._to_mlflow_entity(), [InputTag("mlflow.data.context", context)])
+        )
+    client.log_inputs(run_id, datasets=inputs)
 
 
 def _checkpoint(run_dir: Path) -> ModelCheckpoint:
@@ -326,7 +367,8 @@ def _checkpoint(run_dir: Path) -> ModelCheckpoint:
 def _callbacks(config: TrainConfig, run_dir: Path, best, clock: EpochClock) -> list:
     history = EpochHistory(run_dir, config.trainer.max_epochs, clock)
     # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
-    callbacks = [best, clock, history, LearningRateMonitor(logging_interval="epoch")]
+    lr = LearningRateMonitor(logging_interval="epoch")
+    callbacks = [best, clock, history, EpochLine(history), lr]
     if config.trainer.early_stop_patience is not None:
         callbacks.append(
             EarlyStopping(
@@ -337,6 +379,22 @@ def _callbacks(config: TrainConfig, run_dir: Path, best, clock: EpochClock) -> l
             )
         )
     return callbacks
+
+
+def _quiet_third_party_notices() -> None:
+    """Keep Lightning's and MLflow's notices that do not concern a rex user off the console.
+
+    Their tips, "GPU available: False", "Restoring states from ..." and store-creation lines
+    are INFO records; the two warnings filtered here are about uses rex does not make
+    (torch's pytree API inside Lightning; an IterableDataset's length under several
+    workers, which :class:`~pipeline.training.data.RouteShards` keeps right by splitting
+    its shards between the workers). Warnings and errors still show.
+    """
+    for name in ("lightning.pytorch", "lightning.fabric", "mlflow.store.db.utils", "alembic"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)` is deprecated")
+    warnings.filterwarnings("ignore", message=r"Your `IterableDataset` has `__len__` defined")
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
 
 
 def _trainer(config: TrainConfig, logger, callbacks: list) -> L.Trainer:
@@ -351,6 +409,7 @@ def _trainer(config: TrainConfig, logger, callbacks: list) -> L.Trainer:
         reload_dataloaders_every_n_epochs=1,  # a new shuffle every epoch
         log_every_n_steps=config.trainer.log_every_n_steps,
         enable_model_summary=False,
+        enable_progress_bar=False,  # EpochLine says one line per epoch instead
     )
 
 

@@ -28,7 +28,7 @@ def test_a_training_run_lands_on_the_server_with_its_artifacts(
     client = MlflowClient(url)
     run = client.get_run(result.run_id)
     assert run.data.params["loss.name"] == "cbce"
-    assert "val_macro_f1" in run.data.metrics
+    assert "val_macro_f1_pct" in run.data.metrics
     # the checkpoint went over HTTP into the server's artifact destination
     stored = list((root / "artifacts").rglob("best.ckpt"))
     assert len(stored) == 1 and stored[0].stat().st_size > 0

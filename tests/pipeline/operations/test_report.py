@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from pipeline.operations.report import build_report
+from pipeline.operations.report import build_report, merge_notes
 from pipeline.table1.evaluation import evaluate
 from pipeline.training.config import load_train_config
 from pipeline.training.train import train
@@ -42,6 +42,21 @@ def test_the_page_holds_table_curves_figures_and_cards(report):
     assert page.count('alt="training curves"') == 2
     assert page.count('alt="sequential confusion"') == 2
     assert "tsptw-8 dataset" in page  # the dataset card's title
+    assert page.count("<figcaption>Loss and macro-F1 per epoch") == 2
+
+
+def test_a_figure_the_dataset_card_shows_is_not_shown_again(report):
+    """Both runs trained on one dataset: its class-ratio figure appears once, in its card."""
+    path, _ = report
+    page = path.read_text()
+    assert page.count('alt="class ratio per step"') == 1
+    assert page.index('alt="class ratio per step"') > page.index('<div class="card">')
+
+
+def test_a_tsptw_table_says_nothing_of_pctsptw_labels(report):
+    """The caption's PCTSPTW note belongs to the PCTSPTW table only."""
+    path, _ = report
+    assert "PCTSPTW" not in path.read_text().split("<h2>Training runs")[0]
 
 
 def test_the_card_is_rendered_not_printed(report):
@@ -108,3 +123,15 @@ def test_a_report_without_a_store_fails_and_writes_nothing(tmp_path, monkeypatch
     assert main(["report", "--experiment", "nope", "--out", "report"]) == 2
     assert "no MLflow store" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_row_says_each_kind_of_note_once():
+    """Splits repeating a remark with their own figures leave the first split's remark."""
+    notes = [
+        "timed on 10000 warm routes; bf16 19.07 s / 10K",
+        "timed on 4665 warm routes; bf16 19.66 s / 10K",
+        "made the labels: 100 % by construction",
+    ]
+    assert merge_notes(notes) == (
+        "timed on 10000 warm routes; bf16 19.07 s / 10K; made the labels: 100 % by construction"
+    )

@@ -48,3 +48,21 @@ def test_a_prepared_store_keeps_its_experiment(tmp_path):
     assert prepare_store(uri, "rex") == first
     names = [e.name for e in MlflowClient(uri).search_experiments()]
     assert names.count("rex") == 1
+
+
+def test_a_macro_f1_history_reads_per_cent_and_older_stores_shares(tmp_path):
+    """Per-cent metrics and a store's older share metrics give the same curve; a re-logged epoch counts once."""
+    from mlflow.tracking import MlflowClient
+
+    from pipeline.operations.tracking import macro_f1_history
+
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    experiment = client.create_experiment("curves")
+    now, older = client.create_run(experiment), client.create_run(experiment)
+    for step, value in ((0, 50.0), (1, 60.0), (1, 70.0)):  # epoch 2 logged again on resume
+        client.log_metric(now.info.run_id, "val_macro_f1_pct", value, step=step)
+        client.log_metric(older.info.run_id, "val_macro_f1", value / 100, step=step)
+    expected = [(1, pytest.approx(0.5)), (2, pytest.approx(0.7))]
+    assert macro_f1_history(client, now.info.run_id, "val") == expected
+    assert macro_f1_history(client, older.info.run_id, "val") == expected
+    assert macro_f1_history(client, now.info.run_id, "train") == []

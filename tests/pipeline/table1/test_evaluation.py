@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 from mlflow.tracking import MlflowClient  # noqa: E402
 
 from jobs.evaluate import main as evaluate_main  # noqa: E402
-from pipeline.table1.evaluation import Row, evaluate, markdown_table  # noqa: E402
+from pipeline.table1.evaluation import SPLIT_WIDTH, Row, evaluate, markdown_table  # noqa: E402
 from tests.pipeline.conftest import train_tiny  # noqa: E402
 
 pytestmark = [pytest.mark.training, pytest.mark.mlflow]
@@ -42,14 +42,18 @@ def test_progress_says_each_row_started_before_its_result(evaluated):
     lines = (evaluated[0] / "progress.txt").read_text().splitlines()
     for split, routes in (("test", 3), ("cf", 3)):
         for method in ("exact", "lkh"):
-            start = lines.index(f"{split:>4} {method:<22} labelling {routes} routes ...")
+            start = lines.index(
+                f"{split:>{SPLIT_WIDTH}} {method:<22} labelling {routes} routes ..."
+            )
             done = next(
                 i
                 for i, line in enumerate(lines)
-                if line.startswith(f"{split:>4} {method} ") and "macro-F1" in line
+                if line.startswith(f"{split:>{SPLIT_WIDTH}} {method} ") and "macro-F1" in line
             )
             assert start < done
-    assert f"{'test':>4} {'ec_ce':<22} classifying 6 routes ..." in lines
+    assert f"{'test':>{SPLIT_WIDTH}} {'ec_ce':<22} classifying 6 routes ..." in lines
+    # every split's lines keep their columns, whatever the split's name
+    assert {line.index(line.split()[1], SPLIT_WIDTH) for line in lines if line} == {SPLIT_WIDTH + 1}
 
 
 def test_rows_cover_every_method_on_both_splits(evaluated):
@@ -136,7 +140,7 @@ def test_table_files_and_mlflow_run_are_written(evaluated):
         rows = list(csv.DictReader(f))
     assert len(rows) == len(result.rows) and rows[0]["method"] == "ec_ce"
     run = MlflowClient(uri).get_run(result.mlflow_run_id)
-    assert run.data.metrics["macro_f1.exact.test"] == pytest.approx(1.0)
+    assert run.data.metrics["macro_f1_pct.exact.test"] == pytest.approx(100.0)
     names = {a.path for a in MlflowClient(uri).list_artifacts(result.mlflow_run_id)}
     assert {"table.md", "table.csv", "results.json"} <= names
 

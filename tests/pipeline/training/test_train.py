@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -15,6 +16,7 @@ mlflow = pytest.importorskip("mlflow")
 from mlflow.tracking import MlflowClient  # noqa: E402
 
 from pipeline.dataset.config import ConfigError  # noqa: E402
+from pipeline.operations.tracking import macro_f1_history  # noqa: E402
 from pipeline.training.config import load_train_config  # noqa: E402
 from pipeline.training.train import read_run, train  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
@@ -61,8 +63,11 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     assert run.data.params["model.hidden"] == "16"
     assert run.data.params["loss.name"] == "scbce"
     assert run.data.params["augment"] == "none"
-    assert len(client.get_metric_history(result.run_id, "val_macro_f1")) == 2
-    assert run.data.metrics["test_macro_f1"] == pytest.approx(result.test_macro_f1)
+    assert len(client.get_metric_history(result.run_id, "val_macro_f1_pct")) == 2
+    # one unit in MLflow, the tables' and the CLI's: per cent, said in the name
+    assert run.data.metrics["test_macro_f1_pct"] == pytest.approx(100 * result.test_macro_f1)
+    assert not {"val_macro_f1", "test_macro_f1"} & set(run.data.metrics)
+    assert {"val_f1_pct_route_length", "val_f1_pct_time_window"} <= set(run.data.metrics)
     files = {
         a.path
         for folder in ("figures", "checkpoint", "metrics")
@@ -84,6 +89,22 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
 
 
+def test_each_split_read_is_an_mlflow_dataset_input_with_its_manifest_digest(trained, tiny_dataset):
+    """The run's Datasets: train, val and test, each named, with its context and digest."""
+    _, result = trained
+    inputs = MlflowClient(result.tracking_uri).get_run(result.run_id).inputs.dataset_inputs
+    found = {
+        i.dataset.name: ({t.key: t.value for t in i.tags}["mlflow.data.context"], i.dataset.digest)
+        for i in inputs
+    }
+    name = Path(tiny_dataset).name
+    digest = hashlib.sha256((Path(tiny_dataset) / "val" / "manifest.json").read_bytes())
+    assert set(found) == {f"{name}/train", f"{name}/val", f"{name}/test"}
+    assert found[f"{name}/train"][0] == "training" and found[f"{name}/test"][0] == "test"
+    assert found[f"{name}/val"] == ("validation", digest.hexdigest()[:12])
+    assert found[f"{name}/train"][1] != found[f"{name}/val"][1]
+
+
 def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset):
     """run.json: training size, precision, hardware and the wall time of its epochs."""
     _, result = trained
@@ -96,8 +117,8 @@ def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset
 
 def test_best_checkpoint_is_the_best_validation_epoch(trained):
     _, result = trained
-    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
-    assert result.val_macro_f1 == pytest.approx(max(m.value for m in history))
+    history = macro_f1_history(MlflowClient(result.tracking_uri), result.run_id, "val")
+    assert result.val_macro_f1 == pytest.approx(max(f1 for _, f1 in history))
 
 
 def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained):
@@ -147,7 +168,9 @@ def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, 
     )
     result = train(config, tiny_dataset)
     assert result.epochs == 2
-    history = MlflowClient(result.tracking_uri).get_metric_history(result.run_id, "val_macro_f1")
+    history = MlflowClient(result.tracking_uri).get_metric_history(
+        result.run_id, "val_macro_f1_pct"
+    )
     assert len(history) == 2
 
 
@@ -191,6 +214,24 @@ def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("train: error:")
     assert "no shards" in proc.stderr
+
+
+def test_the_train_job_says_one_line_per_epoch_and_no_third_party_notices(tiny_dataset, tmp_path):
+    """No progress bars, tips or warnings about uses rex does not make: the epochs and the result."""
+    proc = subprocess.run(
+        [sys.executable, "jobs/train.py", "--data", str(tiny_dataset), *TINY_MODEL,
+         "trainer.max_epochs=2", f"output={tmp_path}/r", f"tracking.uri=sqlite:///{tmp_path}/m.db",
+         "tracking.experiment=quiet"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    epochs = [line for line in proc.stderr.splitlines() if line.startswith("epoch ")]
+    assert [line.split(":")[0] for line in epochs] == ["epoch 1/2", "epoch 2/2"]
+    assert all("val macro-F1" in line and line.endswith(" s)") for line in epochs)
+    for noise in ("Tip:", "it/s]", "IterableDataset", "LeafSpec", "GPU available", "CloudPickle",
+                  "Creating initial MLflow database", "Restoring states"):  # fmt: skip
+        assert noise not in proc.stderr + proc.stdout, noise
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["run_id"]
 
 
 def test_a_gpu_asked_for_on_a_machine_without_one_is_refused():
