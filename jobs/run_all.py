@@ -69,6 +69,7 @@ def _train_and_evaluate(args, out: Path, data: Path) -> int:
     overrides = [
         f"trainer.max_epochs={args.epochs}",
         "optim.batch_size=32",
+        "trainer.log_every_n_steps=1",  # 7 steps an epoch: step losses logged at all
         f"output={out / 'ec_scbce'}",
     ]
     if args.tracking:

@@ -14,11 +14,11 @@ import html
 import io
 import json
 import os
-import re
 from pathlib import Path
 
 from pipeline.operations.markdown_html import markdown_to_html
 from pipeline.operations.tracking import check_tracking, macro_f1_history, tracking_uri
+from pipeline.table1.notes import merge_notes
 from pipeline.table1.paper import LABELS_NOTE, paper_f1
 from rex.atomic import write_atomic
 from rex.errors import RexError
@@ -85,20 +85,6 @@ COLUMNS = {
     "cf_visits_all": "CF visiting all",
     "cf_skips": "CF skipping customers",
 }
-
-
-def merge_notes(notes: list[str]) -> str:
-    """One row's notes from all its splits, each kind of remark said once.
-
-    Every split of a classifier row repeats the same remarks with its own figures
-    ("timed on 10000 warm routes; bf16 19.07 s / 10K"); a remark that differs from
-    an earlier one only in its numbers is left out, so the first split's stays.
-    """
-    kept: dict[str, str] = {}
-    for note in notes:
-        for part in note.split("; "):
-            kept.setdefault(re.sub(r"\d+(?:\.\d+)?", "#", part), part)
-    return "; ".join(kept.values())
 
 
 def _table(rows: list[dict], problem: str | None, customers: int | None, truth: str | None) -> str:

@@ -22,6 +22,7 @@ import numpy as np
 
 from pipeline.dataset.shards import Sample, check_dataset, iter_dataset
 from pipeline.operations.tracking import prepare_store, tracking_uri
+from pipeline.table1.notes import merge_notes
 from pipeline.table1.paper import LABELS_NOTE
 from pipeline.training.config import cpu_has_native_bf16
 from pipeline.training.train import read_run
@@ -226,8 +227,7 @@ def markdown_table(rows: list[Row], title: str) -> str:
                 r = found[0]
                 cells += [f"{100 * r.macro_f1:.1f}", f"{r.seconds_per_10k:.2f}"]
             notes += [r.note for r in found if r.note]
-        notes = list(dict.fromkeys(notes))
-        lines.append(f"| {method} | " + " | ".join(cells) + f" | {'; '.join(notes)} |")
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {merge_notes(notes)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from pipeline.operations.report import build_report, merge_notes
+from pipeline.operations.report import build_report
 from pipeline.table1.evaluation import evaluate
 from pipeline.training.config import load_train_config
 from pipeline.training.train import train
@@ -123,15 +123,3 @@ def test_a_report_without_a_store_fails_and_writes_nothing(tmp_path, monkeypatch
     assert main(["report", "--experiment", "nope", "--out", "report"]) == 2
     assert "no MLflow store" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
-
-
-def test_a_row_says_each_kind_of_note_once():
-    """Splits repeating a remark with their own figures leave the first split's remark."""
-    notes = [
-        "timed on 10000 warm routes; bf16 19.07 s / 10K",
-        "timed on 4665 warm routes; bf16 19.66 s / 10K",
-        "made the labels: 100 % by construction",
-    ]
-    assert merge_notes(notes) == (
-        "timed on 10000 warm routes; bf16 19.07 s / 10K; made the labels: 100 % by construction"
-    )
