@@ -55,8 +55,9 @@ class ShippedModel:
     recipe: dict  # the resolved training config
 
 
-def _half(path: Path, out: Path) -> None:
+def _half(path: Path, out: Path, trained_customers: int) -> None:
     saved = torch.load(path, map_location="cpu", weights_only=True)
+    saved.setdefault("trained_customers", trained_customers)  # runs before it was recorded
     saved["state_dict"] = {
         k: v.half() if v.is_floating_point() else v for k, v in saved["state_dict"].items()
     }
@@ -88,12 +89,12 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         raise RexError(f"{test_dir} holds no test samples to score the shipped model on")
     full = load_classifier(run.classifier)
     reference = classifier_macro_f1(full, samples)
-    _half(Path(run.classifier), out / "classifier.pt")
+    _half(Path(run.classifier), out / "classifier.pt", run.customers)
     half = load_classifier(out / "classifier.pt")
     weights = "float16"
     shipped_f1 = classifier_macro_f1(half, samples)
     if abs(shipped_f1 - reference) > FP16_TOLERANCE:  # half precision changed the row
-        save_classifier(full, out / "classifier.pt")
+        save_classifier(full, out / "classifier.pt", trained_customers=run.customers)
         weights, shipped_f1 = "float32", reference
     model = load_classifier(out / "classifier.pt")
     per_shard = {}

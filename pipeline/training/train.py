@@ -446,7 +446,7 @@ def _finish(
     trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
     test = module.results["test"]
 
-    save_classifier(module.model, run_dir / "classifier.pt")
+    save_classifier(module.model, run_dir / "classifier.pt", trained_customers=run.customers)
     figure = plot_sequential_confusion(
         test["confusion"], module.class_names, run_dir / "confusion_test.png"
     )

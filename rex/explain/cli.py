@@ -177,6 +177,7 @@ def run(args) -> dict | None:
             "counterfactual": _plain(asdict(explanation.cf)),
             "comparison": _plain(asdict(explanation.comparison)),
             "intention_source": explanation.intention_source,
+            "size_note": explanation.size_note,
             "text": text,
             "writer": written.writer if written else "template",
             "notice": written.notice if written else None,

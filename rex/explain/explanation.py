@@ -33,6 +33,8 @@ class Explanation:
         ``"classifier"`` or ``"annotator <name>"``: where the intentions came from.
     names : tuple of str or None
         Node names (e.g. the Kyoto destinations), else None.
+    size_note : str or None
+        Said when the classifier reads a route larger than the routes it was trained on.
     """
 
     instance: RoutingInstance
@@ -45,6 +47,7 @@ class Explanation:
     comparison: Comparison
     intention_source: str
     names: tuple[str, ...] | None = None
+    size_note: str | None = None
 
     def name(self, node: int) -> str:
         """Display name of ``node``."""
@@ -166,4 +169,20 @@ def explain(
         comparison=compare(actual, alternative),
         intention_source=source,
         names=tuple(names) if names is not None else None,
+        size_note=size_note(classifier, instance) if classifier is not None else None,
+    )
+
+
+def size_note(classifier, instance: RoutingInstance) -> str | None:
+    """The note for a classifier reading routes larger than its training routes, else None.
+
+    A classifier scores routes of any length, but how well it carries past the size it
+    was trained on is measured, not assumed: the user is told, not stopped.
+    """
+    trained = getattr(classifier, "trained_customers", None)
+    if trained is None or instance.customers <= trained:
+        return None
+    return (
+        f"The classifier was trained on routes of {trained} customers; this instance has "
+        f"{instance.customers}, so its intentions are read past the size it was trained on."
     )

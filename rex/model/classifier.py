@@ -239,21 +239,27 @@ def weights_digest(state_dict: dict) -> str:
     return digest.hexdigest()
 
 
-def save_classifier(model: EdgeClassifier, path) -> None:
-    """Write ``model`` as a plain torch file (config + weights), atomically."""
+def save_classifier(model: EdgeClassifier, path, *, trained_customers: int | None = None) -> None:
+    """Write ``model`` as a plain torch file (config + weights), atomically.
+
+    ``trained_customers``: the N of the routes it was trained on (default: the model's own
+    ``trained_customers``, set by :func:`load_classifier`), so that an explanation can say
+    when it reads routes larger than that.
+    """
     from dataclasses import asdict
     from pathlib import Path
 
     from rex.atomic import atomic_file
 
     state = model.state_dict()
+    saved = {"config": asdict(model.config), "state_dict": state, "digest": weights_digest(state)}
+    trained = trained_customers or getattr(model, "trained_customers", None)
+    if trained is not None:
+        saved["trained_customers"] = int(trained)
     # the digest lets load_classifier refuse weights altered on disk (a flipped byte inside a
     # tensor still loads and would be scored silently)
     with atomic_file(Path(path), "wb") as handle:
-        torch.save(
-            {"config": asdict(model.config), "state_dict": state, "digest": weights_digest(state)},
-            handle,
-        )
+        torch.save(saved, handle)
 
 
 def load_classifier(path, map_location="cpu") -> EdgeClassifier:
@@ -261,7 +267,8 @@ def load_classifier(path, map_location="cpu") -> EdgeClassifier:
 
     ``path`` may also name a classifier shipped with the repository
     (``"tsptw20/ec_ce"``, :mod:`rex.model.shipped`) when no such file exists.
-    Weights saved in half precision are loaded into the float32 model.
+    Weights saved in half precision are loaded into the float32 model. The model's
+    ``trained_customers`` is the N of its training routes where the file records it.
     """
     import pickle
     from pathlib import Path
@@ -282,6 +289,8 @@ def load_classifier(path, map_location="cpu") -> EdgeClassifier:
             )
         model = EdgeClassifier(ClassifierConfig(**saved["config"]))
         model.load_state_dict(saved["state_dict"])
+        # files saved before it was recorded do not say: None
+        model.trained_customers = saved.get("trained_customers")
     except (OSError, KeyError, RuntimeError, TypeError, ValueError, EOFError) as exc:
         raise RexError(f"cannot load a classifier from {str(path)!r}: {exc}") from None
     except pickle.UnpicklingError:  # not a torch file, or a damaged one

@@ -276,3 +276,17 @@ def test_a_classifier_of_another_problem_is_refused_by_scoring_and_explaining():
     sample = Sample("x", inst, route, tuple(tuple(0 for _ in r[1:]) for r in route))
     with pytest.raises(RexError, match="trained on cvrp"):
         score_classifier(cvrp, "cvrp model", [sample], "test")
+
+
+def test_the_training_size_travels_with_the_weights(tmp_path):
+    """Saved with its training N, a classifier loads with it, keeps it when saved again; older files say None."""
+    from rex.model import ClassifierConfig, EdgeClassifier, load_classifier, save_classifier
+
+    model = EdgeClassifier(ClassifierConfig(problem="tsptw", hidden=16, heads=2))
+    save_classifier(model, tmp_path / "a.pt", trained_customers=20)
+    loaded = load_classifier(tmp_path / "a.pt")
+    assert loaded.trained_customers == 20
+    save_classifier(loaded, tmp_path / "b.pt")
+    assert load_classifier(tmp_path / "b.pt").trained_customers == 20
+    save_classifier(EdgeClassifier(model.config), tmp_path / "c.pt")
+    assert load_classifier(tmp_path / "c.pt").trained_customers is None

@@ -34,7 +34,7 @@ def test_a_shipped_model_loads_by_name_and_records_its_figures(shipped, monkeypa
     models, record, _ = shipped
     monkeypatch.setenv("REX_MODELS", str(models))
     model = load_classifier("tsptw8/ec_ce")
-    assert model.config.problem == "tsptw"
+    assert model.config.problem == "tsptw" and model.trained_customers == 8
     assert load_classifier("tsptw8").config == model.config  # a bare table name means ec_ce
     assert set(record.shard_macro_f1) == {"shard-000000.tar"}  # TINY's test split: 1 shard
     assert record.weights in ("float16", "float32")

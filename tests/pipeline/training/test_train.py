@@ -53,6 +53,7 @@ def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
     assert read_run(result.run_dir) == result
     model = load_classifier(result.classifier)
     assert model.config.hidden == 16 and model.config.problem == "tsptw"
+    assert model.trained_customers == 8  # what an explanation compares a route's size with
     assert 0.0 <= result.val_macro_f1 <= 1.0 and result.train_routes_per_second > 0
 
 
