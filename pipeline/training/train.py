@@ -137,10 +137,17 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
     return ResumePoint(str(last), saved["run_id"], theirs, saved.get("started_at"))
 
 
-# settings a resumed run may change: when to stop, the threads the machine has now, and the
-# learning-rate schedule from here on (a change is tagged on the MLflow run with its epoch)
+# settings a resumed run may change: when to stop, the threads the machine has now, how often
+# step losses are logged, and the learning-rate schedule from here on (a change is tagged on
+# the MLflow run with its epoch)
 RESUMABLE_CHANGES = {
-    "trainer": ("max_epochs", "threads", "early_stop_patience", "early_stop_min_delta"),
+    "trainer": (
+        "max_epochs",
+        "threads",
+        "early_stop_patience",
+        "early_stop_min_delta",
+        "log_every_n_steps",
+    ),
     "optim": SCHEDULE_KEYS,
     "tracking": ("parent_run_id",),  # an experiment rerun makes a new parent run
 }
