@@ -55,6 +55,9 @@ RUN --mount=type=bind,source=${WHEELHOUSE},target=/tmp/wheelhouse \
     && mkdir -p /data /runs /mlruns \
     && chown -R rex:rex /opt/rex /data /runs /mlruns
 
+# no git in the image (REX_COMMIT names the commit): GitPython imports quietly, so MLflow's
+# look-ups of a run's git commit find none instead of warning on every run
+ENV GIT_PYTHON_REFRESH=quiet
 USER 1000:1000
 # jobs read datasets from /data and write runs to /runs
 VOLUME ["/data", "/runs"]
