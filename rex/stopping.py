@@ -91,9 +91,33 @@ def run_job(
     except Stopped:
         print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
         return EXIT_SIGTERM
-    except errors as exc:
-        print(f"{name}: error: {exc}", file=sys.stderr)
-        return 2
-    except tuple(exit_codes or ()) as exc:
-        print(f"{name}: {exc}", file=sys.stderr)
-        return next(code for kind, code in exit_codes.items() if isinstance(exc, kind))
+    except Exception as exc:
+        # a signal that lands inside a C extension's import or a library's handler comes
+        # back as that code's own error (ImportError "initialization failed"): the stop
+        # behind it is what ended the job
+        behind = _signal_behind(exc)
+        if behind is Stopped:
+            print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
+            return EXIT_SIGTERM
+        if behind is KeyboardInterrupt:
+            print(f"{name}: interrupted (Ctrl-C); {hint()}", file=sys.stderr)
+            return EXIT_CTRL_C
+        if isinstance(exc, errors):
+            print(f"{name}: error: {exc}", file=sys.stderr)
+            return 2
+        for kind, code in (exit_codes or {}).items():
+            if isinstance(exc, kind):
+                print(f"{name}: {exc}", file=sys.stderr)
+                return code
+        raise
+
+
+def _signal_behind(exc: BaseException) -> type[BaseException] | None:
+    """``Stopped`` or ``KeyboardInterrupt`` when one caused ``exc`` (directly or further back)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, Stopped | KeyboardInterrupt):
+            return Stopped if isinstance(exc, Stopped) else KeyboardInterrupt
+        exc = exc.__cause__ or exc.__context__
+    return None
