@@ -438,6 +438,7 @@ class HeuristicAnnotator(Annotator):
         route = tuple(routes[vehicle])
         fast = self.strategy == "fast"
         carried: dict[str, tuple[tuple, _Step]] = {}  # per compared problem: (kept, route)
+        timed = {kind: get_problem(kind).has_windows for kind in compared.kinds}
         labels = []
         for t in range(1, len(route)):
             self.step = t
@@ -452,8 +453,7 @@ class HeuristicAnnotator(Annotator):
                     step = previous[1]
                 else:
                     step = (
-                        get_problem(kind).has_windows
-                        and self._tsp_meets_windows(instance, kept, prefix, carried)
+                        timed[kind] and self._tsp_meets_windows(instance, kept, prefix, carried)
                     ) or self._solve(instance, kept, kind, prefix, self._hint(carried, kind))
                 if step.route is None:
                     continue
@@ -461,7 +461,7 @@ class HeuristicAnnotator(Annotator):
                 if (
                     t == 1
                     and candidate[1] != route[1]
-                    and not get_problem(kind).has_windows  # a timed tour has one direction
+                    and not timed[kind]  # a timed tour has one direction
                     and instance.symmetric
                 ):
                     candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)

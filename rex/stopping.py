@@ -85,16 +85,10 @@ def run_job(
     except Interrupted as exc:
         print(f"{name}: stopped: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print(f"{name}: interrupted (Ctrl-C); {hint()}", file=sys.stderr)
-        return EXIT_CTRL_C
-    except Stopped:
-        print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
-        return EXIT_SIGTERM
-    except Exception as exc:
-        # a signal that lands inside a C extension's import or a library's handler comes
-        # back as that code's own error (ImportError "initialization failed"): the stop
-        # behind it is what ended the job
+    except (KeyboardInterrupt, Stopped, Exception) as exc:
+        # the stop itself, or an error it caused: a signal that lands inside a C extension's
+        # import or a library's handler comes back as that code's own error (ImportError
+        # "initialization failed"), and the stop behind it is what ended the job
         behind = _signal_behind(exc)
         if behind is Stopped:
             print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
@@ -113,7 +107,7 @@ def run_job(
 
 
 def _signal_behind(exc: BaseException) -> type[BaseException] | None:
-    """``Stopped`` or ``KeyboardInterrupt`` when one caused ``exc`` (directly or further back)."""
+    """``Stopped`` or ``KeyboardInterrupt`` when ``exc`` is one or one caused it (at any depth)."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))

@@ -17,7 +17,12 @@ import os
 from pathlib import Path
 
 from pipeline.operations.markdown_html import markdown_to_html
-from pipeline.operations.tracking import check_tracking, macro_f1_history, tracking_uri
+from pipeline.operations.tracking import (
+    check_tracking,
+    last_macro_f1_pct,
+    macro_f1_history,
+    tracking_uri,
+)
 from pipeline.table1.notes import merge_notes
 from pipeline.table1.paper import LABELS_NOTE, paper_f1
 from rex.atomic import write_atomic
@@ -131,13 +136,6 @@ def _table(rows: list[dict], problem: str | None, customers: int | None, truth: 
 PCTSPTW_LABELS = " The paper's PCTSPTW labels compare with a PCTSP, rex's with a TSPTW."
 
 
-def _pct(metrics: dict, stage: str) -> float:
-    """A run's last ``stage`` macro-F1 in per cent (``nan`` when it logged none)."""
-    if f"{stage}_macro_f1_pct" in metrics:
-        return metrics[f"{stage}_macro_f1_pct"]
-    return 100 * metrics.get(f"{stage}_macro_f1", float("nan"))  # a store from before the unit
-
-
 def _plural(count: int, word: str) -> str:
     return f"{count} {word}{'' if count == 1 else 's'}"
 
@@ -183,7 +181,8 @@ def build_report(experiment: str, out: str | os.PathLike, tracking: str | None =
             f"<p>loss {html.escape(p.get('loss.name', '?'))}, node encoder "
             f"{html.escape(p.get('model.node_encoder', '?'))}, decoder "
             f"{html.escape(p.get('model.decoder', '?'))}, {html.escape(p.get('parameters', '?'))} "
-            f"parameters; val macro-F1 {_pct(m, 'val'):.1f} %, test {_pct(m, 'test'):.1f} %, "
+            f"parameters; val macro-F1 {last_macro_f1_pct(m, 'val'):.1f} %, test "
+            f"{last_macro_f1_pct(m, 'test'):.1f} %, "
             f"{m.get('train_routes_per_second', float('nan')):.0f} routes/s</p>"
         )
         parts.append(

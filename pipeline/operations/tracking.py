@@ -178,6 +178,16 @@ def check_tracking(uri: str, timeout: float = 5.0) -> None:
         ) from None
 
 
+def last_macro_f1_pct(metrics: dict, stage: str) -> float:
+    """A run's last ``stage`` macro-F1 in per cent from its metrics (``nan`` when it logged none).
+
+    The same two names as :func:`macro_f1_history`: per cent, or an older store's share.
+    """
+    if f"{stage}_macro_f1_pct" in metrics:
+        return metrics[f"{stage}_macro_f1_pct"]
+    return 100 * metrics.get(f"{stage}_macro_f1", float("nan"))
+
+
 def macro_f1_history(client, run_id: str, stage: str) -> list[tuple[int, float]]:
     """A training run's ``stage`` macro-F1 per epoch, as ``(epoch, share in [0, 1])`` points.
 

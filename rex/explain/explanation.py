@@ -169,12 +169,13 @@ def explain(
         comparison=compare(actual, alternative),
         intention_source=source,
         names=tuple(names) if names is not None else None,
-        size_note=size_note(classifier, instance) if classifier is not None else None,
+        size_note=size_note(classifier, instance),
     )
 
 
 def size_note(classifier, instance: RoutingInstance) -> str | None:
-    """The note for a classifier reading routes larger than its training routes, else None.
+    """The note for a classifier reading routes larger than its training routes, else None
+    (also for no classifier, or one whose file does not record its training size).
 
     A classifier scores routes of any length, but how well it carries past the size it
     was trained on is measured, not assumed: the user is told, not stopped.
