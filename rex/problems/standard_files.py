@@ -103,7 +103,12 @@ def _instance_of(data: dict, path: Path) -> RoutingInstance:
     matrix = _distances(data, path)
     nodes = matrix.shape[0]
     dimension = data.get("dimension")
-    if dimension is not None and int(dimension) != nodes:
+    try:
+        # an infinite DIMENSION (1e309) or a word is no count either
+        matches = dimension is None or int(dimension) == nodes
+    except (OverflowError, ValueError, TypeError):
+        matches = False
+    if not matches:
         raise InstanceError(f"{path}: DIMENSION {dimension}, but the file describes {nodes} nodes")
     coords = data.get("node_coord")
     if coords is not None:

@@ -191,6 +191,10 @@ EOF
             "DIMENSION 9, but the file describes 6 nodes",
         ),
         (
+            lambda t: t.replace("DIMENSION : 6", "DIMENSION : 1e309"),
+            "DIMENSION inf, but the file describes 6 nodes",
+        ),
+        (
             lambda t: t.replace("3 2\n4 3", "3 2.5\n4 3"),
             "DEMAND_SECTION value 2.5 is not a whole number",
         ),
