@@ -57,6 +57,9 @@ GOALS_HOURS = {
     "pctsp50": 12.0,
     "pctsptw50": 24.0,
     "cvrp50": 12.0,
+    # the paper's label rule on the same routes (``--shipped-only``: no baseline of their own)
+    "pctsptw50_reference": 24.0,
+    "cvrp50_reference": 12.0,
 }
 
 
@@ -222,7 +225,7 @@ def main() -> None:
         goal = GOALS_HOURS[name]
         hours = ours.per_instance(share) * PAPER_INSTANCES / 3600
         verdict = f"goal <= {goal:g} CPU-h: {'met' if hours <= goal else 'MISSED'}"
-        if not args.shipped_only:
+        if not args.shipped_only and name in BASELINES:
             old = BASELINES[name](copy.deepcopy(config))
             theirs = measure(old, args.instances, args.cf, args.exact_routes)
             print(line(name, "baseline", theirs, audited_share(old)), flush=True)

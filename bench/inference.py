@@ -1,12 +1,19 @@
-"""Classifier inference benchmark: seconds to label 10K TSPTW-20 routes on this CPU.
+"""Classifier inference benchmark: seconds to label 10K TSPTW routes (N = 20 or 50) on this CPU.
 
 Sweeps the batch size for the paper's EC (H = 128) in fp32 and in bf16
 autocast, and prints each time next to two baselines measured in the same run:
 
 - ``plain``: the straightforward forward of the paper's model, one route per
-  sample with the graph encoded once per *step* (as the reference did), batch 256;
+  sample with the graph encoded once per *step* (as the reference did), batch 256,
+  timed on the first ``--plain-routes`` routes and scaled to 10K;
 - the fastest annotator (LKH, fast path) on a sample of the same routes, scaled
-  to 10K routes: the "at least 100x faster" goal.
+  to 10K routes: the goal is at least 250x.
+
+Without ``--run`` it also times the ablations' architectures (EC^-enc, EC^-dec) in fp32.
+With ONNX Runtime installed (``pip install onnxruntime``; not a dependency of rex) it
+also times the same model exported to ONNX, in fp32 and with ONNX Runtime's dynamic
+int8 quantisation of the matrix products, with the share of edge labels that agree
+with torch fp32: the runtime levers a deployment could take.
 
 Inputs are built both ways, one time walk per route (``examples_from_routes``)
 and one vectorised walk for all (``examples_from_many``), checked identical;
@@ -17,8 +24,8 @@ test routes and prints macro-F1 in fp32 and bf16 (lower precision is only worth
 it if macro-F1 is unchanged). Without them: random weights on generated
 feasible routes (the cost does not depend on the weights).
 
-Usage: ``python bench/inference.py [--routes 10000] [--batches 128 512 2048]
-[--threads 2] [--run RUN_DIR --data DIR] [--annotator-routes 40]``
+Usage: ``python bench/inference.py [--routes 10000] [--customers 20] [--batches 128 512 2048]
+[--threads 2] [--run RUN_DIR --data DIR] [--annotator-routes 40] [--plain-routes 2000]``
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ from __future__ import annotations
 import argparse
 import copy
 import time
-from functools import partial
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +92,143 @@ def per_step_forward(model: EdgeClassifier, examples, batch_size: int = 256) -> 
     return time.perf_counter() - started
 
 
+class OnnxClassifier:
+    """The classifier exported to ONNX, run by ONNX Runtime; called like the torch model.
+
+    Parameters
+    ----------
+    model
+        The torch classifier to export.
+    example
+        A few inputs of the routes it will classify (the export traces them).
+    path
+        Where the ONNX file is written.
+    threads
+        ONNX Runtime's intra-op threads.
+    int8
+        Quantise the matrix products' weights to int8 (activations per call).
+    """
+
+    _inputs = ("graphs", "node_mask", "route_graph", "tails", "heads", "states", "step_mask")
+
+    def __init__(
+        self, model: EdgeClassifier, example, path: Path, threads: int, *, int8: bool
+    ) -> None:
+        import onnxruntime
+
+        batch = collate(example)
+        fp32 = path.with_suffix(".fp32.onnx")
+        # the exporter's deprecation and tracer notices say nothing about this model
+        with torch.inference_mode(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                _TensorInputs(model),
+                tuple(getattr(batch, name) for name in self._inputs),
+                str(fp32),
+                input_names=list(self._inputs),
+                output_names=["logits"],
+                dynamo=False,
+                dynamic_axes=_DYNAMIC_AXES,
+            )
+        if int8:
+            import logging
+
+            from onnxruntime.quantization import QuantType, quantize_dynamic
+
+            # it logs a pre-processing hint for image models at WARNING on the root logger
+            root = logging.getLogger()
+            level = root.level
+            root.setLevel(logging.ERROR)
+            try:
+                quantize_dynamic(str(fp32), str(path), weight_type=QuantType.QInt8)
+            finally:
+                root.setLevel(level)
+        else:
+            path = fp32
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        self.session = onnxruntime.InferenceSession(
+            str(path), options, providers=["CPUExecutionProvider"]
+        )
+        # the export drops the inputs a causal decoder never reads (the step mask)
+        self.used = {i.name for i in self.session.get_inputs()}
+
+    def eval(self) -> OnnxClassifier:
+        return self
+
+    def __call__(self, batch) -> torch.Tensor:
+        feed = {name: getattr(batch, name).numpy() for name in self._inputs if name in self.used}
+        return torch.from_numpy(self.session.run(None, feed)[0])
+
+
+class _TensorInputs(torch.nn.Module):
+    """The classifier with the batch's tensors as separate inputs (what ONNX export needs)."""
+
+    def __init__(self, model: EdgeClassifier) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, graphs, node_mask, route_graph, tails, heads, states, step_mask):
+        from rex.model.inputs import RouteBatch
+
+        return self.model(
+            RouteBatch(graphs, node_mask, route_graph, tails, heads, states, step_mask, tails)
+        )
+
+
+_DYNAMIC_AXES = {
+    "graphs": {0: "graphs", 1: "nodes"},
+    "node_mask": {0: "graphs", 1: "nodes"},
+    "route_graph": {0: "routes"},
+    "tails": {0: "routes", 1: "steps"},
+    "heads": {0: "routes", 1: "steps"},
+    "states": {0: "routes", 1: "steps"},
+    "step_mask": {0: "routes", 1: "steps"},
+    "logits": {0: "routes", 1: "steps"},
+}
+
+
+def onnx_rows(model, examples, args, baselines: Baselines) -> dict:
+    """Table rows of ONNX Runtime fp32 and int8 (nothing without onnxruntime): best seconds."""
+    import tempfile
+
+    try:
+        import onnxruntime  # noqa: F401
+    except ImportError:
+        print("onnxruntime is not installed: its rows are skipped (pip install onnxruntime)")
+        return {}
+    reference = classify(model, examples, batch_size=512)
+    truth = np.concatenate([r for p in reference for r in p.labels])
+    best = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for name, int8 in (("onnxruntime fp32", False), ("onnxruntime int8", True)):
+            runtime = OnnxClassifier(
+                model, examples[:2], Path(folder) / "ec.onnx", args.threads, int8=int8
+            )
+            best[name], guess = sweep(name, runtime, examples, args.batches, baselines)
+            print(
+                f"{name}: {100 * np.mean(guess == truth):.2f} % of edge labels as torch fp32"
+                + ("" if args.run else " (random weights: near-even logits, a loose bound)")
+            )
+    return best
+
+
+ABLATIONS = {
+    "EC^-enc fp32": {"node_encoder": "mlp"},  # rows EC^-enc_*: an MLP per node
+    "EC^-dec fp32": {"decoder": "mlp"},  # rows EC^-dec_*: every edge on its own
+}
+
+
+def ablation_rows(examples, args, baselines: Baselines) -> None:
+    """Table rows of the ablations' architectures in fp32 (the other EC rows of Table 1;
+    EC_ce, EC_cbce and EC_scbce share the paper's architecture, timed above)."""
+    torch.manual_seed(0)
+    for name, overrides in ABLATIONS.items():
+        model = EdgeClassifier(ClassifierConfig("tsptw", **overrides)).eval()
+        sweep(name, model, examples, args.batches, baselines)
+
+
 def timed(fn, repeats: int = 3) -> float:
     """Best of ``repeats`` wall-clock seconds (after one warm-up call)."""
     fn()
@@ -95,6 +240,35 @@ def timed(fn, repeats: int = 3) -> float:
     return best
 
 
+@dataclass(frozen=True)
+class Baselines:
+    """Seconds per 10K routes of the run's two baselines, and the scale from its routes to 10K."""
+
+    scale: float
+    plain: float
+    lkh: float
+
+
+def sweep(
+    name: str, classifier, examples, batches, baselines: Baselines, *, repeats: int = 3, dtype=None
+):
+    """Time ``classify`` at each batch size (``dtype``: its autocast), print one table row each,
+    and return the best seconds per 10K routes with the edge labels of the last call."""
+    best, last = float("inf"), []
+    for batch in batches:
+
+        def run(batch=batch):
+            last[:] = classify(classifier, examples, batch_size=batch, dtype=dtype)
+
+        seconds = timed(run, repeats) * baselines.scale
+        best = min(best, seconds)
+        print(
+            f"| {name} | {batch} | {seconds:.2f} | {baselines.plain / seconds:.1f}x "
+            f"| {baselines.lkh / seconds:.0f}x |"
+        )
+    return best, np.concatenate([r for p in last for r in p.labels])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--routes", type=int, default=10_000)
@@ -103,10 +277,19 @@ def main() -> None:
     parser.add_argument("--run", type=Path, help="trained run directory (uses its weights)")
     parser.add_argument("--data", type=Path, help="dataset directory (uses its test routes)")
     parser.add_argument("--annotator-routes", type=int, default=40)
+    parser.add_argument("--customers", type=int, default=20, help="N of the generated routes")
+    parser.add_argument("--plain-routes", type=int, default=2000)
+    parser.add_argument(
+        "--precisions", nargs="+", default=["fp32", "bf16"], choices=["fp32", "bf16"]
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
-    rows = dataset_routes(args.data, args.routes) if args.data else generated_routes(args.routes)
+    rows = (
+        dataset_routes(args.data, args.routes)
+        if args.data
+        else generated_routes(args.routes, args.customers)
+    )
     if args.run:
         from pipeline.training.train import read_run
 
@@ -129,15 +312,20 @@ def main() -> None:
     )
     routes = sum(len(e.tails) for e in examples)
     scale = 10_000 / routes
-    print(f"{routes} TSPTW routes, {args.threads} threads, torch {torch.__version__}")
+    customers = len(rows[0][0].distances) - 1
+    print(f"{routes} TSPTW-{customers} routes, {args.threads} threads, torch {torch.__version__}")
     print(
         f"inputs, one walk per route (examples_from_routes): {per_route_seconds * scale:.2f} s"
         f" / 10K routes\ninputs, one walk for all (examples_from_many): {features * scale:.2f} s"
         f" / 10K routes ({per_route_seconds / features:.1f}x, identical: {same})"
     )
 
-    plain = per_step_forward(model, examples) * scale
-    print(f"plain (graph encoded per step, fp32, batch 256): {plain:.2f} s / 10K routes")
+    subset = examples[: args.plain_routes]
+    plain = per_step_forward(model, subset) * 10_000 / sum(len(e.tails) for e in subset)
+    print(
+        f"plain (graph encoded per step, fp32, batch 256, {len(subset)} routes): "
+        f"{plain:.2f} s / 10K routes"
+    )
 
     annotator = make_annotator("lkh")
     sample = rows[: args.annotator_routes]
@@ -162,30 +350,37 @@ def main() -> None:
             1 if emulated else 3,
         ),
     )
+    baselines = Baselines(scale, plain, lkh)
     for name, dtype, batches, repeats in sweeps:
-        for batch in batches:
-            run = partial(classify, model, examples, batch_size=batch, dtype=dtype)
-            seconds = timed(run, repeats) * scale
-            best[name] = min(best.get(name, float("inf")), seconds)
-            print(
-                f"| {name} | {batch} | {seconds:.2f} | {plain / seconds:.1f}x | {lkh / seconds:.0f}x |"
+        if name in args.precisions:
+            best[name], _ = sweep(
+                name, model, examples, batches, baselines, repeats=repeats, dtype=dtype
             )
-    if emulated:
+    if emulated and "bf16" in args.precisions:
         print("bf16 is emulated on this CPU (no native bf16): timed at one batch size, once")
+    best.update(onnx_rows(model, examples, args, baselines))
+    if not args.run:
+        ablation_rows(examples, args, baselines)
     if all(label is not None for _, _, label in rows):
         truth = np.concatenate([np.asarray(r) for _, _, labels in rows for r in labels])
         for name, dtype in (("fp32", None), ("bf16", torch.bfloat16)):
+            if name not in args.precisions:
+                continue
             predicted = classify(model, examples, batch_size=512, dtype=dtype)
             guess = np.concatenate([r for p in predicted for r in p.labels])
             print(
                 f"macro-F1 {name}: {100 * macro_f1(truth, guess, model.config.num_classes):.2f} %"
             )
     print("\nbest " + ", best ".join(f"{k} {v:.2f} s" for k, v in best.items()) + " per 10K routes")
-    end_to_end = features * scale + min(best.values())
+    # int8 changes labels (agreement printed above): the end-to-end figure leaves it out
+    forward = min(v for k, v in best.items() if "int8" not in k)
+    end_to_end = features * scale + forward
+    goal = lkh / 250  # 250x the LKH annotator measured in this run
     print(
-        f"end to end (inputs + best forward): {end_to_end:.2f} s per 10K routes "
-        f"(goal 1.5 s: {'met' if end_to_end <= 1.5 else 'missed'}); with one walk per route: "
-        f"{per_route_seconds * scale + min(best.values()):.2f} s"
+        f"end to end (inputs + best forward but int8): {end_to_end:.2f} s per 10K routes, "
+        f"{lkh / end_to_end:.0f}x the LKH annotator (goal 250x, {goal:.2f} s: "
+        f"{'met' if end_to_end <= goal else 'missed'}); with one walk per route: "
+        f"{per_route_seconds * scale + forward:.2f} s"
     )
 
 

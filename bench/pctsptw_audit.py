@@ -8,9 +8,16 @@ the iterations, and of the two references with each other, with the CPU seconds 
 labelling (the audit's reference is the baseline). Then, step by step along the first
 routes, whether CP-SAT (``ExactTSPTWSolver``) proves the compared TSPTW optimal within
 ``--cpsat-seconds``: what an exact TSPTW reference for large residuals would cost.
+Last, two candidate exact methods for large residuals, measured on the same steps: how
+wide the windows are against the arrival times they constrain (what a dynamic program
+that prunes by the windows could prune), and CP-SAT on the TSP without time variables with
+the windows enforced lazily (each violated path is cut off and the TSP solved again).
+And for the reference code's rule (PCTSP compared, whose audit is exact), the labels'
+agreement with it under stronger PCTSP settings, with each setting's gap to the exact PCTSP,
+and that gap per PyVRP seed.
 
 Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat-routes 2]
-[--cpsat-seconds 10]``
+[--cpsat-seconds 10] [--lazy-seconds 30]``
 """
 
 from __future__ import annotations
@@ -24,7 +31,10 @@ from rex.annotate import ExactAnnotator, annotate, kept_nodes, make_annotator
 from rex.errors import SolveError
 from rex.problems import generate
 from rex.problems.compared import compared_instance
+from rex.problems.scaling import IntegerData
 from rex.solvers import PyVrpSolver
+from rex.solvers.base import free_nodes
+from rex.solvers.exact import circuit_arcs, circuit_order, solve_circuit
 from rex.solvers.exact_tsptw import ExactTSPTWSolver
 
 SEED = 10_000  # instances drawn apart from every dataset's seeds
@@ -60,10 +70,9 @@ def agreement(args) -> None:
         print(f"  {name}: {cpu[name]:.1f} CPU-s ({cpu[name] / base:.2f}x the audit reference)")
 
 
-def cpsat_proofs(args) -> None:
-    """Whether CP-SAT proves each step's compared TSPTW optimal within the limit."""
-    exact = ExactTSPTWSolver(max_free=args.customers, time_limit=args.cpsat_seconds)
-    print(f"CP-SAT on the compared TSPTW, {args.cpsat_seconds:g} s per step:")
+def probed_steps(args):
+    """Every 5th step of the first ``--cpsat-routes`` routes: (route index, step, compared
+    TSPTW instance, its local prefix, free customers)."""
     for index in range(args.cpsat_routes):
         instance = generate("pctsptw", args.customers, SEED + index)
         routes = PyVrpSolver(iterations=500).solve(instance).routes
@@ -72,15 +81,177 @@ def cpsat_proofs(args) -> None:
             kept = kept_nodes(instance, routes, 0, step)
             local = {int(node): i for i, node in enumerate(kept)}
             prefix = tuple(local[v] for v in route[:step])
+            sub = compared_instance(instance, kept, "tsptw")
+            yield index, step, sub, prefix, len(kept) - len(set(prefix))
+
+
+def cpsat_proofs(args) -> None:
+    """Whether CP-SAT proves each step's compared TSPTW optimal within the limit."""
+    exact = ExactTSPTWSolver(max_free=args.customers, time_limit=args.cpsat_seconds)
+    print(f"CP-SAT on the compared TSPTW, {args.cpsat_seconds:g} s per step:")
+    for index, step, sub, prefix, free in probed_steps(args):
+        started = time.process_time()
+        try:
+            proven = exact.solve(sub, prefix)
+            verdict = "proven optimal" if proven.proven_optimal else "not proven"
+        except SolveError:
+            verdict = "not proven"
+        print(f"  route {index} step {step:2d}: {free:2d} free customers, {verdict} "
+              f"({time.process_time() - started:.1f} CPU-s)")  # fmt: skip
+
+
+def window_width(args) -> None:
+    """Mean window width against the spread of the window opens (the DP's pruning room)."""
+    widths, spreads = [], []
+    for index in range(args.instances):
+        windows = generate("pctsptw", args.customers, SEED + index).windows[1:]
+        widths.append(np.mean(windows[:, 1] - windows[:, 0]))
+        spreads.append(np.ptp(windows[:, 0]))
+    print(
+        f"windows: mean width {np.mean(widths):.1f}, opens spread over {np.mean(spreads):.1f} "
+        f"(width / spread {np.mean(widths) / np.mean(spreads):.2f}; {args.instances} instances)"
+    )
+
+
+def _first_violation(order, start_time, data) -> int | None:
+    """Position of the first node of ``order`` served after its window closes, or None."""
+    low, high = data.windows[:, 0], data.windows[:, 1]
+    time_now = start_time
+    for k in range(1, len(order)):
+        time_now += data.travel[order[k - 1], order[k]]
+        if order[k] != 0:
+            time_now = max(time_now, low[order[k]])
+        if time_now > high[order[k]]:
+            return k
+    return None
+
+
+def lazy_tsptw(instance, prefix, seconds: float):
+    """CP-SAT's TSP with the windows enforced by infeasible-path cuts: (verdict, cuts)."""
+    from ortools.sat.python import cp_model
+
+    data = IntegerData(instance)
+    start = prefix[-1]
+    start_time = data.time(float(instance.prefix_state(prefix).time[-1]))
+    model = cp_model.CpModel()
+    index, arcs, terms = circuit_arcs(model, data.cost, start, free_nodes(instance, prefix))
+    literal = {(a, b): lit for _, lit, a, b in terms}
+    if start != 0:
+        fixed = model.NewBoolVar("prefix")
+        model.Add(fixed == 1)
+        arcs.append((index[0], index[start], fixed))
+    model.AddCircuit(arcs)
+    model.Minimize(sum(c * lit for c, lit, _, _ in terms))
+    began, cuts = time.process_time(), 0
+    while (left := seconds - (time.process_time() - began)) > 0:
+        solver, status = solve_circuit(model, left)
+        if status == cp_model.INFEASIBLE:
+            return "proven infeasible", cuts
+        if status != cp_model.OPTIMAL:
+            break
+        order = (start, *circuit_order(solver, terms, start), 0)
+        bad = _first_violation(order, start_time, data)
+        if bad is None:
+            return "proven optimal", cuts
+        # the shortest violated tail ending at ``bad``, started at its first node's open
+        first = next(
+            i
+            for i in range(bad - 1, -1, -1)
+            if i == 0
+            or _first_violation(order[i : bad + 1], int(data.windows[order[i], 0]), data)
+            is not None
+        )
+        path = [literal[order[k - 1], order[k]] for k in range(first + 1, bad + 1)]
+        model.Add(sum(path) <= len(path) - 1)
+        cuts += 1
+    return "not proven", cuts
+
+
+def lazy_proofs(args) -> None:
+    """Whether the lazy-cut TSPTW proves each step's compared TSPTW within the limit."""
+    print(f"CP-SAT TSP with lazy window cuts, {args.lazy_seconds:g} s per step:")
+    for index, step, sub, prefix, free in probed_steps(args):
+        started = time.process_time()
+        verdict, cuts = lazy_tsptw(sub, prefix, args.lazy_seconds)
+        print(f"  route {index} step {step:2d}: {free:2d} free customers, {verdict} after "
+              f"{cuts} cuts ({time.process_time() - started:.1f} CPU-s)")  # fmt: skip
+
+
+PCTSP_SETTINGS = {
+    "PyVRP 200 (shipped)": {"iterations": 200},
+    "PyVRP 1000": {"iterations": 1000},
+    "PyVRP 2000": {"iterations": 2000},
+    "PyVRP 1000, 300 from the last route": {"iterations": 1000, "hinted_iterations": 300},
+}
+
+
+def step1_pctsp(args, index: int):
+    """Instance ``index``'s routes, its step-1 compared PCTSP (reference rule) and that
+    PCTSP's exact optimum."""
+    from rex.solvers import ExactPCTSPSolver
+
+    instance = generate("pctsptw", args.customers, SEED + index)
+    routes = PyVrpSolver(iterations=500).solve(instance).routes
+    sub = compared_instance(instance, kept_nodes(instance, routes, 0, 1), "pctsp")
+    return instance, routes, sub, ExactPCTSPSolver().solve(sub, (0,)).scaled_objective
+
+
+def _gap_pct(answer: int, optimum: int) -> float:
+    return 100 * (answer - optimum) / optimum
+
+
+def pctsp_settings(args) -> None:
+    """The reference rule (PCTSP compared): label agreement with its exact audit per PCTSP
+    setting of the labels, and each step-1 PCTSP answer's gap to the exact optimum."""
+    agree = {name: [0, 0] for name in PCTSP_SETTINGS}
+    cpu = dict.fromkeys(PCTSP_SETTINGS, 0.0)
+    gaps = {name: [] for name in PCTSP_SETTINGS}
+    for index in range(args.instances):
+        instance, routes, sub, optimum = step1_pctsp(args, index)
+        exact = annotate(instance, routes, ExactAnnotator(pctsptw_compared="pctsp")).labels[0]
+        for name, options in PCTSP_SETTINGS.items():
+            annotator = make_annotator("lkh", contract_prefix=True, pctsptw_compared="pctsp")
+            annotator.pctsp_solver = PyVrpSolver(**options)
             started = time.process_time()
-            try:
-                proven = exact.solve(compared_instance(instance, kept, "tsptw"), prefix)
-                verdict = "proven optimal" if proven.proven_optimal else "not proven"
-            except SolveError:
-                verdict = "not proven"
-            free = len(kept) - len(set(prefix))
-            print(f"  route {index} step {step:2d}: {free:2d} free customers, {verdict} "
-                  f"({time.process_time() - started:.1f} CPU-s)")  # fmt: skip
+            found = annotate(instance, routes, annotator).labels[0]
+            cpu[name] += time.process_time() - started
+            agree[name][0] += int(np.sum(np.asarray(found) == np.asarray(exact)))
+            agree[name][1] += len(found)
+            answer = PyVrpSolver(**options).solve(sub, (0,)).scaled_objective
+            gaps[name].append(_gap_pct(answer, optimum))
+    print(f"reference rule (PCTSP compared), {args.instances} PCTSPTW-{args.customers} routes:")
+    for name, (same, total) in agree.items():
+        print(f"  labels' PCTSP by {name}: {100 * same / total:.2f} % of {total} edges as the "
+              f"exact audit, step-1 gap to the exact PCTSP {np.mean(gaps[name]):+.2f} % "
+              f"(worst {max(gaps[name]):+.2f} %), {cpu[name]:.1f} CPU-s")  # fmt: skip
+
+
+def pctsp_seeds(args) -> None:
+    """The step-1 PCTSP gap of PyVRP (200 iterations) to the exact optimum per seed: whether
+    restarts from other seeds are the lever that more iterations are not."""
+    seeds = (1234, 1, 2, 3, 4)  # 1234 is the shipped seed
+    print(f"step-1 PCTSP gap to the exact optimum, PyVRP 200 iterations, seeds {seeds}:")
+    for index in range(args.instances):
+        _, _, sub, optimum = step1_pctsp(args, index)
+        gaps = [
+            _gap_pct(
+                PyVrpSolver(iterations=200, seed=seed).solve(sub, (0,)).scaled_objective, optimum
+            )
+            for seed in seeds
+        ]
+        print(f"  instance {index}: " + " ".join(f"{gap:+.2f} %" for gap in gaps)
+              + f"; best of the {len(seeds)} {min(gaps):+.2f} %")  # fmt: skip
+
+
+#: the benchmark's parts, in the order they run (``--only`` picks one)
+PARTS = {
+    "agreement": agreement,
+    "cpsat": cpsat_proofs,
+    "windows": window_width,
+    "lazy": lazy_proofs,
+    "pctsp": pctsp_settings,
+    "seeds": pctsp_seeds,
+}
 
 
 def main() -> None:
@@ -89,9 +260,16 @@ def main() -> None:
     parser.add_argument("--customers", type=int, default=50)
     parser.add_argument("--cpsat-routes", type=int, default=2)
     parser.add_argument("--cpsat-seconds", type=float, default=10.0)
+    parser.add_argument("--lazy-seconds", type=float, default=30.0)
+    parser.add_argument(
+        "--only",
+        choices=list(PARTS),
+        help="run one part",
+    )
     args = parser.parse_args()
-    agreement(args)
-    cpsat_proofs(args)
+    for name, part in PARTS.items():
+        if args.only in (None, name):
+            part(args)
 
 
 if __name__ == "__main__":
