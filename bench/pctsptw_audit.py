@@ -23,6 +23,7 @@ Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
@@ -48,6 +49,13 @@ def agreement(args) -> None:
         "10x reference (PyVRP 2000 above 12 free)": ExactAnnotator(
             ortools=PyVrpSolver(iterations=2000)
         ),
+        # restarts (PyVrpOptions.restarts): the best of several searches from other seeds
+        "labels, TSPTW by PyVRP 10 x 20 restarts": make_annotator(
+            "lkh", contract_prefix=True, tsptw_solver={"iterations": 20, "restarts": 10}
+        ),
+        "restart reference (PyVRP 10 x 200 above 12 free)": ExactAnnotator(
+            ortools=PyVrpSolver(iterations=200, restarts=10)
+        ),
     }
     labels = {name: [] for name in annotators}
     cpu = dict.fromkeys(annotators, 0.0)
@@ -62,7 +70,7 @@ def agreement(args) -> None:
     flat = {name: np.concatenate(parts) for name, parts in labels.items()}
     names = list(annotators)
     print(f"{args.instances} PCTSPTW-{args.customers} routes, {flat[names[0]].size} edges")
-    for a, b in ((0, 1), (0, 2), (1, 2)):
+    for a, b in itertools.combinations(range(len(names)), 2):
         share = np.mean(flat[names[a]] == flat[names[b]])
         print(f"  {names[a]} ~ {names[b]}: {100 * share:.2f} % of edges agree")
     base = cpu[names[1]]
@@ -177,11 +185,22 @@ def lazy_proofs(args) -> None:
               f"{cuts} cuts ({time.process_time() - started:.1f} CPU-s)")  # fmt: skip
 
 
-PCTSP_SETTINGS = {
-    "PyVRP 200 (shipped)": {"iterations": 200},
-    "PyVRP 1000": {"iterations": 1000},
-    "PyVRP 2000": {"iterations": 2000},
-    "PyVRP 1000, 300 from the last route": {"iterations": 1000, "hinted_iterations": 300},
+PCTSP_SETTINGS = {  # --pctsp-settings picks some by key
+    "200": ("PyVRP 200 (shipped)", {"iterations": 200}),
+    "1000": ("PyVRP 1000", {"iterations": 1000}),
+    "2000": ("PyVRP 2000", {"iterations": 2000}),
+    "1000-hinted": (
+        "PyVRP 1000, 300 from the last route",
+        {"iterations": 1000, "hinted_iterations": 300},
+    ),
+    # restarts: the best of several searches from consecutive seeds (PyVrpOptions.restarts)
+    "5x200": ("PyVRP 5 x 200 (restarts)", {"iterations": 200, "restarts": 5}),
+    "5x40": ("PyVRP 5 x 40 (restarts)", {"iterations": 40, "restarts": 5}),
+    "10x20": ("PyVRP 10 x 20 (restarts)", {"iterations": 20, "restarts": 10}),
+    "20x10": ("PyVRP 20 x 10 (restarts)", {"iterations": 10, "restarts": 20}),
+    "20x20": ("PyVRP 20 x 20 (restarts)", {"iterations": 20, "restarts": 20}),
+    "40x10": ("PyVRP 40 x 10 (restarts)", {"iterations": 10, "restarts": 40}),
+    "80x5": ("PyVRP 80 x 5 (restarts)", {"iterations": 5, "restarts": 80}),
 }
 
 
@@ -203,15 +222,17 @@ def _gap_pct(answer: int, optimum: int) -> float:
 def pctsp_settings(args) -> None:
     """The reference rule (PCTSP compared): label agreement with its exact audit per PCTSP
     setting of the labels, and each step-1 PCTSP answer's gap to the exact optimum."""
-    agree = {name: [0, 0] for name in PCTSP_SETTINGS}
-    cpu = dict.fromkeys(PCTSP_SETTINGS, 0.0)
-    gaps = {name: [] for name in PCTSP_SETTINGS}
+    settings = {PCTSP_SETTINGS[key][0]: PCTSP_SETTINGS[key][1] for key in args.pctsp_settings}
+    agree = {name: [0, 0] for name in settings}
+    cpu = dict.fromkeys(settings, 0.0)
+    gaps = {name: [] for name in settings}
     for index in range(args.instances):
         instance, routes, sub, optimum = step1_pctsp(args, index)
         exact = annotate(instance, routes, ExactAnnotator(pctsptw_compared="pctsp")).labels[0]
-        for name, options in PCTSP_SETTINGS.items():
-            annotator = make_annotator("lkh", contract_prefix=True, pctsptw_compared="pctsp")
-            annotator.pctsp_solver = PyVrpSolver(**options)
+        for name, options in settings.items():
+            annotator = make_annotator(
+                "lkh", contract_prefix=True, pctsptw_compared="pctsp", pctsp_solver=options
+            )
             started = time.process_time()
             found = annotate(instance, routes, annotator).labels[0]
             cpu[name] += time.process_time() - started
@@ -243,6 +264,34 @@ def pctsp_seeds(args) -> None:
               + f"; best of the {len(seeds)} {min(gaps):+.2f} %")  # fmt: skip
 
 
+ROUTE_SETTINGS = {
+    "PyVRP 500 (shipped)": {"iterations": 500},
+    "PyVRP 5 x 100 (restarts)": {"iterations": 100, "restarts": 5},
+    "PyVRP 10 x 50 (restarts)": {"iterations": 50, "restarts": 10},
+    "PyVRP 10 x 500 (restarts)": {"iterations": 500, "restarts": 10},
+}
+
+
+def route_restarts(args) -> None:
+    """The dataset's routes (PyVRP) per setting: mean objective gap to PyVRP at 10x the
+    shipped iterations, and CPU seconds: whether restarts buy the route gap too."""
+    reference = PyVrpSolver(iterations=5000)
+    gaps = {name: [] for name in ROUTE_SETTINGS}
+    cpu = dict.fromkeys(ROUTE_SETTINGS, 0.0)
+    for index in range(args.instances):
+        instance = generate("pctsptw", args.customers, SEED + index)
+        best = reference.solve(instance).scaled_objective
+        for name, options in ROUTE_SETTINGS.items():
+            started = time.process_time()
+            answer = PyVrpSolver(**options).solve(instance).scaled_objective
+            cpu[name] += time.process_time() - started
+            gaps[name].append(_gap_pct(answer, best))
+    print(f"routes of {args.instances} PCTSPTW-{args.customers} instances, gap to PyVRP 5000:")
+    for name in ROUTE_SETTINGS:
+        print(f"  {name}: mean {np.mean(gaps[name]):+.2f} % (worst {max(gaps[name]):+.2f} %), "
+              f"{cpu[name] / args.instances:.2f} CPU-s per route")  # fmt: skip
+
+
 #: the benchmark's parts, in the order they run (``--only`` picks one)
 PARTS = {
     "agreement": agreement,
@@ -251,6 +300,7 @@ PARTS = {
     "lazy": lazy_proofs,
     "pctsp": pctsp_settings,
     "seeds": pctsp_seeds,
+    "routes": route_restarts,
 }
 
 
@@ -261,6 +311,10 @@ def main() -> None:
     parser.add_argument("--cpsat-routes", type=int, default=2)
     parser.add_argument("--cpsat-seconds", type=float, default=10.0)
     parser.add_argument("--lazy-seconds", type=float, default=30.0)
+    parser.add_argument(
+        "--pctsp-settings", nargs="+", choices=list(PCTSP_SETTINGS), default=list(PCTSP_SETTINGS),
+        help="the labels' PCTSP settings that --only pctsp compares",
+    )  # fmt: skip
     parser.add_argument(
         "--only",
         choices=list(PARTS),

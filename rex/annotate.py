@@ -388,6 +388,9 @@ class HeuristicAnnotator(Annotator):
         iterations, fixed seed: faster than OR-Tools at 100 solutions, and
         closer to the optimum, bench/solvers.py; 30 iterations when started
         from the last compared route, ``hinted_iterations``).
+    pctsp_solver : Solver, optional
+        Solves the PCTSP compared problem (PCTSPTW under the reference rule); PyVRP by
+        default (200 iterations, fixed seed).
     """
 
     def __init__(
@@ -510,6 +513,7 @@ def make_annotator(
     kept_rule: str = "unserved",
     pctsptw_compared: str = "tsptw",
     tsptw_solver: dict | None = None,
+    pctsp_solver: dict | None = None,
     **solver_options,
 ) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
@@ -518,20 +522,24 @@ def make_annotator(
     ``kept_rule`` picks the CVRP kept set (:func:`kept_nodes`), ``pctsptw_compared``
     PCTSPTW's second compared problem (:func:`comparison`). ``tsptw_solver``: the
     :class:`~rex.solvers.PyVrpOptions` of a heuristic annotator's TSPTW solver (PCTSPTW's
-    compared TSPTW; its defaults when None). The other keywords are the solver's options.
+    compared TSPTW; its defaults when None), ``pctsp_solver`` those of its PCTSP solver (the
+    reference rule's compared PCTSP). The other keywords are the solver's options.
     """
     check_annotator_name(name)  # the rules are checked by the annotator itself
     rules = {"kept_rule": kept_rule, "pctsptw_compared": pctsptw_compared}
     if name == "exact":
-        if tsptw_solver is not None:
-            raise UnsupportedError("the exact annotator takes no tsptw_solver options")
+        for given, option in ((tsptw_solver, "tsptw_solver"), (pctsp_solver, "pctsp_solver")):
+            if given is not None:
+                raise UnsupportedError(f"the exact annotator takes no {option} options")
         return ExactAnnotator(strategy, **rules, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
         solver = OrToolsSolver.deterministic(**solver_options)
     else:
         solver = make_solver(name, **solver_options)
     tsptw = None if tsptw_solver is None else PyVrpSolver(**tsptw_solver)
-    return HeuristicAnnotator(solver, strategy, **rules, tsptw_solver=tsptw)
+    # the options override the annotator's default PCTSP solver's, not PyVRP's own defaults
+    pctsp = None if pctsp_solver is None else PyVrpSolver(**{"iterations": 200, **pctsp_solver})
+    return HeuristicAnnotator(solver, strategy, **rules, tsptw_solver=tsptw, pctsp_solver=pctsp)
 
 
 # --------------------------------------------------------------------------- entry point

@@ -373,3 +373,15 @@ def test_failed_solve_names_instance_vehicle_and_step():
 def test_class_ratio_per_step():
     ratio = class_ratio_per_step([(0, 1, 1), (1, 1), (0,)], 2)
     assert ratio.tolist() == [[2 / 3, 1 / 3], [0, 1], [0, 1]]
+
+
+def test_pctsp_solver_options_override_the_annotators_default_pctsp_solver():
+    """``pctsp_solver`` sets the reference rule's PCTSP solver on top of its defaults (200
+    iterations); the exact annotator refuses it, naming the option."""
+    lkh = make_annotator("lkh", pctsptw_compared="pctsp", pctsp_solver={"restarts": 3})
+    assert (lkh.pctsp_solver.options.iterations, lkh.pctsp_solver.options.restarts) == (200, 3)
+    assert "restarts=3" in lkh.describe("pctsptw")
+    with pytest.raises(UnsupportedError, match="pctsp_solver"):
+        make_annotator("exact", pctsptw_compared="pctsp", pctsp_solver={"restarts": 3})
+    with pytest.raises(UnsupportedError, match="restarts"):
+        make_annotator("lkh", pctsptw_compared="pctsp", pctsp_solver={"restarts": 0})

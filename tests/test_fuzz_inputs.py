@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from rex.errors import RexError
@@ -24,10 +24,9 @@ from rex.problems import generate
 from rex.problems.base import parse_route_text
 from rex.problems.io import load_instance, save_instance
 from rex.problems.standard_files import read_solution, read_standard, write_standard
+from tests.fuzzing import fuzz_settings
 
-FUZZ = settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+FUZZ = fuzz_settings(60)
 DATA = Path(__file__).resolve().parents[1] / "rex" / "explain" / "data" / "kyoto"
 
 # what users put where a number or a name belongs

@@ -2,7 +2,9 @@
 # the paper's PCTSPTW-50 task; rex's own rule is configs/data/pctsptw50.yaml. 32K training instances;
 # seed 97234 = 1234 + 96000 makes val and test the very instances (and routes) of pctsptw50.yaml's,
 # so the two rules are scored on the same routes; training instances are pctsptw50's last 32K.
-# Routes and labels as pctsptw50.yaml.
+# Routes and labels as pctsptw50.yaml, except the labels' PCTSP: the best of 20 PyVRP searches of
+# 10 iterations from consecutive seeds (99.04 % agreement with exact labels on 12 routes
+# against 97.12 % for one search of 200: bench/pctsptw_audit.py --only pctsp).
 problem: pctsptw
 customers: 50
 splits:
@@ -19,6 +21,9 @@ annotator: lkh
 pctsptw_compared: pctsp
 annotator_options:
   contract_prefix: true
+  pctsp_solver:
+    iterations: 10
+    restarts: 20
 audit:
   annotator: exact
   fraction: 0.01

@@ -36,6 +36,10 @@ def as_array(
     except (TypeError, ValueError) as exc:
         shown = " ".join(repr(value).split())  # numpy's repr spans lines; an error is one
         raise InstanceError(f"{name} must be numeric, got {shown:.80}") from exc
+    except OverflowError as exc:  # a number past the type's range (2**63 for integers)
+        shown = " ".join(repr(value).split())
+        kind = "a 64-bit integer" if dtype is np.int64 else "a 64-bit float"
+        raise InstanceError(f"{name} must fit {kind}, got {shown:.80}") from exc
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):

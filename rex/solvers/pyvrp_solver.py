@@ -57,6 +57,12 @@ class PyVrpOptions:
         ``hint`` (a TSPTW route to start from; None: ``iterations``).
     seed : int
         PyVRP's random seed; with ``iterations`` it makes runs repeatable.
+    restarts : int
+        Independent searches from seeds ``seed``, ``seed + 1``, ... (each of
+        ``iterations``); the cheapest feasible answer wins, the first on a tie.
+        PyVRP's answer at N = 50 depends on its seed far more than on its
+        iterations, so several short searches beat one long one (1: one search,
+        the answers made before the option existed).
     neighbours : int or None
         Size of the granular neighbourhood each local-search move looks at
         (``pyvrp.search.NeighbourhoodParams.num_neighbours``; None: PyVRP's
@@ -77,15 +83,16 @@ class PyVrpOptions:
     #: iterations of a search started from a hint route (None: ``iterations``); TSPTW only
     hinted_iterations: int | None = None
     seed: int = 1234
+    restarts: int = 1
     neighbours: int | None = None
     load_scale: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "load_scale", "hinted_iterations", "neighbours"):
+        for name in ("iterations", "restarts", "load_scale", "hinted_iterations", "neighbours"):
             value = getattr(self, name)
-            if name != "iterations" and value is None:
+            if name not in ("iterations", "restarts") and value is None:
                 continue
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise UnsupportedError(f"pyvrp {name} must be a positive integer, got {value!r}")
@@ -186,7 +193,6 @@ class PyVrpSolver(Solver):
         hint: tuple[int, ...] | None = None,
     ):
         import pyvrp
-        from pyvrp.stop import MaxIterations
 
         if instance.has_prizes:
             problem, dummy = self._prize_problem_data(instance, data, res)
@@ -196,19 +202,13 @@ class PyVrpSolver(Solver):
         if hint is not None:
             start = pyvrp.Solution(problem, [_hint_visits(res, hint)])
             iterations = self.options.hinted_iterations or iterations
-        result = pyvrp.solve(
-            problem,
-            stop=MaxIterations(iterations),
-            seed=self.options.seed,
-            collect_stats=False,
-            display=False,
-            initial_solution=start,
-            **self._params(),
-        )
+        result = self._best_search(problem, iterations, start)
         if not result.is_feasible():
             raise SolveError(
                 f"PyVRP found no feasible completion of prefix {list(res.open_head)} "
-                f"in {iterations} iterations (seed {self.options.seed})"
+                f"in {iterations} iterations (seed {self.options.seed}"
+                + (f", {self.options.restarts} restarts" if self.options.restarts > 1 else "")
+                + ")"
             )
         client_location = {i: loc for i, loc in enumerate(res.clients)}
         if dummy is not None:
@@ -221,6 +221,29 @@ class PyVrpSolver(Solver):
             visits = [res.nodes[loc] for loc in visits if loc is not None]
             routes.append((route.vehicle_type(), visits))
         return self._assemble(instance, res, routes)
+
+    def _best_search(self, problem, iterations: int, start):
+        """The cheapest feasible result of ``restarts`` searches (the first on a tie; the
+        first search's result when none is feasible)."""
+        import pyvrp
+        from pyvrp.stop import MaxIterations
+
+        best = None
+        for restart in range(self.options.restarts):
+            result = pyvrp.solve(
+                problem,
+                stop=MaxIterations(iterations),
+                seed=self.options.seed + restart,
+                collect_stats=False,
+                display=False,
+                initial_solution=start,
+                **self._params(),
+            )
+            if best is None or (
+                result.is_feasible() and (not best.is_feasible() or result.cost() < best.cost())
+            ):
+                best = result
+        return best
 
     def _params(self) -> dict:
         """``pyvrp.solve``'s ``params`` where an option differs from PyVRP's defaults (none by

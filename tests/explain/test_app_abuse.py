@@ -7,12 +7,13 @@ import json
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from rex.explain.app import MAX_BODY
 from rex.explain.kyoto import kyoto_tour
 from tests.explain.conftest import QUESTION
+from tests.fuzzing import fuzz_settings
 
 
 def request(port, method, path, body=None, headers=None, raw=None):
@@ -273,9 +274,7 @@ API_BODIES = st.fixed_dictionaries(
 )
 
 
-@settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@fuzz_settings(40)
 @given(
     path=st.sampled_from(["/api/generate", "/api/ask", "/api/accept", "/api/keep", "/api/nope"]),
     body=API_BODIES | JSON_VALUES,

@@ -194,6 +194,10 @@ EOF
             lambda t: t.replace("DIMENSION : 6", "DIMENSION : 1e309"),
             "DIMENSION inf, but the file describes 6 nodes",
         ),
+        (  # read as a float, then past int64 (found by the input fuzzer)
+            lambda t: t.replace("CAPACITY : 10", "CAPACITY : 9223372036854775296"),
+            "capacity must fit a 64-bit integer, got 9223372036854775808",
+        ),
         (
             lambda t: t.replace("3 2\n4 3", "3 2.5\n4 3"),
             "DEMAND_SECTION value 2.5 is not a whole number",

@@ -93,6 +93,19 @@ def test_same_seed_and_iterations_give_the_same_routes():
     assert a.routes == b.routes
 
 
+def test_restarts_return_the_best_of_their_seeds():
+    """``restarts=k`` is the cheapest of the searches from seeds seed .. seed + k - 1."""
+    inst = PCTSPInstance.generate(customers=30, seed=11)
+    singles = [
+        PyVrpSolver(iterations=5, seed=seed).solve(inst).scaled_objective for seed in range(7, 11)
+    ]
+    assert len(set(singles)) > 1  # the seeds do disagree at 5 iterations
+    best = PyVrpSolver(iterations=5, seed=7, restarts=4).solve(inst)
+    assert best.scaled_objective == min(singles)
+    first = PyVrpSolver(iterations=5, seed=7, restarts=1).solve(inst)
+    assert first.routes == PyVrpSolver(iterations=5, seed=7).solve(inst).routes
+
+
 def prize_brute_force(inst, prefix) -> int:
     """Best integer objective over every feasible subset order that starts with ``prefix``."""
     data, rest = IntegerData(inst), [j for j in range(1, inst.num_nodes) if j not in prefix]
@@ -149,6 +162,8 @@ def test_tsp_is_refused_with_the_problems_it_serves():
         ({"seed": -1}, "seed"),
         ({"vehicles": 0}, "vehicles"),
         ({"hinted_iterations": 0}, "hinted_iterations"),
+        ({"restarts": 0}, "restarts"),
+        ({"restarts": None}, "restarts"),
     ],
 )
 def test_bad_options_name_the_option(option, message):
