@@ -64,6 +64,9 @@ def _whole_numbers(data: dict, key: str, section: str, path: Path, count: int | 
     bad = values[(values != np.round(values)) | ~np.isfinite(values)]
     if bad.size:
         raise InstanceError(f"{path}: {section} value {bad[0]:g} is not a whole number")
+    huge = values[np.abs(values) >= 2.0**63]  # would wrap around in int64, silently
+    if huge.size:
+        raise InstanceError(f"{path}: {section} value {huge[0]:g} does not fit a 64-bit integer")
     return values.astype(np.int64) if count is not None else values[0]
 
 

@@ -96,6 +96,10 @@ def test_unreadable_files_are_errors(tmp_path):
             "demands must hold integers",
         ),
         (
+            lambda: CVRPInstance(coords=SQUARE, demands=[0, 1, 2, 2], capacity=2**64),
+            "capacity must fit a 64-bit integer, got 18446744073709551616",
+        ),
+        (
             lambda: PCTSPInstance(
                 coords=SQUARE, prizes=[0, -1, 1, 1], penalties=[0] * 4, min_prize=0.5
             ),

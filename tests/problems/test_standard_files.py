@@ -196,7 +196,11 @@ EOF
         ),
         (  # read as a float, then past int64 (found by the input fuzzer)
             lambda t: t.replace("CAPACITY : 10", "CAPACITY : 9223372036854775296"),
-            "capacity must fit a 64-bit integer, got 9223372036854775808",
+            "CAPACITY value 9.22337e\\+18 does not fit a 64-bit integer",
+        ),
+        (
+            lambda t: t.replace("3 2\n4 3", "3 1e19\n4 3"),
+            "DEMAND_SECTION value 1e\\+19 does not fit a 64-bit integer",
         ),
         (
             lambda t: t.replace("3 2\n4 3", "3 2.5\n4 3"),
