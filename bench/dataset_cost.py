@@ -20,7 +20,9 @@ routes (what the audit measures). Figures are CPU seconds
 (``time.process_time``); other busy processes disturb them less than wall
 time, but run it on an idle machine for clean numbers.
 
-Usage: ``python bench/dataset_cost.py [--instances 20] [--cf 5] [--problems tsptw50 ...]``
+Usage: ``python bench/dataset_cost.py [--instances 20] [--cf 5] [--problems tsptw50 ...]
+[--candidate 'annotator_options.initial_period=10' ...]``: each candidate (dataset-config
+overrides) is measured beside the shipped setting on the same instances.
 """
 
 from __future__ import annotations
@@ -114,9 +116,10 @@ class Split:
         )
 
 
-def shipped(name: str) -> DataConfig:
-    """The shipped config of ``name``, seeded away from the shipped datasets."""
-    config = load_config(f"configs/data/{name}.yaml")
+def shipped(name: str, overrides: list[str] | None = None) -> DataConfig:
+    """The shipped config of ``name`` (with dot-list ``overrides``), seeded away from the
+    shipped datasets."""
+    config = load_config(f"configs/data/{name}.yaml", overrides)
     config.seed = 70_000
     return config
 
@@ -210,6 +213,12 @@ def main() -> None:
         choices=sorted(GOALS_HOURS),
     )  # fmt: skip
     parser.add_argument("--shipped-only", action="store_true", help="skip the baseline settings")
+    parser.add_argument(
+        "--candidate", action="append", default=[], metavar="OVERRIDES",
+        help="a setting to measure beside the shipped one on the same instances: dataset-config "
+        "dot-list overrides separated by spaces, e.g. 'annotator_options.initial_period=10' "
+        "(repeatable)",
+    )  # fmt: skip
     args = parser.parse_args()
     print(
         f"CPU-s per instance of a {PAPER_INSTANCES}-instance dataset (CF samples at their "
@@ -232,6 +241,12 @@ def main() -> None:
             ratio = theirs.per_instance(audited_share(old)) / ours.per_instance(share)
             verdict += f"; shipped is {ratio:.2f}x faster than the baseline"
         print(f"{name}: {verdict}", flush=True)
+        for candidate in args.candidate:
+            config = shipped(name, candidate.split())
+            theirs = measure(config, args.instances, args.cf, args.exact_routes)
+            print(line(name, "candidate", theirs, audited_share(config)), flush=True)
+            ratio = ours.per_instance(share) / theirs.per_instance(audited_share(config))
+            print(f"{name}: candidate {candidate!r} is {ratio:.2f}x the shipped speed", flush=True)
 
 
 if __name__ == "__main__":

@@ -166,8 +166,13 @@ def test_command_line_routes(text):
     """``--route`` text: a checked route or one line (never a permutation error traceback)."""
     instance = generate("tsptw", 5, seed=2)
     route = one_line_or_valid(lambda: instance.check_routes([parse_route_text(text)]))
-    if route is not None:
-        assert sorted(route[0][1:-1]) == [1, 2, 3, 4, 5]
+    if route is not None:  # a structurally valid route; evaluate names what it leaves out
+        customers = route[0][1:-1]
+        assert route[0][0] == route[0][-1] == 0
+        assert len(set(customers)) == len(customers) and set(customers) <= {1, 2, 3, 4, 5}
+        evaluation = instance.evaluate(route)
+        if len(customers) < 5:  # '0,0' and friends: infeasible, naming the unvisited
+            assert not evaluation.feasible and evaluation.violation.constraint == "coverage"
 
 
 KYOTO = kyoto_tour()

@@ -130,7 +130,10 @@ def _instance_of(data: dict, path: Path) -> RoutingInstance:
         depots = np.atleast_1d(data.get("depot", [0]))
         if depots.size != 1:
             raise InstanceError(f"{path}: {depots.size} depots; rex's CVRP has one")
-        depot = int(depots[0])
+        first = float(depots[0])  # the reader's 0-based id; inf or 2.5 from a damaged file
+        if not (np.isfinite(first) and first.is_integer()):
+            raise InstanceError(f"{path}: DEPOT_SECTION names {first + 1:g}; expected a node id")
+        depot = int(first)
         if not 0 <= depot < nodes:
             raise InstanceError(
                 f"{path}: DEPOT_SECTION names node {depot + 1}, but the file has {nodes} nodes"

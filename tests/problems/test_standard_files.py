@@ -186,6 +186,10 @@ EOF
             lambda t: t.replace("DEPOT_SECTION\n1\n", "DEPOT_SECTION\n9\n"),
             "DEPOT_SECTION names node 9, but the file has 6 nodes",
         ),
+        (  # found by the input fuzzer: int(inf) was an OverflowError
+            lambda t: t.replace("DEPOT_SECTION\n1\n", "DEPOT_SECTION\n1e309\n"),
+            "DEPOT_SECTION names inf; expected a node id",
+        ),
         (
             lambda t: t.replace("DIMENSION : 6", "DIMENSION : 9"),
             "DIMENSION 9, but the file describes 6 nodes",
