@@ -264,6 +264,72 @@ def pctsp_seeds(args) -> None:
               + f"; best of the {len(seeds)} {min(gaps):+.2f} %")  # fmt: skip
 
 
+def warm_cp_sat(sub, start_route, seconds: float) -> int | None:
+    """The best PCTSP tour CP-SAT (one worker) finds within ``seconds`` from ``start_route``
+    as its hint (step 1: the whole tour free), scaled objective, None when it has none yet;
+    not a proof."""
+    from ortools.sat.python import cp_model
+
+    from rex.solvers.exact import cp_sat_solver
+
+    data = IntegerData(sub)
+    free = free_nodes(sub, (0,))
+    model = cp_model.CpModel()
+    index, arcs, terms = circuit_arcs(model, data.cost, 0, free, 0)
+    skipped = {v: model.NewBoolVar(f"skip{v}") for v in free.tolist()}
+    arcs += [(index[v], index[v], lit) for v, lit in skipped.items()]
+    stay = model.NewBoolVar("stay")
+    arcs.append((index[0], index[0], stay))
+    for lit in skipped.values():
+        model.AddImplication(stay, lit)
+    model.AddCircuit(arcs)
+    need = data.prize_still_needed((0,))
+    model.Add(sum(int(data.prizes[v]) * (1 - lit) for v, lit in skipped.items()) >= need)
+    model.Minimize(
+        sum(c * lit for c, lit, _, _ in terms)
+        + sum(int(data.penalties[v]) * lit for v, lit in skipped.items())
+    )
+    used = set(itertools.pairwise(start_route))
+    for _, lit, a, b in terms:
+        model.AddHint(lit, (a, b) in used)
+    for v, lit in skipped.items():
+        model.AddHint(lit, v not in start_route)
+    model.AddHint(stay, False)
+    solver = cp_sat_solver(seconds)
+    status = solver.Solve(model)
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return None  # not even the hint's tour within the limit
+    return round(solver.ObjectiveValue())
+
+
+def warm_start(args) -> None:
+    """The step-1 PCTSP gap to the exact optimum of PyVRP's best of 20 x 10 restarts, and of
+    CP-SAT started from that answer for a fraction of a second: the next lever's size."""
+    limits = (0.5, 5.0)
+    gaps = {name: [] for name in ("PyVRP 20 x 10", *(f"+ CP-SAT {t:g} s" for t in limits))}
+    cpu = dict.fromkeys(gaps, 0.0)
+    for index in range(args.instances):
+        _, _, sub, optimum = step1_pctsp(args, index)
+        started = time.process_time()
+        answer = PyVrpSolver(iterations=10, restarts=20).solve(sub, (0,))
+        cpu["PyVRP 20 x 10"] += time.process_time() - started
+        gaps["PyVRP 20 x 10"].append(_gap_pct(answer.scaled_objective, optimum))
+        for seconds in limits:
+            started = time.process_time()
+            found = warm_cp_sat(sub, answer.route, seconds)
+            value = (
+                answer.scaled_objective if found is None else min(found, answer.scaled_objective)
+            )
+            cpu[f"+ CP-SAT {seconds:g} s"] += time.process_time() - started
+            gaps[f"+ CP-SAT {seconds:g} s"].append(_gap_pct(value, optimum))
+    print(f"step-1 PCTSP of {args.instances} PCTSPTW-{args.customers} routes (reference rule):")
+    for name, values in gaps.items():
+        exact = sum(gap < 1e-9 for gap in values)
+        print(f"  {name}: mean gap {np.mean(values):+.2f} % (worst {max(values):+.2f} %), "
+              f"{exact} of {len(values)} at the optimum, "
+              f"{cpu[name] / args.instances:.2f} CPU-s per solve")  # fmt: skip
+
+
 ROUTE_SETTINGS = {
     "PyVRP 500 (shipped)": {"iterations": 500},
     "PyVRP 5 x 100 (restarts)": {"iterations": 100, "restarts": 5},
@@ -301,6 +367,7 @@ PARTS = {
     "pctsp": pctsp_settings,
     "seeds": pctsp_seeds,
     "routes": route_restarts,
+    "warm": warm_start,
 }
 
 
