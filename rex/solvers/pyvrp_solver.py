@@ -60,9 +60,10 @@ class PyVrpOptions:
     restarts : int
         Independent searches from seeds ``seed``, ``seed + 1``, ... (each of
         ``iterations``); the cheapest feasible answer wins, the first on a tie.
-        PyVRP's answer at N = 50 depends on its seed far more than on its
-        iterations, so several short searches beat one long one (1: one search,
-        the answers made before the option existed).
+        PyVRP's prize-collecting answers at N = 50 depend on the seed far more
+        than on the iterations, so several short searches beat one long one
+        (``bench/pctsptw_audit.py --only pctsp``); 1: one search, the answers made
+        before the option existed.
     neighbours : int or None
         Size of the granular neighbourhood each local-search move looks at
         (``pyvrp.search.NeighbourhoodParams.num_neighbours``; None: PyVRP's
