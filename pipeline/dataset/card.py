@@ -15,6 +15,7 @@ from pipeline.dataset.config import DataConfig
 from pipeline.dataset.provenance import DATA_VERSION
 from pipeline.dataset.samples import label_rules, read_timings
 from pipeline.dataset.shards import iter_dataset, read_manifest
+from pipeline.table1.paper import paper_class_ratio, paper_size, task_difference
 from rex.annotate import class_ratio_per_step
 from rex.atomic import write_atomic
 from rex.problems.compared import CLASS_NAMES
@@ -233,6 +234,7 @@ def write_card(config: DataConfig) -> Path:
         lines.append(f"| {split} | " + " | ".join(f"{100 * v:.1f} %" for v in overall) + " |")
         if split == "train":
             train_per_step = per_step
+    lines += _paper_ratio_lines(config)
     if train_per_step is not None and train_per_step.size:
         plot_ratios(train_per_step, names, root / "class_ratio_train.png")
         lines += [
@@ -246,6 +248,24 @@ def write_card(config: DataConfig) -> Path:
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
     return write_atomic(root / "README.md", "\n".join(lines) + "\n")
+
+
+def _paper_ratio_lines(config: DataConfig) -> list[str]:
+    """The paper's Table-2 class ratio as the class-ratio table's last row, and how the
+    paper's task differs where it does; nothing where the paper has no such dataset."""
+    paper = paper_class_ratio(config.problem, config.customers)
+    if paper is None:
+        return []
+    difference = task_difference(
+        config.problem, config.customers, config.cvrp_kept, config.pctsptw_compared
+    )
+    size = paper_size(config.problem, config.customers)
+    return [
+        "| paper, Table 2 (train) | " + " | ".join(f"{v:.1f} %" for v in paper) + " |",
+        "",
+        f"The paper's row is its {config.problem.upper()}-{size} training split (128K instances)"
+        + (f"; the task differs: {difference}." if difference else "; the same task."),
+    ]
 
 
 def _as_given(config: DataConfig) -> DataConfig:

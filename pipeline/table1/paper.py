@@ -1,7 +1,8 @@
-"""The paper's Table 1 (RouteExplainer, PAKDD 2024), as restated in the reference facts (§8.3).
+"""The paper's Tables 1 and 2 (RouteExplainer, PAKDD 2024): the figures rex is set beside.
 
-Macro-F1 in percent on actual routes, by (problem, N) and method (classifier
-variant names as in ``configs/model``, annotators by solver name). The paper's
+Table 1: macro-F1 in percent on actual routes, by (problem, N) and method (classifier
+variant names as in ``configs/model``, annotators by solver name). Table 2: the overall
+class ratio of each training split (128K instances), in rex's class order. The paper's
 PCTSPTW labels compare with PCTSP where rex's compare with TSPTW (docs/architecture.md),
 so its PCTSPTW row is a reference point, not the same task.
 """
@@ -20,12 +21,25 @@ PAPER = {
                     "ec_minus_dec_cbce": 90.8, "ortools": 94.3, "concorde": 99.9},
     ("pctsp", 20): {"ec_ce": 90.2, "ec_cbce": 89.9, "ec_scbce": 89.9, "ec_minus_enc_scbce": 78.4,
                     "ec_minus_dec_cbce": 84.4, "ortools": 93.5, "concorde": 99.9},
+    ("pctsp", 50): {"ec_ce": 84.8, "ec_cbce": 84.4, "ec_scbce": 84.7, "ec_minus_enc_scbce": 75.5,
+                    "ec_minus_dec_cbce": 79.2, "ortools": 84.9, "concorde": 99.6},
     ("pctsptw", 20): {"ec_ce": 78.4, "ec_cbce": 78.7, "ec_scbce": 76.6, "ec_minus_enc_scbce": 66.8,
                       "ec_minus_dec_cbce": 76.1},
+    ("pctsptw", 50): {"ec_ce": 69.2, "ec_cbce": 69.0, "ec_scbce": 67.4, "ec_minus_enc_scbce": 60.8,
+                      "ec_minus_dec_cbce": 65.6},
     ("cvrp", 20): {"ec_ce": 91.1, "ec_cbce": 91.1, "ec_scbce": 90.5, "ec_minus_enc_scbce": 83.5,
                    "ec_minus_dec_cbce": 88.6, "ortools": 93.5, "concorde": 90.5},
     ("cvrp", 50): {"ec_ce": 88.9, "ec_cbce": 88.9, "ec_scbce": 88.2, "ec_minus_enc_scbce": 82.8,
                    "ec_minus_dec_cbce": 87.1, "ortools": 89.1, "concorde": 96.3},
+}  # fmt: skip
+
+# paper Table 2, training split, class ratio %: (problem, N) -> shares in rex's class order
+# (route_length, then time_window, prize_penalty or capacity: the paper's order too)
+PAPER_CLASS_RATIOS = {
+    ("tsptw", 20): (61.9, 38.1), ("tsptw", 50): (35.0, 65.0),
+    ("pctsp", 20): (50.9, 49.1), ("pctsp", 50): (50.2, 49.8),
+    ("pctsptw", 20): (43.8, 33.6, 22.6), ("pctsptw", 50): (47.5, 35.7, 16.8),
+    ("cvrp", 20): (56.1, 43.9), ("cvrp", 50): (48.3, 51.7),
 }  # fmt: skip
 
 
@@ -50,6 +64,12 @@ def paper_f1(problem: str, customers: int, method: str) -> float | None:
     """
     size = paper_size(problem, customers)
     return PAPER.get((problem, size), {}).get(method.split(" (", 1)[0].split("+", 1)[0])
+
+
+def paper_class_ratio(problem: str, customers: int) -> tuple[float, ...] | None:
+    """The paper's class ratio (%, Table 2) of the training split a dataset of ``customers``
+    customers is compared with (:func:`paper_size`), or None where the paper has none."""
+    return PAPER_CLASS_RATIOS.get((problem, paper_size(problem, customers)))
 
 
 def task_difference(

@@ -33,3 +33,17 @@ def test_the_task_difference_is_named_where_there_is_one(problem, customers, kep
     rules = {"pctsptw_compared": kept} if problem == "pctsptw" and kept == "pctsp" else {}
     found = task_difference(problem, customers, "unserved" if rules else kept, **rules)
     assert found is None if says is None else says in found
+
+
+def test_every_size_of_the_papers_tables_is_here():
+    """Tables 1 and 2 hold all four problems at N = 20 and 50 (PCTSP-50's EC_ce 84.8, PCTSPTW-50's
+    69.2), and each Table-2 ratio sums to 100 % in as many classes as the problem has."""
+    from pipeline.table1.paper import PAPER, PAPER_CLASS_RATIOS, paper_class_ratio
+    from rex.problems.compared import CLASS_NAMES
+
+    sizes = {(problem, n) for problem in CLASS_NAMES for n in (20, 50)}
+    assert set(PAPER) == set(PAPER_CLASS_RATIOS) == sizes
+    assert paper_f1("pctsp", 50, "ec_ce") == 84.8 and paper_f1("pctsptw", 50, "ec_ce") == 69.2
+    for (problem, _), ratio in PAPER_CLASS_RATIOS.items():
+        assert len(ratio) == len(CLASS_NAMES[problem]) and abs(sum(ratio) - 100) < 0.15
+    assert paper_class_ratio("tsptw", 49) == (35.0, 65.0) and paper_class_ratio("cvrp", 30) is None
