@@ -18,6 +18,7 @@ import sys
 import time
 from types import SimpleNamespace
 
+from pipeline.dataset.audit_gate import AuditHopeless
 from pipeline.dataset.card import audit_failure, audit_summary, write_card
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.config import load_config
@@ -79,7 +80,12 @@ def _run(args, known: SimpleNamespace) -> int:
     if todo and len(todo) < total:  # a resumed run: what the earlier runs made and cost
         print(f"  so far: {dataset_progress(config).line()}", file=sys.stderr, flush=True)
     started = time.perf_counter()
-    run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
+    try:
+        run = make_dataset(config, workers=args.workers, use_ray=not args.no_ray)
+    except AuditHopeless as exc:  # the card shows the failing audit of what was made
+        write_card(config)
+        print(f"make_dataset: error: {exc}", file=sys.stderr)
+        return 1
     reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
     card = write_card(config)
     audit = audit_summary(config)

@@ -31,6 +31,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.dataset.audit_gate import AuditGate, AuditHopeless
 from pipeline.dataset.config import ConfigError, DataConfig
 from pipeline.dataset.samples import (
     ShardResult,
@@ -374,6 +375,9 @@ def make_dataset(
         here, before any worker starts).
     ShardFailed
         A shard failed on every attempt.
+    AuditHopeless
+        The labels audited so far cannot reach ``audit.min_agreement``
+        (:mod:`pipeline.dataset.audit_gate`); the shards made are kept.
     """
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
@@ -395,6 +399,9 @@ def make_dataset(
 
 
 def _run(config, todo, makers, progress, started) -> RunSummary:
+    gate = AuditGate.for_config(config)  # a resumed job that cannot pass stops at once
+    if todo and (reason := gate.verdict()):
+        raise AuditHopeless(reason)
     queue = list(todo)
     attempts: dict[tuple[str, int], int] = {}
     done = instances = rejected = 0
@@ -425,6 +432,9 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
                 queue.append(key)
                 continue
             save_shard(config, result)
+            gate.add(result.audit)
+            if reason := gate.verdict():
+                raise AuditHopeless(reason)
             done += 1
             instances += len(result.samples)
             rejected += len(result.rejected)

@@ -294,7 +294,7 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     """
     import ray
 
-    from pipeline.dataset.make import make_dataset, start_ray
+    from pipeline.dataset.make import start_ray
 
     needed = needed_datasets(plan)
     if needed:  # some step trains or scores; otherwise every table is rewritten from records
@@ -305,21 +305,23 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             missing_shards(step.config)  # refuses another config or data version now
     parent = parent_run(plan) if needed else None
     say = _Reporter(plan, progress, progress_seconds)
+    failed: dict[str, str] = {}
     for step in plan.datasets:
         if step.name not in needed:
             continue  # every step that reads it is done: the shards need not be here
-        if missing_shards(step.config):
-            say.flight([step.name])
-            make_dataset(step.config, workers=step.workers, progress=progress)
-        from pipeline.dataset.card import write_card
-
-        write_card(step.config)
+        if reason := _make_dataset_step(step, say, progress):
+            failed[step.name] = reason  # its tables fail; the other datasets go on
+            say.line(f"{step.name}: FAILED: {reason}")
     say.flight([])
+    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}
     if needed:
         train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
         table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
     pending: dict = {}  # object ref -> step key
     for step in plan.trainings:
+        if step.table in blocked and step.finished_dir() is None:
+            failed[step.key] = f"its dataset {blocked[step.table]} failed"
+            continue
         if step.finished_dir() is None:
             config = OmegaConf.to_container(OmegaConf.structured(step.config))
             config["tracking"]["parent_run_id"] = parent
@@ -328,7 +330,6 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             )
             pending[ref] = step.key
     tracking = plan.config.tracking
-    failed: dict[str, str] = {}
     tables_left = list(plan.tables)
     while True:
         for table in list(tables_left):
@@ -336,6 +337,9 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             if keys & set(pending.values()):
                 continue  # a training of it is still running
             tables_left.remove(table)
+            if table.name in blocked:
+                failed[table.name] = f"its dataset {blocked[table.name]} failed"
+                continue
             if keys & set(failed):
                 failed[table.name] = "a training of this table failed"
                 continue
@@ -382,6 +386,28 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             + " (the other steps are done; fix and rerun the same command to resume)"
         )
     return status
+
+
+def _make_dataset_step(step, say: _Reporter, progress) -> str | None:
+    """Make (or finish) one dataset and write its card; why it failed, or None.
+
+    A dataset whose labels fail the audit (as soon as they cannot pass,
+    :mod:`pipeline.dataset.audit_gate`, or when its last shard is in) fails, and so
+    does every table on it; the experiment's other datasets and tables go on.
+    """
+    from pipeline.dataset.audit_gate import AuditHopeless
+    from pipeline.dataset.card import audit_failure, write_card
+    from pipeline.dataset.make import ShardFailed, make_dataset
+
+    try:
+        if missing_shards(step.config):
+            say.flight([step.name])
+            make_dataset(step.config, workers=step.workers, progress=progress)
+    except (AuditHopeless, ShardFailed) as exc:
+        write_card(step.config)
+        return str(exc)
+    write_card(step.config)
+    return audit_failure(step.config)
 
 
 def _reason(exc: BaseException) -> str:

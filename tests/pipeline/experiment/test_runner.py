@@ -225,3 +225,33 @@ def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):
             rebuilt = tmp_path / committed
             assert rebuilt.read_bytes() == committed.read_bytes(), f"{committed} changed"
     assert not (tmp_path / "data").exists()  # no dataset was needed
+
+
+@pytest.mark.slow
+def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_path):
+    """A second dataset whose labels cannot pass the audit stops early; its table and
+    training fail with the reason, the first table is made, and the job exits non-zero."""
+    from tests.pipeline.dataset.test_audit_gate import WEAK
+
+    config = tiny_config(tmp_path)
+    data = yaml.safe_load(config.read_text())
+    data["datasets"]["weak"] = {
+        "config": "configs/data/tsptw20.yaml",
+        "overrides": [*WEAK, f"output={tmp_path}/data/weak"],
+    }
+    data["tables"]["tsptw8"]["variants"] = ["ec_ce"]
+    data["tables"]["weak"] = {
+        "dataset": "weak",
+        "variants": ["ec_ce"],
+        "baselines": ["lkh"],
+        "baseline_limit": 4,
+        "out": str(tmp_path / "table1" / "weak"),
+    }
+    config.write_text(yaml.safe_dump(data))
+    done = run_job(config)
+    assert done.returncode != 0
+    assert "weak: FAILED: labels agree with the audit on" in done.stderr
+    assert "weak/ec_ce: its dataset weak failed" in done.stderr
+    assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
+    assert not (tmp_path / "table1" / "weak" / "table1.md").exists()
+    assert not (tmp_path / "runs" / "tiny" / "weak" / "ec_ce").exists()  # never trained
