@@ -1,6 +1,7 @@
 # Table 1 at N = 50: the paper's other half, declared as one experiment. Each dataset is made
-# (or resumed) first, then EC_ce and EC_scbce train on the 128K training instances and the
-# variants on the first 32K, two at a time on two cores (one CPU thread each), early-stopped
+# (or resumed) in turn, TSPTW-50 and CVRP-50 first; once one is complete, EC_ce and EC_scbce train
+# on its 128K training instances and the variants on the first 32K while the next dataset is
+# made, two at a time on two cores (one CPU thread each), early-stopped
 # on validation macro-F1; then each table scores the runs and the LKH, exact and OR-Tools
 # annotators (500 routes per split) and is written beside the paper's N = 50 column.
 #   python jobs/experiment.py --config configs/experiments/table1-n50.yaml   # rerun to resume

@@ -1,9 +1,12 @@
-"""Run an experiment's plan on Ray: datasets, then trainings side by side, then tables.
+"""Run an experiment's plan on Ray: each dataset, its trainings side by side, then tables.
 
 :func:`run_experiment` makes every dataset that is missing or incomplete (the
-dataset job's own driver, resumed), then submits every unfinished training as a
-Ray task with the CPUs and GPUs its variant declares (Ray runs as many side by
-side as the cluster has room for, never more), and writes each table once all of
+dataset job's own driver, resumed), in the order declared, and as soon as one is
+complete submits its unfinished trainings as Ray tasks with the CPUs and GPUs
+their variants declare, while the next dataset is made (Ray runs as many side by
+side as the cluster has room for, never more; a dataset's workers wait for CPUs
+the trainings hold). A dataset that fails (its audit, a shard on every attempt)
+fails its tables and their trainings; the rest go on. It writes each table once all of
 its trainings are done (its evaluation as a Ray task when something is left to
 score; from the records alone when not). A step whose result exists is skipped,
 so rerunning the same command after a kill, a reboot or the next day continues:
@@ -306,29 +309,39 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     parent = parent_run(plan) if needed else None
     say = _Reporter(plan, progress, progress_seconds)
     failed: dict[str, str] = {}
-    for step in plan.datasets:
-        if step.name not in needed:
-            continue  # every step that reads it is done: the shards need not be here
-        if reason := _make_dataset_step(step, say, progress):
-            failed[step.name] = reason  # its tables fail; the other datasets go on
-            say.line(f"{step.name}: FAILED: {reason}")
-    say.flight([])
-    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}
+    pending: dict = {}  # object ref -> step key
     if needed:
         train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
         table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
-    pending: dict = {}  # object ref -> step key
-    for step in plan.trainings:
-        if step.table in blocked and step.finished_dir() is None:
-            failed[step.key] = f"its dataset {blocked[step.table]} failed"
+
+    def submit_trainings(dataset: str) -> None:
+        """Submit every unfinished training of the tables on ``dataset`` (now complete)."""
+        tables = {t.name for t in plan.tables if t.dataset.name == dataset}
+        for step in plan.trainings:
+            if step.table in tables and step.finished_dir() is None:
+                config = OmegaConf.to_container(OmegaConf.structured(step.config))
+                config["tracking"]["parent_run_id"] = parent
+                ref = train_remote.options(num_cpus=step.cpus, num_gpus=step.gpus).remote(
+                    config, step.data
+                )
+                pending[ref] = step.key
+
+    # each dataset's trainings start as soon as it is complete, while the next one is made
+    # (Ray gives them CPUs as they free up); a failed dataset fails its tables and trainings
+    for step in plan.datasets:
+        if step.name not in needed:
+            continue  # every step that reads it is done: the shards need not be here
+        if reason := _make_dataset_step(step, say, progress, list(pending.values())):
+            failed[step.name] = reason
+            say.line(f"{step.name}: FAILED: {reason}")
+            blocked = {t.name for t in plan.tables if t.dataset.name == step.name}
+            for training in plan.trainings:
+                if training.table in blocked and training.finished_dir() is None:
+                    failed[training.key] = f"its dataset {step.name} failed"
             continue
-        if step.finished_dir() is None:
-            config = OmegaConf.to_container(OmegaConf.structured(step.config))
-            config["tracking"]["parent_run_id"] = parent
-            ref = train_remote.options(num_cpus=step.cpus, num_gpus=step.gpus).remote(
-                config, step.data
-            )
-            pending[ref] = step.key
+        submit_trainings(step.name)
+    say.flight(list(pending.values()))
+    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
     while True:
@@ -388,12 +401,13 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     return status
 
 
-def _make_dataset_step(step, say: _Reporter, progress) -> str | None:
+def _make_dataset_step(step, say: _Reporter, progress, training: list[str]) -> str | None:
     """Make (or finish) one dataset and write its card; why it failed, or None.
 
     A dataset whose labels fail the audit (as soon as they cannot pass,
     :mod:`pipeline.dataset.audit_gate`, or when its last shard is in) fails, and so
     does every table on it; the experiment's other datasets and tables go on.
+    ``training``: the trainings in flight meanwhile (the status shows them running).
     """
     from pipeline.dataset.audit_gate import AuditHopeless
     from pipeline.dataset.card import audit_failure, write_card
@@ -401,7 +415,7 @@ def _make_dataset_step(step, say: _Reporter, progress) -> str | None:
 
     try:
         if missing_shards(step.config):
-            say.flight([step.name])
+            say.flight([step.name, *training])
             make_dataset(step.config, workers=step.workers, progress=progress)
     except (AuditHopeless, ShardFailed) as exc:
         write_card(step.config)
