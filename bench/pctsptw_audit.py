@@ -13,11 +13,13 @@ wide the windows are against the arrival times they constrain (what a dynamic pr
 that prunes by the windows could prune), and CP-SAT on the TSP without time variables with
 the windows enforced lazily (each violated path is cut off and the TSP solved again).
 And for the reference code's rule (PCTSP compared, whose audit is exact), the labels'
-agreement with it under stronger PCTSP settings, with each setting's gap to the exact PCTSP,
-and that gap per PyVRP seed.
+agreement with it under stronger PCTSP settings (more iterations, restarts from several
+seeds), with each setting's gap to the exact PCTSP, and that gap per PyVRP seed; CP-SAT
+started from PyVRP's answer (``warm``); and whether restarts buy the routes' gap too
+(``routes``).
 
 Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat-routes 2]
-[--cpsat-seconds 10] [--lazy-seconds 30]``
+[--cpsat-seconds 10] [--lazy-seconds 30] [--only PART] [--pctsp-settings KEY ...]``
 """
 
 from __future__ import annotations
