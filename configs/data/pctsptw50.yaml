@@ -1,5 +1,7 @@
 # pctsptw with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
-# Routes by PyVRP (500 iterations, fixed seed; its prize model needs the full neighbourhood);
+# Routes by PyVRP: the best of 10 searches of 50 iterations from consecutive seeds (its prize model
+# needs the full neighbourhood; one search of 500 lay 1.23 % above PyVRP at 5,000 iterations on 16
+# instances, the restarts 0.13 %: bench/pctsptw_audit.py --only routes);
 # labels by LKH on each step's contracted residual (TSPTW by PyVRP), audited against exact
 # labels on 1 % of every shard (the job fails below 99.5 %). bench/dataset_cost.py measures them.
 problem: pctsptw
@@ -13,7 +15,8 @@ seed: 1234
 route_solver:
   name: pyvrp
   options:
-    iterations: 500
+    iterations: 50
+    restarts: 10
 annotator: lkh
 annotator_options:
   contract_prefix: true

@@ -2,7 +2,7 @@
 # the paper's PCTSPTW-50 task; rex's own rule is configs/data/pctsptw50.yaml. 32K training instances;
 # seed 97234 = 1234 + 96000 makes val and test the very instances (and routes) of pctsptw50.yaml's,
 # so the two rules are scored on the same routes; training instances are pctsptw50's last 32K.
-# Routes and labels as pctsptw50.yaml, except the labels' PCTSP: the best of 20 PyVRP searches of
+# Routes (the same routes: restarts included) and labels as pctsptw50.yaml, except the labels' PCTSP: the best of 20 PyVRP searches of
 # 10 iterations from consecutive seeds (99.04 % agreement with exact labels on 12 routes
 # against 97.12 % for one search of 200: bench/pctsptw_audit.py --only pctsp).
 problem: pctsptw
@@ -16,7 +16,8 @@ seed: 97234
 route_solver:
   name: pyvrp
   options:
-    iterations: 500
+    iterations: 50
+    restarts: 10
 annotator: lkh
 pctsptw_compared: pctsp
 annotator_options:
