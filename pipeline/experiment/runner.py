@@ -245,6 +245,7 @@ def check_resources(plan: Plan) -> None:
 
 def parent_run(plan: Plan) -> str | None:
     """The experiment's MLflow parent run (created once, its id kept in the experiment dir)."""
+    from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
     from pipeline.operations.tracking import prepare_store, tracking_uri
@@ -253,11 +254,21 @@ def parent_run(plan: Plan) -> str | None:
     if tracking.uri == "off":
         return None
     path = experiment_dir(plan) / "parent_run.json"
-    if path.exists():
-        return json.loads(path.read_text())["run_id"]
     uri = tracking_uri(tracking.uri)
     experiment_id = prepare_store(uri, tracking.experiment)
     client = MlflowClient(uri)
+    if path.exists():
+        kept = json.loads(path.read_text())["run_id"]
+        try:
+            client.get_run(kept)
+            return kept
+        except MlflowException:
+            # the store that held it was removed or is another one: children need a parent
+            # that exists, so this store gets a new one
+            print(
+                f"experiment: parent run {kept} is not in {uri}; starting a new parent run",
+                file=sys.stderr,
+            )
     run = client.create_run(
         experiment_id,
         run_name=f"experiment {plan.config.name}",

@@ -255,3 +255,21 @@ def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_
     assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
     assert not (tmp_path / "table1" / "weak" / "table1.md").exists()
     assert not (tmp_path / "runs" / "tiny" / "weak" / "ec_ce").exists()  # never trained
+
+
+@pytest.mark.mlflow
+def test_a_parent_run_missing_from_the_store_is_replaced_not_reused(tmp_path, capsys):
+    """A kept parent id that the experiment's store does not hold (the store was removed or
+    moved) gets a new parent run there; one the store holds is reused."""
+    from mlflow.tracking import MlflowClient
+
+    from pipeline.experiment.runner import experiment_dir, parent_run
+
+    config = tiny_config(tmp_path)
+    first = parent_run(load_experiment(config))
+    assert parent_run(load_experiment(config)) == first  # kept and reused
+    moved = f"sqlite:///{tmp_path}/new-store.db"  # the experiment dir keeps the old id
+    second = parent_run(load_experiment(config, [f"tracking.uri={moved}"]))
+    assert second != first and "is not in" in capsys.readouterr().err
+    kept = json.loads((experiment_dir(load_experiment(config)) / "parent_run.json").read_text())
+    assert kept["run_id"] == second and MlflowClient(moved).get_run(second)
