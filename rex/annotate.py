@@ -391,6 +391,12 @@ class HeuristicAnnotator(Annotator):
     pctsp_solver : Solver, optional
         Solves the PCTSP compared problem (PCTSPTW under the reference rule); PyVRP by
         default (200 iterations, fixed seed).
+    best_known : bool
+        Compare each step with the best completion of its prefix the annotation found, not
+        only with that step's own compared route: the solve after a disagreement completes
+        the same prefix through the actual edge, and where that route is no dearer (on the
+        same kept set) the disagreeing step agrees after all. No extra solve; off by
+        default, so datasets labelled without it keep their bytes.
     """
 
     def __init__(
@@ -402,8 +408,12 @@ class HeuristicAnnotator(Annotator):
         pctsptw_compared: str = "tsptw",
         tsptw_solver: Solver | None = None,
         pctsp_solver: Solver | None = None,
+        best_known: bool = False,
     ):
         super().__init__(strategy, kept_rule, pctsptw_compared)
+        if not isinstance(best_known, bool):
+            raise UnsupportedError(f"best_known must be true or false, got {best_known!r}")
+        self.best_known = best_known
         self.solver = solver
         self.name = solver.name
         # a solve started from the last compared route: 30 iterations agreed with exact labels
@@ -442,22 +452,30 @@ class HeuristicAnnotator(Annotator):
         fast = self.strategy == "fast"
         carried: dict[str, tuple[tuple, _Step]] = {}  # per compared problem: (kept, route)
         timed = {kind: get_problem(kind).has_windows for kind in compared.kinds}
-        labels = []
+        # best_known: per compared problem, the steps whose compared route disagreed, with
+        # its kept set and value; a later solve on the same kept set is a completion of
+        # their prefixes through the actual edge, so one no dearer makes them agree
+        disagreed: dict[str, list[tuple[int, tuple, int]]] = {k: [] for k in compared.kinds}
+        agreed_by: list[int] = []  # per step: index of the compared problem it agrees with
+        otherwise = len(compared.kinds)
         for t in range(1, len(route)):
             self.step = t
             kept = kept_nodes(instance, routes, vehicle, t, self.kept_rule)
             kept_key = tuple(kept.tolist())
             prefix = route[:t]
-            label = compared.otherwise
-            for kind, agreeing in zip(compared.kinds, compared.labels, strict=True):
+            agreed_by.append(otherwise)
+            for k, kind in enumerate(compared.kinds):
                 previous = carried.get(kind)
                 same_set = previous is not None and previous[0] == kept_key
-                if fast and same_set and previous[1].route[:t] == prefix:
+                solved = not (fast and same_set and previous[1].route[:t] == prefix)
+                if not solved:
                     step = previous[1]
                 else:
                     step = (
                         timed[kind] and self._tsp_meets_windows(instance, kept, prefix, carried)
                     ) or self._solve(instance, kept, kind, prefix, self._hint(carried, kind))
+                    if self.best_known:
+                        self._repair(disagreed[kind], kept_key, step.value, k, agreed_by)
                 if step.route is None:
                     continue
                 candidate = step.route
@@ -470,10 +488,29 @@ class HeuristicAnnotator(Annotator):
                     candidate = candidate[::-1]  # step 1: either direction of the tour (flip rule)
                 carried[kind] = (kept_key, _Step(step.value, candidate))
                 if candidate[t] == route[t]:
-                    label = agreeing
+                    agreed_by[-1] = k
                     break
-            labels.append(label)
-        return tuple(labels)
+                if step.value is not None:
+                    disagreed[kind].append((t - 1, kept_key, step.value))
+        names = (*compared.labels, compared.otherwise)
+        return tuple(names[k] for k in agreed_by)
+
+    @staticmethod
+    def _repair(pending, kept_key, value, kind_index, agreed_by) -> None:
+        """Make the pending disagreements that a new solve of the same compared problem beats
+        agree with it (``best_known``): the new route completes their prefixes through their
+        actual edges at no more cost than their own compared routes did."""
+        if value is None:
+            return
+        still = []
+        for index, key, theirs in pending:
+            if key != kept_key:
+                continue  # another kept set: another problem, the values do not compare
+            if value <= theirs:
+                agreed_by[index] = min(agreed_by[index], kind_index)
+            else:
+                still.append((index, key, theirs))
+        pending[:] = still
 
     def _hint(self, carried, kind) -> tuple[int, ...] | None:
         """The last route of ``kind`` (fast strategy): one fixed node away from the answer,
@@ -514,6 +551,7 @@ def make_annotator(
     pctsptw_compared: str = "tsptw",
     tsptw_solver: dict | None = None,
     pctsp_solver: dict | None = None,
+    best_known: bool = False,
     **solver_options,
 ) -> Annotator:
     """Build annotator ``name`` (``exact``, ``lkh``, ``ortools``, ``concorde``).
@@ -523,7 +561,8 @@ def make_annotator(
     PCTSPTW's second compared problem (:func:`comparison`). ``tsptw_solver``: the
     :class:`~rex.solvers.PyVrpOptions` of a heuristic annotator's TSPTW solver (PCTSPTW's
     compared TSPTW; its defaults when None), ``pctsp_solver`` those of its PCTSP solver (the
-    reference rule's compared PCTSP). The other keywords are the solver's options.
+    reference rule's compared PCTSP). ``best_known``: :class:`HeuristicAnnotator`'s option
+    of that name. The other keywords are the solver's options.
     """
     check_annotator_name(name)  # the rules are checked by the annotator itself
     rules = {"kept_rule": kept_rule, "pctsptw_compared": pctsptw_compared}
@@ -531,6 +570,8 @@ def make_annotator(
         for given, option in ((tsptw_solver, "tsptw_solver"), (pctsp_solver, "pctsp_solver")):
             if given is not None:
                 raise UnsupportedError(f"the exact annotator takes no {option} options")
+        if best_known:
+            raise UnsupportedError("best_known is for heuristic annotators; exact labels need none")
         return ExactAnnotator(strategy, **rules, **solver_options)
     if name == "ortools":  # the deterministic preset unless told otherwise
         solver = OrToolsSolver.deterministic(**solver_options)
@@ -539,7 +580,9 @@ def make_annotator(
     tsptw = None if tsptw_solver is None else PyVrpSolver(**tsptw_solver)
     # the options override the annotator's default PCTSP solver's, not PyVRP's own defaults
     pctsp = None if pctsp_solver is None else PyVrpSolver(**{"iterations": 200, **pctsp_solver})
-    return HeuristicAnnotator(solver, strategy, **rules, tsptw_solver=tsptw, pctsp_solver=pctsp)
+    return HeuristicAnnotator(
+        solver, strategy, **rules, tsptw_solver=tsptw, pctsp_solver=pctsp, best_known=best_known
+    )
 
 
 # --------------------------------------------------------------------------- entry point

@@ -385,3 +385,27 @@ def test_pctsp_solver_options_override_the_annotators_default_pctsp_solver():
         make_annotator("exact", pctsptw_compared="pctsp", pctsp_solver={"restarts": 3})
     with pytest.raises(UnsupportedError, match="restarts"):
         make_annotator("lkh", pctsptw_compared="pctsp", pctsp_solver={"restarts": 0})
+
+
+@pytest.mark.slow
+def test_best_known_turns_a_beaten_disagreement_into_the_exact_label_at_no_extra_solve():
+    """PCTSP-50 seed 70004, step 7: LKH's compared route lies 1.2 % above the optimum and
+    leaves the actual edge; the next step's solve through that edge is cheaper, so with
+    ``best_known`` the step agrees, as the exact label says. Nothing else changes."""
+    from pipeline.dataset.config import load_config
+    from pipeline.dataset.samples import ShardTools
+
+    config = load_config("configs/data/pctsp50.yaml")
+    inst = generate("pctsp", 50, 70_004)
+    solution = ShardTools.for_config(config).solver.solve(inst)
+    plain = make_annotator("lkh", contract_prefix=True)
+    best = make_annotator("lkh", contract_prefix=True, best_known=True)
+    ours, theirs = annotate(inst, solution, plain), annotate(inst, solution, best)
+    exact = annotate(inst, solution, "exact").labels[0]
+    pairs = zip(ours.labels[0], theirs.labels[0], strict=True)
+    changed = [t for t, (a, b) in enumerate(pairs) if a != b]
+    assert changed == [6]  # step 7
+    assert theirs.labels[0][6] == exact[6] == 0 != ours.labels[0][6]
+    assert theirs.solves == ours.solves
+    with pytest.raises(UnsupportedError, match="best_known"):
+        make_annotator("exact", best_known=True)
