@@ -396,7 +396,9 @@ class HeuristicAnnotator(Annotator):
         only with that step's own compared route: the solve after a disagreement completes
         the same prefix through the actual edge, and where that route is no dearer (on the
         same kept set) the disagreeing step agrees after all. No extra solve; off by
-        default, so datasets labelled without it keep their bytes.
+        default, so datasets labelled without it keep their bytes. Measure it against exact
+        labels before setting it (``bench/dataset_cost.py --candidate``): it helped LKH's
+        PCTSP-50 labels and hurt PyVRP's TSPTW labels of PCTSPTW-50 (docs/datasets.md).
     """
 
     def __init__(
