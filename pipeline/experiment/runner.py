@@ -103,6 +103,8 @@ def experiment_status(plan: Plan) -> dict:
         if state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
+        if state != "running" and (reason := _audit_verdict(step.config, left)):
+            datasets[step.name].update(state="failed", reason=reason)
     trainings = {}
     for step in plan.trainings:
         state = training_state(step)
@@ -128,6 +130,15 @@ def experiment_status(plan: Plan) -> dict:
         "trainings": trainings,
         "tables": tables,
     }
+
+
+def _audit_verdict(config, left: int) -> str | None:
+    """Why a dataset's labels fail its audit, from its shards: complete and below
+    ``audit.min_agreement``, or unable to reach it any more (the audit gate); else None."""
+    from pipeline.dataset.audit_gate import AuditGate
+    from pipeline.dataset.card import audit_failure
+
+    return audit_failure(config) if left == 0 else AuditGate.for_config(config).verdict()
 
 
 def status_line(status: dict) -> str:

@@ -255,6 +255,10 @@ def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_
     assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
     assert not (tmp_path / "table1" / "weak" / "table1.md").exists()
     assert not (tmp_path / "runs" / "tiny" / "weak" / "ec_ce").exists()  # never trained
+    status = json.loads(run_job(config, "--status", timeout=120).stdout)
+    assert status["datasets"]["weak"]["state"] == "failed"
+    assert "would fail its audit" in status["datasets"]["weak"]["reason"]
+    assert status["datasets"]["tsptw8"]["state"] == "done"
 
 
 @pytest.mark.mlflow
