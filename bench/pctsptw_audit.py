@@ -273,30 +273,17 @@ def warm_cp_sat(sub, start_route, seconds: float) -> int | None:
     from ortools.sat.python import cp_model
 
     from rex.solvers.exact import cp_sat_solver
+    from rex.solvers.exact_pctsp import prize_circuit_model
 
     data = IntegerData(sub)
     free = free_nodes(sub, (0,))
-    model = cp_model.CpModel()
-    index, arcs, terms = circuit_arcs(model, data.cost, 0, free, 0)
-    skipped = {v: model.NewBoolVar(f"skip{v}") for v in free.tolist()}
-    arcs += [(index[v], index[v], lit) for v, lit in skipped.items()]
-    stay = model.NewBoolVar("stay")
-    arcs.append((index[0], index[0], stay))
-    for lit in skipped.values():
-        model.AddImplication(stay, lit)
-    model.AddCircuit(arcs)
     need = data.prize_still_needed((0,))
-    model.Add(sum(int(data.prizes[v]) * (1 - lit) for v, lit in skipped.items()) >= need)
-    model.Minimize(
-        sum(c * lit for c, lit, _, _ in terms)
-        + sum(int(data.penalties[v]) * lit for v, lit in skipped.items())
-    )
+    model, terms, loops = prize_circuit_model(data.cost, 0, free, data.prizes, data.penalties, need)
     used = set(itertools.pairwise(start_route))
     for _, lit, a, b in terms:
         model.AddHint(lit, (a, b) in used)
-    for v, lit in skipped.items():
+    for v, lit in loops.items():  # the depot is on the route: it does not stay home
         model.AddHint(lit, v not in start_route)
-    model.AddHint(stay, False)
     solver = cp_sat_solver(seconds)
     status = solver.Solve(model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):

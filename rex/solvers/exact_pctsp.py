@@ -116,6 +116,47 @@ def held_karp_prize_path(
     )
 
 
+def prize_circuit_model(
+    cost: np.ndarray,
+    start: int,
+    free: np.ndarray,
+    prizes: np.ndarray,
+    penalties: np.ndarray,
+    need: int,
+    end: int = 0,
+):
+    """The CP-SAT model of :func:`cp_sat_prize_path`: ``(model, terms, loops)``, the
+    ``(cost, literal, a, b)`` arc terms and every self-loop literal by node (a free
+    customer's: skipped, its penalty paid; with an empty prefix the depot's: the tour stays
+    home), for a caller that hints a known tour."""
+    from ortools.sat.python import cp_model
+
+    closed = start == end  # an empty prefix: the tour may also stay at the depot
+    model = cp_model.CpModel()
+    index, arcs, terms = circuit_arcs(model, cost, start, free, end)
+    skipped = {}
+    for node in free.tolist():
+        skipped[node] = model.NewBoolVar(f"skip{node}")
+        arcs.append((index[node], index[node], skipped[node]))
+    loops = dict(skipped)
+    if closed:  # staying home skips everyone (else the customers could circle without it)
+        stay = loops[end] = model.NewBoolVar("stay")
+        arcs.append((index[end], index[end], stay))
+        for skip in skipped.values():
+            model.AddImplication(stay, skip)
+    else:
+        fixed = model.NewBoolVar("prefix")
+        model.Add(fixed == 1)
+        arcs.append((index[end], index[start], fixed))
+    model.AddCircuit(arcs)
+    model.Add(sum(int(prizes[v]) * (1 - s) for v, s in skipped.items()) >= need)
+    model.Minimize(
+        sum(c * lit for c, lit, _, _ in terms)
+        + sum(int(penalties[v]) * s for v, s in skipped.items())
+    )
+    return model, terms, loops
+
+
 def cp_sat_prize_path(
     cost: np.ndarray,
     start: int,
@@ -130,28 +171,7 @@ def cp_sat_prize_path(
     """The same optimum as :func:`held_karp_prize_path`, by CP-SAT with optional nodes."""
     from ortools.sat.python import cp_model
 
-    closed = start == end  # an empty prefix: the tour may also stay at the depot
-    model = cp_model.CpModel()
-    index, arcs, terms = circuit_arcs(model, cost, start, free, end)
-    skipped = {}
-    for node in free.tolist():
-        skipped[node] = model.NewBoolVar(f"skip{node}")
-        arcs.append((index[node], index[node], skipped[node]))
-    if closed:  # staying home skips everyone (else the customers could circle without it)
-        stay = model.NewBoolVar("stay")
-        arcs.append((index[end], index[end], stay))
-        for skip in skipped.values():
-            model.AddImplication(stay, skip)
-    else:
-        fixed = model.NewBoolVar("prefix")
-        model.Add(fixed == 1)
-        arcs.append((index[end], index[start], fixed))
-    model.AddCircuit(arcs)
-    model.Add(sum(int(prizes[v]) * (1 - s) for v, s in skipped.items()) >= need)
-    model.Minimize(
-        sum(c * lit for c, lit, _, _ in terms)
-        + sum(int(penalties[v]) * s for v, s in skipped.items())
-    )
+    model, terms, _ = prize_circuit_model(cost, start, free, prizes, penalties, need, end)
     solver, status = solve_circuit(model, time_limit)
     if status == cp_model.INFEASIBLE:
         raise SolveError(
