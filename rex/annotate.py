@@ -469,8 +469,7 @@ class HeuristicAnnotator(Annotator):
             for k, kind in enumerate(compared.kinds):
                 previous = carried.get(kind)
                 same_set = previous is not None and previous[0] == kept_key
-                solved = not (fast and same_set and previous[1].route[:t] == prefix)
-                if not solved:
+                if fast and same_set and previous[1].route[:t] == prefix:
                     step = previous[1]
                 else:
                     step = (

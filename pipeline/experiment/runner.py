@@ -356,14 +356,14 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
         if reason := _make_dataset_step(step, say, progress, list(pending.values())):
             failed[step.name] = reason
             say.line(f"{step.name}: FAILED: {reason}")
-            blocked = {t.name for t in plan.tables if t.dataset.name == step.name}
-            for training in plan.trainings:
-                if training.table in blocked and training.finished_dir() is None:
-                    failed[training.key] = f"its dataset {step.name} failed"
-            continue
-        submit_trainings(step.name)
+        else:
+            submit_trainings(step.name)
     say.flight(list(pending.values()))
+    # table -> its failed dataset: its tables and unfinished trainings fail with that reason
     blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}
+    for training in plan.trainings:
+        if training.table in blocked and training.finished_dir() is None:
+            failed[training.key] = f"its dataset {blocked[training.table]} failed"
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
     while True:
