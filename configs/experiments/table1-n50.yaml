@@ -7,6 +7,11 @@
 #   python jobs/experiment.py --config configs/experiments/table1-n50.yaml   # rerun to resume
 # The reference-rule tables (cvrp50_reference, pctsptw50_reference) are the paper's task for
 # CVRP and PCTSPTW: their main row, EC_ce, trains on their 32K training instances.
+# The sizes table scores each problem's N = 50 EC_ce on 1,000 routes of 100 customers (a test
+# split made with the N = 50 recipe at 100; its exact audit covers 10 routes, since one exact
+# N = 100 label audit costs minutes) and the shipped N = 20 EC_ce on the first 1,000 routes of the
+# N = 50 test split beside the N = 50 EC_ce; it goes into results/table1/README.md. The N = 100
+# sets use seeds of their own (seed=5000000), so they share no instance seed with the N = 50 sets.
 name: table1-n50
 runs: runs/experiments
 train_overrides:
@@ -29,6 +34,22 @@ datasets:
     config: configs/data/cvrp50_reference.yaml
   pctsptw50_reference:
     config: configs/data/pctsptw50_reference.yaml
+  tsptw100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/tsptw50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/tsptw100_test]
+  pctsp100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/pctsp50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/pctsp100_test]
+  pctsptw100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/pctsptw50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/pctsptw100_test]
+  cvrp100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/cvrp50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/cvrp100_test]
 variants:
   ec_ce:
     model: configs/model/ec_ce.yaml
@@ -157,3 +178,35 @@ tables:
     - ortools
     - concorde
     baseline_limit: 500
+sizes:
+  out: results/table1/sizes
+  readme: results/table1/README.md
+  rows:
+    tsptw50_on_100:
+      classifier: tsptw50/ec_ce
+      dataset: tsptw100_test
+    tsptw20_on_50:
+      classifier: shipped:tsptw20/ec_ce
+      dataset: tsptw50
+      beside: tsptw50/ec_ce
+    pctsp50_on_100:
+      classifier: pctsp50/ec_ce
+      dataset: pctsp100_test
+    pctsp20_on_50:
+      classifier: shipped:pctsp20/ec_ce
+      dataset: pctsp50
+      beside: pctsp50/ec_ce
+    pctsptw50_on_100:
+      classifier: pctsptw50/ec_ce
+      dataset: pctsptw100_test
+    pctsptw20_on_50:
+      classifier: shipped:pctsptw20/ec_ce
+      dataset: pctsptw50
+      beside: pctsptw50/ec_ce
+    cvrp50_on_100:
+      classifier: cvrp50/ec_ce
+      dataset: cvrp100_test
+    cvrp20_on_50:
+      classifier: shipped:cvrp20/ec_ce
+      dataset: cvrp50
+      beside: cvrp50/ec_ce

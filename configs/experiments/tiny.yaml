@@ -1,5 +1,6 @@
 # A tiny experiment: one TSPTW-8 dataset, two variants trained side by side for three epochs,
-# one table with the LKH and exact annotators. Minutes on 2 cores; the tests run it end to end.
+# one table with the LKH and exact annotators, and EC_ce scored on routes of 12 customers (a
+# test split made with the same recipe at 12). Minutes on 2 cores; the tests run it end to end.
 name: tiny
 runs: runs/experiments
 tracking:
@@ -24,6 +25,18 @@ datasets:
       - route_solver.options.iterations=30
       - audit.min_routes=4
       - output=data/experiments/tiny/tsptw8
+  tsptw12:
+    config: configs/data/tsptw20.yaml
+    overrides:
+      - customers=12
+      - splits.train=0
+      - splits.val=0
+      - splits.test=6
+      - splits.cf=0
+      - shard_size=6
+      - route_solver.options.iterations=30
+      - audit.min_routes=2
+      - output=data/experiments/tiny/tsptw12
 variants:
   ec_ce:
     model: configs/model/ec_ce.yaml
@@ -36,3 +49,10 @@ tables:
     baselines: [lkh, exact]
     baseline_limit: 12
     out: runs/experiments/tiny/table1/tsptw8
+sizes:
+  out: runs/experiments/tiny/sizes
+  rows:
+    ec_ce_on_12:
+      classifier: tsptw8/ec_ce
+      dataset: tsptw12
+      limit: 6

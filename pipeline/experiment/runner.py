@@ -34,6 +34,7 @@ from omegaconf import OmegaConf
 
 from pipeline.dataset.config import ConfigError
 from pipeline.dataset.samples import missing_shards, shard_count
+from pipeline.experiment.sizes import SizeStep, score_row, write_sizes
 from pipeline.experiment.spec import Plan, TableStep, TrainingStep
 from pipeline.training.config import TrainConfig
 from pipeline.training.epoch_history import read_history
@@ -118,8 +119,9 @@ def experiment_status(plan: Plan) -> dict:
         )
         state = "done" if done else ("running" if table.name in in_flight else "waiting")
         tables[table.name] = {"state": state, "out": table.entry.out}
+    sizes = {step.name: size_state(step, in_flight) for step in plan.sizes}
     counts: dict[str, int] = {}
-    for group in (datasets, trainings, tables):
+    for group in (datasets, trainings, tables, sizes):
         for entry in group.values():
             counts[entry["state"]] = counts.get(entry["state"], 0) + 1
     return {
@@ -129,7 +131,18 @@ def experiment_status(plan: Plan) -> dict:
         "datasets": datasets,
         "trainings": trainings,
         "tables": tables,
+        "sizes": sizes,
     }
+
+
+def size_state(step: SizeStep, in_flight: set[str]) -> dict:
+    """A size row: done (scored with today's classifiers), running, or waiting (and why)."""
+    if step.is_current():
+        return {"state": "done", "record": str(step.record_path)}
+    if f"sizes/{step.name}" in in_flight:
+        return {"state": "running"}
+    reason = step.waiting_reason()
+    return {"state": "waiting", **({"reason": reason} if reason else {})}
 
 
 def _audit_verdict(config, left: int) -> str | None:
@@ -302,6 +315,15 @@ def needed_datasets(plan: Plan) -> set[str]:
             entry.out, [str(d) for d in finished], entry.baselines, entry.reuse_annotators
         ):
             needed.add(table.dataset.name)
+    for step in plan.sizes:
+        # a classifier this run cannot provide (not shipped, a record without weights)
+        # leaves the row waiting without making its dataset
+        unavailable = any(
+            r.path() is None and (r.training is None or r.training.finished_dir() is not None)
+            for r in step.refs
+        )
+        if not unavailable and not step.is_current():
+            needed.add(step.dataset.name)
     return needed
 
 
@@ -335,6 +357,7 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     if needed:
         train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
         table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
+        size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(score_row)
 
     def submit_trainings(dataset: str) -> None:
         """Submit every unfinished training of the tables on ``dataset`` (now complete)."""
@@ -364,9 +387,24 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     for training in plan.trainings:
         if training.table in blocked and training.finished_dir() is None:
             failed[training.key] = f"its dataset {blocked[training.table]} failed"
+    for size in plan.sizes:
+        if size.dataset.name in failed:
+            failed[f"sizes/{size.name}"] = f"its dataset {size.dataset.name} failed"
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
+    sizes_left = [s for s in plan.sizes if f"sizes/{s.name}" not in failed]
     while True:
+        for size in list(sizes_left):
+            if size.training_keys & set(pending.values()):
+                continue  # a classifier of it is still training
+            sizes_left.remove(size)
+            if broken := sorted(size.training_keys & set(failed)):
+                failed[f"sizes/{size.name}"] = f"its training {broken[0]} failed"
+            elif reason := size.waiting_reason():
+                say.line(f"sizes/{size.name}: not scored: {reason}")
+            elif not size.is_current():
+                paths = [str(r.path()) for r in size.refs]
+                pending[size_remote.remote(size, paths)] = f"sizes/{size.name}"
         for table in list(tables_left):
             keys = {t.key for t in table.trainings}
             if keys & set(pending.values()):
@@ -413,6 +451,10 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 say.line(f"{key}: FAILED: {failed[key]}")
         say.tick()
     say.flight([])
+    if plan.sizes:
+        sizes = plan.config.sizes
+        where = write_sizes(list(plan.sizes), Path(sizes.out), sizes.readme)
+        say.line(f"sizes: table -> {where}" + (f" and {sizes.readme}" if sizes.readme else ""))
     status = experiment_status(plan)
     say.line(status_line(status))
     if failed:

@@ -6,7 +6,9 @@ An experiment config (``configs/experiments/*.yaml``) names
 - ``variants``: model configs (``configs/model/*.yaml``) with overrides and the
   Ray resources (CPUs, GPUs) one training of it asks for;
 - ``tables``: per table, its dataset, the variants trained on it, the
-  annotator baselines and where the table goes (``results/table1/<table>``).
+  annotator baselines and where the table goes (``results/table1/<table>``);
+- ``sizes``: optionally, classifiers scored on test splits of another size
+  (:mod:`pipeline.experiment.sizes`).
 
 :func:`plan` turns it into steps (one per dataset, training and table) and
 says which are done: a dataset whose manifests list every shard, a training
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.dataset.config import ConfigError, DataConfig, load_config, load_structured
+from pipeline.experiment.sizes import SHIPPED, ClassifierRef, SizeStep
 from pipeline.training.config import TrainConfig, load_train_config
 
 #: the annotator baselines a table scores unless told otherwise
@@ -74,6 +77,27 @@ class TableEntry:
 
 
 @dataclass
+class SizeRowEntry:
+    """One row of the sizes table: ``classifier`` (a training ``<table>/<variant>`` of the
+    experiment or ``shipped:<name>``) on the first ``limit`` routes of ``dataset``'s test
+    split, and ``beside`` it, when given, the classifier trained at that size."""
+
+    classifier: str = ""
+    dataset: str = ""
+    beside: str | None = None
+    limit: int = 1000
+
+
+@dataclass
+class SizesEntry:
+    """The sizes table: its rows, its directory and the README whose section it rewrites."""
+
+    out: str = ""
+    readme: str | None = None
+    rows: dict[str, SizeRowEntry] = field(default_factory=dict)
+
+
+@dataclass
 class TrackingEntry:
     """Where the experiment's MLflow runs go (default: the trainings' own default store)."""
 
@@ -92,6 +116,7 @@ class ExperimentConfig:
     datasets: dict[str, DatasetEntry] = field(default_factory=dict)
     variants: dict[str, VariantEntry] = field(default_factory=dict)
     tables: dict[str, TableEntry] = field(default_factory=dict)
+    sizes: SizesEntry = field(default_factory=SizesEntry)
 
 
 @dataclass(frozen=True)
@@ -114,6 +139,7 @@ class TrainingStep:
     cpus: float
     gpus: float
     records: Path  # <table out>/runs: a committed record of this variant stands in for the run
+    problem: str = ""  # of its dataset
 
     @property
     def key(self) -> str:
@@ -158,6 +184,7 @@ class Plan:
     datasets: tuple[DatasetStep, ...]
     trainings: tuple[TrainingStep, ...]
     tables: tuple[TableStep, ...]
+    sizes: tuple[SizeStep, ...] = ()
 
     @property
     def max_cpus(self) -> float:
@@ -223,13 +250,66 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
             steps.append(_training(config, table, entry, variant, dataset))
         trainings += steps
         tables.append(TableStep(table, entry, dataset, tuple(steps)))
-    used = {t.dataset.name for t in tables}
+    sizes = _size_steps(config.sizes, datasets, {t.key: t for t in trainings})
+    used = {t.dataset.name for t in tables} | {s.dataset.name for s in sizes}
     return Plan(
         config,
         tuple(d for n, d in datasets.items() if n in used),
         tuple(trainings),
         tuple(tables),
+        sizes,
     )
+
+
+def _size_steps(entry: SizesEntry, datasets: dict, trainings: dict) -> tuple[SizeStep, ...]:
+    """The sizes table's rows, each classifier and dataset it names checked now."""
+    if not entry.rows:
+        return ()
+    if not entry.out:
+        raise ConfigError("sizes.out: the sizes table's output directory is required")
+    steps = []
+    for name, row in entry.rows.items():
+        where = f"sizes.rows.{name}"
+        if row.dataset not in datasets:
+            raise ConfigError(
+                f"{where}.dataset {row.dataset!r}: not one of the experiment's datasets "
+                f"{sorted(datasets)}"
+            )
+        dataset = datasets[row.dataset]
+        if dataset.config.splits.test < 1:
+            raise ConfigError(f"{where}.dataset {row.dataset!r} has no test split to score on")
+        if row.limit < 1:
+            raise ConfigError(f"{where}.limit={row.limit}: expected >= 1")
+        refs = [_classifier_ref(f"{where}.classifier", row.classifier, trainings, dataset)]
+        if row.beside is not None:
+            refs.append(_classifier_ref(f"{where}.beside", row.beside, trainings, dataset))
+        steps.append(
+            SizeStep(
+                name, dataset, refs[0], refs[1] if row.beside else None, row.limit, Path(entry.out)
+            )
+        )
+    return tuple(steps)
+
+
+def _classifier_ref(where: str, text: str, trainings: dict, dataset: DatasetStep) -> ClassifierRef:
+    """A training of the experiment or a shipped classifier, for the problem of ``dataset``."""
+    if text.startswith(SHIPPED):
+        name = text[len(SHIPPED) :].strip("/")
+        if len(name.split("/")) != 2 or not all(name.split("/")):
+            raise ConfigError(f"{where} {text!r}: expected shipped:<table>/<variant>")
+        return ClassifierRef(text, shipped=name)
+    if text not in trainings:
+        raise ConfigError(
+            f"{where} {text!r}: not a training of the experiment ({', '.join(sorted(trainings))}) "
+            f"nor shipped:<table>/<variant>"
+        )
+    training = trainings[text]
+    if training.problem != dataset.config.problem:
+        raise ConfigError(
+            f"{where} {text!r} is a {training.problem} classifier; dataset "
+            f"{dataset.name!r} is {dataset.config.problem}"
+        )
+    return ClassifierRef(text, training=training)
 
 
 def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetStep):
@@ -260,4 +340,5 @@ def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetSt
         spec.cpus,
         spec.gpus,
         Path(entry.out) / "runs",
+        dataset.config.problem,
     )

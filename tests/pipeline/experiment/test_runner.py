@@ -26,10 +26,11 @@ def tiny_config(tmp_path: Path, **changes) -> Path:
     data = yaml.safe_load(TINY.read_text())
     data["runs"] = str(tmp_path / "runs")
     data["tracking"]["uri"] = f"sqlite:///{tmp_path}/mlflow.db"
-    dataset = data["datasets"]["tsptw8"]
-    dataset["overrides"] = [o for o in dataset["overrides"] if not o.startswith("output=")]
-    dataset["overrides"].append(f"output={tmp_path}/data/tsptw8")
+    for name, dataset in data["datasets"].items():
+        dataset["overrides"] = [o for o in dataset["overrides"] if not o.startswith("output=")]
+        dataset["overrides"].append(f"output={tmp_path}/data/{name}")
     data["tables"]["tsptw8"]["out"] = str(tmp_path / "table1" / "tsptw8")
+    data["sizes"]["out"] = str(tmp_path / "sizes")
     for key, value in changes.items():
         data[key] = value
     path = tmp_path / "experiment.yaml"
@@ -96,7 +97,43 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
         for v in ("ec_ce", "ec_scbce")
     }
     status = json.loads(run_job(config, "--status").stdout)
-    assert status["counts"] == {"done": 4}
+    assert status["counts"] == {"done": 6}
+    check_size_rows(tmp_path, config)
+
+
+def check_size_rows(tmp_path: Path, config: Path) -> None:
+    """The N = 8 EC_ce on N = 12 routes: its record holds the macro-F1 recomputed here, and a
+    row added later (with a classifier beside it, into a README section) is scored alone."""
+    from pipeline.table1.evaluation import classifier_macro_f1, load_split
+    from rex.model import load_classifier
+
+    record_path = tmp_path / "sizes" / "ec_ce_on_12.json"
+    record = json.loads(record_path.read_text())
+    samples = load_split(tmp_path / "data" / "tsptw12" / "test", None)
+    model = load_classifier(tmp_path / "runs/tiny/tsptw8/ec_ce/classifier.pt")
+    assert record["classifier"]["macro_f1"] == classifier_macro_f1(model, samples)
+    assert record["classifier"]["trained_customers"] == 8 and record["customers"] == 12
+    own = 100 * record["classifier"]["macro_f1"]
+    table = (tmp_path / "sizes" / "sizes.md").read_text()
+    assert f"| TSPTW | tsptw8/ec_ce | 8 | 12 | 6 | {own:.1f} | — | — |" in table
+    data = yaml.safe_load(config.read_text())
+    readme = tmp_path / "README.md"
+    readme.write_text("# Results\n\nkept above\n")
+    data["sizes"]["readme"] = str(readme)
+    data["sizes"]["rows"]["scbce_beside_ce"] = {
+        "classifier": "tsptw8/ec_scbce", "dataset": "tsptw8", "beside": "tsptw8/ec_ce", "limit": 4,
+    }  # fmt: skip
+    config.write_text(yaml.safe_dump(data))
+    before = record_path.stat().st_mtime_ns
+    again = run_job(config)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert record_path.stat().st_mtime_ns == before  # scored with the same classifier: kept
+    added = json.loads((tmp_path / "sizes" / "scbce_beside_ce.json").read_text())
+    assert added["samples"] == 4 and added["beside"]["ref"] == "tsptw8/ec_ce"
+    gap = 100 * (added["classifier"]["macro_f1"] - added["beside"]["macro_f1"])
+    section = readme.read_text()
+    assert section.startswith("# Results\n\nkept above\n") and f"| {gap:+.1f} |" in section
+    assert section.count("| TSPTW |") == 2
 
 
 @pytest.mark.slow
@@ -161,6 +198,18 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
         ),
         ({"tables": {"tsptw8": {"dataset": "cvrp9"}}}, "dataset 'cvrp9': not one of"),
         ({"colour": "red"}, "colour"),
+        (
+            {"sizes": {"rows": {"ec_ce_on_12": {"classifier": "tsptw8/ec_magic"}}}},
+            "'tsptw8/ec_magic': not a training of the experiment",
+        ),
+        (
+            {"sizes": {"rows": {"ec_ce_on_12": {"dataset": "tsptw99"}}}},
+            "dataset 'tsptw99': not one of the experiment's datasets",
+        ),
+        (
+            {"sizes": {"rows": {"ec_ce_on_12": {"beside": "shipped:tsptw20"}}}},
+            "expected shipped:<table>/<variant>",
+        ),
     ],
 )
 def test_a_bad_experiment_file_names_what_is_wrong(tmp_path, change, message):
@@ -205,6 +254,9 @@ def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
         "tsptw8/ec_scbce": "waiting",
     }
     assert status["tables"]["tsptw8"]["state"] == "waiting"
+    assert status["sizes"] == {
+        "ec_ce_on_12": {"state": "waiting", "reason": "waiting for the training tsptw8/ec_ce"}
+    }
 
 
 def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):

@@ -1,0 +1,254 @@
+"""Routes larger than training: a classifier scored on another size's test split.
+
+An experiment's ``sizes`` section declares rows. Each scores one classifier on the
+first ``limit`` routes of a dataset's test split (a dataset of the experiment, for
+example the N = 50 recipe made at 100 customers) and, where the row names one, the
+classifier trained at that size on the same routes beside it. A classifier is a
+training of the experiment (``tsptw50/ec_ce``) or a shipped one
+(``shipped:tsptw20/ec_ce``, :mod:`rex.model.shipped`); a training whose record keeps
+no weights is taken from the shipped model of the same name.
+
+Each row's result is one JSON record (``<out>/<row>.json``) with the classifiers'
+file digests: a rerun scores a row again only when a classifier changed. The table
+(``<out>/sizes.md``) is rewritten from the records, and so is its section of a
+README when the experiment names one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from rex.atomic import write_atomic
+from rex.errors import RexError
+
+SHIPPED = "shipped:"  # prefix of a shipped classifier's name in a size row
+BEGIN = "<!-- sizes: rewritten by jobs/experiment.py from {out} -->"
+END = "<!-- end of sizes -->"
+
+
+@dataclass(frozen=True)
+class ClassifierRef:
+    """A size row's classifier: a training step of the experiment, or a shipped name."""
+
+    text: str  # as the experiment file gives it
+    training: object | None = None  # pipeline.experiment.spec.TrainingStep
+    shipped: str | None = None
+
+    @property
+    def training_key(self) -> str | None:
+        """The training it waits for (``<table>/<variant>``), None for a shipped one."""
+        return self.training.key if self.training is not None else None
+
+    def path(self) -> Path | None:
+        """The classifier file, or None while there is none (not trained, not shipped)."""
+        from rex.model.shipped import shipped_dir
+
+        if self.training is not None:
+            finished = self.training.finished_dir()
+            if finished is not None and (finished / "classifier.pt").exists():
+                return finished / "classifier.pt"
+        try:  # a committed record keeps figures, not weights: the shipped model of its name
+            return shipped_dir(self.shipped or self.training.key) / "classifier.pt"
+        except RexError:
+            return None
+
+    def waiting_reason(self) -> str:
+        """Why :meth:`path` is None, for the table and the status."""
+        if self.training is not None:
+            if self.training.finished_dir() is None:
+                return f"waiting for the training {self.training.key}"
+            return f"the record of {self.training.key} keeps no weights and it is not shipped"
+        return f"waiting for {self.shipped} to be shipped (models/)"
+
+
+@dataclass(frozen=True)
+class SizeStep:
+    """Score one row: ``classifier`` (and ``beside``) on ``dataset``'s test split."""
+
+    name: str
+    dataset: object  # pipeline.experiment.spec.DatasetStep
+    classifier: ClassifierRef
+    beside: ClassifierRef | None
+    limit: int
+    out: Path  # the sizes table's directory
+
+    @property
+    def record_path(self) -> Path:
+        """``<out>/<name>.json``: the row's result."""
+        return self.out / f"{self.name}.json"
+
+    @property
+    def refs(self) -> tuple[ClassifierRef, ...]:
+        """The row's classifiers: its own, then the one beside it."""
+        return (self.classifier,) if self.beside is None else (self.classifier, self.beside)
+
+    @property
+    def training_keys(self) -> set[str]:
+        """The experiment's trainings this row waits for."""
+        return {r.training_key for r in self.refs if r.training_key is not None}
+
+    def waiting_reason(self) -> str | None:
+        """Why the row cannot be scored now (a classifier missing), else None."""
+        for ref in self.refs:
+            if ref.path() is None:
+                return ref.waiting_reason()
+        return None
+
+    def is_current(self) -> bool:
+        """Whether its record exists and was scored with today's classifier files, routes and
+        limit (so a rerun skips it)."""
+        record = read_record(self.record_path)
+        if record is None or record.get("limit") != self.limit:
+            return False
+        if record.get("data") != str(Path(self.dataset.config.output) / "test"):
+            return False
+        scored = [record["classifier"], *([record["beside"]] if record.get("beside") else [])]
+        if len(scored) != len(self.refs):
+            return False
+        for ref, entry in zip(self.refs, scored, strict=True):
+            path = ref.path()
+            if path is None or entry.get("sha256") != file_digest(path):
+                return False
+        return True
+
+
+@dataclass(frozen=True)
+class ScoredClassifier:
+    """One classifier's figure in a size row."""
+
+    ref: str
+    file: str
+    sha256: str
+    trained_customers: int | None
+    macro_f1: float
+
+
+def file_digest(path: Path) -> str:
+    """The sha256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def read_record(path: Path) -> dict | None:
+    """A row's JSON record, or None when it is missing or unreadable (scored again)."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def score_row(step: SizeStep, paths: list[str]) -> str:
+    """Score the row's classifiers (files ``paths``, in :attr:`SizeStep.refs` order) on the
+    same routes and write its record atomically; the record's path.
+
+    Raises
+    ------
+    RexError
+        When the split has no routes, or a classifier is for another problem.
+    """
+    from pipeline.table1.evaluation import classifier_macro_f1, load_split, route_count
+    from rex.model import load_classifier
+
+    data = Path(step.dataset.config.output) / "test"
+    samples = load_split(data, step.limit)
+    if not samples:
+        raise RexError(f"size row {step.name}: the test split of {data} holds no routes")
+    scored = []
+    for ref, path in zip(step.refs, paths, strict=True):
+        model = load_classifier(path)
+        scored.append(
+            ScoredClassifier(
+                ref.text,
+                str(path),
+                file_digest(Path(path)),
+                getattr(model, "trained_customers", None),
+                classifier_macro_f1(model, samples),
+            )
+        )
+    config = step.dataset.config
+    record = {
+        "name": step.name,
+        "problem": config.problem,
+        "customers": config.customers,
+        "data": str(data),
+        "limit": step.limit,
+        "samples": len(samples),
+        "routes": route_count(samples),
+        "classifier": asdict(scored[0]),
+        "beside": asdict(scored[1]) if len(scored) > 1 else None,
+    }
+    write_atomic(step.record_path, json.dumps(record, indent=1) + "\n")
+    return str(step.record_path)
+
+
+def _percent(value: float) -> str:
+    return f"{100 * value:.1f}"
+
+
+def sizes_markdown(steps: list[SizeStep]) -> str:
+    """The table of every row: its record's figures, or why it waits."""
+    lines = [
+        "| problem | classifier | trained on N | scored on N | routes | macro-F1 (%) "
+        "| trained at that N (%) | difference (pp) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    waiting = []
+    for step in steps:
+        config = step.dataset.config
+        record = read_record(step.record_path) if step.is_current() else None
+        if record is None:
+            reason = step.waiting_reason() or "not scored yet"
+            waiting.append(
+                f"- {step.name} ({step.classifier.text} on N = {config.customers}): {reason}"
+            )
+            continue
+        own, beside = record["classifier"], record.get("beside")
+        trained = own["trained_customers"] if own["trained_customers"] is not None else "?"
+        at_size = difference = "—"
+        if beside:
+            at_size = f"{_percent(beside['macro_f1'])} ({beside['ref']})"
+            difference = f"{100 * (own['macro_f1'] - beside['macro_f1']):+.1f}"
+        lines.append(
+            f"| {config.problem.upper()} | {own['ref']} | {trained} | {record['customers']} "
+            f"| {record['routes']:,} | {_percent(own['macro_f1'])} | {at_size} | {difference} |"
+        )
+    text = (
+        "Macro-F1 of a classifier on the first routes of a test split made with its recipe "
+        "at another size, and of the classifier trained at that size on the same routes.\n\n"
+        + "\n".join(lines)
+        + "\n"
+    )
+    if waiting:
+        text += "\nNot scored yet:\n\n" + "\n".join(waiting) + "\n"
+    return text
+
+
+def write_sizes(steps: list[SizeStep], out: Path, readme: str | None) -> Path:
+    """Write ``<out>/sizes.md`` and, when given, the sizes section of ``readme`` (between
+    its markers, or appended with them); the table's path."""
+    table = sizes_markdown(steps)
+    path = write_atomic(Path(out) / "sizes.md", "# Routes larger than training\n\n" + table)
+    if readme:
+        replace_section(Path(readme), BEGIN.format(out=out), table)
+    return path
+
+
+def replace_section(path: Path, begin: str, body: str) -> None:
+    """Put ``body`` between ``begin`` and :data:`END` in the markdown file ``path``
+    (appending a section with both when the file has none); the rest is kept."""
+    text = path.read_text() if path.exists() else ""
+    block = f"{begin}\n{body}{END}\n"
+    start = text.find(begin)
+    if start >= 0 and (stop := text.find(END, start)) >= 0:
+        rest = text[stop + len(END) :].lstrip("\n")
+        text = text[:start] + block + ("\n" + rest if rest else "")
+    else:
+        text = (
+            text.rstrip("\n")
+            + ("\n\n" if text else "")
+            + "## Routes larger than training\n\n"
+            + block
+        )
+    write_atomic(path, text)
