@@ -21,8 +21,10 @@ routes (what the audit measures). Figures are CPU seconds
 time, but run it on an idle machine for clean numbers.
 
 Usage: ``python bench/dataset_cost.py [--instances 20] [--cf 5] [--problems tsptw50 ...]
-[--candidate 'annotator_options.initial_period=10' ...]``: each candidate (dataset-config
-overrides) is measured beside the shipped setting on the same instances.
+[--candidate 'route_solver.options.iterations=250' ...] [--reference-iterations 5000]``: each
+candidate (dataset-config overrides) is measured beside the shipped setting on the same
+instances; ``--reference-iterations`` gives every setting the same route reference (by
+default each setting's reference runs 10x its own iterations, a weaker one for fewer).
 """
 
 from __future__ import annotations
@@ -105,6 +107,7 @@ class Split:
     cf: float = 0.0  # per CF sample: actual route, question, counterfactual, labels
     audit: float = 0.0  # per audited instance: exact labels
     gap: float = 0.0
+    reference: str = "10x iterations"  # what the route gap is measured against
     infeasible: int = 0
     agreement: float = 1.0
 
@@ -135,14 +138,36 @@ def audited_share(config: DataConfig) -> float:
     return audited / total
 
 
-def measure(config: DataConfig, instances: int, cf: int, exact_routes: int) -> Split:
-    """Time every component of ``config`` on ``instances`` actual and ``cf`` CF instances."""
+_REFERENCE: dict[tuple, int] = {}  # (problem, customers, seed, iterations) -> objective
+
+
+def reference_objective(solver, instance, seed: int, iterations: int) -> int:
+    """The strong reference's objective on ``instance`` (solved once per run and setting of
+    iterations, so candidates measured against a fixed reference share its solves)."""
+    key = (instance.problem, instance.num_nodes, seed, iterations)
+    if key not in _REFERENCE:
+        _REFERENCE[key] = solver.solve(instance).scaled_objective
+    return _REFERENCE[key]
+
+
+def measure(
+    config: DataConfig,
+    instances: int,
+    cf: int,
+    exact_routes: int,
+    reference_iterations: int | None = None,
+) -> Split:
+    """Time every component of ``config`` on ``instances`` actual and ``cf`` CF instances.
+
+    ``reference_iterations``: the route gap's reference runs PyVRP this long (default: 10x
+    the setting's iterations; fixed, it is one reference for every setting compared).
+    """
     tools = ShardTools.for_config(config)
     options = config.route_solver.options
+    iterations = reference_iterations or 10 * options.get("iterations", 100)
     strong = (
         make_solver(
-            config.route_solver.name,
-            **{**options, "iterations": 10 * options.get("iterations", 100), "neighbours": None},
+            config.route_solver.name, **{**options, "iterations": iterations, "neighbours": None}
         )
         if config.route_solver.name == "pyvrp"
         else None
@@ -158,7 +183,8 @@ def measure(config: DataConfig, instances: int, cf: int, exact_routes: int) -> S
         out.route += time.process_time() - started
         out.infeasible += not instance.evaluate(solution.routes).feasible
         if strong is not None:
-            gaps.append(solution.scaled_objective / strong.solve(instance).scaled_objective - 1)
+            best = reference_objective(strong, instance, config.seed + i, iterations)
+            gaps.append(solution.scaled_objective / best - 1)
         before = dict(tools.annotator.cpu_by_kind)
         labels = annotate(instance, solution, tools.annotator).labels
         for kind, cpu in tools.annotator.cpu_by_kind.items():
@@ -184,6 +210,8 @@ def measure(config: DataConfig, instances: int, cf: int, exact_routes: int) -> S
     out.cf /= max(1, cf)
     out.audit /= max(1, min(exact_routes, instances))
     out.gap = float(np.mean(gaps)) if gaps else float("nan")
+    if reference_iterations:
+        out.reference = f"PyVRP {reference_iterations} iterations"
     out.agreement = same / total if total else float("nan")
     return out
 
@@ -196,7 +224,7 @@ def line(name: str, setting: str, split: Split, share: float) -> str:
         f"{name} {setting:8s} {per:.3f} CPU-s/inst -> {per * PAPER_INSTANCES / 3600:5.1f} CPU-h | "
         f"route {split.route:.3f}, labels {labels}, CF {split.cf:.3f}/sample, "
         f"audit {split.audit:.2f}/audited inst x {100 * share:.2f} % | "
-        f"route gap to 10x iterations {100 * split.gap:+.3f} %, {split.infeasible} infeasible | "
+        f"route gap to {split.reference} {100 * split.gap:+.3f} %, {split.infeasible} infeasible | "
         f"labels agree with exact {100 * split.agreement:.2f} %"
     )
 
@@ -219,7 +247,13 @@ def main() -> None:
         "dot-list overrides separated by spaces, e.g. 'annotator_options.initial_period=10' "
         "(repeatable)",
     )  # fmt: skip
+    parser.add_argument(
+        "--reference-iterations", type=int, default=None, metavar="N",
+        help="measure every setting's route gap against PyVRP at N iterations (default: 10x "
+        "each setting's own, which flatters a setting with fewer iterations)",
+    )  # fmt: skip
     args = parser.parse_args()
+    measured = {"reference_iterations": args.reference_iterations}
     print(
         f"CPU-s per instance of a {PAPER_INSTANCES}-instance dataset (CF samples at their "
         f"{PAPER_CF} share, the exact audit at its share); {args.instances} actual + {args.cf} "
@@ -229,21 +263,21 @@ def main() -> None:
     for name in args.problems:
         config = shipped(name)
         share = audited_share(config)
-        ours = measure(config, args.instances, args.cf, args.exact_routes)
+        ours = measure(config, args.instances, args.cf, args.exact_routes, **measured)
         print(line(name, "shipped", ours, share), flush=True)
         goal = GOALS_HOURS[name]
         hours = ours.per_instance(share) * PAPER_INSTANCES / 3600
         verdict = f"goal <= {goal:g} CPU-h: {'met' if hours <= goal else 'MISSED'}"
         if not args.shipped_only and name in BASELINES:
             old = BASELINES[name](copy.deepcopy(config))
-            theirs = measure(old, args.instances, args.cf, args.exact_routes)
+            theirs = measure(old, args.instances, args.cf, args.exact_routes, **measured)
             print(line(name, "baseline", theirs, audited_share(old)), flush=True)
             ratio = theirs.per_instance(audited_share(old)) / ours.per_instance(share)
             verdict += f"; shipped is {ratio:.2f}x faster than the baseline"
         print(f"{name}: {verdict}", flush=True)
         for candidate in args.candidate:
             config = shipped(name, candidate.split())
-            theirs = measure(config, args.instances, args.cf, args.exact_routes)
+            theirs = measure(config, args.instances, args.cf, args.exact_routes, **measured)
             print(line(name, "candidate", theirs, audited_share(config)), flush=True)
             ratio = ours.per_instance(share) / theirs.per_instance(audited_share(config))
             print(f"{name}: candidate {candidate!r} is {ratio:.2f}x the shipped speed", flush=True)

@@ -71,6 +71,7 @@ variants:
     - trainer.precision=bf16-mixed
 tables:
   cvrp20:
+    ship: [ec_ce, ec_scbce]
     dataset: cvrp20
     out: results/table1/cvrp20
     variants:
@@ -145,6 +146,7 @@ tables:
       - data.train_limit=32000
       - trainer.precision=bf16-mixed
   pctsp20:
+    ship: [ec_ce, ec_scbce]
     dataset: pctsp20
     out: results/table1/pctsp20
     variants:
@@ -196,6 +198,7 @@ tables:
       - data.train_limit=32000
       - trainer.precision=bf16-mixed
   pctsptw20:
+    ship: [ec_ce, ec_scbce]
     dataset: pctsptw20
     out: results/table1/pctsptw20
     variants:
@@ -256,6 +259,7 @@ tables:
       - data.train_limit=16000
       - trainer.precision=bf16-mixed
   tsptw20:
+    ship: [ec_ce, ec_scbce]
     dataset: tsptw20
     out: results/table1/tsptw20
     variants:

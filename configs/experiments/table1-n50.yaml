@@ -63,6 +63,7 @@ variants:
     model: configs/model/ec_minus_dec_cbce.yaml
 tables:
   tsptw50:
+    ship: [ec_ce, ec_scbce]
     dataset: tsptw50
     out: results/table1/tsptw50
     variants:
@@ -85,6 +86,7 @@ tables:
       ec_minus_dec_cbce:
       - data.train_limit=32000
   pctsp50:
+    ship: [ec_ce, ec_scbce]
     dataset: pctsp50
     out: results/table1/pctsp50
     variants:
@@ -107,6 +109,7 @@ tables:
       ec_minus_dec_cbce:
       - data.train_limit=32000
   pctsptw50:
+    ship: [ec_ce, ec_scbce]
     dataset: pctsptw50
     out: results/table1/pctsptw50
     variants:
@@ -129,6 +132,7 @@ tables:
       ec_minus_dec_cbce:
       - data.train_limit=32000
   cvrp50:
+    ship: [ec_ce, ec_scbce]
     dataset: cvrp50
     out: results/table1/cvrp50
     variants:
@@ -154,6 +158,7 @@ tables:
     - optim.batch_size=512
     - optim.lr=1e-4
   cvrp50_reference:
+    ship: [ec_ce]
     dataset: cvrp50_reference
     out: results/table1/cvrp50_reference
     variants:
@@ -168,6 +173,7 @@ tables:
     - optim.batch_size=512
     - optim.lr=1e-4
   pctsptw50_reference:
+    ship: [ec_ce]
     dataset: pctsptw50_reference
     out: results/table1/pctsptw50_reference
     variants:

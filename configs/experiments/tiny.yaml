@@ -1,8 +1,10 @@
 # A tiny experiment: one TSPTW-8 dataset, two variants trained side by side for three epochs,
-# one table with the LKH and exact annotators, and EC_ce scored on routes of 12 customers (a
-# test split made with the same recipe at 12). Minutes on 2 cores; the tests run it end to end.
+# one table with the LKH and exact annotators, EC_ce shipped (into runs/experiments/tiny/models)
+# and scored on routes of 12 customers (a test split made with the same recipe at 12).
+# Minutes on 2 cores; the tests run it end to end.
 name: tiny
 runs: runs/experiments
+models: runs/experiments/tiny/models
 tracking:
   experiment: rex-tiny
 train_overrides:
@@ -49,6 +51,7 @@ tables:
     baselines: [lkh, exact]
     baseline_limit: 12
     out: runs/experiments/tiny/table1/tsptw8
+    ship: [ec_ce]
 sizes:
   out: runs/experiments/tiny/sizes
   rows:

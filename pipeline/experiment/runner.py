@@ -35,7 +35,7 @@ from omegaconf import OmegaConf
 from pipeline.dataset.config import ConfigError
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep, score_row, write_sizes
-from pipeline.experiment.spec import Plan, TableStep, TrainingStep
+from pipeline.experiment.spec import Plan, ShipStep, TableStep, TrainingStep
 from pipeline.training.config import TrainConfig
 from pipeline.training.epoch_history import read_history
 from rex.atomic import write_atomic
@@ -120,8 +120,9 @@ def experiment_status(plan: Plan) -> dict:
         state = "done" if done else ("running" if table.name in in_flight else "waiting")
         tables[table.name] = {"state": state, "out": table.entry.out}
     sizes = {step.name: size_state(step, in_flight) for step in plan.sizes}
+    shipped = {step.training.key: ship_state(step, in_flight) for step in plan.ships}
     counts: dict[str, int] = {}
-    for group in (datasets, trainings, tables, sizes):
+    for group in (datasets, trainings, tables, sizes, shipped):
         for entry in group.values():
             counts[entry["state"]] = counts.get(entry["state"], 0) + 1
     return {
@@ -132,7 +133,19 @@ def experiment_status(plan: Plan) -> dict:
         "trainings": trainings,
         "tables": tables,
         "sizes": sizes,
+        "shipped": shipped,
     }
+
+
+def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
+    """A model to ship: done (its folder holds the finished run's model), running, waiting."""
+    if step.is_current():
+        return {"state": "done", "out": str(step.out)}
+    if step.key in in_flight:
+        return {"state": "running"}
+    if step.training.finished_dir() is not None and step.run_dir() is None:
+        return {"state": "waiting", "reason": "its record keeps no weights (retrain to ship)"}
+    return {"state": "waiting"}
 
 
 def size_state(step: SizeStep, in_flight: set[str]) -> dict:
@@ -250,6 +263,14 @@ def _table_task(table: TableStep, run_dirs: list[str], tracking, experiment, par
     return str(out / "table1.md")
 
 
+def _ship_task(step: ShipStep) -> str:
+    """Ray task: ship the training's classifier into its models folder."""
+    from pipeline.operations.shipping import ship
+
+    ship(step.run_dir(), step.dataset.config, step.out, name=step.training.key)
+    return str(step.out)
+
+
 # --------------------------------------------------------------------------- driver
 
 
@@ -315,6 +336,9 @@ def needed_datasets(plan: Plan) -> set[str]:
             entry.out, [str(d) for d in finished], entry.baselines, entry.reuse_annotators
         ):
             needed.add(table.dataset.name)
+    for ship in plan.ships:
+        if not ship.is_current() and (ship.training.finished_dir() is None or ship.run_dir()):
+            needed.add(ship.dataset.name)  # shipping scores the model on its test split
     for step in plan.sizes:
         # a classifier this run cannot provide (not shipped, a record without weights)
         # leaves the row waiting without making its dataset
@@ -358,6 +382,7 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
         train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
         table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
         size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(score_row)
+        ship_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_ship_task)
 
     def submit_trainings(dataset: str) -> None:
         """Submit every unfinished training of the tables on ``dataset`` (now complete)."""
@@ -393,7 +418,20 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
     sizes_left = [s for s in plan.sizes if f"sizes/{s.name}" not in failed]
+    ships_left = list(plan.ships)
     while True:
+        for ship in list(ships_left):
+            if ship.training.key in pending.values():
+                continue  # still training
+            ships_left.remove(ship)
+            if ship.training.key in failed:
+                failed[ship.key] = f"its training {ship.training.key} failed"
+            elif ship.run_dir() is None:
+                say.line(
+                    f"{ship.key}: not shipped: the record of {ship.training.key} keeps no weights"
+                )
+            elif not ship.is_current():
+                pending[ship_remote.remote(ship)] = ship.key
         for size in list(sizes_left):
             if size.training_keys & set(pending.values()):
                 continue  # a classifier of it is still training

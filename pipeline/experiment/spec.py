@@ -74,6 +74,8 @@ class TableEntry:
     train_overrides: list[str] = field(default_factory=list)
     # overrides of one variant on this table only (its training size or precision here)
     variant_overrides: dict[str, list[str]] = field(default_factory=dict)
+    # variants whose classifiers are shipped, once trained, into <models>/<table>/<variant>
+    ship: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -111,6 +113,7 @@ class ExperimentConfig:
 
     name: str = "experiment"
     runs: str = "runs/experiments"  # training run directories: <runs>/<name>/<table>/<variant>
+    models: str = "models"  # where the tables' ``ship`` variants go: <models>/<table>/<variant>
     tracking: TrackingEntry = field(default_factory=TrackingEntry)
     train_overrides: list[str] = field(default_factory=list)  # every training gets these
     datasets: dict[str, DatasetEntry] = field(default_factory=dict)
@@ -177,6 +180,37 @@ class TableStep:
 
 
 @dataclass(frozen=True)
+class ShipStep:
+    """Ship one table's trained classifier into ``out`` (``<models>/<table>/<variant>``)."""
+
+    training: TrainingStep
+    dataset: DatasetStep
+    out: Path
+
+    @property
+    def key(self) -> str:
+        """``ship/<table>/<variant>``: the step's name in progress and status."""
+        return f"ship/{self.training.key}"
+
+    def run_dir(self) -> Path | None:
+        """The finished training run whose weights are here to ship, else None."""
+        finished = self.training.finished_dir()
+        if finished is None or not (finished / "classifier.pt").exists():
+            return None
+        return finished
+
+    def is_current(self) -> bool:
+        """Whether ``out`` holds the model of the training's finished run (by its run id)."""
+        from pipeline.operations.shipping import shipped_run_id
+
+        finished = self.training.finished_dir()
+        if finished is None:
+            return False
+        run_id = json.loads((finished / "run.json").read_text()).get("run_id")
+        return run_id is not None and shipped_run_id(self.out) == run_id
+
+
+@dataclass(frozen=True)
 class Plan:
     """Every step of an experiment, in the order they depend on each other."""
 
@@ -185,6 +219,7 @@ class Plan:
     trainings: tuple[TrainingStep, ...]
     tables: tuple[TableStep, ...]
     sizes: tuple[SizeStep, ...] = ()
+    ships: tuple[ShipStep, ...] = ()
 
     @property
     def max_cpus(self) -> float:
@@ -225,7 +260,7 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
             raise ConfigError(
                 f"variants.{name}: cpus must be > 0 and gpus >= 0, got {entry.cpus} and {entry.gpus}"
             )
-    trainings, tables = [], []
+    trainings, tables, ships = [], [], []
     for table, entry in config.tables.items():
         if entry.dataset not in datasets:
             raise ConfigError(
@@ -248,8 +283,16 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
                     f"{sorted(config.variants)}"
                 )
             steps.append(_training(config, table, entry, variant, dataset))
+        stray = sorted(set(entry.ship) - set(entry.variants))
+        if stray:
+            raise ConfigError(f"tables.{table}.ship names {stray[0]!r}, not one of its variants")
         trainings += steps
         tables.append(TableStep(table, entry, dataset, tuple(steps)))
+        ships += [
+            ShipStep(t, dataset, Path(config.models) / table / t.variant)
+            for t in steps
+            if t.variant in entry.ship
+        ]
     sizes = _size_steps(config.sizes, datasets, {t.key: t for t in trainings})
     used = {t.dataset.name for t in tables} | {s.dataset.name for s in sizes}
     return Plan(
@@ -258,6 +301,7 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
         tuple(trainings),
         tuple(tables),
         sizes,
+        tuple(ships),
     )
 
 

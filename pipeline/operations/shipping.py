@@ -26,7 +26,7 @@ from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_c
 from pipeline.dataset.shards import iter_dataset, shard_name
 from pipeline.table1.evaluation import classifier_macro_f1
 from pipeline.training.train import read_run
-from rex.atomic import atomic_file
+from rex.atomic import atomic_file, write_atomic
 from rex.errors import RexError
 from rex.model import load_classifier, save_classifier
 from rex.model.classifier import weights_digest
@@ -120,9 +120,18 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         epochs=run.epochs,
         recipe=OmegaConf.to_container(OmegaConf.load(recipe_path)) if recipe_path.exists() else {},
     )
-    (out / MODEL_JSON).write_text(json.dumps(asdict(record), indent=1) + "\n")
-    (out / "README.md").write_text(model_card(record))
+    # model.json last: its presence (with the run id) is what says the model is shipped
+    write_atomic(out / "README.md", model_card(record))
+    write_atomic(out / MODEL_JSON, json.dumps(asdict(record), indent=1) + "\n")
     return record
+
+
+def shipped_run_id(out) -> str | None:
+    """The run id of the model shipped in folder ``out``, None when none is."""
+    try:
+        return json.loads((Path(out) / MODEL_JSON).read_text()).get("run_id")
+    except (OSError, ValueError):
+        return None
 
 
 def iter_dataset_shard(split_dir: Path, index: int):

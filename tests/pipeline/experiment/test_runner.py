@@ -31,6 +31,7 @@ def tiny_config(tmp_path: Path, **changes) -> Path:
         dataset["overrides"].append(f"output={tmp_path}/data/{name}")
     data["tables"]["tsptw8"]["out"] = str(tmp_path / "table1" / "tsptw8")
     data["sizes"]["out"] = str(tmp_path / "sizes")
+    data["models"] = str(tmp_path / "models")
     for key, value in changes.items():
         data[key] = value
     path = tmp_path / "experiment.yaml"
@@ -97,8 +98,23 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
         for v in ("ec_ce", "ec_scbce")
     }
     status = json.loads(run_job(config, "--status").stdout)
-    assert status["counts"] == {"done": 6}
+    assert status["counts"] == {"done": 7}
+    check_shipped_model(tmp_path, runs["ec_ce"])
     check_size_rows(tmp_path, config)
+
+
+def check_shipped_model(tmp_path: Path, run_id: str) -> None:
+    """The table's ``ship`` variant is in the models folder, loadable by name, and passes the
+    check command (its first test shard regenerated from the config, scored, compared)."""
+    folder = tmp_path / "models" / "tsptw8" / "ec_ce"
+    assert json.loads((folder / "model.json").read_text())["run_id"] == run_id
+    done = subprocess.run(
+        [sys.executable, "jobs/check_model.py", "--model", "tsptw8/ec_ce", "--shards", "1"],
+        capture_output=True, text=True, timeout=300,
+        env={**os.environ, "REX_MODELS": str(tmp_path / "models")},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:] + done.stdout[-2000:]
+    assert not (tmp_path / "models" / "tsptw8" / "ec_scbce").exists()  # not in ship
 
 
 def check_size_rows(tmp_path: Path, config: Path) -> None:
@@ -206,6 +222,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
             {"sizes": {"rows": {"ec_ce_on_12": {"dataset": "tsptw99"}}}},
             "dataset 'tsptw99': not one of the experiment's datasets",
         ),
+        ({"tables": {"tsptw8": {"ship": ["ec_cbce"]}}}, "ship names 'ec_cbce', not one of"),
         (
             {"sizes": {"rows": {"ec_ce_on_12": {"beside": "shipped:tsptw20"}}}},
             "expected shipped:<table>/<variant>",
@@ -254,6 +271,7 @@ def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
         "tsptw8/ec_scbce": "waiting",
     }
     assert status["tables"]["tsptw8"]["state"] == "waiting"
+    assert status["shipped"] == {"tsptw8/ec_ce": {"state": "waiting"}}
     assert status["sizes"] == {
         "ec_ce_on_12": {"state": "waiting", "reason": "waiting for the training tsptw8/ec_ce"}
     }

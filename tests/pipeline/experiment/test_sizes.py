@@ -42,7 +42,7 @@ def test_a_shipped_classifier_that_is_not_there_waits_and_needs_no_dataset(tmp_p
     data["sizes"]["rows"] = {
         "shipped_20": {"classifier": "shipped:tsptw20/ec_ce", "dataset": "tsptw12"}
     }
-    data["tables"]["tsptw8"]["variants"] = []
+    data["tables"]["tsptw8"].update(variants=[], ship=[])
     config.write_text(yaml.safe_dump(data))
     plan = load_experiment(config)
     (step,) = plan.sizes
