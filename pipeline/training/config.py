@@ -25,7 +25,8 @@ SCHEDULE_KEYS = ("schedule", "plateau_factor", "plateau_patience", "plateau_thre
 class OptimSection:
     """Adam (paper: lr 1e-3 constant, batch 256), optionally decayed when validation is flat.
 
-    ``schedule: plateau`` multiplies the learning rate by ``plateau_factor`` once
+    ``weight_decay`` > 0 trains with AdamW's decoupled weight decay of that strength
+    instead (0, the paper's: plain Adam). ``schedule: plateau`` multiplies the learning rate by ``plateau_factor`` once
     validation macro-F1 has not gained more than ``plateau_threshold`` for
     ``plateau_patience`` epochs, down to ``min_lr`` (torch's ``ReduceLROnPlateau``).
     """
@@ -37,6 +38,7 @@ class OptimSection:
     plateau_patience: int = 2
     plateau_threshold: float = 0.001
     min_lr: float = 1e-5
+    weight_decay: float = 0.0
 
 
 @dataclass
@@ -118,6 +120,8 @@ class TrainConfig:
             )
         if not math.isfinite(o.min_lr) or o.min_lr < 0:
             raise ConfigError(f"optim.min_lr must be >= 0, got {o.min_lr}")
+        if not math.isfinite(o.weight_decay) or o.weight_decay < 0:
+            raise ConfigError(f"optim.weight_decay must be >= 0, got {o.weight_decay}")
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
         check_choice(self.trainer.precision, PRECISIONS, "trainer.precision", ConfigError)

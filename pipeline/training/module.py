@@ -38,10 +38,17 @@ class EdgeClassifierModule(L.LightningModule):
     schedule
         Keyword arguments of :class:`~pipeline.training.config.OptimSection`'s
         schedule fields (``schedule``, ``plateau_*``, ``min_lr``); None: constant.
+    weight_decay
+        AdamW's decoupled weight decay; 0 (the paper's): plain Adam.
     """
 
     def __init__(
-        self, model: dict, loss: dict, lr: float = 1e-3, schedule: dict | None = None
+        self,
+        model: dict,
+        loss: dict,
+        lr: float = 1e-3,
+        schedule: dict | None = None,
+        weight_decay: float = 0.0,
     ) -> None:
         super().__init__()
         # in the checkpoint, not in the logger: training logs its own flat parameters once
@@ -61,7 +68,11 @@ class EdgeClassifierModule(L.LightningModule):
         return self.model(batch)
 
     def configure_optimizers(self):
-        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        decay = self.hparams.get("weight_decay", 0.0)  # checkpoints from before it: none
+        if decay > 0:
+            optimizer = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=decay)
+        else:
+            optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
         schedule = self.hparams.schedule or {}
         if schedule.get("schedule", "constant") == "constant":
             return optimizer
@@ -154,5 +165,6 @@ class EdgeClassifierModule(L.LightningModule):
         params = {f"model.{k}": v for k, v in asdict(self.model_config).items()}
         params.update({f"loss.{k}": v for k, v in asdict(self.loss_config).items()})
         params["lr"] = self.hparams.lr
+        params["weight_decay"] = self.hparams.get("weight_decay", 0.0)
         params["parameters"] = self.model.parameter_count()
         return params

@@ -243,6 +243,7 @@ def _module(config: TrainConfig, problem: str) -> EdgeClassifierModule:
         config.loss_kwargs(),
         lr=config.optim.lr,
         schedule=config.schedule_kwargs(),
+        weight_decay=config.optim.weight_decay,
     )
 
 

@@ -37,16 +37,26 @@ class LossConfigError(RexError):
 
 @dataclass(frozen=True)
 class LossConfig:
-    """Which loss, and its class-balancing parameter ``beta`` in [0, 1)."""
+    """Which loss, its class-balancing parameter ``beta`` in [0, 1), and label smoothing.
+
+    ``label_smoothing`` (epsilon in [0, 1)): each step's target puts ``1 - epsilon`` on
+    its label and ``epsilon`` spread evenly over all classes (0, the paper's: one-hot), a
+    regulariser that leaves the model as it is.
+    """
 
     name: str = "scbce"
     beta: float = 0.99
     scbce_form: str = "paper"
+    label_smoothing: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice(self.name, LOSSES, "loss.name", LossConfigError)
         if not 0.0 <= self.beta < 1.0:
             raise LossConfigError(f"loss.beta must lie in [0, 1), got {self.beta}")
+        if not 0.0 <= self.label_smoothing < 1.0:
+            raise LossConfigError(
+                f"loss.label_smoothing must lie in [0, 1), got {self.label_smoothing}"
+            )
         check_choice(self.scbce_form, SCBCE_FORMS, "loss.scbce_form", LossConfigError)
 
 
@@ -61,12 +71,14 @@ def class_balanced_weight(counts: torch.Tensor, beta: float) -> torch.Tensor:
     return torch.where(counts > 0, weight, torch.zeros_like(weight))
 
 
-def _nll(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
-    """Per-step negative log-likelihood ``(B, T)``, 0 on padding."""
+def _nll(logits: torch.Tensor, labels: torch.Tensor, smoothing: float = 0.0) -> torch.Tensor:
+    """Per-step negative log-likelihood ``(B, T)`` of the (smoothed) target, 0 on padding."""
     valid = labels != IGNORE
     log_p = F.log_softmax(logits.float(), dim=-1)
-    picked = log_p.gather(-1, labels.clamp(min=0).unsqueeze(-1)).squeeze(-1)
-    return torch.where(valid, -picked, torch.zeros_like(picked))
+    picked = -log_p.gather(-1, labels.clamp(min=0).unsqueeze(-1)).squeeze(-1)
+    if smoothing > 0.0:  # skipped at 0 so the paper's loss keeps its exact arithmetic
+        picked = (1.0 - smoothing) * picked - smoothing * log_p.mean(dim=-1)
+    return torch.where(valid, picked, torch.zeros_like(picked))
 
 
 def edge_loss(logits: torch.Tensor, labels: torch.Tensor, config: LossConfig) -> torch.Tensor:
@@ -84,7 +96,7 @@ def edge_loss(logits: torch.Tensor, labels: torch.Tensor, config: LossConfig) ->
     valid = labels != IGNORE
     if not bool(valid.any()):
         raise RexError("a batch without a single labelled step has no loss")
-    nll = _nll(logits, labels)
+    nll = _nll(logits, labels, config.label_smoothing)
     num_classes = logits.shape[-1]
     if config.name == "ce":
         return nll[valid].mean()

@@ -85,6 +85,23 @@ def test_unknown_loss_and_bad_beta_are_named():
         LossConfig("cbce", beta=1.0)
 
 
+def test_label_smoothing_matches_torch_cross_entropy_and_zero_is_the_plain_loss():
+    """epsilon 0.1: torch's smoothed cross-entropy on the real steps; epsilon 0: unchanged."""
+    logits, labels = batch()
+    valid = labels != IGNORE
+    smoothed = torch.nn.functional.cross_entropy(logits[valid], labels[valid], label_smoothing=0.1)
+    assert loss("ce", label_smoothing=0.1) == pytest.approx(float(smoothed))
+    assert loss("ce", label_smoothing=0.0) == loss("ce")
+    # a smoothed target costs a confident right answer more: the weighted losses grow too
+    for name in ("cbce", "scbce"):
+        assert loss(name, label_smoothing=0.2) != pytest.approx(loss(name))
+
+
+def test_label_smoothing_outside_zero_to_one_is_named():
+    with pytest.raises(LossConfigError, match=r"label_smoothing must lie in \[0, 1\), got 1\.0"):
+        LossConfig("ce", label_smoothing=1.0)
+
+
 def test_stepwise_weights_count_each_class_per_step_within_a_length_group():
     """Two length-2 routes share step counts; the length-3 route is its own group; padding 0."""
     labels = torch.tensor([[0, 0, IGNORE], [0, 1, IGNORE], [1, 1, 1]])

@@ -151,6 +151,8 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["trainer.early_stop_min_delta=-0.1"], "trainer.early_stop_min_delta must be >= 0"),
         (["data.augment=rotate"], "data.augment 'rotate': expected one of"),
         (["model.positional_encoding=rope"], "model.positional_encoding 'rope': expected one of"),
+        (["optim.weight_decay=-0.1"], "optim.weight_decay must be >= 0, got -0.1"),
+        (["loss.label_smoothing=1.5"], "loss.label_smoothing must lie in"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
