@@ -1,9 +1,11 @@
 # Table 1 at N = 50: the paper's other half, declared as one experiment. Each dataset is made
-# (or resumed) in turn, TSPTW-50 and CVRP-50 first; once one is complete, EC_ce and EC_scbce train
-# on its 128K training instances and the variants on the first 32K while the next dataset is
-# made, two at a time on two cores (one CPU thread each), early-stopped
-# on validation macro-F1; then each table scores the runs and the LKH, exact and OR-Tools
-# annotators (500 routes per split) and is written beside the paper's N = 50 column.
+# (or resumed) in turn: TSPTW-50 and CVRP-50 first, the PCTSPTW-50 sets last (their labels are
+# measured below the audit's 99.5 % agreement, so their audit gate is expected to stop them).
+# Once one is complete, EC_ce and EC_scbce train on its 128K training instances and the
+# variants on the first 32K while the next dataset is made, two at a time on two cores (one
+# CPU thread each), early-stopped on validation macro-F1; then each table scores the runs and
+# the LKH, exact and OR-Tools annotators (500 routes per split) and is written beside the
+# paper's N = 50 column, and EC_ce and EC_scbce are shipped into models/<table>/.
 #   python jobs/experiment.py --config configs/experiments/table1-n50.yaml   # rerun to resume
 # The reference-rule tables (cvrp50_reference, pctsptw50_reference) are the paper's task for
 # CVRP and PCTSPTW: their main row, EC_ce, trains on their 32K training instances.
@@ -28,28 +30,28 @@ datasets:
     config: configs/data/cvrp50.yaml
   pctsp50:
     config: configs/data/pctsp50.yaml
-  pctsptw50:
-    config: configs/data/pctsptw50.yaml
   cvrp50_reference:
     config: configs/data/cvrp50_reference.yaml
-  pctsptw50_reference:
-    config: configs/data/pctsptw50_reference.yaml
   tsptw100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
     config: configs/data/tsptw50.yaml
     overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
                 seed=5000000, audit.min_routes=10, output=data/tsptw100_test]
-  pctsp100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
-    config: configs/data/pctsp50.yaml
-    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
-                seed=5000000, audit.min_routes=10, output=data/pctsp100_test]
-  pctsptw100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
-    config: configs/data/pctsptw50.yaml
-    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
-                seed=5000000, audit.min_routes=10, output=data/pctsptw100_test]
   cvrp100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
     config: configs/data/cvrp50.yaml
     overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
                 seed=5000000, audit.min_routes=10, output=data/cvrp100_test]
+  pctsp100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/pctsp50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/pctsp100_test]
+  pctsptw50:
+    config: configs/data/pctsptw50.yaml
+  pctsptw50_reference:
+    config: configs/data/pctsptw50_reference.yaml
+  pctsptw100_test:  # the N = 50 recipe at 100 customers: 1,000 test routes for the sizes table
+    config: configs/data/pctsptw50.yaml
+    overrides: [customers=100, splits.train=0, splits.val=0, splits.test=1000, splits.cf=0,
+                seed=5000000, audit.min_routes=10, output=data/pctsptw100_test]
 variants:
   ec_ce:
     model: configs/model/ec_ce.yaml
