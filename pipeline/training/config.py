@@ -57,6 +57,10 @@ class TrainerSection:
     # this many epochs ("trained to convergence"); None: always run max_epochs
     early_stop_patience: int | None = None
     early_stop_min_delta: float = 0.0
+    # >= 2: keep the weights of the k epochs best on validation, and when their average
+    # scores higher on validation than the best epoch alone, the average is the run's model
+    # (tested and exported); 0: the best epoch, the paper's
+    average_top_k: int = 0
 
 
 @dataclass
@@ -122,6 +126,11 @@ class TrainConfig:
             raise ConfigError(f"optim.min_lr must be >= 0, got {o.min_lr}")
         if not math.isfinite(o.weight_decay) or o.weight_decay < 0:
             raise ConfigError(f"optim.weight_decay must be >= 0, got {o.weight_decay}")
+        if self.trainer.average_top_k < 0 or self.trainer.average_top_k == 1:
+            raise ConfigError(
+                "trainer.average_top_k must be 0 (off) or >= 2 checkpoints, got "
+                f"{self.trainer.average_top_k}"
+            )
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
         check_choice(self.trainer.precision, PRECISIONS, "trainer.precision", ConfigError)

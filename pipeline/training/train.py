@@ -39,6 +39,7 @@ from pipeline.operations.tracking import (
     register_model,
     tracking_uri,
 )
+from pipeline.training.averaging import choose_average, top_checkpoints
 from pipeline.training.config import SCHEDULE_KEYS, TrainConfig
 from pipeline.training.data import RouteDataModule, dataset_problem
 from pipeline.training.epoch_clock import EpochClock, hardware
@@ -84,6 +85,8 @@ class TrainResult:
     data_version: int | None = None  # of the training data (pipeline/dataset/provenance.py)
     commit: str | None = None  # of the code that finished the run
     data: str | None = None  # the dataset directory it trained on
+    # trainer.average_top_k: the epochs averaged, both validation figures, the choice
+    averaging: dict | None = None
 
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
@@ -205,13 +208,16 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
         },
     )
     best, clock = _checkpoint(run.run_dir), EpochClock()
-    trainer = _trainer(config, logger, _callbacks(config, run.run_dir, best, clock))
+    k = config.trainer.average_top_k
+    top = top_checkpoints(run.run_dir, k) if k >= 2 else None
+    callbacks = _callbacks(config, run.run_dir, best, clock) + ([top] if top else [])
+    trainer = _trainer(config, logger, callbacks)
     fit_seconds = _fit(trainer, module, data, resume, run)
     # the test, the files and the registration: SIGTERM here is one line and 143 as well
     # (Lightning's own handler only covers the epochs)
     try:
         with sigterm_raises():
-            return _finish(run, trainer, module, data, logger, best, clock, fit_seconds)
+            return _finish(run, trainer, module, data, logger, (best, top), clock, fit_seconds)
     except Stopped:
         raise TrainingInterrupted(
             "stopped by SIGTERM after training, during the test or the registration; rerun "
@@ -446,12 +452,23 @@ def _fit(trainer: L.Trainer, module, data, resume, run: _Run) -> float:
 
 
 def _finish(
-    run: _Run, trainer, module, data, logger, best, clock, fit_seconds: float
+    run: _Run, trainer, module, data, logger, checkpoints, clock, fit_seconds: float
 ) -> TrainResult:
-    """Test the best checkpoint, write the files, log and register the model, write the record."""
+    """Test the best checkpoint (or the average of the best, when it wins on validation),
+    write the files, log and register the model, write the record."""
     config, run_dir, client, run_id = run.config, run.run_dir, logger.experiment, logger.run_id
+    best, top = checkpoints
     val_f1 = float(best.best_model_score) if best.best_model_score is not None else float("nan")
-    trainer.test(module, datamodule=data, ckpt_path="best", verbose=False)
+    tested, averaging = best.best_model_path, None
+    if top is not None:
+        averaging = choose_average(
+            module, top, best.best_model_path, run.data_dir / "val", config.data.val_limit
+        )
+    if averaging is not None:
+        client.log_metric(run_id, "averaged_val_macro_f1_pct", 100 * averaging.val_macro_f1)
+        if averaging.chosen:
+            tested, val_f1 = averaging.checkpoint, averaging.val_macro_f1
+    trainer.test(module, datamodule=data, ckpt_path=tested, verbose=False)
     test = module.results["test"]
 
     save_classifier(module.model, run_dir / "classifier.pt", trained_customers=run.customers)
@@ -519,6 +536,7 @@ def _finish(
         data_version=dataset_version(run.data_dir),
         commit=code_commit(),
         data=str(run.data_dir),
+        averaging=asdict(averaging) if averaging is not None else None,
     )
     client.log_artifact(run_id, str(run_dir / HISTORY))
     _write_json(run_dir / "run.json", asdict(result))
