@@ -3,7 +3,7 @@
 # model (causal decoder) and one regulariser each; the plain paper recipe's row stays in
 # results/table1/<problem>20/. And EC_ce on 128K training instances of the paper's PCTSPTW-20
 # task (the reference code's label rule; seed 1234 makes its instances and routes pctsptw20's, so
-# its val and test are those of pctsptw20_reference and its annotator rows carry over).
+# its val and test are those of pctsptw20_reference), with its annotator rows (500 routes per split).
 # Every candidate is early-stopped on validation macro-F1 (each record keeps the curve); pick
 # the recipe on validation, the test figure is the table's, computed once.
 #   python jobs/experiment.py --config configs/experiments/n20-regularised.yaml   # rerun to resume
@@ -58,5 +58,5 @@ tables:
     out: results/table1/pctsptw20_reference_128k
     variants: [ec_ce]
     baselines: [lkh, exact, ortools, concorde]
-    reuse_annotators: results/table1/pctsptw20_reference-baselines/evaluation
+    baseline_limit: 500
     ship: [ec_ce]
