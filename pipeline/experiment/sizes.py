@@ -105,7 +105,10 @@ class SizeStep:
             return False
         if record.get("data") != str(Path(self.dataset.config.output) / "test"):
             return False
-        scored = [record["classifier"], *([record["beside"]] if record.get("beside") else [])]
+        scored = [
+            record.get("classifier") or {},
+            *([record["beside"]] if record.get("beside") else []),
+        ]
         if len(scored) != len(self.refs):
             return False
         for ref, entry in zip(self.refs, scored, strict=True):
