@@ -384,28 +384,41 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
         size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(score_row)
         ship_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_ship_task)
 
-    def submit_trainings(dataset: str) -> None:
-        """Submit every unfinished training of the tables on ``dataset`` (now complete)."""
-        tables = {t.name for t in plan.tables if t.dataset.name == dataset}
-        for step in plan.trainings:
-            if step.table in tables and step.finished_dir() is None:
-                config = OmegaConf.to_container(OmegaConf.structured(step.config))
-                config["tracking"]["parent_run_id"] = parent
-                ref = train_remote.options(num_cpus=step.cpus, num_gpus=step.gpus).remote(
-                    config, step.data
-                )
-                pending[ref] = step.key
+    queued: list[TrainingStep] = []  # trainings whose dataset is complete, not submitted yet
+    training_keys = {t.key for t in plan.trainings}
+
+    def release(limit: int | None) -> None:
+        """Submit queued trainings while fewer than ``limit`` run (None: all of them)."""
+        while queued:
+            if limit is not None:
+                refs = [r for r, key in pending.items() if key in training_keys]
+                _, running = ray.wait(refs, num_returns=len(refs), timeout=0) if refs else ([], [])
+                if len(running) >= limit:
+                    return
+            step = queued.pop(0)
+            config = OmegaConf.to_container(OmegaConf.structured(step.config))
+            config["tracking"]["parent_run_id"] = parent
+            ref = train_remote.options(num_cpus=step.cpus, num_gpus=step.gpus).remote(
+                config, step.data
+            )
+            pending[ref] = step.key
+            say.line(f"{step.key}: training submitted")
 
     # each dataset's trainings start as soon as it is complete, while the next one is made
-    # (Ray gives them CPUs as they free up); a failed dataset fails its tables and trainings
+    # (Ray gives them CPUs as they free up; trainings_beside_datasets caps how many run beside
+    # a dataset job); a failed dataset fails its tables and trainings
+    beside = plan.config.trainings_beside_datasets
     for step in plan.datasets:
         if step.name not in needed:
             continue  # every step that reads it is done: the shards need not be here
+        release(beside)
         if reason := _make_dataset_step(step, say, progress, list(pending.values())):
             failed[step.name] = reason
             say.line(f"{step.name}: FAILED: {reason}")
         else:
-            submit_trainings(step.name)
+            tables = {t.name for t in plan.tables if t.dataset.name == step.name}
+            queued += [t for t in plan.trainings if t.table in tables and t.finished_dir() is None]
+    release(None)  # every dataset is made: the rest run as the cluster has room
     say.flight(list(pending.values()))
     # table -> its failed dataset: its tables and unfinished trainings fail with that reason
     blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}

@@ -116,6 +116,9 @@ class ExperimentConfig:
     models: str = "models"  # where the tables' ``ship`` variants go: <models>/<table>/<variant>
     tracking: TrackingEntry = field(default_factory=TrackingEntry)
     train_overrides: list[str] = field(default_factory=list)  # every training gets these
+    # how many trainings may run while a dataset is being made (None: as many as fit): on
+    # two cores, 1 leaves the next dataset a core instead of queueing it behind two trainings
+    trainings_beside_datasets: int | None = None
     datasets: dict[str, DatasetEntry] = field(default_factory=dict)
     variants: dict[str, VariantEntry] = field(default_factory=dict)
     tables: dict[str, TableEntry] = field(default_factory=dict)
@@ -244,6 +247,11 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
     config: ExperimentConfig = load_structured(ExperimentConfig, path, overrides, "experiment")
     if not config.tables:
         raise ConfigError(f"experiment {config.name!r} declares no tables")
+    if config.trainings_beside_datasets is not None and config.trainings_beside_datasets < 0:
+        raise ConfigError(
+            "trainings_beside_datasets must be >= 0 or null (no cap), got "
+            f"{config.trainings_beside_datasets}"
+        )
     datasets = {}
     for name, entry in config.datasets.items():
         if not entry.config:

@@ -35,7 +35,7 @@ def tiny_config(tmp_path: Path, **changes) -> Path:
     for key, value in changes.items():
         data[key] = value
     path = tmp_path / "experiment.yaml"
-    path.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))  # datasets are made in file order
     return path
 
 
@@ -52,10 +52,16 @@ def run_job(config: Path, *args, timeout=900, **popen) -> subprocess.CompletedPr
 
 @pytest.mark.slow
 def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
-    """Dataset, two trainings side by side, one table; complete records; a rerun redoes nothing."""
-    config = tiny_config(tmp_path)
+    """Datasets, two trainings, one table, a shipped model, a size row; complete records; a
+    rerun redoes nothing. With one training allowed beside a dataset job, the second training
+    starts only once the second dataset is made."""
+    config = tiny_config(tmp_path, trainings_beside_datasets=1)
     done = run_job(config)
     assert done.returncode == 0, done.stderr[-3000:]
+    log = done.stderr
+    first, second = (log.index(f"tsptw8/{v}: training submitted") for v in ("ec_ce", "ec_scbce"))
+    last_shard = log.rindex("test shard 0")  # tsptw12's, made after tsptw8
+    assert first < last_shard < second
     table = (tmp_path / "table1" / "tsptw8" / "table1.md").read_text()
     for row in ("| ec_ce |", "| ec_scbce |", "| lkh |", "| exact |"):
         assert row in table
@@ -139,7 +145,7 @@ def check_size_rows(tmp_path: Path, config: Path) -> None:
     data["sizes"]["rows"]["scbce_beside_ce"] = {
         "classifier": "tsptw8/ec_scbce", "dataset": "tsptw8", "beside": "tsptw8/ec_ce", "limit": 4,
     }  # fmt: skip
-    config.write_text(yaml.safe_dump(data))
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
     before = record_path.stat().st_mtime_ns
     again = run_job(config)
     assert again.returncode == 0, again.stderr[-3000:]
@@ -165,7 +171,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
     data = yaml.safe_load(config.read_text())
     data["tables"]["tsptw8"]["variants"] = ["ec_ce"]
     data["tables"]["tsptw8"]["baselines"] = []
-    config.write_text(yaml.safe_dump(data))
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
     job = subprocess.Popen(
         [sys.executable, "jobs/experiment.py", "--config", str(config)],
         stdout=subprocess.PIPE,
@@ -214,6 +220,7 @@ def test_a_killed_training_worker_costs_at_most_its_epoch(tmp_path):
         ),
         ({"tables": {"tsptw8": {"dataset": "cvrp9"}}}, "dataset 'cvrp9': not one of"),
         ({"colour": "red"}, "colour"),
+        ({"trainings_beside_datasets": -1}, "trainings_beside_datasets must be >= 0"),
         (
             {"sizes": {"rows": {"ec_ce_on_12": {"classifier": "tsptw8/ec_magic"}}}},
             "'tsptw8/ec_magic': not a training of the experiment",
@@ -317,7 +324,7 @@ def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_
         "baseline_limit": 4,
         "out": str(tmp_path / "table1" / "weak"),
     }
-    config.write_text(yaml.safe_dump(data))
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
     done = run_job(config)
     assert done.returncode != 0
     assert "weak: FAILED: labels agree with the audit on" in done.stderr

@@ -43,7 +43,7 @@ def test_a_shipped_classifier_that_is_not_there_waits_and_needs_no_dataset(tmp_p
         "shipped_20": {"classifier": "shipped:tsptw20/ec_ce", "dataset": "tsptw12"}
     }
     data["tables"]["tsptw8"].update(variants=[], ship=[])
-    config.write_text(yaml.safe_dump(data))
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
     plan = load_experiment(config)
     (step,) = plan.sizes
     assert step.waiting_reason() == "waiting for tsptw20/ec_ce to be shipped (models/)"
