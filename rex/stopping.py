@@ -89,7 +89,7 @@ def run_job(
         # the stop itself, or an error it caused: a signal that lands inside a C extension's
         # import or a library's handler comes back as that code's own error (ImportError
         # "initialization failed"), and the stop behind it is what ended the job
-        behind = _signal_behind(exc)
+        behind = signal_behind(exc)
         if behind is Stopped:
             print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
             return EXIT_SIGTERM
@@ -106,8 +106,9 @@ def run_job(
         raise
 
 
-def _signal_behind(exc: BaseException) -> type[BaseException] | None:
-    """``Stopped`` or ``KeyboardInterrupt`` when ``exc`` is one or one caused it (at any depth)."""
+def signal_behind(exc: BaseException) -> type[BaseException] | None:
+    """``Stopped`` or ``KeyboardInterrupt`` when ``exc`` is one or one caused it (at any depth):
+    a library that catches the stop and raises its own error still ended by the signal."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))

@@ -67,3 +67,24 @@ def test_a_bug_is_not_hidden():
     """Any other error propagates with its traceback."""
     with pytest.raises(ZeroDivisionError):
         run_job("job", _raises(ZeroDivisionError))
+
+
+def test_signal_behind_finds_the_stop_under_a_library_error_and_nothing_under_a_bug():
+    """An error raised while handling SIGTERM is the stop's; one with no signal behind is not."""
+    from rex.stopping import signal_behind
+
+    try:
+        try:
+            raise Stopped()
+        except Stopped:
+            raise OSError("the library's own error") from None
+    except OSError as exc:
+        assert signal_behind(exc) is None  # "from None" hides the context on purpose
+    try:
+        try:
+            raise Stopped()
+        except Stopped as stop:
+            raise OSError("the library's own error") from stop
+    except OSError as exc:
+        assert signal_behind(exc) is Stopped
+    assert signal_behind(ValueError("a bug")) is None

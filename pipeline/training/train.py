@@ -51,7 +51,7 @@ from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
-from rex.stopping import Interrupted, Stopped, sigterm_raises
+from rex.stopping import Interrupted, Stopped, signal_behind, sigterm_raises
 
 
 @dataclass(frozen=True)
@@ -218,7 +218,10 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     try:
         with sigterm_raises():
             return _finish(run, trainer, module, data, logger, (best, top), clock, fit_seconds)
-    except Stopped:
+    except (Stopped, Exception) as exc:
+        # SIGTERM inside MLflow's or Lightning's code may come back as their own error
+        if signal_behind(exc) is not Stopped:
+            raise
         raise TrainingInterrupted(
             "stopped by SIGTERM after training, during the test or the registration; rerun "
             f"the same command to finish from the last checkpoint ({run.last_checkpoint})"
