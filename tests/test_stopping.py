@@ -76,15 +76,15 @@ def test_signal_behind_finds_the_stop_under_a_library_error_and_nothing_under_a_
     try:
         try:
             raise Stopped()
-        except Stopped:
-            raise OSError("the library's own error") from None
+        except Stopped as stop:
+            raise OSError("the library's own error") from stop
     except OSError as exc:
-        assert signal_behind(exc) is None  # "from None" hides the context on purpose
+        assert signal_behind(exc) is Stopped
     try:
         try:
             raise Stopped()
-        except Stopped as stop:
-            raise OSError("the library's own error") from stop
+        except Stopped:
+            raise OSError("raised while handling it") from None  # its context is still kept
     except OSError as exc:
         assert signal_behind(exc) is Stopped
     assert signal_behind(ValueError("a bug")) is None
