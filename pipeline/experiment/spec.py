@@ -6,7 +6,8 @@ An experiment config (``configs/experiments/*.yaml``) names
 - ``variants``: model configs (``configs/model/*.yaml``) with overrides and the
   Ray resources (CPUs, GPUs) one training of it asks for;
 - ``tables``: per table, its dataset, the variants trained on it, the
-  annotator baselines and where the table goes (``results/table1/<table>``);
+  annotator baselines, where the table goes (``results/table1/<table>``) and
+  which variants are shipped (``ship``, into ``<models>/<table>/<variant>``);
 - ``sizes``: optionally, classifiers scored on test splits of another size
   (:mod:`pipeline.experiment.sizes`).
 
