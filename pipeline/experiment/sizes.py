@@ -97,25 +97,29 @@ class SizeStep:
                 return ref.waiting_reason()
         return None
 
-    def is_current(self) -> bool:
-        """Whether its record exists and was scored with today's classifier files, routes and
-        limit (so a rerun skips it)."""
+    def current_record(self) -> dict | None:
+        """Its record, when it was scored with today's classifier files, routes and limit
+        (so a rerun skips it); else None."""
         record = read_record(self.record_path)
         if record is None or record.get("limit") != self.limit:
-            return False
+            return None
         if record.get("data") != str(Path(self.dataset.config.output) / "test"):
-            return False
+            return None
         scored = [
             record.get("classifier") or {},
             *([record["beside"]] if record.get("beside") else []),
         ]
         if len(scored) != len(self.refs):
-            return False
+            return None
         for ref, entry in zip(self.refs, scored, strict=True):
             path = ref.path()
             if path is None or entry.get("sha256") != file_digest(path):
-                return False
-        return True
+                return None
+        return record
+
+    def is_current(self) -> bool:
+        """Whether :meth:`current_record` finds one."""
+        return self.current_record() is not None
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,7 @@ def sizes_markdown(steps: list[SizeStep]) -> str:
     waiting = []
     for step in steps:
         config = step.dataset.config
-        record = read_record(step.record_path) if step.is_current() else None
+        record = step.current_record()
         if record is None:
             reason = step.waiting_reason() or "not scored yet"
             waiting.append(

@@ -26,9 +26,10 @@ class OptimSection:
     """Adam (paper: lr 1e-3 constant, batch 256), optionally decayed when validation is flat.
 
     ``weight_decay`` > 0 trains with AdamW's decoupled weight decay of that strength
-    instead (0, the paper's: plain Adam). ``schedule: plateau`` multiplies the learning rate by ``plateau_factor`` once
-    validation macro-F1 has not gained more than ``plateau_threshold`` for
-    ``plateau_patience`` epochs, down to ``min_lr`` (torch's ``ReduceLROnPlateau``).
+    instead (0, the paper's: plain Adam). ``schedule: plateau`` multiplies the learning
+    rate by ``plateau_factor`` once validation macro-F1 has not gained more than
+    ``plateau_threshold`` for ``plateau_patience`` epochs, down to ``min_lr`` (torch's
+    ``ReduceLROnPlateau``).
     """
 
     lr: float = 1e-3

@@ -68,7 +68,7 @@ class EdgeClassifierModule(L.LightningModule):
         return self.model(batch)
 
     def configure_optimizers(self):
-        decay = self.hparams.get("weight_decay", 0.0)  # checkpoints from before it: none
+        decay = self.hparams.weight_decay
         if decay > 0:
             optimizer = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=decay)
         else:
@@ -165,6 +165,6 @@ class EdgeClassifierModule(L.LightningModule):
         params = {f"model.{k}": v for k, v in asdict(self.model_config).items()}
         params.update({f"loss.{k}": v for k, v in asdict(self.loss_config).items()})
         params["lr"] = self.hparams.lr
-        params["weight_decay"] = self.hparams.get("weight_decay", 0.0)
+        params["weight_decay"] = self.hparams.weight_decay
         params["parameters"] = self.model.parameter_count()
         return params
