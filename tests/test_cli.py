@@ -370,6 +370,29 @@ def test_sigterm_stops_the_app_in_one_line_with_status_143():
     assert err.strip() == "rex app: stopped by SIGTERM"
 
 
+@pytest.mark.parametrize(
+    "stop, code, line",
+    [("Stopped", 143, "rex app: stopped by SIGTERM"), ("KeyboardInterrupt", 130, "rex app: interrupted (Ctrl-C)")],
+)  # fmt: skip
+@pytest.mark.parametrize("library_error", [RuntimeError, OSError])
+def test_a_stop_that_comes_back_as_a_library_error_is_still_the_stop(
+    capsys, monkeypatch, stop, code, line, library_error
+):
+    """A signal inside ``threading`` (``release unlocked lock``) or a socket call: the stop's line."""
+    import rex.explain.cli
+    import rex.stopping
+
+    def stopped_inside_the_library(args):
+        try:
+            raise rex.stopping.Stopped if stop == "Stopped" else KeyboardInterrupt
+        except BaseException:
+            raise library_error("release unlocked lock")  # noqa: B904 (as the library does)
+
+    monkeypatch.setattr(rex.explain.cli, "run_app", stopped_inside_the_library)
+    exit_code, _, err = run_cli(capsys, "app", "--port", "0")
+    assert exit_code == code and err.strip() == line
+
+
 @pytest.mark.mlflow
 def test_a_tracking_server_that_is_not_mlflow_or_not_there_fails_in_seconds(tmp_path):
     """``rex report --tracking`` at a plain web server, or at a closed port: one line, exit 2."""
