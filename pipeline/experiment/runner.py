@@ -100,7 +100,7 @@ def experiment_status(plan: Plan) -> dict:
         except ConfigError as exc:
             datasets[step.name] = {"state": "refused", "reason": str(exc)}
             continue
-        state = "done" if left == 0 else ("running" if step.name in in_flight else "waiting")
+        state = "done" if left == 0 else ("running" if step.key in in_flight else "waiting")
         if state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
@@ -117,7 +117,7 @@ def experiment_status(plan: Plan) -> dict:
         done = (Path(table.entry.out) / "table1.md").exists() and all(
             trainings[t.key]["state"] == "done" for t in table.trainings
         )
-        state = "done" if done else ("running" if table.name in in_flight else "waiting")
+        state = "done" if done else ("running" if table.key in in_flight else "waiting")
         tables[table.name] = {"state": state, "out": table.entry.out}
     sizes = {step.name: size_state(step, in_flight) for step in plan.sizes}
     shipped = {step.training.key: ship_state(step, in_flight) for step in plan.ships}
@@ -413,20 +413,20 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             continue  # every step that reads it is done: the shards need not be here
         release(beside)
         if reason := _make_dataset_step(step, say, progress, list(pending.values())):
-            failed[step.name] = reason
-            say.line(f"{step.name}: FAILED: {reason}")
+            failed[step.key] = reason
+            say.line(f"{step.key}: FAILED: {reason}")
         else:
             tables = {t.name for t in plan.tables if t.dataset.name == step.name}
             queued += [t for t in plan.trainings if t.table in tables and t.finished_dir() is None]
     release(None)  # every dataset is made: the rest run as the cluster has room
     say.flight(list(pending.values()))
     # table -> its failed dataset: its tables and unfinished trainings fail with that reason
-    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.name in failed}
+    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.key in failed}
     for training in plan.trainings:
         if training.table in blocked and training.finished_dir() is None:
             failed[training.key] = f"its dataset {blocked[training.table]} failed"
     for size in plan.sizes:
-        if size.dataset.name in failed:
+        if size.dataset.key in failed:
             failed[f"sizes/{size.name}"] = f"its dataset {size.dataset.name} failed"
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
@@ -462,10 +462,10 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 continue  # a training of it is still running
             tables_left.remove(table)
             if table.name in blocked:
-                failed[table.name] = f"its dataset {blocked[table.name]} failed"
+                failed[table.key] = f"its dataset {blocked[table.name]} failed"
                 continue
             if keys & set(failed):
-                failed[table.name] = "a training of this table failed"
+                failed[table.key] = "a training of this table failed"
                 continue
             run_dirs = [str(t.finished_dir()) for t in table.trainings]
             from pipeline.table1.table import evaluation_needed, write_table
@@ -475,7 +475,7 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 ref = table_remote.remote(
                     table, run_dirs, tracking.uri, tracking.experiment, parent
                 )
-                pending[ref] = table.name
+                pending[ref] = table.key
             else:  # every score is on record: the table is rewritten from them
                 data = table.dataset.config
                 write_table(
@@ -530,7 +530,7 @@ def _make_dataset_step(step, say: _Reporter, progress, training: list[str]) -> s
 
     try:
         if missing_shards(step.config):
-            say.flight([step.name, *training])
+            say.flight([step.key, *training])
             make_dataset(step.config, workers=step.workers, progress=progress)
     except (AuditHopeless, ShardFailed) as exc:
         write_card(step.config)

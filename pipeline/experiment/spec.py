@@ -134,6 +134,11 @@ class DatasetStep:
     config: DataConfig
     workers: int | None
 
+    @property
+    def key(self) -> str:
+        """``data/<name>``: the step's name in progress and status (a table may share the name)."""
+        return f"data/{self.name}"
+
 
 @dataclass(frozen=True)
 class TrainingStep:
@@ -181,6 +186,11 @@ class TableStep:
     entry: TableEntry
     dataset: DatasetStep
     trainings: tuple[TrainingStep, ...]
+
+    @property
+    def key(self) -> str:
+        """``table/<name>``: the step's name in progress and status."""
+        return f"table/{self.name}"
 
 
 @dataclass(frozen=True)

@@ -284,6 +284,17 @@ def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
     }
 
 
+def test_a_dataset_in_flight_is_running_and_its_table_of_the_same_name_waits(tmp_path):
+    """The driver's in-flight dataset shows as running; the table named as it does not."""
+    from pipeline.experiment.runner import _write_driver, experiment_status
+
+    plan = load_experiment(tiny_config(tmp_path))
+    _write_driver(plan, [plan.datasets[0].key])  # this process is the driver: alive
+    status = experiment_status(plan)
+    assert status["datasets"]["tsptw8"]["state"] == "running"
+    assert status["tables"]["tsptw8"]["state"] == "waiting"
+
+
 def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):
     """The N = 20 experiment rewrites every committed table from its records, unchanged."""
     import shutil
@@ -329,6 +340,10 @@ def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_
     assert done.returncode != 0
     assert "weak: FAILED: labels agree with the audit on" in done.stderr
     assert "weak/ec_ce: its dataset weak failed" in done.stderr
+    # the closing error keeps the dataset's own reason beside its table's (they share a name)
+    closing = done.stderr.strip().splitlines()[-1]
+    assert "data/weak: labels agree with the audit on" in closing, closing
+    assert "table/weak: its dataset weak failed" in closing, closing
     assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
     assert not (tmp_path / "table1" / "weak" / "table1.md").exists()
     assert not (tmp_path / "runs" / "tiny" / "weak" / "ec_ce").exists()  # never trained
