@@ -34,8 +34,9 @@ def main(argv=None) -> int:
 
 def _run(args) -> int:
     """Report on the experiment, or run it; its exit status (1: a step failed, said why)."""
-    from pipeline.experiment.runner import run_experiment, status_json, status_line
+    from pipeline.experiment.runner import run_experiment
     from pipeline.experiment.spec import load_experiment
+    from pipeline.experiment.status import status_json, status_line
 
     plan = load_experiment(args.config, args.overrides)
     if args.status:

@@ -284,17 +284,6 @@ def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
     }
 
 
-def test_a_dataset_in_flight_is_running_and_its_table_of_the_same_name_waits(tmp_path):
-    """The driver's in-flight dataset shows as running; the table named as it does not."""
-    from pipeline.experiment.runner import _write_driver, experiment_status
-
-    plan = load_experiment(tiny_config(tmp_path))
-    _write_driver(plan, [plan.datasets[0].key])  # this process is the driver: alive
-    status = experiment_status(plan)
-    assert status["datasets"]["tsptw8"]["state"] == "running"
-    assert status["tables"]["tsptw8"]["state"] == "waiting"
-
-
 def test_table1_n20_rebuilds_every_committed_table_byte_identical(tmp_path):
     """The N = 20 experiment rewrites every committed table from its records, unchanged."""
     import shutil
@@ -359,7 +348,8 @@ def test_a_parent_run_missing_from_the_store_is_replaced_not_reused(tmp_path, ca
     moved) gets a new parent run there; one the store holds is reused."""
     from mlflow.tracking import MlflowClient
 
-    from pipeline.experiment.runner import experiment_dir, parent_run
+    from pipeline.experiment.runner import parent_run
+    from pipeline.experiment.status import experiment_dir
 
     config = tiny_config(tmp_path)
     first = parent_run(load_experiment(config))

@@ -34,7 +34,7 @@ def test_a_row_without_its_classifier_is_listed_as_waiting_with_the_reason(tmp_p
 
 def test_a_shipped_classifier_that_is_not_there_waits_and_needs_no_dataset(tmp_path, monkeypatch):
     """A row on a shipped name absent from models/ waits without asking for its dataset."""
-    from pipeline.experiment.runner import needed_datasets
+    from pipeline.experiment.status import needed_datasets
 
     monkeypatch.setenv("REX_MODELS", str(tmp_path / "models"))
     config = tiny_config(tmp_path)

@@ -1,0 +1,253 @@
+"""An experiment's state from its files: what is done, running and waiting, and why.
+
+:func:`experiment_status` reads the shards, run directories, shipped models and size
+records an experiment's steps leave, and the driver file the running driver keeps
+(its pid and the steps in flight), so ``jobs/experiment.py --status`` answers
+without Ray and while the driver runs. :func:`status_line` is the one line the
+driver prints every minute.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from pipeline.dataset.config import ConfigError
+from pipeline.dataset.samples import missing_shards, shard_count
+from pipeline.experiment.sizes import SizeStep
+from pipeline.experiment.spec import Plan, ShipStep, TrainingStep
+from pipeline.training.epoch_history import read_history
+from rex.atomic import write_atomic
+
+DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time
+#: a running dataset's pace is read from the shards it wrote in this window (its current run)
+RATE_WINDOW_SECONDS = 1800.0
+
+
+def experiment_dir(plan: Plan) -> Path:
+    """``<runs>/<name>``: the experiment's trainings, its parent run id and driver state."""
+    return Path(plan.config.runs) / plan.config.name
+
+
+def training_state(step: TrainingStep) -> dict:
+    """What one training has done: ``state`` (done / started / waiting), epoch, validation
+    macro-F1 and, when started, an ETA from its mean epoch time (to max_epochs)."""
+    finished = step.finished_dir()
+    if finished is not None:
+        run = json.loads((finished / "run.json").read_text())
+        return {
+            "state": "done",
+            "epochs": run.get("epochs"),
+            "val_macro_f1": run.get("val_macro_f1"),
+            "record": str(finished),
+        }
+    history = read_history(step.run_dir)
+    if not history or not history.get("epochs"):
+        started = (step.run_dir / "run_state.json").exists()
+        return {"state": "started" if started else "waiting"}
+    rows = history["epochs"]
+    seconds = [r["seconds"] for r in rows if r.get("seconds")]
+    left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
+    return {
+        "state": "started",
+        "epoch": rows[-1]["epoch"],
+        "max_epochs": history.get("max_epochs"),
+        "val_macro_f1": rows[-1].get("val_macro_f1"),
+        "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
+    }
+
+
+def experiment_status(plan: Plan) -> dict:
+    """Every step's state, from the files (what ``jobs/experiment.py --status`` prints).
+
+    A started training is ``running`` while the experiment's driver is alive and
+    has it in flight, ``stopped`` otherwise (a rerun resumes it).
+    """
+    driver = _read_driver(plan)
+    in_flight = set(driver.get("in_flight", [])) if driver.get("alive") else set()
+    needed = needed_datasets(plan)
+    datasets = {}
+    for step in plan.datasets:
+        total = sum(shard_count(step.config, s) for s in ("train", "val", "test", "cf"))
+        try:
+            left = len(missing_shards(step.config))
+        except ConfigError as exc:
+            datasets[step.name] = {"state": "refused", "reason": str(exc)}
+            continue
+        state = "done" if left == 0 else ("running" if step.key in in_flight else "waiting")
+        if state == "waiting" and step.name not in needed:
+            state = "not needed"  # every step that reads it is done
+        datasets[step.name] = {"state": state, "shards": total - left, "of": total}
+        if state == "running" and (eta := dataset_eta(step.config.output, left)) is not None:
+            datasets[step.name].update(eta)
+        if state != "running" and (reason := _audit_verdict(step.config, left)):
+            datasets[step.name].update(state="failed", reason=reason)
+    trainings = {}
+    for step in plan.trainings:
+        state = training_state(step)
+        if state["state"] == "started":
+            state["state"] = "running" if step.key in in_flight else "stopped"
+        trainings[step.key] = state
+    tables = {}
+    for table in plan.tables:
+        done = (Path(table.entry.out) / "table1.md").exists() and all(
+            trainings[t.key]["state"] == "done" for t in table.trainings
+        )
+        state = "done" if done else ("running" if table.key in in_flight else "waiting")
+        tables[table.name] = {"state": state, "out": table.entry.out}
+    sizes = {step.name: size_state(step, in_flight) for step in plan.sizes}
+    shipped = {step.training.key: ship_state(step, in_flight) for step in plan.ships}
+    counts: dict[str, int] = {}
+    for group in (datasets, trainings, tables, sizes, shipped):
+        for entry in group.values():
+            counts[entry["state"]] = counts.get(entry["state"], 0) + 1
+    return {
+        "experiment": plan.config.name,
+        "driver": driver,
+        "counts": counts,
+        "datasets": datasets,
+        "trainings": trainings,
+        "tables": tables,
+        "sizes": sizes,
+        "shipped": shipped,
+    }
+
+
+def dataset_eta(output: str | Path, left: int, now: float | None = None) -> dict | None:
+    """A running dataset's pace from the shards written in the last
+    :data:`RATE_WINDOW_SECONDS` (their files' times): ``shards_per_hour`` and
+    ``eta_seconds`` for the ``left`` shards; None with fewer than three in the window."""
+    now = time.time() if now is None else now
+    times = sorted(
+        t
+        for path in Path(output).glob("*/shard-*.tar")
+        if now - (t := path.stat().st_mtime) <= RATE_WINDOW_SECONDS
+    )
+    if len(times) < 3 or times[-1] <= times[0]:
+        return None
+    per_second = (len(times) - 1) / (times[-1] - times[0])
+    return {"shards_per_hour": round(3600 * per_second, 1), "eta_seconds": round(left / per_second)}
+
+
+def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
+    """A model to ship: done (its folder holds the finished run's model), running, waiting."""
+    if step.is_current():
+        return {"state": "done", "out": str(step.out)}
+    if step.key in in_flight:
+        return {"state": "running"}
+    if step.training.finished_dir() is not None and step.run_dir() is None:
+        return {"state": "waiting", "reason": "its record keeps no weights (retrain to ship)"}
+    return {"state": "waiting"}
+
+
+def size_state(step: SizeStep, in_flight: set[str]) -> dict:
+    """A size row: done (scored with today's classifiers), running, or waiting (and why)."""
+    if step.is_current():
+        return {"state": "done", "record": str(step.record_path)}
+    if f"sizes/{step.name}" in in_flight:
+        return {"state": "running"}
+    reason = step.waiting_reason()
+    return {"state": "waiting", **({"reason": reason} if reason else {})}
+
+
+def _audit_verdict(config, left: int) -> str | None:
+    """Why a dataset's labels fail its audit, from its shards: complete and below
+    ``audit.min_agreement``, or unable to reach it any more (the audit gate); else None."""
+    from pipeline.dataset.audit_gate import AuditGate
+    from pipeline.dataset.card import audit_failure
+
+    return audit_failure(config) if left == 0 else AuditGate.for_config(config).verdict()
+
+
+def status_line(status: dict) -> str:
+    """One line: counts by state, then every running training's epoch, F1 and ETA."""
+    counts = ", ".join(f"{n} {state}" for state, n in sorted(status["counts"].items()))
+    running = []
+    for name, entry in status["datasets"].items():
+        if entry["state"] == "running":
+            eta = entry.get("eta_seconds")
+            running.append(
+                f"{name} {entry['shards']}/{entry['of']} shards"
+                + (f" ETA {_duration(eta)}" if eta is not None else "")
+            )
+    for key, entry in status["trainings"].items():
+        if entry["state"] != "running" or "epoch" not in entry:
+            continue
+        f1 = entry.get("val_macro_f1")
+        eta = entry.get("eta_seconds")
+        running.append(
+            f"{key} epoch {entry['epoch']}/{entry.get('max_epochs')}"
+            + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
+            + (f" ETA <= {eta / 60:.0f} min" if eta is not None else "")
+        )
+    return f"experiment {status['experiment']}: {counts}" + (
+        " | " + "; ".join(running) if running else ""
+    )
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 5400 else f"{seconds / 60:.0f} min"
+
+
+def _read_driver(plan: Plan) -> dict:
+    path = experiment_dir(plan) / DRIVER
+    try:
+        driver = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {"alive": False}
+    driver["alive"] = _pid_alive(driver.get("pid"))
+    return driver
+
+
+def _pid_alive(pid) -> bool:
+    if not isinstance(pid, int):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def write_driver(plan: Plan, in_flight: list[str]) -> None:
+    directory = experiment_dir(plan)
+    directory.mkdir(parents=True, exist_ok=True)
+    payload = {"pid": os.getpid(), "in_flight": sorted(in_flight), "time": time.time()}
+    write_atomic(directory / DRIVER, json.dumps(payload) + "\n")
+
+
+def needed_datasets(plan: Plan) -> set[str]:
+    """Datasets some unfinished step reads: a training not done, or a table with scores to
+    make. A table whose rows are all on record is rewritten without its dataset."""
+    from pipeline.table1.table import evaluation_needed
+
+    needed = set()
+    for table in plan.tables:
+        finished = [t.finished_dir() for t in table.trainings]
+        entry = table.entry
+        if None in finished or evaluation_needed(
+            entry.out, [str(d) for d in finished], entry.baselines, entry.reuse_annotators
+        ):
+            needed.add(table.dataset.name)
+    for ship in plan.ships:
+        if not ship.is_current() and (ship.training.finished_dir() is None or ship.run_dir()):
+            needed.add(ship.dataset.name)  # shipping scores the model on its test split
+    for step in plan.sizes:
+        # a classifier this run cannot provide (not shipped, a record without weights)
+        # leaves the row waiting without making its dataset
+        unavailable = any(
+            r.path() is None and (r.training is None or r.training.finished_dir() is not None)
+            for r in step.refs
+        )
+        if not unavailable and not step.is_current():
+            needed.add(step.dataset.name)
+    return needed
+
+
+def status_json(plan: Plan) -> str:
+    """:func:`experiment_status` as indented JSON."""
+    return json.dumps(experiment_status(plan), indent=1)

@@ -1,0 +1,59 @@
+"""An experiment's status from its files: steps in flight, a dataset's pace, the one line."""
+
+from __future__ import annotations
+
+import os
+
+from pipeline.experiment.spec import load_experiment
+from pipeline.experiment.status import dataset_eta, experiment_status, status_line, write_driver
+from tests.pipeline.experiment.test_runner import tiny_config
+
+
+def _shards(directory, times):
+    """Empty shard files whose modification times are ``times``."""
+    directory.mkdir(parents=True, exist_ok=True)
+    for index, when in enumerate(times):
+        path = directory / f"shard-{index:06d}.tar"
+        path.write_bytes(b"")
+        os.utime(path, (when, when))
+
+
+def test_a_dataset_in_flight_is_running_and_its_table_of_the_same_name_waits(tmp_path):
+    """The driver's in-flight dataset shows as running; the table named as it does not."""
+    plan = load_experiment(tiny_config(tmp_path))
+    write_driver(plan, [plan.datasets[0].key])  # this process is the driver: alive
+    status = experiment_status(plan)
+    assert status["datasets"]["tsptw8"]["state"] == "running"
+    assert status["tables"]["tsptw8"]["state"] == "waiting"
+
+
+def test_a_datasets_pace_comes_from_the_shards_of_the_last_half_hour(tmp_path):
+    """Shards every 60 s in the window give 60 per hour; older ones do not count."""
+    now = 1_000_000.0
+    _shards(tmp_path / "train", [now - 7200, now - 5000, now - 240, now - 180, now - 120])
+    _shards(tmp_path / "val", [now - 60])  # every split counts
+    eta = dataset_eta(tmp_path, left=30, now=now)
+    assert eta == {"shards_per_hour": 60.0, "eta_seconds": 1800}
+
+
+def test_too_few_recent_shards_give_no_pace(tmp_path):
+    """Two shards in the window (or none) are no pace: no ETA rather than a wild one."""
+    now = 1_000_000.0
+    _shards(tmp_path / "train", [now - 9000, now - 100, now - 50])
+    assert dataset_eta(tmp_path, left=10, now=now) is None
+    assert dataset_eta(tmp_path / "absent", left=10, now=now) is None
+
+
+def test_the_status_line_names_a_running_dataset_with_its_shards_and_eta():
+    """The minute line says which dataset is being made, how far, and when it ends."""
+    status = {
+        "experiment": "x",
+        "counts": {"running": 1, "waiting": 2},
+        "datasets": {
+            "a": {"state": "running", "shards": 451, "of": 1580, "eta_seconds": 37800},
+            "b": {"state": "waiting", "shards": 0, "of": 10},
+        },
+        "trainings": {},
+    }
+    line = status_line(status)
+    assert line == "experiment x: 1 running, 2 waiting | a 451/1580 shards ETA 10.5 h"
