@@ -27,7 +27,7 @@ from rex.problems.base import RoutingInstance
 from rex.problems.compared import CLASS_NAMES, PCTSPTW_COMPARED
 from rex.problems.io import save_instance
 from rex.solvers import CAPABILITIES, SOLVERS, make_solver
-from rex.stopping import EXIT_CTRL_C, EXIT_SIGTERM, Stopped, signal_behind, sigterm_raises
+from rex.stopping import Stopped, say_stop, signal_behind, sigterm_raises
 
 # CLI flag -> (solver names it applies to, option name)
 SOLVER_FLAGS = {
@@ -268,14 +268,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (Stopped, KeyboardInterrupt, Exception) as exc:
         # a signal that lands inside the standard library (a thread starting, a lock being
         # released) comes back as that code's own error with the stop behind it
-        behind = signal_behind(exc)
-        if behind is Stopped:
-            print(f"rex {args.command}: stopped by SIGTERM", file=sys.stderr)
-            return EXIT_SIGTERM
-        if behind is KeyboardInterrupt:
-            print(f"rex {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
-            return EXIT_CTRL_C
-        raise
+        if (code := say_stop(f"rex {args.command}", exc)) is None:
+            raise
+        return code
 
 
 def _run(args) -> int:

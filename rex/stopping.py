@@ -89,13 +89,8 @@ def run_job(
         # the stop itself, or an error it caused: a signal that lands inside a C extension's
         # import or a library's handler comes back as that code's own error (ImportError
         # "initialization failed"), and the stop behind it is what ended the job
-        behind = signal_behind(exc)
-        if behind is Stopped:
-            print(f"{name}: stopped by SIGTERM; {hint()}", file=sys.stderr)
-            return EXIT_SIGTERM
-        if behind is KeyboardInterrupt:
-            print(f"{name}: interrupted (Ctrl-C); {hint()}", file=sys.stderr)
-            return EXIT_CTRL_C
+        if (code := say_stop(name, exc, hint())) is not None:
+            return code
         if isinstance(exc, errors):
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
@@ -104,6 +99,17 @@ def run_job(
                 print(f"{name}: {exc}", file=sys.stderr)
                 return code
         raise
+
+
+def say_stop(name: str, exc: BaseException, hint: str = "") -> int | None:
+    """When a stop is behind ``exc`` (:func:`signal_behind`): print its one line (``name``,
+    the signal, then ``hint``) and give its exit status (143 or 130); else None."""
+    behind = signal_behind(exc)
+    if behind is None:
+        return None
+    said = "stopped by SIGTERM" if behind is Stopped else "interrupted (Ctrl-C)"
+    print(f"{name}: {said}" + (f"; {hint}" if hint else ""), file=sys.stderr)
+    return EXIT_SIGTERM if behind is Stopped else EXIT_CTRL_C
 
 
 def signal_behind(exc: BaseException) -> type[BaseException] | None:
