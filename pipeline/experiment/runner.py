@@ -250,7 +250,8 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 failed[ship.key] = f"its training {ship.training.key} failed"
             elif ship.run_dir() is None:
                 say.line(
-                    f"{ship.key}: not shipped: the record of {ship.training.key} keeps no weights"
+                    f"{ship.key}: not shipped: the record of {ship.training.key} keeps no "
+                    f"weights (rerun with retrain=[{ship.training.key}] to train it again)"
                 )
             elif not ship.is_current():
                 pending[ship_remote.remote(ship)] = ship.key

@@ -124,6 +124,9 @@ class ExperimentConfig:
     variants: dict[str, VariantEntry] = field(default_factory=dict)
     tables: dict[str, TableEntry] = field(default_factory=dict)
     sizes: SizesEntry = field(default_factory=SizesEntry)
+    # trainings (``<table>/<variant>``) run again though a committed record stands in for
+    # them: a row whose record keeps no weights is retrained to be shipped
+    retrain: list[str] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -150,7 +153,9 @@ class TrainingStep:
     data: str
     cpus: float
     gpus: float
-    records: Path  # <table out>/runs: a committed record of this variant stands in for the run
+    # <table out>/runs: a committed record of this variant stands in for the run (None: none
+    # does, the variant is trained again; ``retrain`` in the experiment file)
+    records: Path | None
     problem: str = ""  # of its dataset
 
     @property
@@ -168,6 +173,8 @@ class TrainingStep:
         ``runs/*/run.json`` whose name is the variant's), that holds a finished run."""
         if (self.run_dir / "run.json").exists():
             return self.run_dir
+        if self.records is None:
+            return None
         for path in sorted(self.records.glob("*/run.json")):
             try:
                 name = json.loads(path.read_text()).get("name")
@@ -279,6 +286,15 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> Pla
             raise ConfigError(
                 f"variants.{name}: cpus must be > 0 and gpus >= 0, got {entry.cpus} and {entry.gpus}"
             )
+    declared = {
+        f"{table}/{variant}" for table, e in config.tables.items() for variant in e.variants
+    }
+    unknown = sorted(set(config.retrain) - declared)
+    if unknown:
+        raise ConfigError(
+            f"retrain names {unknown[0]!r}, not one of the experiment's trainings "
+            f"(<table>/<variant>): {sorted(declared)}"
+        )
     trainings, tables, ships = [], [], []
     for table, entry in config.tables.items():
         if entry.dataset not in datasets:
@@ -402,6 +418,6 @@ def _training(config, table, entry: TableEntry, variant: str, dataset: DatasetSt
         dataset.config.output,
         spec.cpus,
         spec.gpus,
-        Path(entry.out) / "runs",
+        None if f"{table}/{variant}" in config.retrain else Path(entry.out) / "runs",
         dataset.config.problem,
     )

@@ -138,7 +138,10 @@ def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
     if step.key in in_flight:
         return {"state": "running"}
     if step.training.finished_dir() is not None and step.run_dir() is None:
-        return {"state": "waiting", "reason": "its record keeps no weights (retrain to ship)"}
+        return {
+            "state": "waiting",
+            "reason": f"its record keeps no weights (retrain to ship: retrain=[{step.training.key}])",
+        }
     return {"state": "waiting"}
 
 
