@@ -236,10 +236,10 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             failed[training.key] = f"its dataset {blocked[training.table]} failed"
     for size in plan.sizes:
         if size.dataset.key in failed:
-            failed[f"sizes/{size.name}"] = f"its dataset {size.dataset.name} failed"
+            failed[size.key] = f"its dataset {size.dataset.name} failed"
     tracking = plan.config.tracking
     tables_left = list(plan.tables)
-    sizes_left = [s for s in plan.sizes if f"sizes/{s.name}" not in failed]
+    sizes_left = [s for s in plan.sizes if s.key not in failed]
     ships_left = list(plan.ships)
     while True:
         for ship in list(ships_left):
@@ -260,12 +260,12 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 continue  # a classifier of it is still training
             sizes_left.remove(size)
             if broken := sorted(size.training_keys & set(failed)):
-                failed[f"sizes/{size.name}"] = f"its training {broken[0]} failed"
+                failed[size.key] = f"its training {broken[0]} failed"
             elif reason := size.waiting_reason():
-                say.line(f"sizes/{size.name}: not scored: {reason}")
+                say.line(f"{size.key}: not scored: {reason}")
             elif not size.is_current():
                 paths = [str(r.path()) for r in size.refs]
-                pending[size_remote.remote(size, paths)] = f"sizes/{size.name}"
+                pending[size_remote.remote(size, paths)] = size.key
         for table in list(tables_left):
             keys = {t.key for t in table.trainings}
             if keys & set(pending.values()):

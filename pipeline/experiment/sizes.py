@@ -76,6 +76,11 @@ class SizeStep:
     out: Path  # the sizes table's directory
 
     @property
+    def key(self) -> str:
+        """``sizes/<name>``: the step's name in progress and status."""
+        return f"sizes/{self.name}"
+
+    @property
     def record_path(self) -> Path:
         """``<out>/<name>.json``: the row's result."""
         return self.out / f"{self.name}.json"

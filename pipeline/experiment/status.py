@@ -149,7 +149,7 @@ def size_state(step: SizeStep, in_flight: set[str]) -> dict:
     """A size row: done (scored with today's classifiers), running, or waiting (and why)."""
     if step.is_current():
         return {"state": "done", "record": str(step.record_path)}
-    if f"sizes/{step.name}" in in_flight:
+    if step.key in in_flight:
         return {"state": "running"}
     reason = step.waiting_reason()
     return {"state": "waiting", **({"reason": reason} if reason else {})}
