@@ -291,12 +291,9 @@ def _run(args) -> int:
             report = {"written": str(path)}
         else:
             report = {name: sorted(problems) for name, problems in CAPABILITIES.items()}
-    except KeyboardInterrupt:
-        print(f"rex {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
-        return 130
     except (RexError, ValueError, OSError) as exc:
         if signal_behind(exc) is not None:
-            raise  # the stop, said by main()
+            raise  # the stop (SIGTERM or Ctrl-C), said by main()
         print(f"rex: error: {exc}", file=sys.stderr)
         return 2
     if report is None:  # the command printed its own (text) output
