@@ -103,7 +103,7 @@ class SizeStep:
         return None
 
     def current_record(self) -> dict | None:
-        """Its record, when it was scored with today's classifier files, routes and limit
+        """Its record, when it was scored with the current classifier files, routes and limit
         (so a rerun skips it); else None."""
         record = read_record(self.record_path)
         if record is None or record.get("limit") != self.limit:

@@ -146,7 +146,7 @@ def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
 
 
 def size_state(step: SizeStep, in_flight: set[str]) -> dict:
-    """A size row: done (scored with today's classifiers), running, or waiting (and why)."""
+    """A size row: done (scored with the current classifiers), running, or waiting (and why)."""
     if step.is_current():
         return {"state": "done", "record": str(step.record_path)}
     if step.key in in_flight:
