@@ -291,7 +291,7 @@ def main() -> None:
         else generated_routes(args.routes, args.customers)
     )
     if args.run:
-        from pipeline.training.train import read_run
+        from pipeline.training.run_record import read_run
 
         model = load_classifier(read_run(args.run).classifier)
     else:

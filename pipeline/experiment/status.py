@@ -18,7 +18,7 @@ from pipeline.dataset.config import ConfigError
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
 from pipeline.experiment.spec import Plan, ShipStep, TrainingStep
-from pipeline.training.epoch_history import read_history
+from pipeline.training.run_record import read_history
 from rex.atomic import write_atomic
 
 DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time

@@ -25,7 +25,7 @@ from pipeline.dataset.config import DataConfig
 from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_count
 from pipeline.dataset.shards import iter_dataset, shard_name
 from pipeline.table1.evaluation import classifier_macro_f1
-from pipeline.training.train import read_run
+from pipeline.training.run_record import read_run
 from rex.atomic import atomic_file, write_atomic
 from rex.errors import RexError
 from rex.model import load_classifier, save_classifier

@@ -25,7 +25,7 @@ from pipeline.operations.tracking import prepare_store, tracking_uri
 from pipeline.table1.notes import merge_notes
 from pipeline.table1.paper import LABELS_NOTE
 from pipeline.training.config import cpu_has_native_bf16
-from pipeline.training.train import read_run
+from pipeline.training.run_record import read_run
 from rex.annotate import annotate_visited, check_annotator_name, make_annotator
 from rex.atomic import write_atomic
 from rex.errors import RexError

@@ -17,7 +17,7 @@ from pathlib import Path
 from pipeline.operations.tracking import macro_f1_history
 from pipeline.table1.evaluation import BF16_REMARK, EMULATED, Row
 from pipeline.table1.paper import paper_f1, paper_size, task_difference
-from pipeline.training.train import TrainResult, read_run
+from pipeline.training.run_record import TrainResult, read_run
 from rex.atomic import write_atomic
 from rex.errors import RexError
 

@@ -1,4 +1,7 @@
-"""Every epoch's figures of a training run, kept across resumes and readable while it runs."""
+"""The callback that records every epoch's figures of a training run, kept across resumes.
+
+``pipeline.training.run_record.read_history`` reads them back (without Lightning).
+"""
 
 from __future__ import annotations
 
@@ -9,12 +12,8 @@ from pathlib import Path
 
 from lightning.pytorch.callbacks import Callback
 
+from pipeline.training.run_record import HISTORY
 from rex.atomic import write_atomic
-
-HISTORY = "history.json"
-
-#: the per-epoch figures of a run's history (``EdgeClassifierModule``'s epoch results)
-METRICS = ("train_loss", "train_macro_f1", "val_loss", "val_macro_f1")
 
 
 class EpochHistory(Callback):
@@ -71,12 +70,3 @@ class EpochHistory(Callback):
 
 def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
-
-
-def read_history(run_dir: str | os.PathLike) -> dict | None:
-    """A run's ``history.json`` (``max_epochs`` and ``epochs`` rows), None when it has none."""
-    path = Path(run_dir) / HISTORY
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None

@@ -43,51 +43,16 @@ from pipeline.training.averaging import choose_average, top_checkpoints
 from pipeline.training.config import SCHEDULE_KEYS, TrainConfig
 from pipeline.training.data import RouteDataModule, dataset_problem
 from pipeline.training.epoch_clock import EpochClock, hardware
-from pipeline.training.epoch_history import HISTORY, EpochHistory
+from pipeline.training.epoch_history import EpochHistory
 from pipeline.training.epoch_line import EpochLine
 from pipeline.training.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.training.module import EdgeClassifierModule
+from pipeline.training.run_record import HISTORY, TrainResult
 from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
 from rex.stopping import Interrupted, Stopped, signal_behind, sigterm_raises
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    """What a training run produced (also written as ``run.json``)."""
-
-    run_dir: str
-    run_id: str
-    tracking_uri: str
-    experiment: str
-    problem: str
-    customers: int
-    name: str
-    best_checkpoint: str
-    classifier: str
-    val_macro_f1: float
-    test_macro_f1: float
-    registered_model: str
-    model_version: str
-    train_routes_per_second: float
-    peak_rss_mb: float
-    epochs: int
-    # added later: absent from older run.json files
-    train_routes: int | None = None  # training split size used (data.train_limit applied)
-    precision: str | None = None
-    hardware: str | None = None
-    train_seconds: float | None = None  # wall time of all epochs, across resumes
-    augment: str | None = None  # data.augment of the run ("none", "dihedral")
-    # wall seconds from the run's first start to its end (stops between resumes included)
-    wall_seconds: float | None = None
-    data_version: int | None = None  # of the training data (pipeline/dataset/provenance.py)
-    commit: str | None = None  # of the code that finished the run
-    data: str | None = None  # the dataset directory it trained on
-    # trainer.average_top_k: the epochs averaged, both validation figures, the choice
-    averaging: dict | None = None
-
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
 
@@ -544,20 +509,3 @@ def _finish(
     client.log_artifact(run_id, str(run_dir / HISTORY))
     _write_json(run_dir / "run.json", asdict(result))
     return result
-
-
-def read_run(run_dir: str | os.PathLike) -> TrainResult:
-    """The :class:`TrainResult` a finished run wrote into ``run_dir``."""
-    path = Path(run_dir) / "run.json"
-    try:
-        result = TrainResult(**json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError) as exc:
-        raise RexError(f"{str(run_dir)!r} is not a finished training run ({path}: {exc})") from None
-    # the files are the ones in this directory, wherever it was copied or moved to
-    # (run.json's absolute paths may name the original)
-    return replace(
-        result,
-        run_dir=str(Path(run_dir)),
-        classifier=str(Path(run_dir) / "classifier.pt"),
-        best_checkpoint=str(Path(run_dir) / "checkpoints" / "best.ckpt"),
-    )

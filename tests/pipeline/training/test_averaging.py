@@ -10,7 +10,8 @@ torch = pytest.importorskip("torch")
 
 from pipeline.table1.evaluation import classifier_macro_f1, load_split  # noqa: E402
 from pipeline.training.averaging import mean_state_dict  # noqa: E402
-from pipeline.training.train import read_run, train  # noqa: E402
+from pipeline.training.run_record import read_run  # noqa: E402
+from pipeline.training.train import train  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
 from tests.pipeline.training.test_train import tiny_config  # noqa: E402
 

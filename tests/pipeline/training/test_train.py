@@ -18,7 +18,8 @@ from mlflow.tracking import MlflowClient  # noqa: E402
 from pipeline.dataset.config import ConfigError  # noqa: E402
 from pipeline.operations.tracking import macro_f1_history  # noqa: E402
 from pipeline.training.config import load_train_config  # noqa: E402
-from pipeline.training.train import read_run, train  # noqa: E402
+from pipeline.training.run_record import read_run  # noqa: E402
+from pipeline.training.train import train  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
 from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
 
