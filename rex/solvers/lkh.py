@@ -65,7 +65,8 @@ class LkhOptions:
     Parameters
     ----------
     runs, max_trials, patching_a, patching_c, move_type, seed : int
-        The LKH parameters of the same names.
+        The LKH parameters of the same names. ``move_type`` is the k of LKH's sequential
+        k-opt moves (at least 2): 3 labels TSPTW-50 1.56x faster than 5 (docs/datasets.md).
     cvrp_patching : bool
         Apply ``patching_a`` / ``patching_c`` to CVRP too. Off by default: with
         them a CVRP-20 solve takes 14 s instead of 0.2 s.
@@ -103,10 +104,16 @@ class LkhOptions:
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("runs", "max_trials", "move_type"):
+        for name in ("runs", "max_trials"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise UnsupportedError(f"LKH {name} must be a positive integer, got {value!r}")
+        # LKH takes k-opt moves for k >= 2; below that it ends the whole process (module notes)
+        if not isinstance(self.move_type, int) or self.move_type < 2:
+            raise UnsupportedError(
+                f"LKH move_type must be an integer of at least 2 (the k of its k-opt moves), "
+                f"got {self.move_type!r}"
+            )
         if self.initial_period is not None and (
             not isinstance(self.initial_period, int) or self.initial_period < 1
         ):

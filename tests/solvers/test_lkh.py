@@ -79,6 +79,13 @@ def test_bad_lkh_options_are_named(name):
         LkhSolver(**{name: 0})
 
 
+@pytest.mark.parametrize("value", [1, 0, 2.5, "3"])
+def test_a_move_type_lkh_would_die_on_is_refused(value):
+    """MOVE_TYPE below 2 ends LKH's whole process silently: refused before any call."""
+    with pytest.raises(UnsupportedError, match=f"LKH move_type must be .* got {value!r}"):
+        LkhSolver(move_type=value)
+
+
 def test_a_prefix_lkh_breaks_is_completed_exactly():
     """CVRP-20 seed 52504: LKH broke a compared TSP's fixed edges; the labels now equal exact's."""
     from rex.annotate import annotate, make_annotator
