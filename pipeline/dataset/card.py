@@ -127,6 +127,10 @@ class SplitSummary:
         Vehicle routes re-labelled by the audit annotator.
     audit_confusion : list of list of int
         ``[dataset label][audit label]`` edge counts (``[]`` when nothing was audited).
+    data_versions, commits : tuple
+        Of the code that made the shards.
+    wall_seconds, timed_shards : float, int
+        Wall time the split was being made (:func:`making_time`) and the shards it covers.
     """
 
     shards: int
@@ -139,6 +143,8 @@ class SplitSummary:
     audit_confusion: list[list[int]]
     data_versions: tuple[int, ...] = ()
     commits: tuple[str, ...] = ()
+    wall_seconds: float = 0.0  # the split's making time (:func:`making_time`)
+    timed_shards: int = 0  # shards whose entries record it
 
 
 def read_rejections(directory: Path) -> list[dict]:
@@ -149,11 +155,32 @@ def read_rejections(directory: Path) -> list[dict]:
     return records
 
 
+def making_time(entries) -> tuple[float, int]:
+    """``(wall seconds, shards)``: how long shards were being made, and of how many it is known.
+
+    Each manifest entry that records it says when its shard was written and how long it took;
+    the wall time is the length of the union of those intervals, so shards made side by side
+    count once and the hours between two runs of the job not at all.
+    """
+    spans = sorted(
+        (e.made_at - e.seconds, e.made_at)
+        for e in entries
+        if e.made_at is not None and e.seconds is not None
+    )
+    total, end = 0.0, float("-inf")
+    for start, stop in spans:
+        if stop > end:
+            total += stop - max(start, end)
+            end = stop
+    return total, len(spans)
+
+
 def split_summary(config: DataConfig, split: str) -> SplitSummary:
     """Summarise the manifest, audit and rejection records of one split of ``config``'s dataset."""
     directory = Path(config.output) / split
     entries = list(read_manifest(directory).values())
     audit = audit_summary(config, (split,))
+    wall, timed = making_time(entries)
     return SplitSummary(
         shards=len(entries),
         samples=sum(e.samples for e in entries),
@@ -167,6 +194,8 @@ def split_summary(config: DataConfig, split: str) -> SplitSummary:
         audit_confusion=audit.confusion.tolist() if audit else [],
         data_versions=tuple(sorted({e.version for e in entries})),
         commits=tuple(sorted({e.commit for e in entries if e.commit})),
+        wall_seconds=round(wall, 1),
+        timed_shards=timed,
     )
 
 
@@ -218,6 +247,7 @@ def write_card(config: DataConfig) -> Path:
             f"| {split} | {summary.shards} | {summary.samples} | {summary.bytes} | "
             f"{summary.rejected} | {solve} | {annotate} |"
         )
+    lines += _making_time_lines(config)
     lines += [
         "",
         "## Class ratios",
@@ -248,6 +278,22 @@ def write_card(config: DataConfig) -> Path:
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
     return write_atomic(root / "README.md", "\n".join(lines) + "\n")
+
+
+def _making_time_lines(config: DataConfig) -> list[str]:
+    """The dataset's wall time and instances per second, from the shards that record them."""
+    entries = [e for split in SPLITS for e in read_manifest(Path(config.output) / split).values()]
+    seconds, timed = making_time(entries)
+    if not timed or seconds <= 0:
+        return []
+    samples = sum(e.samples for e in entries if e.made_at is not None and e.seconds is not None)
+    covered = "" if timed == len(entries) else f" (recorded for {timed} of {len(entries)} shards)"
+    return [
+        "",
+        f"Made in {seconds / 3600:.1f} h of wall time{covered}: {samples / seconds:.2f} instances "
+        "per second. The time is that of the job's runs (the union of the intervals its shards "
+        "were being made), not the hours between them.",
+    ]
 
 
 def _paper_ratio_lines(config: DataConfig) -> list[str]:

@@ -431,7 +431,7 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
                 )
                 queue.append(key)
                 continue
-            save_shard(config, result)
+            save_shard(config, result, seconds=time.perf_counter() - flight.started)
             gate.add(result.audit)
             if reason := gate.verdict():
                 raise AuditHopeless(reason)

@@ -333,8 +333,9 @@ def _counterfactual_of(config, seed, instance, actual, cf_solver, keep_skipping)
     )
 
 
-def save_shard(config: DataConfig, result: ShardResult) -> None:
-    """Write a made shard and its rejections into ``output/<split>/``."""
+def save_shard(config: DataConfig, result: ShardResult, seconds: float | None = None) -> None:
+    """Write a made shard and its rejections into ``output/<split>/``; ``seconds``: the wall
+    time it took to make, kept in its manifest entry."""
     directory = Path(config.output) / result.split
     rejected = directory / f"{shard_name(result.index)}.rejected.json"
     tmp = rejected.with_name(f".{rejected.name}.tmp")
@@ -354,6 +355,7 @@ def save_shard(config: DataConfig, result: ShardResult) -> None:
         audit=result.audit,
         data_version=DATA_VERSION,
         commit=code_commit(),
+        seconds=seconds,
     )
 
 

@@ -20,6 +20,7 @@ import io
 import json
 import os
 import tarfile
+import time
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -79,6 +80,10 @@ class ShardEntry:
     # the sample-making code (pipeline/dataset/provenance.py); None: made before versions were recorded
     data_version: int | None = None
     commit: str | None = None
+    # when the shard was written (Unix time) and the wall seconds it was being made; None:
+    # made before these were recorded. A dataset card adds up its wall time from them.
+    made_at: float | None = None
+    seconds: float | None = None
 
     @property
     def version(self) -> int:
@@ -135,10 +140,12 @@ def write_shard(
     *,
     data_version: int | None = None,
     commit: str | None = None,
+    seconds: float | None = None,
 ) -> ShardEntry:
     """Write shard ``index`` atomically and record it in the manifest.
 
-    ``data_version`` and ``commit`` (:mod:`pipeline.dataset.provenance`) go into its entry.
+    ``data_version`` and ``commit`` (:mod:`pipeline.dataset.provenance`) go into its entry,
+    with the time it was written and ``seconds``, the wall time it took to make.
 
     Returns
     -------
@@ -152,7 +159,7 @@ def write_shard(
     tmp = directory / f".{name}.tmp"
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        provenance = {"data_version": data_version, "commit": commit}
+        provenance = {"data_version": data_version, "commit": commit, "seconds": seconds}
         return _write_shard(directory, name, tmp, samples, config_hash, audit, provenance)
     except OSError as exc:
         tmp.unlink(missing_ok=True)  # never leave a partial shard behind
@@ -182,6 +189,7 @@ def _write_shard(directory, name, tmp, samples, config_hash, audit, provenance) 
     data = tmp.read_bytes()
     digest.update(data)
     os.replace(tmp, directory / name)
+    made_at = time.time()
     seeds = [int(s.meta.get("seed", -1)) for s in samples]
     entry = ShardEntry(
         name,
@@ -193,6 +201,7 @@ def _write_shard(directory, name, tmp, samples, config_hash, audit, provenance) 
         config_hash,
         audit,
         **provenance,
+        made_at=made_at,
     )
     _update_manifest(directory, entry)
     return entry

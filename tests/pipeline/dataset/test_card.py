@@ -47,3 +47,53 @@ def test_a_size_the_paper_does_not_report_has_no_paper_row(tmp_path):
     """No paper row for TSPTW-12: the paper has no such dataset to set beside it."""
     config = make_all(["problem=tsptw", *TINY, "customers=12"], tmp_path / "d")
     assert "paper, Table 2" not in write_card(config).read_text()
+
+
+def _entry(made_at, seconds):
+    from pipeline.dataset.shards import ShardEntry
+
+    return ShardEntry("s", 1, 1, "x", 0, 0, "h", made_at=made_at, seconds=seconds)
+
+
+@pytest.mark.parametrize(
+    ("spans", "expected"),
+    [
+        ([(10, 10), (20, 10)], (20.0, 2)),  # one after the other
+        ([(10, 10), (15, 10)], (15.0, 2)),  # side by side: the overlap counts once
+        ([(10, 10), (1000, 10)], (20.0, 2)),  # the gap between two runs does not count
+        ([(30, 30), (20, 5)], (30.0, 2)),  # one inside the other
+        ([(10, 10), (None, None)], (10.0, 1)),  # an entry without times is not counted
+    ],
+)
+def test_making_time_is_the_union_of_the_shards_intervals(spans, expected):
+    """Wall time counts overlapping shards once and skips the hours between runs."""
+    from pipeline.dataset.card import making_time
+
+    assert making_time([_entry(*span) for span in spans]) == expected
+
+
+def test_a_card_gives_the_wall_time_and_rate_its_shards_record(tmp_path):
+    """The card's making time and instances per second come from the manifest's entries."""
+    import json
+
+    from pipeline.dataset.card import split_summary
+
+    config = make_all(["problem=tsptw", *TINY, "splits.train=4"], tmp_path / "d")
+    manifest = tmp_path / "d" / "train" / "manifest.json"
+    data = json.loads(manifest.read_text())
+    assert all(e["seconds"] is None for e in data["shards"])  # made outside a job: not timed
+    assert "of wall time" not in write_card(config).read_text()  # nothing recorded: no claim
+    data["shards"][0].update(made_at=1000.0, seconds=1800.0)
+    manifest.write_text(json.dumps(data))
+    assert (
+        "Made in 0.5 h of wall time (recorded for 1 of 2 shards)" in write_card(config).read_text()
+    )
+    data["shards"][1].update(made_at=2800.0, seconds=1800.0)
+    manifest.write_text(json.dumps(data))
+    card = write_card(config).read_text()
+    assert "Made in 1.0 h of wall time: 0.00 instances per second" in card
+    assert split_summary(config, "train").wall_seconds == 3600.0
+    data["shards"][0].update(made_at=10.0, seconds=2.0)
+    data["shards"][1].update(made_at=12.0, seconds=2.0)
+    manifest.write_text(json.dumps(data))
+    assert ": 1.00 instances per second" in write_card(config).read_text()  # 4 samples in 4 s
