@@ -1,7 +1,9 @@
 # cvrp with 50 customers: the paper's split sizes (128K / 10K / 10K, CF from the test split).
 # Routes by PyVRP (500 iterations over a 20-neighbour granular neighbourhood, fixed seed);
-# labels by LKH on each step's contracted residual, audited against exact labels on 1 % of
-# every shard (the job fails below 99.5 % agreement). bench/dataset_cost.py measures the settings.
+# labels by LKH on each step's contracted residual with 3-opt moves (1.66x faster labels than
+# LKH's 5-opt on 40 routes, 4 of 2,274 edges changed), audited against exact labels on 1 % of
+# every shard (the job fails below 99.5 % agreement). bench/dataset_cost.py and
+# bench/label_candidates.py measure the settings.
 problem: cvrp
 customers: 50
 splits:
@@ -18,6 +20,7 @@ route_solver:
 annotator: lkh
 annotator_options:
   contract_prefix: true
+  move_type: 3
 audit:
   annotator: exact
   fraction: 0.01
