@@ -104,30 +104,40 @@ class LkhOptions:
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("runs", "max_trials"):
+        # LKH reads its parameters as C ints and ends the whole process (module notes) on a
+        # value it rejects, so every field is checked here, with its range, before any call
+        for name in ("runs", "max_trials", "initial_period", "vehicles", "scale"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise UnsupportedError(f"LKH {name} must be a positive integer, got {value!r}")
-        # LKH takes k-opt moves for k >= 2; below that it ends the whole process (module notes)
-        if not isinstance(self.move_type, int) or self.move_type < 2:
-            raise UnsupportedError(
-                f"LKH move_type must be an integer of at least 2 (the k of its k-opt moves), "
-                f"got {self.move_type!r}"
+            if value is None and name in ("initial_period", "vehicles"):
+                continue
+            _check_int(
+                name,
+                value,
+                1,
+                "a positive integer"
+                + (" or null" if name in ("initial_period", "vehicles") else ""),
             )
-        if self.initial_period is not None and (
-            not isinstance(self.initial_period, int) or self.initial_period < 1
-        ):
-            raise UnsupportedError(
-                f"LKH initial_period must be a positive integer or null, got {self.initial_period!r}"
-            )
+        _check_int(
+            "move_type", self.move_type, 2, "an integer of at least 2 (the k of its k-opt moves)"
+        )
         if not isinstance(self.exact_max_free, int) or not 0 <= self.exact_max_free <= 9:
             raise UnsupportedError(
                 f"LKH exact_max_free must be an integer in 0..9, got {self.exact_max_free!r}"
             )
         for name in ("patching_a", "patching_c", "seed"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 0:
-                raise UnsupportedError(f"LKH {name} must be a non-negative integer, got {value!r}")
+            _check_int(name, getattr(self, name), 0, "a non-negative integer")
+
+
+#: the largest value LKH reads into one of its (C int) parameters
+_LKH_MAX_INT = 2**31 - 1
+
+
+def _check_int(name: str, value, low: int, expected: str) -> None:
+    """Raise :class:`UnsupportedError` naming ``value`` unless it is an int in ``low..2**31-1``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= _LKH_MAX_INT:
+        raise UnsupportedError(
+            f"LKH {name} must be {expected}, at most {_LKH_MAX_INT}, got {value!r}"
+        )
 
 
 class LkhSolver(Solver):

@@ -79,11 +79,35 @@ def test_bad_lkh_options_are_named(name):
         LkhSolver(**{name: 0})
 
 
-@pytest.mark.parametrize("value", [1, 0, 2.5, "3"])
-def test_a_move_type_lkh_would_die_on_is_refused(value):
-    """MOVE_TYPE below 2 ends LKH's whole process silently: refused before any call."""
-    with pytest.raises(UnsupportedError, match=f"LKH move_type must be .* got {value!r}"):
-        LkhSolver(move_type=value)
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("move_type", 1),
+        ("move_type", 2.5),
+        ("move_type", "3"),
+        ("vehicles", 0),
+        ("vehicles", -2),
+        ("vehicles", 2.5),
+        ("max_trials", 10**12),
+        ("initial_period", 10**12),
+        ("initial_period", 0),
+        ("scale", 0),
+        ("seed", 2**40),
+        ("runs", True),
+    ],
+)
+def test_an_option_lkh_would_die_on_is_refused(name, value):
+    """Values LKH rejects end its whole process silently: each is refused first, by name."""
+    with pytest.raises(UnsupportedError, match=f"LKH {name} must be .* got {value!r}"):
+        LkhSolver(**{name: value})
+
+
+@pytest.mark.parametrize(
+    ("name", "value"), [("vehicles", 3), ("initial_period", None), ("move_type", 2), ("seed", 0)]
+)
+def test_an_option_in_range_is_taken(name, value):
+    """The same fields accept their valid values (and null where null means LKH's own)."""
+    assert getattr(LkhSolver(**{name: value}).options, name) == value
 
 
 def test_a_prefix_lkh_breaks_is_completed_exactly():
