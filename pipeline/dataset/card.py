@@ -162,11 +162,7 @@ def making_time(entries) -> tuple[float, int]:
     the wall time is the length of the union of those intervals, so shards made side by side
     count once and the hours between two runs of the job not at all.
     """
-    spans = sorted(
-        (e.made_at - e.seconds, e.made_at)
-        for e in entries
-        if e.made_at is not None and e.seconds is not None
-    )
+    spans = sorted(e.making_span for e in entries if e.making_span is not None)
     total, end = 0.0, float("-inf")
     for start, stop in spans:
         if stop > end:
@@ -286,7 +282,7 @@ def _making_time_lines(config: DataConfig) -> list[str]:
     seconds, timed = making_time(entries)
     if not timed or seconds <= 0:
         return []
-    samples = sum(e.samples for e in entries if e.made_at is not None and e.seconds is not None)
+    samples = sum(e.samples for e in entries if e.making_span is not None)
     covered = "" if timed == len(entries) else f" (recorded for {timed} of {len(entries)} shards)"
     return [
         "",

@@ -86,6 +86,13 @@ class ShardEntry:
     seconds: float | None = None
 
     @property
+    def making_span(self) -> tuple[float, float] | None:
+        """``(start, end)`` wall-clock time of the shard's making; None where not recorded."""
+        if self.made_at is None or self.seconds is None:
+            return None
+        return (self.made_at - self.seconds, self.made_at)
+
+    @property
     def version(self) -> int:
         """The data version of the shard (entries without one are version 1)."""
         return UNVERSIONED if self.data_version is None else self.data_version

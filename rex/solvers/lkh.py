@@ -106,17 +106,16 @@ class LkhOptions:
     def __post_init__(self) -> None:
         # LKH reads its parameters as C ints and ends the whole process (module notes) on a
         # value it rejects, so every field is checked here, with its range, before any call
-        for name in ("runs", "max_trials", "initial_period", "vehicles", "scale"):
+        for name, nullable in (
+            ("runs", False),
+            ("max_trials", False),
+            ("initial_period", True),  # null: LKH's own
+            ("vehicles", True),  # null: from the demand
+            ("scale", False),
+        ):
             value = getattr(self, name)
-            if value is None and name in ("initial_period", "vehicles"):
-                continue
-            _check_int(
-                name,
-                value,
-                1,
-                "a positive integer"
-                + (" or null" if name in ("initial_period", "vehicles") else ""),
-            )
+            if not (nullable and value is None):
+                _check_int(name, value, 1, "a positive integer" + (" or null" if nullable else ""))
         _check_int(
             "move_type", self.move_type, 2, "an integer of at least 2 (the k of its k-opt moves)"
         )
