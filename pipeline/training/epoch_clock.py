@@ -13,7 +13,7 @@ class EpochClock(Callback):
     """Wall seconds of every finished training epoch (validation included).
 
     The times live in the checkpoint (Lightning saves a callback's
-    ``state_dict``), so a run resumed across sessions still knows how long all
+    ``state_dict``), so a run resumed after a stop still knows how long all
     its epochs took, without the hours it spent stopped.
     """
 
