@@ -222,7 +222,7 @@ class ShipStep:
 
     def is_current(self) -> bool:
         """Whether ``out`` holds the model of the training's finished run (by its run id)."""
-        from pipeline.operations.shipping import shipped_run_id
+        from pipeline.operations.shipped import shipped_run_id
 
         finished = self.training.finished_dir()
         if finished is None:

@@ -24,6 +24,7 @@ from omegaconf import OmegaConf
 from pipeline.dataset.config import DataConfig
 from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_count
 from pipeline.dataset.shards import iter_dataset, shard_name
+from pipeline.operations.shipped import MODEL_JSON
 from pipeline.table1.evaluation import classifier_macro_f1
 from pipeline.training.run_record import read_run
 from rex.atomic import atomic_file, write_atomic
@@ -34,7 +35,6 @@ from rex.model.classifier import weights_digest
 FP16_TOLERANCE = 0.0005  # 0.05 pp of macro-F1: fp16 weights ship only within it
 FULL_TOLERANCE = 0.0005  # the whole test split against the row
 SHARD_TOLERANCE = 1e-9  # a shard's figure is recomputed on the same bytes: equal
-MODEL_JSON = "model.json"
 
 
 @dataclass(frozen=True)
@@ -124,14 +124,6 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
     write_atomic(out / "README.md", model_card(record))
     write_atomic(out / MODEL_JSON, json.dumps(asdict(record), indent=1) + "\n")
     return record
-
-
-def shipped_run_id(out) -> str | None:
-    """The run id of the model shipped in folder ``out``, None when none is."""
-    try:
-        return json.loads((Path(out) / MODEL_JSON).read_text()).get("run_id")
-    except (OSError, ValueError):
-        return None
 
 
 def iter_dataset_shard(split_dir: Path, index: int):

@@ -26,11 +26,13 @@ from pipeline.table1.notes import merge_notes
 from pipeline.table1.paper import LABELS_NOTE
 from pipeline.training.config import cpu_has_native_bf16
 from pipeline.training.run_record import read_run
+
+# the package, not its names: the tables import this module for Row without paying torch's import
+from rex import model as rex_model
 from rex.annotate import annotate_visited, check_annotator_name, make_annotator
 from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.metrics import macro_f1
-from rex.model import classify, examples_from_many, load_classifier
 from rex.problems.compared import CLASS_NAMES
 
 SPLIT_NAMES = {"test": "actual", "cf": "counterfactual"}
@@ -86,7 +88,9 @@ def classifier_row(
     """Score the classifier of training run ``run_dir`` (see :func:`score_classifier`)."""
     run = read_run(run_dir)
     label = name or run.name
-    return score_classifier(load_classifier(run.classifier), label, samples, split, batch_size)
+    return score_classifier(
+        rex_model.load_classifier(run.classifier), label, samples, split, batch_size
+    )
 
 
 def row_names(run_dirs) -> list[str]:
@@ -110,12 +114,12 @@ def _timed_classify(model, examples, batch_size: int, dtype=None) -> tuple[list,
     large split is (timing it call by call measured the per-call overhead of
     6-route batches, and took minutes).
     """
-    predicted = classify(model, examples, batch_size=batch_size, dtype=dtype)  # warm-up
+    predicted = rex_model.classify(model, examples, batch_size=batch_size, dtype=dtype)  # warm-up
     routes = sum(len(p.labels) for p in predicted)
     repeats = max(1, -(-WARM_ROUTES // max(1, routes)))
     timed = list(examples) * repeats
     started = time.perf_counter()
-    classify(model, timed, batch_size=batch_size, dtype=dtype)
+    rex_model.classify(model, timed, batch_size=batch_size, dtype=dtype)
     return predicted, (time.perf_counter() - started) / (repeats * routes), repeats * routes
 
 
@@ -125,12 +129,12 @@ def classifier_macro_f1(model, samples) -> float:
     from rex.model.classifier import check_fits
 
     check_fits(model, samples[0].instance.problem)
-    examples = examples_from_many(
+    examples = rex_model.examples_from_many(
         [s.instance for s in samples],
         [s.routes for s in samples],
         join_vehicles=model.config.join_vehicles,
     )
-    predicted = classify(model, examples)
+    predicted = rex_model.classify(model, examples)
     truth = _flat(labels for s in samples for labels in s.labels)
     guess = _flat(route for p in predicted for route in p.labels)
     return float(macro_f1(truth, guess, model.config.num_classes))
@@ -150,7 +154,7 @@ def score_classifier(model, name: str, samples, split, batch_size: int = 512) ->
         check_fits(model, samples[0].instance.problem)
     started = time.perf_counter()
     join = model.config.join_vehicles
-    examples = examples_from_many(
+    examples = rex_model.examples_from_many(
         [s.instance for s in samples], [s.routes for s in samples], join_vehicles=join
     )
     feature_seconds = time.perf_counter() - started

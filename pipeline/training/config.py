@@ -9,9 +9,8 @@ from pathlib import Path
 
 from pipeline.dataset.config import ConfigError, load_structured
 from rex.errors import RexError, check_choice
-from rex.model.augment import AUGMENTATIONS
-from rex.model.config import Architecture
-from rex.model.losses import LossConfig
+from rex.model.config import AUGMENTATIONS, Architecture
+from rex.model.loss_config import LossConfig
 
 PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16-true", "16-mixed", "64-true")
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")

@@ -16,7 +16,6 @@ import torch
 from rex.errors import RexError
 from rex.model.inputs import RouteBatch
 
-AUGMENTATIONS = ("none", "dihedral")
 NUM_SYMMETRIES = 8
 
 

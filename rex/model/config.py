@@ -15,6 +15,8 @@ FEATURE_DIMS: dict[str, tuple[int, int]] = {
 NODE_ENCODERS = ("transformer", "mlp")
 DECODERS = ("transformer", "mlp")
 POSITIONAL_ENCODINGS = ("none", "sincos")
+# training-time symmetries of the inputs (rex.model.augment applies them)
+AUGMENTATIONS = ("none", "dihedral")
 
 
 class ModelConfigError(RexError):

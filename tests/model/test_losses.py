@@ -9,7 +9,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from rex.model.inputs import IGNORE  # noqa: E402
-from rex.model.losses import LossConfig, LossConfigError, edge_loss, stepwise_weights  # noqa: E402
+from rex.model.loss_config import LossConfig, LossConfigError  # noqa: E402
+from rex.model.losses import edge_loss, stepwise_weights  # noqa: E402
 
 # three routes: A (2 steps, labels 0 1), B (2 steps, labels 0 0), C (1 step, label 1, padded)
 X = [[0.5, -1.0], [2.0, 0.3], [-0.7, 9.9]]  # logit of class 0 per step (class 1 has logit 0)

@@ -57,3 +57,23 @@ def test_the_status_line_names_a_running_dataset_with_its_shards_and_eta():
     }
     line = status_line(status)
     assert line == "experiment x: 1 running, 2 waiting | a 451/1580 shards ETA 10.5 h"
+
+
+def test_the_status_command_reads_an_experiment_without_importing_torch(tmp_path):
+    """Planning and reporting an experiment import neither torch nor Lightning (seconds each)."""
+    import subprocess
+    import sys
+
+    config = tiny_config(tmp_path)
+    probe = (
+        "import sys\n"
+        "from pipeline.experiment.spec import load_experiment\n"
+        "from pipeline.experiment.status import experiment_status\n"
+        "import pipeline.table1.table\n"
+        f"experiment_status(load_experiment({str(config)!r}))\n"
+        "print(sorted(m for m in ('torch', 'lightning') if m in sys.modules))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert done.stdout.strip() == "[]", done.stdout + done.stderr
