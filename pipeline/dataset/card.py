@@ -19,6 +19,7 @@ from pipeline.table1.paper import paper_class_ratio, paper_size, task_difference
 from rex.annotate import class_ratio_per_step
 from rex.atomic import write_atomic
 from rex.problems.compared import CLASS_NAMES
+from rex.wall_time import wall_time
 
 
 @dataclass(frozen=True)
@@ -286,7 +287,7 @@ def _making_time_lines(config: DataConfig) -> list[str]:
     covered = "" if timed == len(entries) else f" (recorded for {timed} of {len(entries)} shards)"
     return [
         "",
-        f"Made in {seconds / 3600:.1f} h of wall time{covered}: {samples / seconds:.2f} instances "
+        f"Made in {wall_time(seconds)} of wall time{covered}: {samples / seconds:.2f} instances "
         "per second. The time is that of the job's runs (the union of the intervals its shards "
         "were being made), not the hours between them.",
     ]

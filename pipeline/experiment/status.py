@@ -20,6 +20,7 @@ from pipeline.experiment.sizes import SizeStep
 from pipeline.experiment.spec import Plan, ShipStep, TrainingStep
 from pipeline.training.run_record import read_history
 from rex.atomic import write_atomic
+from rex.wall_time import wall_time
 
 DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time
 #: a running dataset's pace is read from the shards it wrote in this window (its current run)
@@ -173,7 +174,7 @@ def status_line(status: dict) -> str:
             eta = entry.get("eta_seconds")
             running.append(
                 f"{name} {entry['shards']}/{entry['of']} shards"
-                + (f" ETA {_duration(eta)}" if eta is not None else "")
+                + (f" ETA {wall_time(eta)}" if eta is not None else "")
             )
     for key, entry in status["trainings"].items():
         if entry["state"] != "running" or "epoch" not in entry:
@@ -183,15 +184,11 @@ def status_line(status: dict) -> str:
         running.append(
             f"{key} epoch {entry['epoch']}/{entry.get('max_epochs')}"
             + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
-            + (f" ETA <= {eta / 60:.0f} min" if eta is not None else "")
+            + (f" ETA <= {wall_time(eta)}" if eta is not None else "")
         )
     return f"experiment {status['experiment']}: {counts}" + (
         " | " + "; ".join(running) if running else ""
     )
-
-
-def _duration(seconds: float) -> str:
-    return f"{seconds / 3600:.1f} h" if seconds >= 5400 else f"{seconds / 60:.0f} min"
 
 
 def _read_driver(plan: Plan) -> dict:

@@ -20,6 +20,7 @@ from pipeline.table1.paper import paper_f1, paper_size, task_difference
 from pipeline.training.run_record import TrainResult, read_run
 from rex.atomic import write_atomic
 from rex.errors import RexError
+from rex.wall_time import wall_time
 
 
 @dataclass(frozen=True)
@@ -196,12 +197,6 @@ def _percent(value: float | None) -> str:
     return "—" if value is None or math.isnan(value) else f"{100 * value:.1f}"
 
 
-def _duration(seconds: float | None) -> str:
-    if seconds is None:
-        return "—"
-    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
-
-
 def table1_markdown(
     problem: str,
     customers: int,
@@ -263,7 +258,7 @@ def table1_markdown(
                     _train_instances(run),
                     str(run.epochs) if run else "—",
                     (run.precision or "—") if run else "—",
-                    _duration(run.train_seconds) if run else "—",
+                    wall_time(run.train_seconds) if run and run.train_seconds is not None else "—",
                     (run.hardware or "—") if run else "—",
                 ]
             )

@@ -86,7 +86,7 @@ def test_a_card_gives_the_wall_time_and_rate_its_shards_record(tmp_path):
     data["shards"][0].update(made_at=1000.0, seconds=1800.0)
     manifest.write_text(json.dumps(data))
     assert (
-        "Made in 0.5 h of wall time (recorded for 1 of 2 shards)" in write_card(config).read_text()
+        "Made in 30 min of wall time (recorded for 1 of 2 shards)" in write_card(config).read_text()
     )
     data["shards"][1].update(made_at=2800.0, seconds=1800.0)
     manifest.write_text(json.dumps(data))
@@ -96,4 +96,4 @@ def test_a_card_gives_the_wall_time_and_rate_its_shards_record(tmp_path):
     data["shards"][0].update(made_at=10.0, seconds=2.0)
     data["shards"][1].update(made_at=12.0, seconds=2.0)
     manifest.write_text(json.dumps(data))
-    assert ": 1.00 instances per second" in write_card(config).read_text()  # 4 samples in 4 s
+    assert "Made in 4 s of wall time: 1.00 instances per second" in write_card(config).read_text()
