@@ -5,6 +5,7 @@
 #   python jobs/experiment.py --config configs/experiments/table1-n20.yaml
 name: table1-n20
 runs: runs/experiments
+cards: results/datasets  # each card, class-ratio figure and manifest summary, once made
 train_overrides:
 - trainer.max_epochs=100
 - trainer.threads=1

@@ -16,6 +16,7 @@
 # sets use seeds of their own (seed=5000000), so they share no instance seed with the N = 50 sets.
 name: table1-n50
 runs: runs/experiments
+cards: results/datasets  # each card, class-ratio figure and manifest summary, once made
 # one training beside each dataset job: the next dataset keeps a core while the last one's
 # rows train (the others start as trainings finish and datasets complete)
 trainings_beside_datasets: 1

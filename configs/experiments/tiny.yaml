@@ -5,6 +5,7 @@
 name: tiny
 runs: runs/experiments
 models: runs/experiments/tiny/models
+cards: runs/experiments/tiny/cards
 tracking:
   experiment: rex-tiny
 train_overrides:

@@ -277,6 +277,27 @@ def write_card(config: DataConfig) -> Path:
     return write_atomic(root / "README.md", "\n".join(lines) + "\n")
 
 
+#: what a dataset's card is made of: the files that go on record without the shards
+CARD_FILES = ("README.md", "manifest_summary.json", "class_ratio_train.png")
+
+
+def publish_card(config: DataConfig, to: str | Path) -> list[Path]:
+    """Copy the dataset's card, class-ratio figure and manifest summary into folder ``to``.
+
+    The shards stay where they are (they are never committed); these small files are the
+    dataset's record (``results/datasets/<name>/`` in this repository). Each copy is
+    atomic, so an interrupted copy leaves the previous card whole. Returns the files
+    written; a file the card does not have (no training split: no figure) is left out.
+    """
+    root, to = Path(config.output), Path(to)
+    to.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in CARD_FILES:
+        if (root / name).is_file():
+            written.append(write_atomic(to / name, (root / name).read_bytes()))
+    return written
+
+
 def _making_time_lines(config: DataConfig) -> list[str]:
     """The dataset's wall time and instances per second, from the shards that record them."""
     entries = [e for split in SPLITS for e in read_manifest(Path(config.output) / split).values()]

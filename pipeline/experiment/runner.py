@@ -221,7 +221,8 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
         if step.name not in needed:
             continue  # every step that reads it is done: the shards need not be here
         release(beside)
-        if reason := _make_dataset_step(step, say, progress, list(pending.values())):
+        in_flight = list(pending.values())
+        if reason := _make_dataset_step(step, say, progress, in_flight, plan.config.cards):
             failed[step.key] = reason
             say.line(f"{step.key}: FAILED: {reason}")
         else:
@@ -326,16 +327,20 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     return status
 
 
-def _make_dataset_step(step, say: _Reporter, progress, training: list[str]) -> str | None:
+def _make_dataset_step(
+    step, say: _Reporter, progress, training: list[str], cards: str | None
+) -> str | None:
     """Make (or finish) one dataset and write its card; why it failed, or None.
 
     A dataset whose labels fail the audit (as soon as they cannot pass,
     :mod:`pipeline.dataset.audit_gate`, or when its last shard is in) fails, and so
     does every table on it; the experiment's other datasets and tables go on.
     ``training``: the trainings in flight meanwhile (the status shows them running).
+    ``cards``: the folder the card is copied into (``<cards>/<name>``), failed or not: a
+    failed dataset's card says why it failed.
     """
     from pipeline.dataset.audit_gate import AuditHopeless
-    from pipeline.dataset.card import audit_failure, write_card
+    from pipeline.dataset.card import audit_failure
     from pipeline.dataset.make import ShardFailed, make_dataset
 
     try:
@@ -343,10 +348,21 @@ def _make_dataset_step(step, say: _Reporter, progress, training: list[str]) -> s
             say.flight([step.key, *training])
             make_dataset(step.config, workers=step.workers, progress=progress)
     except (AuditHopeless, ShardFailed) as exc:
-        write_card(step.config)
+        _write_card(step, say, cards)
         return str(exc)
-    write_card(step.config)
+    _write_card(step, say, cards)
     return audit_failure(step.config)
+
+
+def _write_card(step, say: _Reporter, cards: str | None) -> None:
+    """Write the dataset's card beside its shards, and copy it into ``<cards>/<name>``."""
+    from pipeline.dataset.card import publish_card, write_card
+
+    write_card(step.config)
+    if cards is not None:
+        to = Path(cards) / step.name
+        if publish_card(step.config, to):
+            say.line(f"{step.key}: card copied to {to}")
 
 
 def _reason(exc: BaseException) -> str:

@@ -115,6 +115,9 @@ class ExperimentConfig:
     name: str = "experiment"
     runs: str = "runs/experiments"  # training run directories: <runs>/<name>/<table>/<variant>
     models: str = "models"  # where the tables' ``ship`` variants go: <models>/<table>/<variant>
+    # where each dataset's card, class-ratio figure and manifest summary are copied when its
+    # job ends (<cards>/<dataset>, e.g. results/datasets, so they go on record); None: not
+    cards: str | None = None
     tracking: TrackingEntry = field(default_factory=TrackingEntry)
     train_overrides: list[str] = field(default_factory=list)  # every training gets these
     # how many trainings may run while a dataset is being made (None: as many as fit): on

@@ -97,3 +97,21 @@ def test_a_card_gives_the_wall_time_and_rate_its_shards_record(tmp_path):
     data["shards"][1].update(made_at=12.0, seconds=2.0)
     manifest.write_text(json.dumps(data))
     assert "Made in 4 s of wall time: 1.00 instances per second" in write_card(config).read_text()
+
+
+def test_a_published_card_is_the_card_its_figure_and_summary_byte_for_byte(tmp_path):
+    """publish_card copies the card, class-ratio figure and manifest summary, and no shard."""
+    from pipeline.dataset.card import CARD_FILES, publish_card
+
+    config = make_all(["problem=tsptw", *TINY, "splits.train=4"], tmp_path / "d")
+    write_card(config)
+    to = tmp_path / "results" / "tsptw"
+    written = publish_card(config, to)
+    assert sorted(p.name for p in written) == sorted(CARD_FILES)
+    assert sorted(p.name for p in to.iterdir()) == sorted(CARD_FILES)  # no shard, no temp file
+    for name in CARD_FILES:
+        assert (to / name).read_bytes() == (tmp_path / "d" / name).read_bytes()
+    (tmp_path / "d" / "class_ratio_train.png").unlink()  # a card without its figure
+    (to / "README.md").write_text("an older card\n")
+    assert "class_ratio_train.png" not in [p.name for p in publish_card(config, to)]
+    assert (to / "README.md").read_bytes() == (tmp_path / "d" / "README.md").read_bytes()

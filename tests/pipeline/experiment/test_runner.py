@@ -32,6 +32,7 @@ def tiny_config(tmp_path: Path, **changes) -> Path:
     data["tables"]["tsptw8"]["out"] = str(tmp_path / "table1" / "tsptw8")
     data["sizes"]["out"] = str(tmp_path / "sizes")
     data["models"] = str(tmp_path / "models")
+    data["cards"] = str(tmp_path / "cards")
     for key, value in changes.items():
         data[key] = value
     path = tmp_path / "experiment.yaml"
@@ -105,6 +106,12 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
     }
     status = json.loads(run_job(config, "--status").stdout)
     assert status["counts"] == {"done": 7}
+    for name in ("tsptw8", "tsptw12"):  # each card went on record, as written beside its shards
+        for file in ("README.md", "manifest_summary.json"):
+            card = tmp_path / "cards" / name / file
+            assert card.read_bytes() == (tmp_path / "data" / name / file).read_bytes()
+    assert (tmp_path / "cards" / "tsptw8" / "class_ratio_train.png").is_file()
+    assert "data/tsptw8: card copied to" in log
     check_shipped_model(tmp_path, runs["ec_ce"])
     check_size_rows(tmp_path, config)
 
