@@ -21,6 +21,10 @@ from rex.atomic import write_atomic
 from rex.problems.compared import CLASS_NAMES
 from rex.wall_time import wall_time
 
+#: the files of a dataset's card, beside its shards: what goes on record without them
+CARD, SUMMARY, FIGURE = "README.md", "manifest_summary.json", "class_ratio_train.png"
+CARD_FILES = (CARD, SUMMARY, FIGURE)
+
 
 @dataclass(frozen=True)
 class AuditSummary:
@@ -208,7 +212,7 @@ def write_manifest_summary(
     root = Path(config.output)
     summaries = summaries or {split: split_summary(config, split) for split in SPLITS}
     payload = {split: asdict(summary) for split, summary in summaries.items()}
-    return write_atomic(root / "manifest_summary.json", json.dumps(payload, indent=1) + "\n")
+    return write_atomic(root / SUMMARY, json.dumps(payload, indent=1) + "\n")
 
 
 def write_card(config: DataConfig) -> Path:
@@ -263,22 +267,18 @@ def write_card(config: DataConfig) -> Path:
             train_per_step = per_step
     lines += _paper_ratio_lines(config)
     if train_per_step is not None and train_per_step.size:
-        plot_ratios(train_per_step, names, root / "class_ratio_train.png")
+        plot_ratios(train_per_step, names, root / FIGURE)
         lines += [
             "",
             "Share of each class per step (train split, the paper's Fig. 3):",
             "",
-            "![class ratio per step](class_ratio_train.png)",
+            f"![class ratio per step]({FIGURE})",
         ]
     lines += _audit_lines(config, names)
     lines += _counterfactual_lines(root / "cf")
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
-    return write_atomic(root / "README.md", "\n".join(lines) + "\n")
-
-
-#: what a dataset's card is made of: the files that go on record without the shards
-CARD_FILES = ("README.md", "manifest_summary.json", "class_ratio_train.png")
+    return write_atomic(root / CARD, "\n".join(lines) + "\n")
 
 
 def publish_card(config: DataConfig, to: str | Path) -> list[Path]:
