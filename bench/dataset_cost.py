@@ -128,12 +128,15 @@ def shipped(name: str, overrides: list[str] | None = None) -> DataConfig:
 
 
 def audited_share(config: DataConfig) -> float:
-    """Share of the full-size dataset's instances the exact audit re-labels (1 %, >= 200 per split)."""
+    """Share of the full-size dataset's instances the exact audit re-labels (the config's audit)."""
     if config.annotator == config.audit.annotator or config.audit.fraction <= 0:
         return 0.0
     audited = total = 0
     for split in ("train", "val", "test", "cf"):
-        audited += shard_count(config, split) * audit_size(config, split, config.shard_size)
+        audited += sum(
+            audit_size(config, split, config.shard_size, index)
+            for index in range(shard_count(config, split))
+        )
         total += split_sizes(config)[split]
     return audited / total
 

@@ -402,7 +402,8 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
     verdict = "passes" if overall.agreement >= config.audit.min_agreement else "FAILS"
     return [
         *lines,
-        f"Labels by `{config.annotator}`; {100 * config.audit.fraction:g} % of each shard's routes "
+        f"Labels by `{config.annotator}`; {100 * config.audit.fraction:g} % of "
+        f"{_audited_shards(config.audit.shard_stride)} routes "
         f"(at least {config.audit.min_routes} per split) re-labelled by `{overall.annotator}`. "
         f"Overall agreement {100 * overall.agreement:.2f} % on {overall.edges} edges: "
         f"{verdict} the threshold {100 * config.audit.min_agreement:.2f} %.",
@@ -414,6 +415,16 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         *rows,
         *_audit_failure_lines(overall),
     ]
+
+
+def _audited_shards(stride: int) -> str:
+    """Which shards the audit reads, in words (an ordinal for the stride: every 4th shard)."""
+    if stride == 1:
+        return "each shard's"
+    suffix = {1: "st", 2: "nd", 3: "rd"}.get(
+        stride % 10 if stride % 100 not in (11, 12, 13) else 0, "th"
+    )
+    return f"every {stride}{suffix} shard's"
 
 
 def _audit_failure_lines(audit: AuditSummary) -> list[str]:

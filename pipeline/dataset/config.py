@@ -72,15 +72,21 @@ class SolverConfig:
 class AuditConfig:
     """Exact re-labelling of a sample of every split, reported in the card and the manifest.
 
-    ``fraction`` of each shard's routes (and at least ``min_routes`` per split)
-    are labelled by ``annotator`` too; the job fails when the dataset's labels
-    agree with them on fewer than ``min_agreement`` of the edges.
+    ``fraction`` of the routes of every ``shard_stride``-th shard of a split
+    (shards 0, k, 2k, ...; every shard when 1), and together at least
+    ``min_routes`` per split, are labelled by ``annotator`` too; the job fails
+    when the dataset's labels agree with them on fewer than ``min_agreement``
+    of the edges.
     """
 
     annotator: str = "exact"
     fraction: float = 0.01
     min_routes: int = 200
     min_agreement: float = 0.995
+    # a training split of 1,280 shards audits 1,280 routes at 1 route per shard; a stride
+    # thins that where the labels' agreement has room above min_agreement (added later: 1
+    # leaves every earlier config's hash as it was)
+    shard_stride: int = 1
 
 
 @dataclass
@@ -155,6 +161,10 @@ class DataConfig:
             raise ConfigError(f"audit.fraction={self.audit.fraction}: expected a share in [0, 1]")
         if self.audit.min_routes < 0:
             raise ConfigError(f"audit.min_routes={self.audit.min_routes}: expected >= 0")
+        if self.audit.shard_stride < 1:
+            raise ConfigError(
+                f"audit.shard_stride={self.audit.shard_stride}: expected a positive integer"
+            )
         if not 0.0 <= self.audit.min_agreement <= 1.0:
             raise ConfigError(
                 f"audit.min_agreement={self.audit.min_agreement}: expected a share in [0, 1]"
@@ -185,6 +195,8 @@ class DataConfig:
         ):
             if data[key] == default:
                 data.pop(key)
+        if data["audit"]["shard_stride"] == 1:
+            data["audit"].pop("shard_stride")
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 

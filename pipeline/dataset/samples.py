@@ -170,13 +170,16 @@ def _fill(seeds, reserve, make, on_sample):
     return samples, rejected, timings
 
 
-def audit_size(config: DataConfig, split: str, shard_samples: int) -> int:
-    """Routes of one shard the audit re-labels: ``fraction`` of it, and enough for ``min_routes``."""
+def audit_size(config: DataConfig, split: str, shard_samples: int, index: int = 0) -> int:
+    """Routes of shard ``index`` the audit re-labels: none off the ``shard_stride``, else
+    ``fraction`` of it, and enough for ``min_routes`` over the split's audited shards."""
     audit = config.audit
-    if audit.fraction <= 0 or shard_samples == 0:
+    if audit.fraction <= 0 or shard_samples == 0 or index % audit.shard_stride:
         return 0
-    shards = max(1, shard_count(config, split))
-    wanted = max(math.ceil(audit.fraction * shard_samples), math.ceil(audit.min_routes / shards))
+    audited_shards = math.ceil(max(1, shard_count(config, split)) / audit.shard_stride)
+    wanted = max(
+        math.ceil(audit.fraction * shard_samples), math.ceil(audit.min_routes / audited_shards)
+    )
     return min(shard_samples, wanted)
 
 
@@ -190,7 +193,7 @@ def audit_counts(names: tuple[str, ...], pairs) -> dict:
 
 def _with_audit(config: DataConfig, result: ShardResult, tools: ShardTools) -> ShardResult:
     """Re-label the shard's first routes with the audit annotator and count agreement."""
-    count = audit_size(config, result.split, len(result.samples))
+    count = audit_size(config, result.split, len(result.samples), result.index)
     if count == 0 or tools.auditor is None:
         return result  # nothing asked, or the labels are the audit annotator's own
     auditor = tools.auditor

@@ -218,10 +218,12 @@ def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_pat
     data = OmegaConf.to_container(OmegaConf.structured(config), resolve=True)
     for key in ("output", "cvrp_kept", "pctsptw_compared", "annotator_options"):
         data.pop(key)
+    data["audit"].pop("shard_stride")
     before = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
     assert config.hash() == before
     assert load_config(None, [*SMALL, "cvrp_kept=reference"]).hash() != before
     assert load_config(None, [*SMALL, "pctsptw_compared=pctsp"]).hash() != before
+    assert load_config(None, [*SMALL, "audit.shard_stride=2"]).hash() != before
     lkh = load_config(None, [*SMALL, "annotator=lkh"]).hash()
     assert (
         load_config(None, [*SMALL, "annotator=lkh", "annotator_options.max_trials=5"]).hash() != lkh
@@ -306,11 +308,50 @@ def test_audit_size_covers_one_percent_and_the_minimum_routes():
     assert audit_size(config, "val", 250) == 5  # 200 routes over 40 shards
 
 
+def test_a_shard_stride_audits_every_kth_shard_and_still_the_minimum_routes():
+    """audit.shard_stride=4: shards 0, 4, 8, ... audited, the split's minimum kept."""
+    from pipeline.dataset.samples import audit_size, shard_count
+
+    config = load_config(
+        None, ["problem=cvrp", "splits.train=128000", "splits.val=10000", "audit.shard_stride=4"]
+    )
+    train = [audit_size(config, "train", 100, i) for i in range(shard_count(config, "train"))]
+    assert train[:8] == [1, 0, 0, 0, 1, 0, 0, 0] and sum(train) == 320  # 1 % of 320 shards
+    val = [audit_size(config, "val", 100, i) for i in range(shard_count(config, "val"))]
+    assert val[:4] == [8, 0, 0, 0] and sum(val) == 200  # 200 routes over 25 audited shards
+    odd = load_config(None, ["problem=cvrp", "splits.val=1000", "audit.shard_stride=3"])
+    assert sum(audit_size(odd, "val", 100, i) for i in range(10)) >= 200  # shards 0, 3, 6, 9
+
+
+def test_a_strided_audit_labels_only_its_shards_and_says_so_in_the_card(tmp_path):
+    """A real dataset with shard_stride=2: train shard 0 audited, shard 1 not; the card says which."""
+    from pipeline.dataset.card import audit_summary, write_card
+
+    config = load_config(
+        None,
+        [
+            *SMALL,
+            "annotator=lkh",
+            "audit.fraction=0.5",
+            "audit.min_routes=0",
+            "audit.shard_stride=2",
+            f"output={tmp_path}",
+        ],
+    )
+    for split, index in missing_shards(config):
+        save_shard(config, make_shard(config, split, index))
+    entries = read_manifest(tmp_path / "train")
+    assert entries[shard_name(0)].audit["samples"] == 2 and entries[shard_name(1)].audit is None
+    assert audit_summary(config).edges > 0
+    assert "50 % of every 2nd shard's routes" in write_card(config).read_text()
+
+
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
         (["audit.fraction=2"], "audit.fraction=2.0"),
         (["audit.min_agreement=-1"], "audit.min_agreement"),
+        (["audit.shard_stride=0"], "audit.shard_stride=0: expected a positive integer"),
         (["counterfactual.skipping=maybe"], "counterfactual.skipping='maybe'"),
         (["route_solver.options.time_limit=5"], "time_limit: null"),
     ],
