@@ -115,3 +115,15 @@ def test_a_published_card_is_the_card_its_figure_and_summary_byte_for_byte(tmp_p
     (to / "README.md").write_text("an older card\n")
     assert "class_ratio_train.png" not in [p.name for p in publish_card(config, to)]
     assert (to / "README.md").read_bytes() == (tmp_path / "d" / "README.md").read_bytes()
+
+
+def test_committed_cards_show_their_output_as_a_user_writes_it():
+    """No card under results/datasets/ prints the absolute output folder of the machine that made it."""
+    import re
+    from pathlib import Path
+
+    cards = sorted(Path("results/datasets").glob("*/README.md"))
+    assert cards
+    for card in cards:
+        output = re.search(r"^output: (.+)$", card.read_text(), re.MULTILINE)
+        assert output is not None and not output.group(1).startswith("/"), card
