@@ -12,6 +12,7 @@ nav:
   - Solver notes: solvers.md
   - Explanations and the app: explanations.md
   - Datasets: datasets.md
+  - Dataset settings: dataset-settings.md
   - Training and Table 1: training.md
   - Experiments and shipped models: experiments.md
   - Operations: operations.md

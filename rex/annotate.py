@@ -398,7 +398,7 @@ class HeuristicAnnotator(Annotator):
         same kept set) the disagreeing step agrees after all. No extra solve; off by
         default, so datasets labelled without it keep their bytes. Measure it against exact
         labels before setting it (``bench/dataset_cost.py --candidate``): it helped LKH's
-        PCTSP-50 labels and hurt PyVRP's TSPTW labels of PCTSPTW-50 (docs/datasets.md).
+        PCTSP-50 labels and hurt PyVRP's TSPTW labels of PCTSPTW-50 (docs/dataset-settings.md).
     """
 
     def __init__(

@@ -66,7 +66,7 @@ class LkhOptions:
     ----------
     runs, max_trials, patching_a, patching_c, move_type, seed : int
         The LKH parameters of the same names. ``move_type`` is the k of LKH's sequential
-        k-opt moves (at least 2): 3 labels TSPTW-50 1.56x faster than 5 (docs/datasets.md).
+        k-opt moves (at least 2): 3 labels TSPTW-50 1.56x faster than 5 (docs/dataset-settings.md).
     cvrp_patching : bool
         Apply ``patching_a`` / ``patching_c`` to CVRP too. Off by default: with
         them a CVRP-20 solve takes 14 s instead of 0.2 s.
