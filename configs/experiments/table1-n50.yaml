@@ -27,6 +27,7 @@ train_overrides:
 - trainer.early_stop_min_delta=0.001
 - optim.schedule=plateau
 - optim.plateau_patience=1
+- trainer.checkpoint_minutes=5  # an epoch of 128K N = 50 routes is 16-36 min: a kill costs <= 5
 datasets:
   tsptw50:
     config: configs/data/tsptw50.yaml

@@ -61,6 +61,10 @@ class TrainerSection:
     # scores higher on validation than the best epoch alone, the average is the run's model
     # (tested and exported); 0: the best epoch, the paper's
     average_top_k: int = 0
+    # minutes between checkpoints inside an epoch (checkpoints/last.ckpt, with the place in
+    # the epoch's shuffle): a run killed mid-epoch then loses at most these minutes, not the
+    # epoch; None: a checkpoint at every epoch end only
+    checkpoint_minutes: float | None = None
 
 
 @dataclass
@@ -130,6 +134,11 @@ class TrainConfig:
             raise ConfigError(
                 "trainer.average_top_k must be 0 (off) or >= 2 checkpoints, got "
                 f"{self.trainer.average_top_k}"
+            )
+        minutes = self.trainer.checkpoint_minutes
+        if minutes is not None and (not math.isfinite(minutes) or minutes <= 0):
+            raise ConfigError(
+                f"trainer.checkpoint_minutes must be > 0 or null (epoch ends only), got {minutes}"
             )
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")

@@ -105,6 +105,9 @@ class RouteShards(IterableDataset):
         self.shuffle, self.seed, self.buffer = shuffle, seed, buffer
         self.cache = cache
         self.epoch = 0
+        #: examples the next iteration drops first: the part of the epoch a resumed run
+        #: trained before it was stopped (:class:`ResumableLoader`)
+        self.skip = 0
 
     def __len__(self) -> int:
         return sum(s.take for s in self.slices)
@@ -127,6 +130,13 @@ class RouteShards(IterableDataset):
         return [self.slices[i] for i in order[part::parts]]
 
     def __iter__(self) -> Iterator[RouteExample]:
+        skip, self.skip = self.skip, 0
+        examples = self._ordered()
+        for _ in range(skip):  # the same order as the stopped run's, so its rest follows
+            next(examples, None)
+        yield from examples
+
+    def _ordered(self) -> Iterator[RouteExample]:
         info = get_worker_info()
         worker = info.id if info else 0
         rng = np.random.default_rng([self.seed, self.epoch, worker, 1])
@@ -161,6 +171,31 @@ class RouteShards(IterableDataset):
             self.cache[key] = made
 
 
+class ResumableLoader(DataLoader):
+    """The training loader, whose place in an epoch travels in a mid-epoch checkpoint.
+
+    Lightning saves a loader's ``state_dict`` in the checkpoint and hands it back to
+    ``load_state_dict`` when a run resumes. The state is the epoch and the batches trained
+    in it (``trained``: the trainer's processed-batch count, since Lightning fetches a
+    batch ahead of the one it trains); a resume into that epoch drops those batches' routes
+    from the epoch's order, so the run goes on with the batches it had not trained. Only
+    without loader workers, whose batches interleave.
+    """
+
+    trained = None  # () -> batches trained in the current epoch; set by the data module
+
+    def state_dict(self) -> dict:
+        batches = self.trained() if self.trained is not None and not self.num_workers else 0
+        return {"epoch": self.dataset.epoch, "batches": int(batches)}
+
+    def load_state_dict(self, state: dict) -> None:
+        batches = int(state.get("batches", 0))
+        if self.num_workers or state.get("epoch") != self.dataset.epoch:
+            return  # another epoch's place (a checkpoint from an epoch end), or workers
+        if 0 < batches < len(self):
+            self.dataset.skip = batches * self.batch_size
+
+
 class RouteDataModule(L.LightningDataModule):
     """Train / val / test (and CF test) loaders over a dataset directory."""
 
@@ -183,7 +218,9 @@ class RouteDataModule(L.LightningDataModule):
         # examples are built once per run; worker processes could not hand their cache back
         self._cache: dict | None = {} if cache and num_workers == 0 else None
 
-    def _loader(self, split: str, *, shuffle: bool, limit: int | None) -> DataLoader:
+    def _loader(
+        self, split: str, *, shuffle: bool, limit: int | None, kind: type = DataLoader
+    ) -> DataLoader:
         dataset = RouteShards(
             self.root / split,
             shuffle=shuffle,
@@ -195,7 +232,7 @@ class RouteDataModule(L.LightningDataModule):
         if shuffle and self.trainer is not None:
             dataset.set_epoch(self.trainer.current_epoch)
         workers = min(self.hparams.num_workers, len(dataset.slices))
-        return DataLoader(
+        return kind(
             dataset,
             batch_size=self.hparams.batch_size,
             collate_fn=collate,
@@ -223,7 +260,14 @@ class RouteDataModule(L.LightningDataModule):
         return sum(s.take for s in slices)
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", shuffle=True, limit=self.hparams.train_limit)
+        loader = self._loader(
+            "train", shuffle=True, limit=self.hparams.train_limit, kind=ResumableLoader
+        )
+        trainer = self.trainer
+        if trainer is not None:
+            progress = trainer.fit_loop.epoch_loop.batch_progress
+            loader.trained = lambda: progress.current.processed
+        return loader
 
     def val_dataloader(self) -> DataLoader:
         return self._loader("val", shuffle=False, limit=self.hparams.val_limit)

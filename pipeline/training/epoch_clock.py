@@ -20,9 +20,11 @@ class EpochClock(Callback):
     def __init__(self) -> None:
         self.seconds: list[float] = []
         self._started: float | None = None
+        self._carried = 0.0  # seconds of the current epoch before a mid-epoch resume
 
     def on_train_epoch_start(self, trainer, pl_module) -> None:
-        self._started = time.perf_counter()
+        self._started = time.perf_counter() - self._carried
+        self._carried = 0.0
 
     def on_validation_end(self, trainer, pl_module) -> None:
         # the epoch's validation runs after its training batches; count both, once
@@ -37,10 +39,14 @@ class EpochClock(Callback):
         return float(sum(self.seconds))
 
     def state_dict(self) -> dict:
-        return {"seconds": list(self.seconds)}
+        state: dict = {"seconds": list(self.seconds)}
+        if self._started is not None:  # saved inside an epoch: its seconds so far go along
+            state["running"] = time.perf_counter() - self._started
+        return state
 
     def load_state_dict(self, state_dict: dict) -> None:
         self.seconds = [float(s) for s in state_dict.get("seconds", [])]
+        self._carried = float(state_dict.get("running", 0.0))
 
 
 def hardware(threads: int | None) -> str:

@@ -145,6 +145,32 @@ class EdgeClassifierModule(L.LightningModule):
             "routes": len(truth),
         }
 
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        # a checkpoint inside an epoch (IntervalCheckpoint) carries the epoch's training
+        # figures so far, so the resumed epoch's loss and macro-F1 cover all its batches;
+        # at an epoch end they were already turned into the epoch's figures (nothing here)
+        truth, predicted = self._seen.get("train", ([], []))
+        if not truth:
+            return
+        # tensors and plain numbers: Lightning reads checkpoints with torch's weights-only loader
+        checkpoint["rex_running_train"] = {
+            "lengths": torch.tensor([len(t) for t in truth], dtype=torch.int32),
+            "truth": torch.from_numpy(np.concatenate(truth).astype(np.int8)),
+            "predicted": torch.from_numpy(np.concatenate(predicted).astype(np.int8)),
+            "loss": [float(v) for v in self._losses.get("train", [0.0, 0])],
+        }
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        running = checkpoint.get("rex_running_train")
+        if running is None:
+            return
+        cuts = np.cumsum(running["lengths"].numpy())[:-1]
+        self._seen["train"] = (
+            np.split(running["truth"].numpy().astype(np.int64), cuts),
+            np.split(running["predicted"].numpy().astype(np.int64), cuts),
+        )
+        self._losses["train"] = [float(running["loss"][0]), int(running["loss"][1])]
+
     def on_validation_epoch_start(self) -> None:
         # validation runs after the epoch's training batches and before on_train_epoch_end:
         # the training figures are complete here, so one epoch's history row holds both

@@ -45,6 +45,7 @@ from pipeline.training.data import RouteDataModule, dataset_problem
 from pipeline.training.epoch_clock import EpochClock, hardware
 from pipeline.training.epoch_history import EpochHistory
 from pipeline.training.epoch_line import EpochLine
+from pipeline.training.interval_checkpoint import IntervalCheckpoint
 from pipeline.training.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.training.module import EdgeClassifierModule
 from pipeline.training.run_record import HISTORY, TrainResult
@@ -115,6 +116,7 @@ RESUMABLE_CHANGES = {
         "early_stop_patience",
         "early_stop_min_delta",
         "log_every_n_steps",
+        "checkpoint_minutes",
     ),
     "optim": SCHEDULE_KEYS,
     "tracking": ("parent_run_id",),  # an experiment rerun makes a new parent run
@@ -351,6 +353,12 @@ def _callbacks(config: TrainConfig, run_dir: Path, best, clock: EpochClock) -> l
     # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
     lr = LearningRateMonitor(logging_interval="epoch")
     callbacks = [best, clock, history, EpochLine(history), lr]
+    if config.trainer.checkpoint_minutes is not None:
+        callbacks.append(
+            IntervalCheckpoint(
+                run_dir / "checkpoints" / "last.ckpt", config.trainer.checkpoint_minutes
+            )
+        )
     if config.trainer.early_stop_patience is not None:
         callbacks.append(
             EarlyStopping(

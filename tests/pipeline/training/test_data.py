@@ -46,6 +46,36 @@ def test_shuffle_repeats_per_epoch_and_changes_between_epochs(tiny_dataset):
     assert sorted(epoch(0)) == sorted(epoch(1))
 
 
+def test_a_resumed_epoch_yields_the_batches_its_stopped_run_had_not_trained(tiny_dataset):
+    """ResumableLoader: a saved place (epoch, batches) skips those batches of that epoch only."""
+    from pipeline.training.data import ResumableLoader
+    from rex.model.inputs import collate
+
+    def loader(epoch):
+        data = RouteShards(tiny_dataset / "train", shuffle=True, seed=3, buffer=8)
+        data.set_epoch(epoch)
+        return ResumableLoader(data, batch_size=5, collate_fn=collate)
+
+    def tails(batches):
+        return [b.tails.tolist() for b in batches]
+
+    whole = tails(loader(2))
+    stopped = loader(2)
+    stopped.trained = lambda: 3
+    state = stopped.state_dict()
+    assert state == {"epoch": 2, "batches": 3}
+    resumed = loader(2)
+    resumed.load_state_dict(state)
+    assert tails(resumed) == whole[3:] and len(resumed) == len(whole) == 5
+    assert tails(resumed) == whole  # the skip is for the resumed epoch's first pass only
+    other = loader(3)
+    other.load_state_dict(state)  # a place in epoch 2 says nothing of epoch 3
+    assert len(tails(other)) == 5
+    ended = loader(2)
+    ended.load_state_dict({"epoch": 2, "batches": 5})  # an epoch-end checkpoint: no skip
+    assert tails(ended) == whole
+
+
 def test_dataset_problem_is_read_from_the_data(tiny_dataset):
     assert dataset_problem(tiny_dataset / "train") == ("tsptw", 8)
 

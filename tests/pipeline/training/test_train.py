@@ -154,6 +154,8 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["model.positional_encoding=rope"], "model.positional_encoding 'rope': expected one of"),
         (["optim.weight_decay=-0.1"], "optim.weight_decay must be >= 0, got -0.1"),
         (["loss.label_smoothing=1.5"], "loss.label_smoothing must lie in"),
+        (["trainer.checkpoint_minutes=0"], "trainer.checkpoint_minutes must be > 0 or null"),
+        (["trainer.checkpoint_minutes=nan"], "trainer.checkpoint_minutes must be > 0"),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):

@@ -105,6 +105,46 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
 
 
 @pytest.mark.slow
+@pytest.mark.slow
+def test_a_run_killed_inside_an_epoch_resumes_there_to_the_weights_and_curve_of_an_unstopped_one(
+    tiny_dataset, tmp_path
+):
+    """checkpoint_minutes: a SIGKILL between two epoch ends costs no epoch; same weights, same curve."""
+    from pipeline.training.run_record import read_history
+
+    uri, two = f"sqlite:///{tmp_path}/mlflow.db", "trainer.max_epochs=2"
+    whole = train(
+        load_train_config(
+            "configs/model/ec_ce.yaml",
+            [*SLOW_STEPS, two, f"output={tmp_path}/whole", f"tracking.uri={uri}"],
+        ),
+        tiny_dataset,
+    )
+    # a checkpoint after every batch; killed at the first one, inside the first epoch
+    every_batch = "trainer.checkpoint_minutes=0.00001"
+    args = [*command(tiny_dataset, tmp_path / "cut", uri), two, every_batch]
+    stopped = start_and_stop_after_first_epoch(args, signal.SIGKILL)
+    assert stopped.returncode == -signal.SIGKILL
+    saved = torch.load(tmp_path / "cut" / "checkpoints" / "last.ckpt", weights_only=False)
+    trained = saved["loops"]["fit_loop"]["epoch_loop.batch_progress"]["current"]["processed"]
+    assert 0 < trained < 24  # inside an epoch of 24 batches of one route
+    assert len(saved["rex_running_train"]["lengths"]) == trained
+    resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert json.loads(resumed.stdout)["epochs"] == 2
+    ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
+    theirs = load_classifier(whole.classifier).state_dict()
+    assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+    curve = [
+        {k: v for k, v in row.items() if k != "seconds"}
+        for row in read_history(tmp_path / "cut")["epochs"]
+    ]
+    assert curve == [
+        {k: v for k, v in row.items() if k != "seconds"}
+        for row in read_history(tmp_path / "whole")["epochs"]
+    ]
+
+
 def test_ctrl_c_that_finds_the_tracking_store_locked_still_stops_cleanly(tiny_dataset, tmp_path):
     """Lightning's "mark the run failed" meets a locked store (as after a Ctrl-C inside an
     MLflow write): exit 130 and the resume hint all the same, and the rerun resumes."""
