@@ -326,20 +326,10 @@ def test_a_shard_stride_audits_every_kth_shard_and_still_the_minimum_routes():
 def test_a_strided_audit_labels_only_its_shards_and_says_so_in_the_card(tmp_path):
     """A real dataset with shard_stride=2: train shard 0 audited, shard 1 not; the card says which."""
     from pipeline.dataset.card import audit_summary, write_card
+    from tests.pipeline.dataset.test_provenance import make_all
 
-    config = load_config(
-        None,
-        [
-            *SMALL,
-            "annotator=lkh",
-            "audit.fraction=0.5",
-            "audit.min_routes=0",
-            "audit.shard_stride=2",
-            f"output={tmp_path}",
-        ],
-    )
-    for split, index in missing_shards(config):
-        save_shard(config, make_shard(config, split, index))
+    audit = ["audit.fraction=0.5", "audit.min_routes=0", "audit.shard_stride=2"]
+    config = make_all([*SMALL, "annotator=lkh", *audit], tmp_path)
     entries = read_manifest(tmp_path / "train")
     assert entries[shard_name(0)].audit["samples"] == 2 and entries[shard_name(1)].audit is None
     assert audit_summary(config).edges > 0
