@@ -140,6 +140,12 @@ class TrainConfig:
             raise ConfigError(
                 f"trainer.checkpoint_minutes must be > 0 or null (epoch ends only), got {minutes}"
             )
+        if minutes is not None and self.data.num_workers:
+            # workers interleave their batches: no place in the epoch to resume at
+            raise ConfigError(
+                f"trainer.checkpoint_minutes={minutes} needs data.num_workers=0, got "
+                f"{self.data.num_workers}"
+            )
         if self.trainer.max_epochs < 1:
             raise ConfigError(f"trainer.max_epochs must be >= 1, got {self.trainer.max_epochs}")
         check_choice(self.trainer.precision, PRECISIONS, "trainer.precision", ConfigError)

@@ -156,6 +156,10 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
         (["loss.label_smoothing=1.5"], "loss.label_smoothing must lie in"),
         (["trainer.checkpoint_minutes=0"], "trainer.checkpoint_minutes must be > 0 or null"),
         (["trainer.checkpoint_minutes=nan"], "trainer.checkpoint_minutes must be > 0"),
+        (
+            ["trainer.checkpoint_minutes=5", "data.num_workers=2"],
+            "trainer.checkpoint_minutes=5.0 needs data.num_workers=0, got 2",
+        ),
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
