@@ -1,10 +1,10 @@
 """How far a dataset job has got: shards and instances per split, and the work left.
 
 A paper-size dataset takes many hours and is made across several runs of the
-same command; this says, from the manifests and the per-sample timing
-sidecars alone, what is made and how many worker-hours the rest needs at the
-rate measured so far (each split at its own rate: counterfactual samples cost
-other work than actual ones).
+same command; this says, from the manifests (and the per-sample timing sidecars
+of shards made before manifests recorded making times) alone, what is made and
+how many worker-hours the rest needs at the rate measured so far (each split at
+its own rate: counterfactual samples cost other work than actual ones).
 """
 
 from __future__ import annotations
@@ -21,8 +21,11 @@ from pipeline.dataset.shards import read_manifest
 class SplitProgress:
     """One split: shards and instances made against the config's, and their measured cost.
 
-    ``seconds_per_instance`` is the mean of solve + annotate seconds over the
-    made shards' samples (None before any shard of the split is made).
+    ``seconds_per_instance`` is the made shards' worker seconds per instance: the
+    seconds their manifest entries say each took to make (routes, labels, the audit's
+    extra labels, writing) over their instances; for shards whose entries record no
+    time, the mean of their samples' solve + annotate seconds (None before any shard
+    of the split is made).
     """
 
     split: str
@@ -66,8 +69,8 @@ class DatasetProgress:
         """Worker-hours the missing instances need: each split at its own measured rate, a
         split not started yet at the mean rate. None before anything is measured.
 
-        The rate is the samples' own solve and label time in their workers (under whatever
-        else ran then); the audit's extra labels and Ray's scheduling add a few per cent.
+        The rate is the shards' making time in their workers, under whatever else ran
+        then (the exact audit is some 15 % of a TSPTW-50 training shard).
         """
         mean = self.seconds_per_instance
         if mean is None:
@@ -128,7 +131,6 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
             continue
         directory = Path(config.output) / split
         made = read_manifest(directory)
-        seconds = [t.solve_seconds + t.annotate_seconds for t in read_timings(directory, made)]
         splits.append(
             SplitProgress(
                 split,
@@ -136,7 +138,16 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
                 total,
                 sum(entry.samples for entry in made.values()),
                 instances,
-                sum(seconds) / len(seconds) if seconds else None,
+                _seconds_per_instance(directory, made),
             )
         )
     return DatasetProgress(tuple(splits))
+
+
+def _seconds_per_instance(directory: Path, made: dict) -> float | None:
+    """Worker seconds per instance of a split's made shards (see :class:`SplitProgress`)."""
+    timed = [e for e in made.values() if e.seconds is not None and e.samples]
+    if timed:
+        return sum(e.seconds for e in timed) / sum(e.samples for e in timed)
+    seconds = [t.solve_seconds + t.annotate_seconds for t in read_timings(directory, made)]
+    return sum(seconds) / len(seconds) if seconds else None

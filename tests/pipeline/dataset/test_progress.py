@@ -50,6 +50,15 @@ def test_made_shards_count_and_their_measured_rate_prices_the_rest(one_shard_mad
     assert progress.line().startswith("1 of 5 shards made; 8 instances left, about ")
 
 
+def test_a_shard_that_records_its_making_time_prices_the_rest_by_it(tmp_path):
+    """The manifest's making seconds (audit and writing included) beat the samples' own times."""
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    save_shard(config, make_shard(config, "train", 0), seconds=12.0)
+    progress = dataset_progress(config)
+    assert progress.splits[0].seconds_per_instance == pytest.approx(6.0)  # 12 s, 2 instances
+    assert progress.worker_hours_left == pytest.approx(8 * 6.0 / 3600)
+
+
 def test_rex_data_progress_prints_the_summary_of_a_config(one_shard_made, capsys):
     """The command takes the job's config and overrides and prints JSON per split."""
     args = ["data", "progress", *SMALL, f"output={one_shard_made.output}"]
