@@ -9,6 +9,7 @@ shard stops training with a ``ShardError`` naming the file.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,10 +132,8 @@ class RouteShards(IterableDataset):
 
     def __iter__(self) -> Iterator[RouteExample]:
         skip, self.skip = self.skip, 0
-        examples = self._ordered()
-        for _ in range(skip):  # the same order as the stopped run's, so its rest follows
-            next(examples, None)
-        yield from examples
+        # the same order as the stopped run's, so its rest follows
+        yield from itertools.islice(self._ordered(), skip, None)
 
     def _ordered(self) -> Iterator[RouteExample]:
         info = get_worker_info()

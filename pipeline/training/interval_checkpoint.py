@@ -17,6 +17,8 @@ from pathlib import Path
 
 from lightning.pytorch.callbacks import Callback
 
+from rex.atomic import temporary_path
+
 
 class IntervalCheckpoint(Callback):
     """Save the whole training state to ``path`` every ``minutes`` of training.
@@ -44,8 +46,13 @@ class IntervalCheckpoint(Callback):
             return
         if batch_idx + 1 >= trainer.num_training_batches:
             return  # the epoch ends here: its own checkpoint comes after validation
+        # Lightning writes to a path, not a handle: rex.atomic's temporary name and rename
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        partial = self.path.with_name(self.path.name + ".partial")
-        trainer.save_checkpoint(partial)
-        os.replace(partial, self.path)
+        tmp = temporary_path(self.path)
+        try:
+            trainer.save_checkpoint(tmp)
+            os.replace(tmp, self.path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
         self._since = time.monotonic()
