@@ -41,6 +41,7 @@ from pipeline.dataset.samples import (
     save_shard,
     split_sizes,
 )
+from rex.wall_time import wall_time
 
 ACTOR_OPTIONS = {"max_restarts": -1, "max_task_retries": 3}
 # a shard whose task still fails after Ray's own retries is resubmitted this often
@@ -322,7 +323,7 @@ def in_flight_line(flights: list[InFlight], config: DataConfig) -> str:
         elapsed = now - f.started
         rate = f.done / elapsed if elapsed > 0 else 0.0
         total = _shard_total(config, f.split, f.index)
-        eta = f"{(total - f.done) / rate:.0f} s" if rate > 0 else "?"
+        eta = wall_time((total - f.done) / rate) if rate > 0 else "?"
         parts.append(f"{f.split} shard {f.index}: {f.done}/{total} ({rate:.2f} inst/s, ETA {eta})")
     return "  in flight: " + "; ".join(parts)
 
@@ -338,7 +339,7 @@ def progress_line(
     eta = elapsed / done * (total - done)
     return (
         f"[{done}/{total}] {result.split} shard {result.index}: {len(result.samples)} samples, "
-        f"{len(result.rejected)} rejected | {instances / elapsed:.2f} inst/s, ETA {eta:.0f} s"
+        f"{len(result.rejected)} rejected | {instances / elapsed:.2f} inst/s, ETA {wall_time(eta)}"
     )
 
 

@@ -379,13 +379,14 @@ class _Reporter:
         self.plan, self.stream, self.seconds = plan, stream, seconds
         self.last = 0.0
         self.in_flight: list[str] = []
+        self.started = time.time()  # the status's dataset pace counts this run's shards only
 
     def line(self, text: str) -> None:
         print(text, file=self.stream, flush=True)
 
     def flight(self, keys: list[str]) -> None:
         self.in_flight = keys
-        write_driver(self.plan, keys)
+        write_driver(self.plan, keys, started=self.started)
         self.tick()
 
     def tick(self) -> None:

@@ -23,7 +23,9 @@ from rex.atomic import write_atomic
 from rex.wall_time import wall_time
 
 DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time
-#: a running dataset's pace is read from the shards it wrote in this window (its current run)
+#: a running dataset's pace is read from the shards it wrote in this window, and only from
+#: those its current driver wrote: a window reaching back past a restart would count the
+#: hours nothing ran (an ETA of days for a job hours from done)
 RATE_WINDOW_SECONDS = 1800.0
 
 
@@ -81,7 +83,8 @@ def experiment_status(plan: Plan) -> dict:
         if state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
-        if state == "running" and (eta := dataset_eta(step.config.output, left)) is not None:
+        since = driver.get("started")
+        if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):
             datasets[step.name].update(state="failed", reason=reason)
@@ -116,15 +119,19 @@ def experiment_status(plan: Plan) -> dict:
     }
 
 
-def dataset_eta(output: str | Path, left: int, now: float | None = None) -> dict | None:
+def dataset_eta(
+    output: str | Path, left: int, now: float | None = None, since: float | None = None
+) -> dict | None:
     """A running dataset's pace from the shards written in the last
-    :data:`RATE_WINDOW_SECONDS` (their files' times): ``shards_per_hour`` and
-    ``eta_seconds`` for the ``left`` shards; None with fewer than three in the window."""
+    :data:`RATE_WINDOW_SECONDS` (their files' times) and after ``since`` (the driver's start,
+    when known): ``shards_per_hour`` and ``eta_seconds`` for the ``left`` shards; None with
+    fewer than three such shards."""
     now = time.time() if now is None else now
+    start = now - RATE_WINDOW_SECONDS
+    if isinstance(since, (int, float)):
+        start = max(start, since)
     times = sorted(
-        t
-        for path in Path(output).glob("*/shard-*.tar")
-        if now - (t := path.stat().st_mtime) <= RATE_WINDOW_SECONDS
+        t for path in Path(output).glob("*/shard-*.tar") if (t := path.stat().st_mtime) >= start
     )
     if len(times) < 3 or times[-1] <= times[0]:
         return None
@@ -213,10 +220,13 @@ def _pid_alive(pid) -> bool:
     return True
 
 
-def write_driver(plan: Plan, in_flight: list[str]) -> None:
+def write_driver(plan: Plan, in_flight: list[str], started: float | None = None) -> None:
+    """Record this driver: its pid, the steps in flight, now and when it ``started``."""
     directory = experiment_dir(plan)
     directory.mkdir(parents=True, exist_ok=True)
     payload = {"pid": os.getpid(), "in_flight": sorted(in_flight), "time": time.time()}
+    if started is not None:
+        payload["started"] = started
     write_atomic(directory / DRIVER, json.dumps(payload) + "\n")
 
 

@@ -35,6 +35,15 @@ def test_in_process_run_reports_shards_in_flight(tmp_path, monkeypatch):
     assert all(verify(tmp_path / s).ok for s in ("train", "val", "test", "cf"))
 
 
+def test_the_shard_line_gives_the_eta_in_hours_or_minutes():
+    """A job hours from done says so in hours, not as a count of seconds."""
+    from pipeline.dataset.samples import ShardResult
+
+    result = ShardResult("train", 7, samples=[], rejected=[])
+    line = ray_driver.progress_line(4, 1000, result, instances=400, elapsed=120.0)
+    assert line == "[4/1000] train shard 7: 0 samples, 0 rejected | 3.33 inst/s, ETA 8.3 h"
+
+
 def test_a_second_job_on_the_same_output_is_refused(tmp_path):
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
     with output_lock(tmp_path), pytest.raises(ConfigError, match="another job is writing"):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import time
+from pathlib import Path
 
 from pipeline.experiment.spec import load_experiment
 from pipeline.experiment.status import dataset_eta, experiment_status, status_line, write_driver
@@ -34,6 +36,31 @@ def test_a_datasets_pace_comes_from_the_shards_of_the_last_half_hour(tmp_path):
     _shards(tmp_path / "val", [now - 60])  # every split counts
     eta = dataset_eta(tmp_path, left=30, now=now)
     assert eta == {"shards_per_hour": 60.0, "eta_seconds": 1800}
+
+
+def test_a_datasets_pace_counts_only_the_shards_of_its_current_driver(tmp_path):
+    """Shards from before a restart do not stretch the pace over the hours nothing ran."""
+    now = 1_000_000.0
+    started = now - 600  # the driver restarted ten minutes ago, after a stop of hours
+    _shards(tmp_path / "train", [now - 1700, now - 1650, now - 180, now - 120, now - 60])
+    assert dataset_eta(tmp_path, left=30, now=now, since=started) == {
+        "shards_per_hour": 60.0,
+        "eta_seconds": 1800,
+    }
+    assert dataset_eta(tmp_path, left=30, now=now)["shards_per_hour"] < 10  # what it was
+
+
+def test_the_status_reads_the_pace_since_the_drivers_start(tmp_path):
+    """The status passes the driver's start: old shards of the running dataset do not count."""
+    plan = load_experiment(tiny_config(tmp_path))
+    step = plan.datasets[0]
+    now = time.time()
+    write_driver(plan, [step.key], started=now - 600)
+    _shards(
+        Path(step.config.output) / "train", [now - 1700, now - 1650, now - 180, now - 120, now - 60]
+    )
+    status = experiment_status(plan)["datasets"][step.name]
+    assert status["state"] == "running" and status["shards_per_hour"] == 60.0
 
 
 def test_too_few_recent_shards_give_no_pace(tmp_path):
