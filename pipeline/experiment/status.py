@@ -18,7 +18,7 @@ from pipeline.dataset.config import ConfigError
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
 from pipeline.experiment.spec import Plan, ShipStep, TrainingStep
-from pipeline.training.run_record import read_history
+from pipeline.training.run_record import read_history, read_progress
 from rex.atomic import write_atomic
 from rex.wall_time import wall_time
 
@@ -47,18 +47,41 @@ def training_state(step: TrainingStep) -> dict:
             "record": str(finished),
         }
     history = read_history(step.run_dir)
+    in_epoch = _in_epoch(step.run_dir, history)
     if not history or not history.get("epochs"):
         started = (step.run_dir / "run_state.json").exists()
-        return {"state": "started" if started else "waiting"}
+        if not started:
+            return {"state": "waiting"}
+        return {"state": "started", **({"in_epoch": in_epoch} if in_epoch else {})}
     rows = history["epochs"]
     seconds = [r["seconds"] for r in rows if r.get("seconds")]
     left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
-    return {
+    state = {
         "state": "started",
         "epoch": rows[-1]["epoch"],
         "max_epochs": history.get("max_epochs"),
         "val_macro_f1": rows[-1].get("val_macro_f1"),
         "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
+    }
+    return {**state, **({"in_epoch": in_epoch} if in_epoch else {})}
+
+
+def _in_epoch(run_dir: Path, history: dict | None) -> dict | None:
+    """Where the epoch after the last finished one is (``progress.json``): its number, the
+    per cent of its batches done and the seconds its rest takes at its pace; None when the
+    run has no such epoch on file."""
+    progress = read_progress(run_dir)
+    finished = (history or {}).get("epochs") or []
+    last = finished[-1]["epoch"] if finished else 0
+    if not progress or not progress.get("of") or progress.get("epoch", 0) <= last:
+        return None
+    done, total = int(progress["batches"]), int(progress["of"])
+    per_batch = progress.get("seconds_per_batch")
+    return {
+        "epoch": progress["epoch"],
+        "max_epochs": progress.get("max_epochs"),
+        "done_pct": round(100 * done / total, 1),
+        "eta_seconds": round(per_batch * max(0, total - done)) if per_batch else None,
     }
 
 
@@ -184,15 +207,24 @@ def status_line(status: dict) -> str:
                 + (f" ETA {wall_time(eta)}" if eta is not None else "")
             )
     for key, entry in status["trainings"].items():
-        if entry["state"] != "running" or "epoch" not in entry:
+        if entry["state"] != "running" or not ("epoch" in entry or "in_epoch" in entry):
             continue
-        f1 = entry.get("val_macro_f1")
-        eta = entry.get("eta_seconds")
-        running.append(
-            f"{key} epoch {entry['epoch']}/{entry.get('max_epochs')}"
-            + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
-            + (f" ETA <= {wall_time(eta)}" if eta is not None else "")
-        )
+        parts = []
+        if "epoch" in entry:
+            f1 = entry.get("val_macro_f1")
+            eta = entry.get("eta_seconds")
+            parts.append(
+                f"epoch {entry['epoch']}/{entry.get('max_epochs')}"
+                + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
+                + (f" ETA <= {wall_time(eta)}" if eta is not None else "")
+            )
+        if now_epoch := entry.get("in_epoch"):
+            eta = now_epoch.get("eta_seconds")
+            parts.append(
+                f"epoch {now_epoch['epoch']} at {now_epoch['done_pct']:.0f} %"
+                + (f" ({wall_time(eta)} left)" if eta is not None else "")
+            )
+        running.append(f"{key} " + ", ".join(parts))
     return f"experiment {status['experiment']}: {counts}" + (
         " | " + "; ".join(running) if running else ""
     )

@@ -1,8 +1,9 @@
 """The files a training run leaves behind, read without Lightning or torch.
 
-``run.json`` (:class:`TrainResult`, written when a run ends) and ``history.json`` (every
+``run.json`` (:class:`TrainResult`, written when a run ends), ``history.json`` (every
 epoch's figures, written after each epoch by
-:class:`~pipeline.training.epoch_history.EpochHistory`). Tables, shipping and the
+:class:`~pipeline.training.epoch_history.EpochHistory`) and ``progress.json`` (where the
+running epoch is, :class:`~pipeline.training.epoch_progress.EpochProgress`). Tables, shipping and the
 experiment's ``--status`` read only these, so they need not import the training stack.
 """
 
@@ -16,6 +17,8 @@ from pathlib import Path
 from rex.errors import RexError
 
 HISTORY = "history.json"
+#: where a running epoch is (:class:`~pipeline.training.epoch_progress.EpochProgress`)
+PROGRESS = "progress.json"
 
 
 @dataclass(frozen=True)
@@ -75,5 +78,14 @@ def read_history(run_dir: str | os.PathLike) -> dict | None:
     path = Path(run_dir) / HISTORY
     try:
         return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def read_progress(run_dir: str | os.PathLike) -> dict | None:
+    """A running training's ``progress.json`` (its epoch, batches done of ``of``, seconds per
+    batch), None when it has none or it cannot be read."""
+    try:
+        return json.loads((Path(run_dir) / PROGRESS).read_text())
     except (OSError, ValueError):
         return None

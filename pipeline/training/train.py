@@ -45,6 +45,7 @@ from pipeline.training.data import RouteDataModule, dataset_problem
 from pipeline.training.epoch_clock import EpochClock, hardware
 from pipeline.training.epoch_history import EpochHistory
 from pipeline.training.epoch_line import EpochLine
+from pipeline.training.epoch_progress import EpochProgress
 from pipeline.training.interval_checkpoint import IntervalCheckpoint
 from pipeline.training.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.training.module import EdgeClassifierModule
@@ -352,7 +353,8 @@ def _callbacks(config: TrainConfig, run_dir: Path, best, clock: EpochClock) -> l
     history = EpochHistory(run_dir, config.trainer.max_epochs, clock)
     # the learning rate per epoch in MLflow ("lr-Adam"): with a schedule it is part of the curve
     lr = LearningRateMonitor(logging_interval="epoch")
-    callbacks = [best, clock, history, EpochLine(history), lr]
+    progress = EpochProgress(run_dir, config.trainer.max_epochs)
+    callbacks = [best, clock, history, EpochLine(history), lr, progress]
     if config.trainer.checkpoint_minutes is not None:
         callbacks.append(
             IntervalCheckpoint(

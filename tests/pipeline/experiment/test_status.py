@@ -63,6 +63,55 @@ def test_the_status_reads_the_pace_since_the_drivers_start(tmp_path):
     assert status["state"] == "running" and status["shards_per_hour"] == 60.0
 
 
+def _training_files(run_dir, epochs, progress):
+    """A training's history.json with ``epochs`` rows and its progress.json."""
+    import json
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "run_state.json").write_text("{}")
+    rows = [{"epoch": e, "seconds": 600.0, "val_macro_f1": 0.9} for e in range(1, epochs + 1)]
+    (run_dir / "history.json").write_text(json.dumps({"max_epochs": 30, "epochs": rows}))
+    (run_dir / "progress.json").write_text(json.dumps(progress))
+
+
+def test_a_running_training_says_how_far_its_epoch_is(tmp_path):
+    """Inside epoch 5 at 41 %: the status gives the per cent and the time its rest takes."""
+    plan = load_experiment(tiny_config(tmp_path))
+    step = plan.trainings[0]
+    progress = {"epoch": 5, "max_epochs": 30, "batches": 41, "of": 100, "seconds_per_batch": 6.0}
+    _training_files(step.run_dir, 4, progress)
+    write_driver(plan, [step.key])
+    status = experiment_status(plan)
+    entry = status["trainings"][step.key]
+    assert entry["state"] == "running" and entry["epoch"] == 4
+    assert entry["in_epoch"] == {"epoch": 5, "max_epochs": 30, "done_pct": 41.0, "eta_seconds": 354}
+    assert (
+        f"{step.key} epoch 4/30 val macro-F1 90.0 % ETA <= 4.3 h, epoch 5 at 41 % (6 min left)"
+        in (status_line(status))
+    )
+
+
+def test_a_first_epoch_in_progress_shows_before_any_epoch_ends(tmp_path):
+    """No epoch finished yet: the line still says where the first one is."""
+    plan = load_experiment(tiny_config(tmp_path))
+    step = plan.trainings[0]
+    progress = {"epoch": 1, "max_epochs": 30, "batches": 10, "of": 40, "seconds_per_batch": None}
+    _training_files(step.run_dir, 0, progress)
+    write_driver(plan, [step.key])
+    status = experiment_status(plan)
+    assert status["trainings"][step.key]["in_epoch"]["done_pct"] == 25.0
+    assert f"{step.key} epoch 1 at 25 %" in status_line(status)
+
+
+def test_a_finished_epochs_progress_file_is_not_shown_as_running(tmp_path):
+    """A progress.json of an epoch already in the history adds nothing."""
+    plan = load_experiment(tiny_config(tmp_path))
+    step = plan.trainings[0]
+    progress = {"epoch": 4, "max_epochs": 30, "batches": 100, "of": 100, "seconds_per_batch": 6.0}
+    _training_files(step.run_dir, 4, progress)
+    assert "in_epoch" not in experiment_status(plan)["trainings"][step.key]
+
+
 def test_too_few_recent_shards_give_no_pace(tmp_path):
     """Two shards in the window (or none) are no pace: no ETA rather than a wild one."""
     now = 1_000_000.0

@@ -117,6 +117,17 @@ def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset
     assert result.train_seconds > 0
 
 
+def test_the_run_keeps_where_its_epoch_is_for_the_status(trained):
+    """progress.json names the epoch being trained and its batches (the last epoch here)."""
+    from pipeline.training.run_record import read_progress
+
+    _, result = trained
+    progress = read_progress(result.run_dir)
+    assert progress["epoch"] == 2 and progress["max_epochs"] == 2
+    assert progress["of"] == -(-result.train_routes // 8)  # batch 8
+    assert 1 <= progress["batches"] <= progress["of"]
+
+
 def test_best_checkpoint_is_the_best_validation_epoch(trained):
     _, result = trained
     history = macro_f1_history(MlflowClient(result.tracking_uri), result.run_id, "val")
