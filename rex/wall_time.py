@@ -10,8 +10,9 @@ def wall_time(seconds: float) -> str:
     give one job's time in the same words; a job under an hour reads in minutes, never as
     ``"0.0 h"``.
     """
-    if seconds >= 3600:
+    # the unit is chosen on the rounded figure, so 3599 s reads "1.0 h", not "60 min"
+    if round(seconds / 60) >= 60:
         return f"{seconds / 3600:.1f} h"
-    if seconds >= 60:
+    if round(seconds) >= 60:
         return f"{seconds / 60:.0f} min"
     return f"{seconds:.0f} s"
