@@ -72,17 +72,20 @@ def _in_epoch(run_dir: Path, history: dict | None) -> dict | None:
     run has no such epoch on file."""
     progress = read_progress(run_dir)
     finished = (history or {}).get("epochs") or []
-    last = finished[-1]["epoch"] if finished else 0
-    if not progress or not progress.get("of") or progress.get("epoch", 0) <= last:
-        return None
-    done, total = int(progress["batches"]), int(progress["of"])
-    per_batch = progress.get("seconds_per_batch")
-    return {
-        "epoch": progress["epoch"],
-        "max_epochs": progress.get("max_epochs"),
-        "done_pct": round(100 * done / total, 1),
-        "eta_seconds": round(per_batch * max(0, total - done)) if per_batch else None,
-    }
+    try:
+        last = finished[-1]["epoch"] if finished else 0
+        if not progress or not progress.get("of") or progress.get("epoch", 0) <= last:
+            return None
+        done, total = int(progress["batches"]), int(progress["of"])
+        per_batch = progress.get("seconds_per_batch")
+        return {
+            "epoch": int(progress["epoch"]),
+            "max_epochs": progress.get("max_epochs"),
+            "done_pct": round(100 * done / total, 1),
+            "eta_seconds": round(per_batch * max(0, total - done)) if per_batch else None,
+        }
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None  # a file this code did not write: the status goes on without it
 
 
 def experiment_status(plan: Plan) -> dict:

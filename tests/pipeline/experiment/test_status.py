@@ -6,6 +6,8 @@ import os
 import time
 from pathlib import Path
 
+import pytest
+
 from pipeline.experiment.spec import load_experiment
 from pipeline.experiment.status import dataset_eta, experiment_status, status_line, write_driver
 from tests.pipeline.experiment.test_runner import tiny_config
@@ -110,6 +112,18 @@ def test_a_finished_epochs_progress_file_is_not_shown_as_running(tmp_path):
     progress = {"epoch": 4, "max_epochs": 30, "batches": 100, "of": 100, "seconds_per_batch": 6.0}
     _training_files(step.run_dir, 4, progress)
     assert "in_epoch" not in experiment_status(plan)["trainings"][step.key]
+
+
+@pytest.mark.parametrize(
+    "progress", [{"epoch": 5, "batches": "x", "of": 9}, {"epoch": "?", "of": 3}, [1]]
+)
+def test_a_progress_file_it_cannot_read_leaves_the_status_standing(tmp_path, progress):
+    """A hand-edited progress.json is left out of the status, not a crash of it."""
+    plan = load_experiment(tiny_config(tmp_path))
+    step = plan.trainings[0]
+    _training_files(step.run_dir, 4, progress)
+    entry = experiment_status(plan)["trainings"][step.key]
+    assert entry["epoch"] == 4 and "in_epoch" not in entry
 
 
 def test_too_few_recent_shards_give_no_pace(tmp_path):
