@@ -170,7 +170,8 @@ def measure(
     iterations = reference_iterations or 10 * options.get("iterations", 100)
     strong = (
         make_solver(
-            config.route_solver.name, **{**options, "iterations": iterations, "neighbours": None}
+            config.route_solver.name,
+            **{**options, "iterations": iterations, "neighbours": None, "patience": None},
         )
         if config.route_solver.name == "pyvrp"
         else None

@@ -64,6 +64,10 @@ class PyVrpOptions:
         than on the iterations, so several short searches beat one long one
         (``bench/pctsptw_audit.py --only pctsp``); 1: one search, the answers made
         before the option existed.
+    patience : int or None
+        Also stop a search after this many iterations without a better solution
+        (``pyvrp.stop.NoImprovement``, beside ``iterations``; None: run every
+        iteration). Iteration counts, not seconds, so a search stays repeatable.
     neighbours : int or None
         Size of the granular neighbourhood each local-search move looks at
         (``pyvrp.search.NeighbourhoodParams.num_neighbours``; None: PyVRP's
@@ -85,13 +89,21 @@ class PyVrpOptions:
     hinted_iterations: int | None = None
     seed: int = 1234
     restarts: int = 1
+    patience: int | None = None
     neighbours: int | None = None
     load_scale: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "restarts", "load_scale", "hinted_iterations", "neighbours"):
+        for name in (
+            "iterations",
+            "restarts",
+            "load_scale",
+            "hinted_iterations",
+            "neighbours",
+            "patience",
+        ):
             value = getattr(self, name)
             if name not in ("iterations", "restarts") and value is None:
                 continue
@@ -227,13 +239,17 @@ class PyVrpSolver(Solver):
         """The cheapest feasible result of ``restarts`` searches (the first on a tie; the
         first search's result when none is feasible)."""
         import pyvrp
-        from pyvrp.stop import MaxIterations
+        from pyvrp.stop import MaxIterations, MultipleCriteria, NoImprovement
 
         best = None
         for restart in range(self.options.restarts):
+            # a fresh criterion per search: NoImprovement counts from its own start
+            stop = MaxIterations(iterations)
+            if self.options.patience is not None:
+                stop = MultipleCriteria([stop, NoImprovement(self.options.patience)])
             result = pyvrp.solve(
                 problem,
-                stop=MaxIterations(iterations),
+                stop=stop,
                 seed=self.options.seed + restart,
                 collect_stats=False,
                 display=False,

@@ -106,6 +106,19 @@ def test_restarts_return_the_best_of_their_seeds():
     assert first.routes == PyVrpSolver(iterations=5, seed=7).solve(inst).routes
 
 
+def test_patience_ends_a_search_that_stopped_improving():
+    """``patience=k`` stops where the best went k iterations unchanged: the answer of a
+    shorter search on the same trajectory, and no change when it cannot fire first."""
+    inst = CVRPInstance.generate(customers=30, seed=4)
+    full = PyVrpSolver(iterations=300, seed=1).solve(inst)
+    patient = PyVrpSolver(iterations=300, seed=1, patience=2).solve(inst)
+    shorter = [PyVrpSolver(iterations=k, seed=1).solve(inst) for k in range(1, 80)]
+    assert patient.routes in [s.routes for s in shorter]
+    assert patient.scaled_objective > full.scaled_objective  # it did stop early here
+    never = PyVrpSolver(iterations=300, seed=1, patience=301).solve(inst)
+    assert never.routes == full.routes
+
+
 def prize_brute_force(inst, prefix) -> int:
     """Best integer objective over every feasible subset order that starts with ``prefix``."""
     data, rest = IntegerData(inst), [j for j in range(1, inst.num_nodes) if j not in prefix]
@@ -164,6 +177,7 @@ def test_tsp_is_refused_with_the_problems_it_serves():
         ({"hinted_iterations": 0}, "hinted_iterations"),
         ({"restarts": 0}, "restarts"),
         ({"restarts": None}, "restarts"),
+        ({"patience": 0}, "patience"),
     ],
 )
 def test_bad_options_name_the_option(option, message):
