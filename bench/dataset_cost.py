@@ -141,6 +141,14 @@ def audited_share(config: DataConfig) -> float:
     return audited / total
 
 
+def reference_solver(options: dict, iterations: int):
+    """PyVRP with a config's route options at ``iterations`` over its full neighbourhood and
+    without patience: the strong reference a route setting's gap is measured against."""
+    return make_solver(
+        "pyvrp", **{**options, "iterations": iterations, "neighbours": None, "patience": None}
+    )
+
+
 _REFERENCE: dict[tuple, int] = {}  # (problem, customers, seed, iterations) -> objective
 
 
@@ -168,14 +176,7 @@ def measure(
     tools = ShardTools.for_config(config)
     options = config.route_solver.options
     iterations = reference_iterations or 10 * options.get("iterations", 100)
-    strong = (
-        make_solver(
-            config.route_solver.name,
-            **{**options, "iterations": iterations, "neighbours": None, "patience": None},
-        )
-        if config.route_solver.name == "pyvrp"
-        else None
-    )
+    strong = reference_solver(options, iterations) if config.route_solver.name == "pyvrp" else None
     exact = make_annotator("exact", **label_rules(config))
     out = Split()
     same = total = 0

@@ -17,22 +17,22 @@ import argparse
 import time
 
 import numpy as np
-import yaml
+from dataset_cost import reference_solver  # bench/, beside this script
 
 from pipeline.dataset.config import load_config
+from rex.errors import RexError
 from rex.problems import generate
 from rex.solvers import make_solver
 
 
-def parse_candidate(text: str) -> dict:
-    """``'patience=200 iterations=300'`` as route-solver options (values read as YAML)."""
-    options = {}
+def candidate_options(config_path: str, text: str) -> dict:
+    """``'patience=200 iterations=300'``: the config's route options with these fields set,
+    read and checked by the config loader as ``route_solver.options.*`` overrides."""
     for item in text.split():
-        key, sep, value = item.partition("=")
-        if not sep or not key:
+        if "=" not in item or item.startswith("="):
             raise SystemExit(f"a candidate is key=value pairs, got {item!r} in {text!r}")
-        options[key] = yaml.safe_load(value)
-    return options
+    overrides = [f"route_solver.options.{item}" for item in text.split()]
+    return dict(load_config(config_path, overrides).route_solver.options)
 
 
 def main() -> None:
@@ -51,15 +51,14 @@ def main() -> None:
     instances = [
         generate(config.problem, config.customers, config.seed + i) for i in range(args.instances)
     ]
-    reference = make_solver(
-        "pyvrp",
-        **{
-            **shipped,
-            "iterations": args.reference_iterations,
-            "neighbours": None,
-            "patience": None,
-        },
-    )
+    # every setting is built (and its options checked) before the long reference solves
+    try:
+        settings = [("shipped", make_solver("pyvrp", **shipped))]
+        for text in args.candidate:
+            settings.append((text, make_solver("pyvrp", **candidate_options(args.config, text))))
+    except RexError as exc:
+        raise SystemExit(f"route_levers: {exc}") from None
+    reference = reference_solver(shipped, args.reference_iterations)
     started = time.process_time()
     best = np.array([reference.solve(x).scaled_objective for x in instances], dtype=float)
     print(
@@ -69,8 +68,7 @@ def main() -> None:
         flush=True,
     )
     baseline = None
-    for name, options in [("shipped", {}), *((c, parse_candidate(c)) for c in args.candidate)]:
-        solver = make_solver("pyvrp", **{**shipped, **options})
+    for name, solver in settings:
         started = time.process_time()
         values = [solver.solve(x).scaled_objective for x in instances]
         cpu = (time.process_time() - started) / args.instances

@@ -47,23 +47,24 @@ def training_state(step: TrainingStep) -> dict:
             "record": str(finished),
         }
     history = read_history(step.run_dir)
-    in_epoch = _in_epoch(step.run_dir, history)
     if not history or not history.get("epochs"):
-        started = (step.run_dir / "run_state.json").exists()
-        if not started:
+        if not (step.run_dir / "run_state.json").exists():
             return {"state": "waiting"}
-        return {"state": "started", **({"in_epoch": in_epoch} if in_epoch else {})}
-    rows = history["epochs"]
-    seconds = [r["seconds"] for r in rows if r.get("seconds")]
-    left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
-    state = {
-        "state": "started",
-        "epoch": rows[-1]["epoch"],
-        "max_epochs": history.get("max_epochs"),
-        "val_macro_f1": rows[-1].get("val_macro_f1"),
-        "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
-    }
-    return {**state, **({"in_epoch": in_epoch} if in_epoch else {})}
+        state = {"state": "started"}
+    else:
+        rows = history["epochs"]
+        seconds = [r["seconds"] for r in rows if r.get("seconds")]
+        left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
+        state = {
+            "state": "started",
+            "epoch": rows[-1]["epoch"],
+            "max_epochs": history.get("max_epochs"),
+            "val_macro_f1": rows[-1].get("val_macro_f1"),
+            "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
+        }
+    if in_epoch := _in_epoch(step.run_dir, history):
+        state["in_epoch"] = in_epoch
+    return state
 
 
 def _in_epoch(run_dir: Path, history: dict | None) -> dict | None:
