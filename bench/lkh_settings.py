@@ -68,6 +68,15 @@ def _replay(options: lkh.LkhOptions, problems, matrices) -> tuple[float, list[in
     return best, costs
 
 
+def _value(text: str) -> int | str:
+    """A setting's value: an integer where it reads as one (``max_trials=3``), else the word
+    (``candidate_set=popmusic``); ``LkhOptions`` checks both."""
+    try:
+        return int(text)
+    except ValueError:
+        return text
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", default="tsptw50", help="shipped dataset config name")
@@ -96,7 +105,7 @@ def main() -> None:
     print(f"  {'shipped':50s} {1000 * base_seconds / len(problems):6.2f} ms/solve")
     for text in args.setting:
         fields = dict(pair.split("=", 1) for pair in text.split())
-        options = dataclasses.replace(base_options, **{k: int(v) for k, v in fields.items()})
+        options = dataclasses.replace(base_options, **{k: _value(v) for k, v in fields.items()})
         seconds, costs = _replay(options, problems, matrices)
         mine = np.array(costs)
         gap = 100 * np.mean((mine - reference) / np.maximum(reference, 1))

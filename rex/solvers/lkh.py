@@ -84,6 +84,16 @@ class LkhOptions:
         LKH's ``INITIAL_PERIOD``: the length of the first period of the
         subgradient ascent that builds the candidate edges (None: LKH's own,
         half the dimension). The ascent is most of a small solve's time.
+    candidate_set : {"alpha", "popmusic"}
+        How LKH picks each node's candidate edges: ``"alpha"`` (its default) from the
+        alpha-nearness of a subgradient ascent, ``"popmusic"`` from the edges of many
+        locally optimised tours (LKH's ``CANDIDATE_SET_TYPE = POPMUSIC``), which skips the
+        ascent. With ``popmusic_solutions: 20`` PCTSP-50's label solves run 2.3x faster at
+        nearly the same tour costs, but the labels lose 0.5 pp of agreement with exact ones,
+        so no shipped config takes it (docs/dataset-settings.md).
+    popmusic_solutions : int or None
+        LKH's ``POPMUSIC_SOLUTIONS``, the tours the candidates are drawn from (None: LKH's
+        own, 50); only with ``candidate_set: popmusic``.
     vehicles : int or None
         CVRP fleet size (default: ``ceil(2 * demand / capacity) + 1``).
     scale : int
@@ -100,6 +110,8 @@ class LkhOptions:
     contract_prefix: bool = False
     exact_max_free: int = 6
     initial_period: int | None = None
+    candidate_set: str = "alpha"
+    popmusic_solutions: int | None = None
     vehicles: int | None = None
     scale: int = DEFAULT_SCALE
 
@@ -110,6 +122,7 @@ class LkhOptions:
             ("runs", False),
             ("max_trials", False),
             ("initial_period", True),  # null: LKH's own
+            ("popmusic_solutions", True),  # null: LKH's own
             ("vehicles", True),  # null: from the demand
             ("scale", False),
         ):
@@ -125,6 +138,20 @@ class LkhOptions:
             )
         for name in ("patching_a", "patching_c", "seed"):
             _check_int(name, getattr(self, name), 0, "a non-negative integer")
+        if self.candidate_set not in _CANDIDATE_SETS:
+            raise UnsupportedError(
+                f"LKH candidate_set must be one of {', '.join(_CANDIDATE_SETS)}, "
+                f"got {self.candidate_set!r}"
+            )
+        if self.popmusic_solutions is not None and self.candidate_set != "popmusic":
+            raise UnsupportedError(
+                f"LKH popmusic_solutions ({self.popmusic_solutions}) applies only with "
+                f"candidate_set: popmusic, got candidate_set: {self.candidate_set}"
+            )
+
+
+#: LKH's candidate-set rules by their rex names (see ``LkhOptions.candidate_set``)
+_CANDIDATE_SETS = ("alpha", "popmusic")
 
 
 #: the largest value LKH reads into one of its (C int) parameters
@@ -262,6 +289,11 @@ class LkhSolver(Solver):
             lines += [f"PATCHING_A = {o.patching_a}", f"PATCHING_C = {o.patching_c}"]
         if o.initial_period is not None:
             lines.append(f"INITIAL_PERIOD = {o.initial_period}")
+        # written only when chosen, so the default keeps LKH's own rule (and every made shard)
+        if o.candidate_set == "popmusic":
+            lines.append("CANDIDATE_SET_TYPE = POPMUSIC")
+            if o.popmusic_solutions is not None:
+                lines.append(f"POPMUSIC_SOLUTIONS = {o.popmusic_solutions}")
         if cvrp:
             lines.append("MTSP_MIN_SIZE = 0")
         with _run_lock:

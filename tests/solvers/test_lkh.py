@@ -110,6 +110,39 @@ def test_an_option_in_range_is_taken(name, value):
     assert getattr(LkhSolver(**{name: value}).options, name) == value
 
 
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (
+            {"candidate_set": "nearest"},
+            "candidate_set must be one of alpha, popmusic, got 'nearest'",
+        ),
+        ({"popmusic_solutions": 20}, r"popmusic_solutions \(20\) applies only with candidate_set"),
+        ({"candidate_set": "popmusic", "popmusic_solutions": 0}, "popmusic_solutions must be"),
+    ],
+)
+def test_a_bad_candidate_set_is_refused(options, message):
+    """An unknown candidate rule, or POPMUSIC's tour count without it, is refused by name."""
+    with pytest.raises(UnsupportedError, match=message):
+        LkhSolver(**options)
+
+
+def test_popmusic_candidates_reach_the_optimum_and_are_written_only_when_chosen():
+    """POPMUSIC candidates find a small TSP's optimal completion; the default writes no line."""
+    from rex.solvers.exact import ExactSolver
+    from rex.solvers.lkh import _workdir
+
+    instance = generate("tsp", 12, 3)
+    optimum = ExactSolver().solve(instance, (0, 4)).scaled_objective
+    popmusic = LkhSolver(candidate_set="popmusic", popmusic_solutions=20)
+    assert popmusic.solve(instance, (0, 4)).scaled_objective == optimum
+    params = open(os.path.join(_workdir(), "params.par")).read().splitlines()
+    assert {"CANDIDATE_SET_TYPE = POPMUSIC", "POPMUSIC_SOLUTIONS = 20"} <= set(params)
+    LkhSolver().solve(instance, (0, 4))
+    params = open(os.path.join(_workdir(), "params.par")).read()
+    assert "CANDIDATE_SET" not in params and "POPMUSIC" not in params
+
+
 def test_a_prefix_lkh_breaks_is_completed_exactly():
     """CVRP-20 seed 52504: LKH broke a compared TSP's fixed edges; the labels now equal exact's."""
     from rex.annotate import annotate, make_annotator

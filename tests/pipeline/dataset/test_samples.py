@@ -54,6 +54,10 @@ def test_shipped_configs_load(path):
             ["problem=tsptw", "annotator=lkh", "annotator_options.initial_period=0"],
             "initial_period must be a positive integer",
         ),
+        (
+            ["problem=tsptw", "annotator=lkh", "annotator_options.candidate_set=nearest"],
+            "candidate_set must be one of alpha, popmusic, got 'nearest'",
+        ),
         ([], "problem"),
     ],
 )
