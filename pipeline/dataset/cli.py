@@ -7,6 +7,8 @@ this module through the ``rex.commands`` entry point instead.
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -15,6 +17,7 @@ import numpy as np
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.shards import MANIFEST, check_dataset, iter_dataset, verify
 from rex.errors import RexError
+from rex.wall_time import wall_time
 
 
 def register(subparsers) -> None:
@@ -23,6 +26,12 @@ def register(subparsers) -> None:
     commands = data.add_subparsers(dest="data_command", required=True, parser_class=type(data))
     check = commands.add_parser("verify", help="recompute hashes and counts against the manifest")
     check.add_argument("directory")
+    check.add_argument(
+        "--quick",
+        action="store_true",
+        help="sizes and sha256 only, without decoding every sample (seconds instead of "
+        "minutes for a paper-size N = 50 dataset)",
+    )
     check.set_defaults(handler=_verify)
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
     stats.add_argument("directory")
@@ -52,10 +61,32 @@ def split_directories(directory: str) -> list[Path]:
     return splits
 
 
+class _VerifyProgress:
+    """A line on stderr at most every ``every`` seconds while a split is verified, so a
+    paper-size dataset (minutes) is not silent; a small one (under ``every``) prints none."""
+
+    def __init__(self, split: str, every: float = 5.0) -> None:
+        self.split, self.every = split, every
+        self.started = self.last = time.monotonic()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.monotonic()
+        if now - self.last < self.every or done == total:
+            return
+        self.last = now
+        left = (now - self.started) / done * (total - done)
+        print(
+            f"rex data verify: {self.split} {done} of {total} shards, {wall_time(left)} left",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def _verify(args: argparse.Namespace) -> dict:
     checked, versions = {}, set()
+    decode = not getattr(args, "quick", False)
     for split in split_directories(args.directory):
-        report = verify(split)
+        report = verify(split, decode=decode, on_shard=_VerifyProgress(split.name))
         if not report.ok:
             raise RexError(f"{split} fails verification: " + "; ".join(report.problems))
         checked[split.name] = len(report.good)
@@ -70,6 +101,7 @@ def _verify(args: argparse.Namespace) -> dict:
         "ok": True,
         "shards": checked,
         "data_version": next(iter(versions), None),
+        "checked": "sizes, sha256 and samples" if decode else "sizes and sha256 (--quick)",
     }
 
 

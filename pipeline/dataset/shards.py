@@ -21,7 +21,7 @@ import json
 import os
 import tarfile
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -249,8 +249,25 @@ class VerifyReport:
         return not self.problems
 
 
-def verify(directory: str | os.PathLike) -> VerifyReport:
-    """Recompute every shard's size, sha256 and sample count against the manifest."""
+def verify(
+    directory: str | os.PathLike,
+    *,
+    decode: bool = True,
+    on_shard: Callable[[int, int], None] | None = None,
+) -> VerifyReport:
+    """Recompute every shard's size, sha256 and sample count against the manifest.
+
+    Parameters
+    ----------
+    directory : path
+        A split directory (one ``manifest.json``).
+    decode : bool
+        Also decode every sample and count them (about 0.2 CPU-s per N = 50 shard of
+        100 samples, where size and sha256 take milliseconds). Without it a shard whose
+        bytes match the manifest is taken as written.
+    on_shard : callable, optional
+        Called as ``on_shard(checked, total)`` after each manifest entry (for progress).
+    """
     directory = Path(directory)
     if not (directory / MANIFEST).exists():
         return VerifyReport((), (f"{directory}: no {MANIFEST}",))
@@ -265,30 +282,35 @@ def verify(directory: str | os.PathLike) -> VerifyReport:
             f"{directory}: shards of data versions {', '.join(map(str, versions))} mixed "
             "(made by different sample-making code)"
         )
-    for name, entry in manifest.items():
-        path = directory / name
-        if not path.exists():
-            problems.append(f"{name}: missing")
-            continue
-        data = path.read_bytes()
-        if len(data) != entry.bytes:
-            problems.append(
-                f"{name}: {len(data)} bytes, manifest says {entry.bytes} (truncated or altered)"
-            )
-            continue
-        if hashlib.sha256(data).hexdigest() != entry.sha256:
-            problems.append(f"{name}: sha256 differs from the manifest (altered)")
-            continue
-        try:
-            count = sum(1 for _ in iter_shard(path))
-        except ShardError as exc:
-            problems.append(f"{name}: {exc}")
-            continue
-        if count != entry.samples:
-            problems.append(f"{name}: {count} samples, manifest says {entry.samples}")
-            continue
-        good.append(name)
+    for done, (name, entry) in enumerate(manifest.items(), 1):
+        problem = _entry_problem(directory / name, entry, decode)
+        if problem is None:
+            good.append(name)
+        else:
+            problems.append(f"{name}: {problem}")
+        if on_shard is not None:
+            on_shard(done, len(manifest))
     return VerifyReport(tuple(good), tuple(problems), versions)
+
+
+def _entry_problem(path: Path, entry: ShardEntry, decode: bool) -> str | None:
+    """What is wrong with the shard at ``path`` against its manifest entry, or None."""
+    if not path.exists():
+        return "missing"
+    data = path.read_bytes()
+    if len(data) != entry.bytes:
+        return f"{len(data)} bytes, manifest says {entry.bytes} (truncated or altered)"
+    if hashlib.sha256(data).hexdigest() != entry.sha256:
+        return "sha256 differs from the manifest (altered)"
+    if not decode:
+        return None
+    try:
+        count = sum(1 for _ in iter_shard(path))
+    except ShardError as exc:
+        return str(exc)
+    if count != entry.samples:
+        return f"{count} samples, manifest says {entry.samples}"
+    return None
 
 
 def iter_shard(path, name: str | None = None) -> Iterator[Sample]:

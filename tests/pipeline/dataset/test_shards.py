@@ -124,6 +124,35 @@ def test_rex_data_commands(tmp_path, cvrp_samples, capsys):
     assert shard_name(0) in err and err.count("\n") == 1
 
 
+def test_a_quick_verify_checks_bytes_and_skips_decoding(tmp_path, cvrp_samples, capsys):
+    """``--quick`` checks sizes and sha256 only: a wrong sample count passes it, not the full one."""
+    for i in range(3):
+        write_shard(tmp_path, i, cvrp_samples[2 * i : 2 * i + 2], "cfg")
+    manifest = json.loads((tmp_path / MANIFEST).read_text())
+    manifest["shards"][1]["samples"] = 5  # bytes unchanged, count wrong: only decoding sees it
+    (tmp_path / MANIFEST).write_text(json.dumps(manifest))
+    calls = []
+    quick = verify(tmp_path, decode=False, on_shard=lambda done, total: calls.append((done, total)))
+    assert quick.ok and calls == [(1, 3), (2, 3), (3, 3)]
+    assert verify(tmp_path).problems == (f"{shard_name(1)}: 2 samples, manifest says 5",)
+    assert main(["data", "verify", "--quick", str(tmp_path)]) == 0
+    assert json.loads(capsys.readouterr().out)["checked"] == "sizes and sha256 (--quick)"
+    (tmp_path / shard_name(2)).write_bytes(b"junk")
+    assert main(["data", "verify", "--quick", str(tmp_path)]) == 2
+    assert f"{shard_name(2)}: 4 bytes" in capsys.readouterr().err
+
+
+def test_a_long_verify_says_how_far_it_is(capsys):
+    """The progress line names the split, the shards checked and the time left; the last is silent."""
+    from pipeline.dataset.cli import _VerifyProgress
+
+    progress = _VerifyProgress("train", every=0.0)
+    progress.started -= 10.0  # 10 s for the first 250 shards: 30 s for the 750 left
+    progress(250, 1000)
+    progress(1000, 1000)
+    assert capsys.readouterr().err == "rex data verify: train 250 of 1000 shards, 30 s left\n"
+
+
 def test_rex_data_commands_take_a_dataset_root_and_check_every_split(
     tmp_path, cvrp_samples, capsys
 ):
