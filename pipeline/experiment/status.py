@@ -17,7 +17,7 @@ from pathlib import Path
 from pipeline.dataset.config import ConfigError
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
-from pipeline.experiment.spec import Plan, ShipStep, TrainingStep
+from pipeline.experiment.spec import Plan, ShipStep, TableStep, TrainingStep
 from pipeline.training.run_record import read_history, read_progress
 from rex.atomic import write_atomic
 from rex.wall_time import wall_time
@@ -99,6 +99,7 @@ def experiment_status(plan: Plan) -> dict:
     in_flight = set(driver.get("in_flight", [])) if driver.get("alive") else set()
     needed = needed_datasets(plan)
     datasets = {}
+    ahead = None  # the first dataset still to make: the ones after it wait for it
     for step in plan.datasets:
         total = sum(shard_count(step.config, s) for s in ("train", "val", "test", "cf"))
         try:
@@ -110,16 +111,24 @@ def experiment_status(plan: Plan) -> dict:
         if state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
+        if state == "waiting" and ahead is not None:  # the runner makes them one at a time
+            datasets[step.name]["reason"] = f"waiting for {ahead} (one dataset at a time, in order)"
+        if state in ("waiting", "running") and ahead is None:
+            ahead = step.name
         since = driver.get("started")
         if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):
             datasets[step.name].update(state="failed", reason=reason)
+    dataset_of = {t.key: table.dataset.name for table in plan.tables for t in table.trainings}
     trainings = {}
     for step in plan.trainings:
         state = training_state(step)
         if state["state"] == "started":
             state["state"] = "running" if step.key in in_flight else "stopped"
+        if state["state"] == "waiting" and step.key in dataset_of:
+            name = dataset_of[step.key]
+            state["reason"] = _dataset_reason(name, datasets[name]) or "waiting for a free CPU"
         trainings[step.key] = state
     tables = {}
     for table in plan.tables:
@@ -128,6 +137,8 @@ def experiment_status(plan: Plan) -> dict:
         )
         state = "done" if done else ("running" if table.key in in_flight else "waiting")
         tables[table.name] = {"state": state, "out": table.entry.out}
+        if state == "waiting":
+            tables[table.name]["reason"] = _table_reason(table, datasets, trainings)
     sizes = {step.name: size_state(step, in_flight) for step in plan.sizes}
     shipped = {step.training.key: ship_state(step, in_flight) for step in plan.ships}
     counts: dict[str, int] = {}
@@ -144,6 +155,24 @@ def experiment_status(plan: Plan) -> dict:
         "sizes": sizes,
         "shipped": shipped,
     }
+
+
+def _dataset_reason(name: str, dataset: dict) -> str | None:
+    """Why a step that reads dataset ``name`` cannot start yet, or None once it is made."""
+    if dataset["state"] == "done":
+        return None
+    if dataset["state"] in ("failed", "refused"):  # it will not be made: its reason says why
+        return f"its dataset {name} {dataset['state']}"
+    made = f", {dataset['shards']} of {dataset['of']} shards" if "shards" in dataset else ""
+    return f"waiting for its dataset {name} ({dataset['state']}{made})"
+
+
+def _table_reason(table: TableStep, datasets: dict, trainings: dict) -> str:
+    """Why a table is not written yet: its trainings still to finish, or its dataset."""
+    left = [t.variant for t in table.trainings if trainings[t.key]["state"] != "done"]
+    if left:
+        return f"waiting for {len(left)} of {len(table.trainings)} trainings ({', '.join(left)})"
+    return _dataset_reason(table.dataset.name, datasets[table.dataset.name]) or "waiting its turn"
 
 
 def dataset_eta(
@@ -177,6 +206,8 @@ def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
             "state": "waiting",
             "reason": f"its record keeps no weights (retrain to ship: retrain=[{step.training.key}])",
         }
+    if step.training.finished_dir() is None:
+        return {"state": "waiting", "reason": f"waiting for the training {step.training.key}"}
     return {"state": "waiting"}
 
 

@@ -275,17 +275,26 @@ def test_a_variant_asking_for_more_cpus_than_the_cluster_is_refused(tmp_path):
 
 
 def test_status_says_what_is_done_and_waiting_without_ray(tmp_path):
-    """Before any run every step waits; the JSON names each dataset, training and table."""
+    """Before any run every step waits, each saying for what; the JSON names every step."""
     done = run_job(tiny_config(tmp_path), "--status", timeout=120)
     assert done.returncode == 0, done.stderr
     status = json.loads(done.stdout)
     assert status["datasets"]["tsptw8"] == {"state": "waiting", "shards": 0, "of": 7}
-    assert {k: v["state"] for k, v in status["trainings"].items()} == {
-        "tsptw8/ec_ce": "waiting",
-        "tsptw8/ec_scbce": "waiting",
+    assert status["datasets"]["tsptw12"]["reason"] == (
+        "waiting for tsptw8 (one dataset at a time, in order)"
+    )
+    waits_for_data = {
+        "state": "waiting",
+        "reason": "waiting for its dataset tsptw8 (waiting, 0 of 7 shards)",
     }
-    assert status["tables"]["tsptw8"]["state"] == "waiting"
-    assert status["shipped"] == {"tsptw8/ec_ce": {"state": "waiting"}}
+    assert status["trainings"] == {
+        "tsptw8/ec_ce": waits_for_data,
+        "tsptw8/ec_scbce": waits_for_data,
+    }
+    assert status["tables"]["tsptw8"]["reason"] == "waiting for 2 of 2 trainings (ec_ce, ec_scbce)"
+    assert status["shipped"] == {
+        "tsptw8/ec_ce": {"state": "waiting", "reason": "waiting for the training tsptw8/ec_ce"}
+    }
     assert status["sizes"] == {
         "ec_ce_on_12": {"state": "waiting", "reason": "waiting for the training tsptw8/ec_ce"}
     }

@@ -31,6 +31,18 @@ def test_a_dataset_in_flight_is_running_and_its_table_of_the_same_name_waits(tmp
     assert status["tables"]["tsptw8"]["state"] == "waiting"
 
 
+def test_a_step_on_a_made_dataset_waits_for_a_cpu_and_one_on_a_failed_dataset_says_so():
+    """A made dataset is no reason to wait; a failed or refused one is named as such."""
+    from pipeline.experiment.status import _dataset_reason
+
+    assert _dataset_reason("d", {"state": "done", "shards": 7, "of": 7}) is None
+    failed = {"state": "failed", "shards": 3, "of": 7, "reason": "audit 97.6 %"}
+    assert _dataset_reason("d", failed) == "its dataset d failed"
+    assert _dataset_reason("d", {"state": "refused", "reason": "x"}) == "its dataset d refused"
+    running = {"state": "running", "shards": 3, "of": 7}
+    assert _dataset_reason("d", running) == "waiting for its dataset d (running, 3 of 7 shards)"
+
+
 def test_a_datasets_pace_comes_from_the_shards_of_the_last_half_hour(tmp_path):
     """Shards every 60 s in the window give 60 per hour; older ones do not count."""
     now = 1_000_000.0
