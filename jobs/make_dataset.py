@@ -24,6 +24,7 @@ from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.config import load_config
 from pipeline.dataset.make import ShardFailed, make_dataset
 from pipeline.dataset.progress import dataset_progress
+from pipeline.dataset.progress_line import ProgressLine
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.dataset.shards import verify
 from rex.errors import RexError
@@ -86,7 +87,13 @@ def _run(args, known: SimpleNamespace) -> int:
         write_card(config)
         print(f"make_dataset: error: {exc}", file=sys.stderr)
         return 1
-    reports = {s: verify(f"{config.output}/{s}") for s in SPLITS if shard_count(config, s)}
+    reports = {
+        s: verify(
+            f"{config.output}/{s}", on_shard=ProgressLine(f"make_dataset: verify {s}", "shards")
+        )
+        for s in SPLITS
+        if shard_count(config, s)
+    }
     card = write_card(config)
     audit = audit_summary(config)
     summary = {

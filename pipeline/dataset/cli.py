@@ -7,17 +7,15 @@ this module through the ``rex.commands`` entry point instead.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
+from pipeline.dataset.progress_line import ProgressLine
 from pipeline.dataset.shards import MANIFEST, check_dataset, iter_dataset, read_manifest, verify
 from rex.errors import RexError
-from rex.wall_time import wall_time
 
 
 def register(subparsers) -> None:
@@ -61,35 +59,13 @@ def split_directories(directory: str) -> list[Path]:
     return splits
 
 
-class _Progress:
-    """A line on stderr at most every ``every`` seconds while a split is read, so a
-    paper-size dataset (minutes) is not silent; a small one (under ``every``) prints none.
-
-    ``what`` names the work (``"verify: train"``), ``unit`` what is counted (``"shards"``).
-    """
-
-    def __init__(self, what: str, unit: str, every: float = 5.0) -> None:
-        self.what, self.unit, self.every = what, unit, every
-        self.started = self.last = time.monotonic()
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.monotonic()
-        if now - self.last < self.every or done >= total:
-            return
-        self.last = now
-        left = (now - self.started) / done * (total - done)
-        print(
-            f"rex data {self.what} {done:,} of {total:,} {self.unit}, {wall_time(left)} left",
-            file=sys.stderr,
-            flush=True,
-        )
-
-
 def _verify(args: argparse.Namespace) -> dict:
     checked, versions = {}, set()
     decode = not getattr(args, "quick", False)
     for split in split_directories(args.directory):
-        report = verify(split, decode=decode, on_shard=_Progress(f"verify: {split.name}", "shards"))
+        report = verify(
+            split, decode=decode, on_shard=ProgressLine(f"rex data verify: {split.name}", "shards")
+        )
         if not report.ok:
             raise RexError(f"{split} fails verification: " + "; ".join(report.problems))
         checked[split.name] = len(report.good)
@@ -119,7 +95,7 @@ def _split_stats(directory: Path) -> dict:
     """Counts and class ratios of one split, read through the manifest check."""
     problems, classes, samples, edges = Counter(), Counter(), 0, 0
     total = sum(entry.samples for entry in read_manifest(directory).values())
-    progress = _Progress(f"stats: {directory.name}", "samples")
+    progress = ProgressLine(f"rex data stats: {directory.name}", "samples")
     for sample in iter_dataset(directory, checked=True):
         samples += 1
         progress(samples, total)

@@ -142,20 +142,6 @@ def test_a_quick_verify_checks_bytes_and_skips_decoding(tmp_path, cvrp_samples, 
     assert f"{shard_name(2)}: 4 bytes" in capsys.readouterr().err
 
 
-def test_a_long_verify_or_stats_says_how_far_it_is(capsys):
-    """The progress line names the work, what is done of all and the time left; the end is silent."""
-    from pipeline.dataset.cli import _Progress
-
-    progress = _Progress("verify: train", "shards", every=0.0)
-    progress.started -= 10.0  # 10 s for the first 250 shards: 30 s for the 750 left
-    progress(250, 1000)
-    progress(1000, 1000)
-    assert capsys.readouterr().err == "rex data verify: train 250 of 1,000 shards, 30 s left\n"
-    quiet = _Progress("stats: train", "samples")  # within its first 5 s: no line
-    quiet(10, 128_000)
-    assert capsys.readouterr().err == ""
-
-
 def test_rex_data_commands_take_a_dataset_root_and_check_every_split(
     tmp_path, cvrp_samples, capsys
 ):
