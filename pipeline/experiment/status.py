@@ -111,15 +111,16 @@ def experiment_status(plan: Plan) -> dict:
         if state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
-        if state == "waiting" and ahead is not None:  # the runner makes them one at a time
-            datasets[step.name]["reason"] = f"waiting for {ahead} (one dataset at a time, in order)"
-        if state in ("waiting", "running") and ahead is None:
-            ahead = step.name
         since = driver.get("started")
         if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):
             datasets[step.name].update(state="failed", reason=reason)
+        state = datasets[step.name]["state"]
+        if state == "waiting" and ahead is not None:  # the runner makes them one at a time
+            datasets[step.name]["reason"] = f"waiting for {ahead} (one dataset at a time, in order)"
+        if state in ("waiting", "running") and ahead is None:
+            ahead = step.name
     dataset_of = {t.key: table.dataset.name for table in plan.tables for t in table.trainings}
     trainings = {}
     for step in plan.trainings:
