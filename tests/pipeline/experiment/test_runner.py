@@ -356,6 +356,7 @@ def test_a_dataset_that_fails_its_audit_fails_its_tables_and_the_rest_go_on(tmp_
     assert status["datasets"]["weak"]["state"] == "failed"
     assert "would fail its audit" in status["datasets"]["weak"]["reason"]
     assert status["datasets"]["tsptw8"]["state"] == "done"
+    assert status["trainings"]["weak/ec_ce"]["reason"] == "its dataset weak failed"
 
 
 @pytest.mark.mlflow
