@@ -164,8 +164,8 @@ def _dataset_reason(name: str, dataset: dict) -> str | None:
         return None
     if dataset["state"] in ("failed", "refused"):  # it will not be made: its reason says why
         return f"its dataset {name} {dataset['state']}"
-    made = f", {dataset['shards']} of {dataset['of']} shards" if "shards" in dataset else ""
-    return f"waiting for its dataset {name} ({dataset['state']}{made})"
+    shards = f"{dataset['shards']} of {dataset['of']} shards"
+    return f"waiting for its dataset {name} ({dataset['state']}, {shards})"
 
 
 def _table_reason(table: TableStep, datasets: dict, trainings: dict) -> str:
@@ -202,13 +202,13 @@ def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
         return {"state": "done", "out": str(step.out)}
     if step.key in in_flight:
         return {"state": "running"}
-    if step.training.finished_dir() is not None and step.run_dir() is None:
+    if step.training.finished_dir() is None:
+        return {"state": "waiting", "reason": f"waiting for the training {step.training.key}"}
+    if step.run_dir() is None:
         return {
             "state": "waiting",
             "reason": f"its record keeps no weights (retrain to ship: retrain=[{step.training.key}])",
         }
-    if step.training.finished_dir() is None:
-        return {"state": "waiting", "reason": f"waiting for the training {step.training.key}"}
     return {"state": "waiting"}
 
 
