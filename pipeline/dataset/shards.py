@@ -262,9 +262,9 @@ def verify(
     directory : path
         A split directory (one ``manifest.json``).
     decode : bool
-        Also decode every sample and count them (about 0.2 CPU-s per N = 50 shard of
-        100 samples, where size and sha256 take milliseconds). Without it a shard whose
-        bytes match the manifest is taken as written.
+        Also decode every sample and count them: most of the time a verification takes
+        (minutes for a paper-size N = 50 dataset, where sizes and sha256 take seconds).
+        Without it a shard whose bytes match the manifest is taken as written.
     on_shard : callable, optional
         Called as ``on_shard(checked, total)`` after each manifest entry (for progress).
     """
