@@ -57,12 +57,18 @@ def start_and_stop_after_first_epoch(args, sig, before=None) -> subprocess.Compl
         text=True,
         preexec_fn=default_sigint,
     )
-    deadline = time.monotonic() + 240
-    while not (out / "checkpoints" / "last.ckpt").exists() and time.monotonic() < deadline:
+    checkpoint = out / "checkpoints" / "last.ckpt"
+    # a bound, not a timing: on a starved machine the first checkpoint takes minutes
+    deadline = time.monotonic() + 900
+    while not checkpoint.exists() and time.monotonic() < deadline:
         if proc.poll() is not None:
             break
         time.sleep(0.01)
     assert proc.poll() is None, "training ended before it could be interrupted"
+    if not checkpoint.exists():
+        proc.kill()
+        proc.communicate()
+        pytest.fail("no checkpoint within 900 s: nothing to resume from")
     if before is not None:
         before()
     proc.send_signal(sig)
@@ -70,19 +76,26 @@ def start_and_stop_after_first_epoch(args, sig, before=None) -> subprocess.Compl
     return subprocess.CompletedProcess(args, proc.returncode, stdout, stderr)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
-def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
-    tiny_dataset, tmp_path, sig
-):
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
+@pytest.fixture(scope="module")
+def uninterrupted(tiny_dataset, tmp_path_factory):
+    """The weights of one uninterrupted SLOW_STEPS run, shared by every signal's case."""
+    root = tmp_path_factory.mktemp("uninterrupted")
     whole = train(
         load_train_config(
             "configs/model/ec_ce.yaml",
-            [*SLOW_STEPS, f"output={tmp_path}/whole", f"tracking.uri={uri}"],
+            [*SLOW_STEPS, f"output={root}/whole", f"tracking.uri=sqlite:///{root}/mlflow.db"],
         ),
         tiny_dataset,
     )
+    return load_classifier(whole.classifier).state_dict()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
+def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
+    tiny_dataset, uninterrupted, tmp_path, sig
+):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
     args = command(tiny_dataset, tmp_path / "cut", uri)
     stopped = start_and_stop_after_first_epoch(args, sig)
     if sig == signal.SIGKILL:
@@ -100,11 +113,9 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     assert summary["run_id"] == run_id and summary["epochs"] == EPOCHS
     assert MlflowClient(uri).get_run(run_id).info.status == "FINISHED"
     ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
-    theirs = load_classifier(whole.classifier).state_dict()
-    assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+    assert all(torch.equal(ours[k], uninterrupted[k]) for k in ours)
 
 
-@pytest.mark.slow
 @pytest.mark.slow
 def test_a_run_killed_inside_an_epoch_resumes_there_to_the_weights_and_curve_of_an_unstopped_one(
     tiny_dataset, tmp_path
