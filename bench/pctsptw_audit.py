@@ -15,8 +15,9 @@ the windows enforced lazily (each violated path is cut off and the TSP solved ag
 And for the reference code's rule (PCTSP compared, whose audit is exact), the labels'
 agreement with it under stronger PCTSP settings (more iterations, restarts from several
 seeds), with each setting's gap to the exact PCTSP, and that gap per PyVRP seed; CP-SAT
-started from PyVRP's answer (``warm``); and whether restarts buy the routes' gap too
-(``routes``).
+started from PyVRP's answer (``warm``); whether restarts buy the routes' gap too
+(``routes``); and how many free customers each step's compared TSPTW has on the dataset's
+own routes, so how much of rex's-rule audit is exact (``residuals``).
 
 Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat-routes 2]
 [--cpsat-seconds 10] [--lazy-seconds 30] [--only PART] [--pctsp-settings KEY ...]``
@@ -347,6 +348,28 @@ def route_restarts(args) -> None:
               f"{cpu[name] / args.instances:.2f} CPU-s per route")  # fmt: skip
 
 
+def residual_sizes(args) -> None:
+    """Free customers of each step's compared TSPTW on the dataset's own routes (the route
+    solver of ``configs/data/pctsptw50.yaml``): the share of steps the audit solves exactly
+    (at most 12 free), and the share CP-SAT proves within about a second (at most 25)."""
+    from pipeline.dataset.config import load_config
+
+    options = load_config("configs/data/pctsptw50.yaml").route_solver.options
+    free = []
+    for index in range(args.instances):
+        instance = generate("pctsptw", args.customers, SEED + index)
+        routes = PyVrpSolver(**options).solve(instance).routes
+        route = routes[0]
+        for step in range(1, len(route)):
+            kept = kept_nodes(instance, routes, 0, step)
+            free.append(len(kept) - len(set(route[:step])))
+    free = np.asarray(free)
+    print(f"compared TSPTW of {free.size} steps of {args.instances} PCTSPTW-{args.customers} "
+          f"routes (PyVRP {dict(options)}), free customers per step: median {np.median(free):g}")  # fmt: skip
+    for bound in (12, 20, 25, 30, 40):
+        print(f"  at most {bound:2d} free: {100 * np.mean(free <= bound):5.1f} % of the steps")
+
+
 #: the benchmark's parts, in the order they run (``--only`` picks one)
 PARTS = {
     "agreement": agreement,
@@ -357,6 +380,7 @@ PARTS = {
     "seeds": pctsp_seeds,
     "routes": route_restarts,
     "warm": warm_start,
+    "residuals": residual_sizes,
 }
 
 
