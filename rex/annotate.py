@@ -62,7 +62,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.errors import RexError, RouteError, SolveError, UnsupportedError, check_choice
+from rex.errors import (
+    NotProvenError,
+    RexError,
+    RouteError,
+    SolveError,
+    UnsupportedError,
+    check_choice,
+)
 from rex.problems import get_problem
 from rex.problems.base import RoutingInstance
 from rex.problems.compared import (
@@ -264,8 +271,10 @@ class Annotator:
                 )
             else:
                 solution = solver.solve(sub, local_prefix)
-        except SolveError:
-            if get_problem(kind).has_windows:
+        except SolveError as exc:
+            # a time-out proves nothing: only a found-nothing answer reads as "no order
+            # meets every window", so a slow exact step fails its sample instead of a label
+            if get_problem(kind).has_windows and not isinstance(exc, NotProvenError):
                 return _Step(_INFEASIBLE, None)  # no order meets every window: nothing agrees
             raise
         finally:

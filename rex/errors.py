@@ -21,6 +21,14 @@ class SolveError(RexError):
     """A solver could not return a feasible solution that honours the prefix."""
 
 
+class NotProvenError(SolveError):
+    """An exact solver ran out of time before proving its answer: no proof of anything.
+
+    Unlike the exact solvers' other ``SolveError`` (no completion exists, proven), it
+    says nothing about the instance, so nobody may read it as infeasibility.
+    """
+
+
 class UnsupportedError(RexError, ValueError):
     """A solver was asked for a problem, prefix or option it does not serve."""
 

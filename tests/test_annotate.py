@@ -409,3 +409,19 @@ def test_best_known_turns_a_beaten_disagreement_into_the_exact_label_at_no_extra
     assert theirs.solves == ours.solves
     with pytest.raises(UnsupportedError, match="best_known"):
         make_annotator("exact", best_known=True)
+
+
+def test_an_exact_step_out_of_time_fails_the_route_instead_of_labelling_it():
+    """CP-SAT running out of time on a compared TSPTW proves nothing: the exact annotator
+    raises, naming the step, where it used to read the time-out as "no order meets every
+    window" and label the edge as disagreeing."""
+    from rex.annotate import ExactAnnotator
+    from rex.solvers import ExactTSPTWSolver, PyVrpSolver
+
+    instance = generate("pctsptw", 25, 4)
+    routes = PyVrpSolver(iterations=100).solve(instance).routes
+    annotator = ExactAnnotator(exact_tsptw_max_free=30)
+    annotator.tsptw_small = ExactTSPTWSolver(max_free=30, time_limit=0.001)
+    with pytest.raises(AnnotationError, match=r"step \d+: exact failed: exact TSPTW not proven"):
+        annotate(instance, routes, annotator)
+

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from rex.errors import SolveError, UnsupportedError
+from rex.errors import NotProvenError, SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.solvers.base import RawResult, Solution, Solver
 
@@ -14,8 +14,8 @@ class SolverChain(Solver):
 
     A ``SolveError`` of a solver that proves infeasibility (``proves_infeasibility``:
     the exact solvers) is an answer and is raised; a heuristic's ``SolveError``
-    (it found nothing, which proves nothing) passes to the next solver, and the
-    last one's is raised. Used for explanations: the exact
+    (it found nothing, which proves nothing), or an exact solver's ``NotProvenError``
+    (its time ran out), passes to the next solver, and the last one's is raised. Used for explanations: the exact
     TSPTW solver for small residuals (fast, and proves infeasibility at once),
     OR-Tools for the rest.
     """
@@ -56,7 +56,9 @@ class SolverChain(Solver):
             except UnsupportedError as exc:
                 reasons.append(f"{solver.name}: {exc}")
             except SolveError as exc:
-                if getattr(solver, "proves_infeasibility", False):
+                if getattr(solver, "proves_infeasibility", False) and not isinstance(
+                    exc, NotProvenError
+                ):
                     raise
                 failed = exc
                 reasons.append(f"{solver.name}: {exc}")

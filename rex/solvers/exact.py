@@ -24,7 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.errors import SolveError, UnsupportedError
+from rex.errors import NotProvenError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, merge_options
@@ -207,7 +207,7 @@ def cp_sat_path(
     model.Minimize(sum(c * lit for c, lit, _, _ in terms))
     solver, status = solve_circuit(model, time_limit)
     if status != cp_model.OPTIMAL:
-        raise SolveError(
+        raise NotProvenError(
             f"exact solver did not prove optimality within {time_limit} s "
             f"(CP-SAT status {solver.StatusName(status)}, {len(free)} free customers)"
         )
@@ -234,7 +234,7 @@ class ExactSolver(Solver):
 
     name: ClassVar[str] = "exact"
     problems: ClassVar[frozenset[str]] = frozenset({"tsp"})
-    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof
+    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof, NotProvenError not
 
     def __init__(self, options: ExactOptions | None = None, **overrides) -> None:
         self.options = merge_options(ExactOptions, options, overrides)

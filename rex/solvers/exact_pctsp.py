@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rex.errors import SolveError, UnsupportedError
+from rex.errors import NotProvenError, SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
@@ -178,7 +178,7 @@ def cp_sat_prize_path(
             f"no subset of the {free.size} free customers collects the prize still needed ({need})"
         )
     if status != cp_model.OPTIMAL:
-        raise SolveError(
+        raise NotProvenError(
             f"exact PCTSP solver did not prove optimality within {time_limit} s "
             f"(CP-SAT status {solver.StatusName(status)}, {free.size} free customers)"
         )
@@ -205,7 +205,7 @@ class ExactPCTSPSolver(Solver):
 
     name: ClassVar[str] = "exact_pctsp"
     problems: ClassVar[frozenset[str]] = frozenset({"pctsp"})
-    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof
+    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof, NotProvenError not
 
     def __init__(self, options: ExactPCTSPOptions | None = None, **overrides) -> None:
         self.options = merge_options(ExactPCTSPOptions, options, overrides)

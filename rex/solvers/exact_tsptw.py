@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from rex.errors import SolveError, UnsupportedError
+from rex.errors import NotProvenError, SolveError, UnsupportedError
 from rex.problems.base import RoutingInstance
 from rex.problems.scaling import DEFAULT_SCALE, IntegerData
 from rex.solvers.base import RawResult, Solver, free_nodes, merge_options
@@ -42,7 +42,7 @@ class ExactTSPTWSolver(Solver):
 
     name: ClassVar[str] = "exact_tsptw"
     problems: ClassVar[frozenset[str]] = frozenset({"tsptw"})
-    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof
+    proves_infeasibility: ClassVar[bool] = True  # its SolveError is a proof, NotProvenError not
 
     def __init__(self, options: ExactTSPTWOptions | None = None, **overrides) -> None:
         self.options = merge_options(ExactTSPTWOptions, options, overrides)
@@ -101,7 +101,7 @@ class ExactTSPTWSolver(Solver):
         if status == cp_model.INFEASIBLE:
             raise SolveError(f"no completion of prefix {list(prefix)} meets every window")
         if status != cp_model.OPTIMAL:
-            raise SolveError(
+            raise NotProvenError(
                 f"exact TSPTW not proven within {self.options.time_limit} s "
                 f"(status {solver.StatusName(status)})"
             )

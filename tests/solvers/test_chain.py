@@ -67,3 +67,16 @@ def test_a_heuristic_that_finds_nothing_passes_to_the_next_solver():
         SolverChain([ExactTSPTWSolver(), OrToolsSolver(time_limit=None, solution_limit=20)]).solve(
             impossible
         )
+
+
+def test_an_exact_solver_out_of_time_passes_to_the_next_solver():
+    """A CP-SAT time-out is no proof: the exact solver raises NotProvenError, and the chain
+    asks the next solver instead of reporting the prefix infeasible."""
+    from rex.errors import NotProvenError
+    from rex.solvers import PyVrpSolver
+
+    instance = generate("tsptw", 25, 3)
+    hurried = ExactTSPTWSolver(max_free=30, time_limit=0.001)
+    with pytest.raises(NotProvenError, match="not proven within 0.001 s"):
+        hurried.solve(instance)
+    assert SolverChain([hurried, PyVrpSolver(iterations=50)]).solve(instance).solver == "pyvrp"
