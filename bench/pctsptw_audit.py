@@ -17,10 +17,12 @@ agreement with it under stronger PCTSP settings (more iterations, restarts from 
 seeds), with each setting's gap to the exact PCTSP, and that gap per PyVRP seed; CP-SAT
 started from PyVRP's answer (``warm``); whether restarts buy the routes' gap too
 (``routes``); and how many free customers each step's compared TSPTW has on the dataset's
-own routes, so how much of rex's-rule audit is exact (``residuals``).
+own routes, so how much of rex's-rule audit is exact (``residuals``), and how often the
+audit's PyVRP fallback mislabels an edge where CP-SAT still proves the answer (``fallback``).
 
 Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat-routes 2]
-[--cpsat-seconds 10] [--lazy-seconds 30] [--only PART] [--pctsp-settings KEY ...]``
+[--cpsat-seconds 10] [--lazy-seconds 30] [--fallback-customers 20] [--only PART]
+[--pctsp-settings KEY ...]``
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import time
 
 import numpy as np
 
-from rex.annotate import ExactAnnotator, annotate, kept_nodes, make_annotator
+from rex.annotate import AnnotationError, ExactAnnotator, annotate, kept_nodes, make_annotator
 from rex.errors import SolveError
 from rex.problems import generate
 from rex.problems.compared import compared_instance
@@ -370,6 +372,41 @@ def residual_sizes(args) -> None:
         print(f"  at most {bound:2d} free: {100 * np.mean(free <= bound):5.1f} % of the steps")
 
 
+def fallback_error(args) -> None:
+    """How often the audit's own PyVRP fallback (above 12 free customers) mislabels an edge,
+    where a proven reference exists: on PCTSPTW routes of ``--fallback-customers`` customers
+    (the config's route solver), the exact annotator as audits run it against the exact
+    annotator with CP-SAT on every step."""
+    from pipeline.dataset.config import load_config
+
+    options = load_config("configs/data/pctsptw50.yaml").route_solver.options
+    n = args.fallback_customers
+    audit, proven = ExactAnnotator(), ExactAnnotator(exact_tsptw_max_free=n)
+    wrong = edges = unproven = 0
+    cpu = {"audit": 0.0, "proven": 0.0}
+    for index in range(args.instances):
+        instance = generate("pctsptw", n, SEED + index)
+        routes = PyVrpSolver(**options).solve(instance).routes
+        found = {}
+        try:
+            for name, annotator in (("proven", proven), ("audit", audit)):
+                started = time.process_time()
+                found[name] = np.concatenate(
+                    [np.asarray(r) for r in annotate(instance, routes, annotator).labels]
+                )
+                cpu[name] += time.process_time() - started
+        except AnnotationError:  # a step CP-SAT did not prove within its limit: no reference
+            unproven += 1
+            continue
+        wrong += int(np.sum(found["audit"] != found["proven"]))
+        edges += found["audit"].size
+    print(f"{args.instances - unproven} PCTSPTW-{n} routes ({unproven} more left out: a step not "
+          f"proven within CP-SAT's 60 s), {edges} edges: the audit's labels (CP-SAT up to 12 free "
+          f"customers, PyVRP 200 above) differ from proven ones (CP-SAT up to {n}) on {wrong} "
+          f"({100 * (1 - wrong / max(edges, 1)):.2f} % agree); {cpu['audit']:.1f} against "
+          f"{cpu['proven']:.1f} CPU-s")  # fmt: skip
+
+
 #: the benchmark's parts, in the order they run (``--only`` picks one)
 PARTS = {
     "agreement": agreement,
@@ -381,6 +418,7 @@ PARTS = {
     "routes": route_restarts,
     "warm": warm_start,
     "residuals": residual_sizes,
+    "fallback": fallback_error,
 }
 
 
@@ -391,6 +429,7 @@ def main() -> None:
     parser.add_argument("--cpsat-routes", type=int, default=2)
     parser.add_argument("--cpsat-seconds", type=float, default=10.0)
     parser.add_argument("--lazy-seconds", type=float, default=30.0)
+    parser.add_argument("--fallback-customers", type=int, default=20)
     parser.add_argument(
         "--pctsp-settings", nargs="+", choices=list(PCTSP_SETTINGS), default=list(PCTSP_SETTINGS),
         help="the labels' PCTSP settings that --only pctsp compares",
