@@ -424,4 +424,3 @@ def test_an_exact_step_out_of_time_fails_the_route_instead_of_labelling_it():
     annotator.tsptw_small = ExactTSPTWSolver(max_free=30, time_limit=0.001)
     with pytest.raises(AnnotationError, match=r"step \d+: exact failed: exact TSPTW not proven"):
         annotate(instance, routes, annotator)
-

@@ -77,6 +77,6 @@ def test_an_exact_solver_out_of_time_passes_to_the_next_solver():
 
     instance = generate("tsptw", 25, 3)
     hurried = ExactTSPTWSolver(max_free=30, time_limit=0.001)
-    with pytest.raises(NotProvenError, match="not proven within 0.001 s"):
+    with pytest.raises(NotProvenError, match=r"not proven within 0\.001 s"):
         hurried.solve(instance)
     assert SolverChain([hurried, PyVrpSolver(iterations=50)]).solve(instance).solver == "pyvrp"
