@@ -123,7 +123,8 @@ class Solver(abc.ABC):
     problems: ClassVar[frozenset[str]]
     #: offers :meth:`solve_visiting_most` (best effort for problems that visit every node)
     visits_most: ClassVar[bool] = False
-    #: a ``SolveError`` of this solver proves that no completion exists
+    #: a ``SolveError`` of this solver proves that no completion exists (its
+    #: ``NotProvenError``, a time limit reached, proves nothing)
     proves_infeasibility: ClassVar[bool] = False
     #: :meth:`solve` starts its search from a ``hint`` route when given one
     uses_hints: ClassVar[bool] = False

@@ -13,11 +13,11 @@ class SolverChain(Solver):
     """Ask each solver in turn; one that refuses (``UnsupportedError``) passes to the next.
 
     A ``SolveError`` of a solver that proves infeasibility (``proves_infeasibility``:
-    the exact solvers) is an answer and is raised; a heuristic's ``SolveError``
-    (it found nothing, which proves nothing), or an exact solver's ``NotProvenError``
-    (its time ran out), passes to the next solver, and the last one's is raised. Used for explanations: the exact
-    TSPTW solver for small residuals (fast, and proves infeasibility at once),
-    OR-Tools for the rest.
+    the exact solvers) is an answer and is raised; a heuristic's ``SolveError`` (it
+    found nothing, which proves nothing), or an exact solver's ``NotProvenError`` (its
+    time ran out), passes to the next solver, and the last one's is raised. Used for
+    explanations: the exact TSPTW solver for small residuals (fast, and proves
+    infeasibility at once), OR-Tools for the rest.
     """
 
     def __init__(self, solvers: Sequence[Solver]) -> None:
