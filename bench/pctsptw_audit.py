@@ -28,6 +28,7 @@ Usage: ``python bench/pctsptw_audit.py [--instances 6] [--customers 50] [--cpsat
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import time
 
@@ -44,6 +45,25 @@ from rex.solvers.exact import circuit_arcs, circuit_order, solve_circuit
 from rex.solvers.exact_tsptw import ExactTSPTWSolver
 
 SEED = 10_000  # instances drawn apart from every dataset's seeds
+
+
+@functools.cache
+def dataset_route_options() -> dict:
+    """The route solver options of ``configs/data/pctsptw50.yaml`` (read once)."""
+    from pipeline.dataset.config import load_config
+
+    return dict(load_config("configs/data/pctsptw50.yaml").route_solver.options)
+
+
+def dataset_routes(customers: int, index: int):
+    """Instance ``SEED + index`` and its routes by the dataset's own route solver."""
+    instance = generate("pctsptw", customers, SEED + index)
+    return instance, PyVrpSolver(**dataset_route_options()).solve(instance).routes
+
+
+def flat_labels(instance, routes, annotator) -> np.ndarray:
+    """Every edge's label of ``routes``, the vehicles' sequences joined."""
+    return np.concatenate([np.asarray(r) for r in annotate(instance, routes, annotator).labels])
 
 
 def agreement(args) -> None:
@@ -69,9 +89,8 @@ def agreement(args) -> None:
         routes = PyVrpSolver(iterations=500).solve(instance).routes
         for name, annotator in annotators.items():
             started = time.process_time()
-            found = annotate(instance, routes, annotator).labels
+            labels[name].append(flat_labels(instance, routes, annotator))
             cpu[name] += time.process_time() - started
-            labels[name].append(np.concatenate([np.asarray(r) for r in found]))
     flat = {name: np.concatenate(parts) for name, parts in labels.items()}
     names = list(annotators)
     print(f"{args.instances} PCTSPTW-{args.customers} routes, {flat[names[0]].size} edges")
@@ -354,20 +373,16 @@ def residual_sizes(args) -> None:
     """Free customers of each step's compared TSPTW on the dataset's own routes (the route
     solver of ``configs/data/pctsptw50.yaml``): the share of steps the audit solves exactly
     (at most 12 free), and the share CP-SAT proves within about a second (at most 25)."""
-    from pipeline.dataset.config import load_config
-
-    options = load_config("configs/data/pctsptw50.yaml").route_solver.options
     free = []
     for index in range(args.instances):
-        instance = generate("pctsptw", args.customers, SEED + index)
-        routes = PyVrpSolver(**options).solve(instance).routes
+        instance, routes = dataset_routes(args.customers, index)
         route = routes[0]
         for step in range(1, len(route)):
             kept = kept_nodes(instance, routes, 0, step)
             free.append(len(kept) - len(set(route[:step])))
     free = np.asarray(free)
     print(f"compared TSPTW of {free.size} steps of {args.instances} PCTSPTW-{args.customers} "
-          f"routes (PyVRP {dict(options)}), free customers per step: median {np.median(free):g}")  # fmt: skip
+          f"routes (PyVRP {dataset_route_options()}), free customers per step: median {np.median(free):g}")  # fmt: skip
     for bound in (12, 20, 25, 30, 40):
         print(f"  at most {bound:2d} free: {100 * np.mean(free <= bound):5.1f} % of the steps")
 
@@ -377,23 +392,17 @@ def fallback_error(args) -> None:
     where a proven reference exists: on PCTSPTW routes of ``--fallback-customers`` customers
     (the config's route solver), the exact annotator as audits run it against the exact
     annotator with CP-SAT on every step."""
-    from pipeline.dataset.config import load_config
-
-    options = load_config("configs/data/pctsptw50.yaml").route_solver.options
     n = args.fallback_customers
     audit, proven = ExactAnnotator(), ExactAnnotator(exact_tsptw_max_free=n)
     wrong = edges = unproven = 0
     cpu = {"audit": 0.0, "proven": 0.0}
     for index in range(args.instances):
-        instance = generate("pctsptw", n, SEED + index)
-        routes = PyVrpSolver(**options).solve(instance).routes
+        instance, routes = dataset_routes(n, index)
         found = {}
         try:
             for name, annotator in (("proven", proven), ("audit", audit)):
                 started = time.process_time()
-                found[name] = np.concatenate(
-                    [np.asarray(r) for r in annotate(instance, routes, annotator).labels]
-                )
+                found[name] = flat_labels(instance, routes, annotator)
                 cpu[name] += time.process_time() - started
         except AnnotationError:  # a step CP-SAT did not prove within its limit: no reference
             unproven += 1
