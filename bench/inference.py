@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from roofline import matmul_rate  # bench/roofline.py (bench/ is this script's path)
+from torch.utils.flop_counter import FlopCounterMode
 
 from pipeline.training.config import cpu_has_native_bf16
 from rex.annotate import annotate, make_annotator
@@ -229,6 +231,37 @@ def ablation_rows(examples, args, baselines: Baselines) -> None:
         sweep(name, model, examples, args.batches, baselines)
 
 
+def forward_flops(model: EdgeClassifier, examples) -> float:
+    """FLOPs of the linear layers' matrix products per route in one fp32 forward.
+
+    torch's counter does not see the CPU's fused attention kernel: the products of
+    attention (a few per cent more at these lengths) are left out, so a time derived
+    from this figure is a lower bound.
+    """
+    sample = examples[:512]
+    with torch.inference_mode(), FlopCounterMode(display=False) as counter:
+        model(collate(list(sample)))
+    return counter.get_total_flops() / sum(len(e.tails) for e in sample)
+
+
+def roofline(model, examples, *, inputs: float, forward: float, lkh: float, threads: int) -> None:
+    """Print the forward's matrix work, the fastest time this CPU's fp32 products allow for it,
+    and whether the 250x goal fits under that bound (seconds per 10K routes)."""
+    per_route = forward_flops(model, examples)
+    peak = matmul_rate(1024, 1024, 1024)
+    ceiling = 10_000 * per_route / (peak * 1e9)
+    goal = lkh / 250
+    print(
+        f"roofline: {per_route / 1e6:.1f} MFLOP of linear-layer products per route; the large "
+        f"fp32 product runs at {peak:.1f} GFLOP/s on {threads} threads, so the forward takes "
+        f"at least {ceiling:.2f} s per 10K routes (measured {forward:.2f} s, "
+        f"{100 * ceiling / forward:.0f} % of the bound's rate); with the inputs "
+        f"({inputs:.2f} s) at least {inputs + ceiling:.2f} s, {lkh / (inputs + ceiling):.0f}x "
+        f"the LKH annotator at best in fp32 (goal 250x, {goal:.2f} s: "
+        f"{'within' if inputs + ceiling <= goal else 'beyond'} this CPU's fp32 bound)"
+    )
+
+
 def timed(fn, repeats: int = 3) -> float:
     """Best of ``repeats`` wall-clock seconds (after one warm-up call)."""
     fn()
@@ -382,6 +415,11 @@ def main() -> None:
         f"{'met' if end_to_end <= goal else 'missed'}); with one walk per route: "
         f"{per_route_seconds * scale + forward:.2f} s"
     )
+    fp32 = min((v for k, v in best.items() if "fp32" in k), default=None)
+    if fp32 is not None:
+        roofline(
+            model, examples, inputs=features * scale, forward=fp32, lkh=lkh, threads=args.threads
+        )
 
 
 if __name__ == "__main__":

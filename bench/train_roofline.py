@@ -26,6 +26,7 @@ import argparse
 import time
 
 import torch
+from roofline import matmul_rate  # bench/roofline.py (bench/ is this script's path)
 from torch.utils.flop_counter import FlopCounterMode
 
 from pipeline.training.data import RouteShards
@@ -34,18 +35,6 @@ from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
 from rex.model.inputs import collate
 
 GOAL = 2000  # routes per second, fp32 (issue 12)
-
-
-def matmul_rate(m: int, k: int, n: int, seconds: float = 2.0) -> float:
-    """fp32 GFLOP/s of repeated ``(m x k) @ (k x n)`` products for about ``seconds``."""
-    a, b = torch.randn(m, k), torch.randn(k, n)
-    for _ in range(3):
-        a @ b  # warm-up: thread pool and caches
-    done, started = 0, time.perf_counter()
-    while time.perf_counter() - started < seconds:
-        a @ b
-        done += 1
-    return 2 * m * k * n * done / (time.perf_counter() - started) / 1e9
 
 
 def train_step(model, optimizer, loss_config, batch) -> None:
