@@ -19,7 +19,7 @@ import time
 from types import SimpleNamespace
 
 from pipeline.dataset.audit_gate import AuditHopeless
-from pipeline.dataset.card import audit_failure, audit_summary, write_card
+from pipeline.dataset.card import audit_failure, audit_summary, goal_shortfall, write_card
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.config import load_config
 from pipeline.dataset.make import ShardFailed, make_dataset
@@ -111,6 +111,9 @@ def _run(args, known: SimpleNamespace) -> int:
     for split, report in reports.items():
         for problem in report.problems:
             print(f"make_dataset: {split}: {problem}", file=sys.stderr)
+    shortfall = goal_shortfall(config)
+    if shortfall:
+        print(f"make_dataset: note: {shortfall}", file=sys.stderr)
     failure = audit_failure(config)
     if failure:
         print(f"make_dataset: error: {failure}", file=sys.stderr)

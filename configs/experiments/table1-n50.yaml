@@ -1,6 +1,7 @@
 # Table 1 at N = 50: the paper's other half, declared as one experiment. Each dataset is made
 # (or resumed) in turn: TSPTW-50 and CVRP-50 first, the PCTSPTW-50 sets last (their labels are
-# measured below the audit's 99.5 % agreement, so their audit gate is expected to stop them).
+# measured below the audit's 99.5 % goal, so their gates stand lower, at 96 and 98 %, and their
+# cards say the goal was missed and why: audit.goal_note in their dataset configs).
 # Once one is complete, EC_ce and EC_scbce train on its 128K training instances and the
 # variants on the first 32K while the next dataset is made, two at a time on two cores (one
 # CPU thread each), early-stopped on validation macro-F1; then each table scores the runs and

@@ -11,7 +11,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
-from pipeline.dataset.config import DataConfig
+from pipeline.dataset.config import AuditConfig, DataConfig
 from pipeline.dataset.provenance import DATA_VERSION
 from pipeline.dataset.samples import label_rules, read_timings
 from pipeline.dataset.shards import iter_dataset, read_manifest
@@ -369,6 +369,20 @@ def audit_failure(config: DataConfig) -> str | None:
     )
 
 
+def goal_shortfall(config: DataConfig) -> str | None:
+    """How the labels fall short of ``audit.goal`` while passing the gate below it (else None)."""
+    audit = audit_summary(config)
+    goal = config.audit.goal
+    if audit is None or goal is None or not config.audit.min_agreement <= audit.agreement < goal:
+        return None
+    return (
+        f"labels agree with the {audit.annotator} audit on {100 * audit.agreement:.2f} % of "
+        f"{audit.edges} edges, below audit.goal={100 * goal:.2f} % (the gate, "
+        f"audit.min_agreement={100 * config.audit.min_agreement:.2f} %, stands lower on "
+        f"purpose: {config.audit.goal_note.strip()})"
+    )
+
+
 def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
     """The card's label-quality section: agreement of the labels with the audit annotator."""
     from rex.annotate import make_annotator
@@ -406,7 +420,8 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         f"{_audited_shards(config.audit.shard_stride)} routes "
         f"(at least {config.audit.min_routes} per split) re-labelled by `{overall.annotator}`. "
         f"Overall agreement {100 * overall.agreement:.2f} % on {overall.edges} edges: "
-        f"{verdict} the threshold {100 * config.audit.min_agreement:.2f} %.",
+        f"{verdict} the threshold {100 * config.audit.min_agreement:.2f} %."
+        + _goal_sentence(config.audit, overall.agreement),
         "",
         "| split | audited routes | edges | accuracy | "
         + " | ".join(f"F1 {n}" for n in names)
@@ -415,6 +430,18 @@ def _audit_lines(config: DataConfig, names: tuple[str, ...]) -> list[str]:
         *rows,
         *_audit_failure_lines(overall),
     ]
+
+
+def _goal_sentence(audit: AuditConfig, agreement: float) -> str:
+    """What the card adds when the gate stands below the labels' goal: met or missed, and why."""
+    if audit.goal is None or audit.goal <= audit.min_agreement:
+        return ""
+    if agreement >= audit.goal:
+        return f" It meets its goal of {100 * audit.goal:.2f} % too."
+    return (
+        f" **Below its goal of {100 * audit.goal:.2f} %**, which the gate stands under on "
+        f"purpose: {audit.goal_note.strip()}"
+    )
 
 
 def _audited_shards(stride: int) -> str:

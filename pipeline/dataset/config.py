@@ -76,7 +76,10 @@ class AuditConfig:
     (shards 0, k, 2k, ...; every shard when 1), and together at least
     ``min_routes`` per split, are labelled by ``annotator`` too; the job fails
     when the dataset's labels agree with them on fewer than ``min_agreement``
-    of the edges.
+    of the edges. ``goal`` (default: ``min_agreement``) is the agreement the
+    labels are meant to reach where the gate is set below it on purpose: the card
+    says whether it was met, with ``goal_note`` (why the gate stands lower). Neither
+    changes a shard, so neither is part of the config's hash.
     """
 
     annotator: str = "exact"
@@ -87,6 +90,13 @@ class AuditConfig:
     # thins that where the labels' agreement has room above min_agreement (added later: 1
     # leaves every earlier config's hash as it was)
     shard_stride: int = 1
+    goal: float | None = None
+    goal_note: str = ""
+
+    @property
+    def target(self) -> float:
+        """The agreement the card measures the labels against: ``goal``, else the gate."""
+        return self.min_agreement if self.goal is None else self.goal
 
 
 @dataclass
@@ -169,6 +179,17 @@ class DataConfig:
             raise ConfigError(
                 f"audit.min_agreement={self.audit.min_agreement}: expected a share in [0, 1]"
             )
+        goal = self.audit.goal
+        if goal is not None and not self.audit.min_agreement <= goal <= 1.0:
+            raise ConfigError(
+                f"audit.goal={goal}: expected a share in [audit.min_agreement, 1] = "
+                f"[{self.audit.min_agreement}, 1] (the gate stands at or below the goal)"
+            )
+        if goal is not None and goal > self.audit.min_agreement and not self.audit.goal_note:
+            raise ConfigError(
+                f"audit.goal={goal} stands above audit.min_agreement="
+                f"{self.audit.min_agreement}: say why in audit.goal_note (the card prints it)"
+            )
         check_choice(
             self.counterfactual.skipping, SKIPPING, "counterfactual.skipping=", ConfigError
         )
@@ -197,6 +218,8 @@ class DataConfig:
                 data.pop(key)
         if data["audit"]["shard_stride"] == 1:
             data["audit"].pop("shard_stride")
+        for key in ("goal", "goal_note"):  # what the card says, not what a shard holds
+            data["audit"].pop(key)
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -107,6 +107,43 @@ def test_the_audit_gate_fails_below_the_threshold(tmp_path):
     assert message is not None and "below audit.min_agreement=99.50 %" in message
 
 
+def test_labels_between_the_gate_and_the_goal_pass_and_the_card_says_the_goal_was_missed(
+    tmp_path,
+):
+    """One disagreeing edge in ten: above a 0.8 gate, below a 0.995 goal, said with its note."""
+    from pipeline.dataset.card import goal_shortfall, write_card
+
+    note = "the compared problems are solved heuristically on both sides"
+    goal = ["audit.min_agreement=0.8", "audit.goal=0.995", f"audit.goal_note={note}"]
+    config = load_config(
+        None,
+        [
+            *SMALL,
+            "annotator=lkh",
+            "audit.min_routes=0",
+            "audit.fraction=1.0",
+            *goal,
+            f"output={tmp_path}",
+        ],
+    )
+    make_dataset(config, use_ray=False, progress=io.StringIO())
+    assert goal_shortfall(config) is None  # the lkh labels meet the goal as made
+    path = tmp_path / "train" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    for entry in manifest["shards"]:
+        confusion = entry["audit"]["confusion"]
+        moved = sum(map(sum, confusion)) // 10 or 1
+        confusion[0][0] -= moved  # every tenth edge of class 0 read as class 1
+        confusion[0][1] += moved
+    path.write_text(json.dumps(manifest))
+    assert audit_failure(config) is None
+    shortfall = goal_shortfall(config)
+    assert shortfall is not None and "below audit.goal=99.50 %" in shortfall and note in shortfall
+    card = write_card(config).read_text()
+    assert "passes the threshold 80.00 %. **Below its goal of 99.50 %**" in card
+    assert note in card
+
+
 def test_a_full_disk_is_one_line_and_leaves_no_partial_shard(tmp_path):
     """ENOSPC while a shard is written (its temporary file is /dev/full): a clear error, no .tmp."""
     from pipeline.dataset.samples import make_shard

@@ -222,7 +222,8 @@ def test_the_default_kept_rule_leaves_dataset_hashes_as_before_the_field(tmp_pat
     data = OmegaConf.to_container(OmegaConf.structured(config), resolve=True)
     for key in ("output", "cvrp_kept", "pctsptw_compared", "annotator_options"):
         data.pop(key)
-    data["audit"].pop("shard_stride")
+    for key in ("shard_stride", "goal", "goal_note"):
+        data["audit"].pop(key)
     before = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
     assert config.hash() == before
     assert load_config(None, [*SMALL, "cvrp_kept=reference"]).hash() != before
@@ -346,6 +347,8 @@ def test_a_strided_audit_labels_only_its_shards_and_says_so_in_the_card(tmp_path
         (["audit.fraction=2"], "audit.fraction=2.0"),
         (["audit.min_agreement=-1"], "audit.min_agreement"),
         (["audit.shard_stride=0"], "audit.shard_stride=0: expected a positive integer"),
+        (["audit.min_agreement=0.98", "audit.goal=0.9"], r"audit.goal=0.9: expected a share in"),
+        (["audit.min_agreement=0.98", "audit.goal=0.995"], "say why in audit.goal_note"),
         (["counterfactual.skipping=maybe"], "counterfactual.skipping='maybe'"),
         (["route_solver.options.time_limit=5"], "time_limit: null"),
     ],
@@ -353,6 +356,16 @@ def test_a_strided_audit_labels_only_its_shards_and_says_so_in_the_card(tmp_path
 def test_bad_scale_options_name_the_key(overrides, message):
     with pytest.raises(ConfigError, match=message):
         load_config(None, ["problem=tsptw", *overrides])
+
+
+def test_an_audit_goal_and_its_note_leave_the_config_hash_as_it_was():
+    """The goal only changes what the card says, so shards made without it still resume."""
+    plain = load_config(None, ["problem=tsptw"])
+    with_goal = load_config(
+        None, ["problem=tsptw", "audit.goal=0.999", "audit.goal_note=labels are heuristic"]
+    )
+    assert with_goal.hash() == plain.hash()
+    assert load_config(None, ["problem=tsptw", "audit.min_agreement=0.99"]).hash() != plain.hash()
 
 
 def test_an_output_holding_another_config_is_refused(tmp_path):
