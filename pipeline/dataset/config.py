@@ -93,11 +93,6 @@ class AuditConfig:
     goal: float | None = None
     goal_note: str = ""
 
-    @property
-    def target(self) -> float:
-        """The agreement the card measures the labels against: ``goal``, else the gate."""
-        return self.min_agreement if self.goal is None else self.goal
-
 
 @dataclass
 class CounterfactualConfig:
