@@ -240,17 +240,19 @@ def forward_flops(model: EdgeClassifier, examples) -> float:
     """
     sample = examples[:512]
     with torch.inference_mode(), FlopCounterMode(display=False) as counter:
-        model(collate(list(sample)))
+        model(collate(sample))
     return counter.get_total_flops() / sum(len(e.tails) for e in sample)
 
 
-def roofline(model, examples, *, inputs: float, forward: float, lkh: float, threads: int) -> None:
+def roofline(
+    model, examples, *, inputs: float, forward: float, lkh: float, goal: float, threads: int
+) -> None:
     """Print the forward's matrix work, the fastest time this CPU's fp32 products allow for it,
-    and whether the 250x goal fits under that bound (seconds per 10K routes)."""
+    and whether the 250x goal (``goal``, seconds per 10K routes, as ``main`` sets it) fits
+    under that bound."""
     per_route = forward_flops(model, examples)
     peak = matmul_rate(1024, 1024, 1024)
     ceiling = 10_000 * per_route / (peak * 1e9)
-    goal = lkh / 250
     print(
         f"roofline: {per_route / 1e6:.1f} MFLOP of linear-layer products per route; the large "
         f"fp32 product runs at {peak:.1f} GFLOP/s on {threads} threads, so the forward takes "
@@ -418,7 +420,13 @@ def main() -> None:
     fp32 = min((v for k, v in best.items() if "fp32" in k), default=None)
     if fp32 is not None:
         roofline(
-            model, examples, inputs=features * scale, forward=fp32, lkh=lkh, threads=args.threads
+            model,
+            examples,
+            inputs=features * scale,
+            forward=fp32,
+            lkh=lkh,
+            goal=goal,
+            threads=args.threads,
         )
 
 
