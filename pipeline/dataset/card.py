@@ -24,6 +24,8 @@ from rex.wall_time import wall_time
 #: the files of a dataset's card, beside its shards: what goes on record without them
 CARD, SUMMARY, FIGURE = "README.md", "manifest_summary.json", "class_ratio_train.png"
 CARD_FILES = (CARD, SUMMARY, FIGURE)
+#: what the card was written from (config as given, every split file's size and time), beside it
+CARD_STAMP = ".card-inputs.json"
 
 
 @dataclass(frozen=True)
@@ -278,7 +280,42 @@ def write_card(config: DataConfig) -> Path:
     lines += _counterfactual_lines(root / "cf")
     lines += ["", "## Rejected instances", ""]
     lines += [f"- {split} seed {seed}: {reason}" for split, seed, reason in rejections] or ["none"]
-    return write_atomic(root / CARD, "\n".join(lines) + "\n")
+    card = write_atomic(root / CARD, "\n".join(lines) + "\n")
+    write_atomic(root / CARD_STAMP, json.dumps(_card_inputs(config), indent=0) + "\n")
+    return card
+
+
+def card_is_current(config: DataConfig) -> bool:
+    """Whether the dataset's card was written from its files and config as they are now.
+
+    A rerun of a finished experiment skips rewriting such a card: the class ratios read
+    every sample (minutes for 158K). A card is stale once any file of a split (a shard, a
+    manifest, a rejection or timing record, an audit) is new or changed since, or the
+    config as the user gave it differs (an audit goal's note, for one). A change to the
+    card's own code is not seen: ``jobs/make_dataset.py`` always rewrites the card.
+    """
+    root = Path(config.output)
+    stamp = root / CARD_STAMP
+    if not all((root / name).is_file() for name in (CARD, SUMMARY)) or not stamp.is_file():
+        return False
+    try:
+        return json.loads(stamp.read_text()) == _card_inputs(config)
+    except json.JSONDecodeError:  # a stamp cut short: the card is rewritten
+        return False
+
+
+def _card_inputs(config: DataConfig) -> dict:
+    """The config as given and, per split, every file's name, size and modification time."""
+    files = {}
+    for split in SPLITS:
+        directory = Path(config.output) / split
+        if directory.is_dir():
+            for path in sorted(directory.iterdir()):
+                if path.is_file() and not path.name.startswith("."):
+                    info = path.stat()
+                    files[f"{split}/{path.name}"] = [info.st_size, info.st_mtime_ns]
+    given = OmegaConf.to_yaml(OmegaConf.structured(_as_given(config)))
+    return {"config": given, "files": files}
 
 
 def publish_card(config: DataConfig, to: str | Path) -> list[Path]:

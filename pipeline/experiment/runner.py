@@ -355,10 +355,11 @@ def _make_dataset_step(
 
 
 def _write_card(step, say: _Reporter, cards: str | None) -> None:
-    """Write the dataset's card beside its shards, and copy it into ``<cards>/<name>``."""
-    from pipeline.dataset.card import publish_card, write_card
+    """Write the dataset's card beside its shards (unless current), and copy it to ``<cards>/<name>``."""
+    from pipeline.dataset.card import card_is_current, publish_card, write_card
 
-    write_card(step.config)
+    if not card_is_current(step.config):
+        write_card(step.config)
     if cards is not None:
         to = Path(cards) / step.name
         if publish_card(step.config, to):

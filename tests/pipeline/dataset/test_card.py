@@ -127,3 +127,28 @@ def test_committed_cards_show_their_output_as_a_user_writes_it():
     for card in cards:
         output = re.search(r"^output: (.+)$", card.read_text(), re.MULTILINE)
         assert output is not None and not output.group(1).startswith("/"), card
+
+
+def test_a_card_is_current_until_a_split_file_or_the_given_config_changes(tmp_path):
+    """card_is_current holds after write_card, and not once a manifest or the config as given changes."""
+    import dataclasses
+    import os
+
+    from pipeline.dataset.card import card_is_current
+
+    config = make_all(["problem=tsptw", *TINY], tmp_path / "d")
+    assert not card_is_current(config)  # no card yet
+    write_card(config)
+    assert card_is_current(config)
+    noted = dataclasses.replace(
+        config, audit=dataclasses.replace(config.audit, goal=1.0, goal_note="the gate is looser")
+    )
+    assert not card_is_current(noted)  # a goal and its note print in the card
+    manifest = tmp_path / "d" / "train" / "manifest.json"
+    info = manifest.stat()
+    os.utime(manifest, ns=(info.st_atime_ns, info.st_mtime_ns + 1_000_000))
+    assert not card_is_current(config)  # the manifest was rewritten since the card
+    write_card(config)
+    assert card_is_current(config)
+    (tmp_path / "d" / ".card-inputs.json").write_text('{"config": ')  # a stamp cut short
+    assert not card_is_current(config)

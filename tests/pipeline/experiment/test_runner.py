@@ -91,7 +91,8 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
     )
     kinds = sorted(r.data.tags.get("kind", r.data.tags.get("variant")) for r in children)
     assert kinds == ["ec_ce", "ec_scbce", "evaluation"]
-    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("shard-*.tar")}
+    made = [*(tmp_path / "data").rglob("shard-*.tar"), *(tmp_path / "data").glob("*/README.md")]
+    before = {p: p.stat().st_mtime_ns for p in made}  # shards and cards, none rewritten
     runs = {
         v: json.loads((tmp_path / "runs/tiny/tsptw8" / v / "run.json").read_text())["run_id"]
         for v in ("ec_ce", "ec_scbce")
@@ -99,7 +100,7 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
     again = run_job(config)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "rewritten from its records" in again.stderr
-    assert before == {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("shard-*.tar")}
+    assert before == {p: p.stat().st_mtime_ns for p in made}
     assert runs == {
         v: json.loads((tmp_path / "runs/tiny/tsptw8" / v / "run.json").read_text())["run_id"]
         for v in ("ec_ce", "ec_scbce")
@@ -376,3 +377,28 @@ def test_a_parent_run_missing_from_the_store_is_replaced_not_reused(tmp_path, ca
     assert second != first and "is not in" in capsys.readouterr().err
     kept = json.loads((experiment_dir(load_experiment(config)) / "parent_run.json").read_text())
     assert kept["run_id"] == second and MlflowClient(moved).get_run(second)
+
+
+def test_a_resumed_experiment_keeps_a_current_card_and_rewrites_a_stale_one(tmp_path):
+    """A made dataset's card is written once across reruns, and again once a split file changes."""
+    from types import SimpleNamespace
+
+    from pipeline.experiment.runner import _write_card
+    from tests.pipeline.dataset.test_card import TINY as TINY_DATA
+    from tests.pipeline.dataset.test_provenance import make_all
+
+    config = make_all(["problem=tsptw", *TINY_DATA], tmp_path / "d")
+    step = SimpleNamespace(config=config, name="tsptw20", key="data/tsptw20")
+    lines: list[str] = []
+    say = SimpleNamespace(line=lines.append)
+    card = tmp_path / "d" / "README.md"
+    _write_card(step, say, str(tmp_path / "cards"))
+    written = card.stat().st_mtime_ns
+    time.sleep(0.01)  # a rewrite would show in the modification time
+    _write_card(step, say, str(tmp_path / "cards"))
+    assert card.stat().st_mtime_ns == written
+    manifest = tmp_path / "d" / "train" / "manifest.json"
+    manifest.write_bytes(manifest.read_bytes())  # rewritten as a resumed shard would
+    _write_card(step, say, str(tmp_path / "cards"))
+    assert card.stat().st_mtime_ns > written
+    assert (tmp_path / "cards" / "tsptw20" / "README.md").read_bytes() == card.read_bytes()
