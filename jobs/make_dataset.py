@@ -111,10 +111,10 @@ def _run(args, known: SimpleNamespace) -> int:
     for split, report in reports.items():
         for problem in report.problems:
             print(f"make_dataset: {split}: {problem}", file=sys.stderr)
-    shortfall = goal_shortfall(config)
+    shortfall = goal_shortfall(config, audit)
     if shortfall:
         print(f"make_dataset: note: {shortfall}", file=sys.stderr)
-    failure = audit_failure(config)
+    failure = audit_failure(config, audit)
     if failure:
         print(f"make_dataset: error: {failure}", file=sys.stderr)
         return 1

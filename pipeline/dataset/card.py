@@ -395,9 +395,13 @@ def _commits(summaries: dict[str, SplitSummary]) -> list[str]:
     return found or ["unrecorded"]
 
 
-def audit_failure(config: DataConfig) -> str | None:
-    """Why the dataset's labels fail the audit gate (None when they pass or none were audited)."""
-    audit = audit_summary(config)
+def audit_failure(config: DataConfig, audit: AuditSummary | None = None) -> str | None:
+    """Why the dataset's labels fail the audit gate (None when they pass or none were audited).
+
+    ``audit``: the dataset's :func:`audit_summary`, when the caller has it already (read
+    from the manifests otherwise).
+    """
+    audit = audit or audit_summary(config)
     if audit is None or audit.agreement >= config.audit.min_agreement:
         return None
     return (
@@ -406,9 +410,12 @@ def audit_failure(config: DataConfig) -> str | None:
     )
 
 
-def goal_shortfall(config: DataConfig) -> str | None:
-    """How the labels fall short of ``audit.goal`` while passing the gate below it (else None)."""
-    audit = audit_summary(config)
+def goal_shortfall(config: DataConfig, audit: AuditSummary | None = None) -> str | None:
+    """How the labels fall short of ``audit.goal`` while passing the gate below it (else None).
+
+    ``audit``: as for :func:`audit_failure`.
+    """
+    audit = audit or audit_summary(config)
     goal = config.audit.goal
     if audit is None or goal is None or not config.audit.min_agreement <= audit.agreement < goal:
         return None

@@ -132,9 +132,11 @@ def test_labels_between_the_gate_and_the_goal_pass_and_the_card_says_the_goal_wa
     manifest = json.loads(path.read_text())
     for entry in manifest["shards"]:
         confusion = entry["audit"]["confusion"]
-        moved = sum(map(sum, confusion)) // 10 or 1
-        confusion[0][0] -= moved  # every tenth edge of class 0 read as class 1
-        confusion[0][1] += moved
+        # a tenth of the shard's edges, from the fullest diagonal cell into the next class
+        big = max(range(len(confusion)), key=lambda c: confusion[c][c])
+        moved = min(sum(map(sum, confusion)) // 10 or 1, confusion[big][big])
+        confusion[big][big] -= moved
+        confusion[big][(big + 1) % len(confusion)] += moved
     path.write_text(json.dumps(manifest))
     assert audit_failure(config) is None
     shortfall = goal_shortfall(config)
