@@ -37,6 +37,7 @@ def test_tsptw_window_forcing_a_detour_is_the_only_time_window_edge():
 
 
 def test_tsptw_without_binding_windows_is_all_route_length():
+    """With windows that never bind, every TSPTW edge is labelled route length."""
     inst = TSPTWInstance(coords=SQUARE, windows=[[0, 100]] * 5)
     sol = ROUTE_SOLVER.solve(inst)
     assert set(annotate(inst, sol, "exact").labels[0]) == {0}
@@ -78,6 +79,7 @@ def test_pctsptw_edges_of_each_class():
 
 
 def test_cvrp_return_forced_by_capacity_is_capacity_priority():
+    """A CVRP return to the depot is capacity priority only while customers that fit are left."""
     inst = CVRPInstance(coords=SQUARE, demands=[0, 5, 5, 5, 5], capacity=10)
     routes = split_flat_route((0, 4, 3, 0, 2, 1, 0))
     labels = annotate(inst, routes, "exact").labels
@@ -88,6 +90,7 @@ def test_cvrp_return_forced_by_capacity_is_capacity_priority():
 
 
 def test_kept_nodes_follow_each_problem():
+    """The compared problem keeps what still fits or is reachable, not earlier vehicles' customers."""
     inst = CVRPInstance(coords=SQUARE, demands=[0, 5, 5, 4, 2], capacity=10)
     routes = split_flat_route((0, 4, 3, 0, 2, 1, 0))
     assert kept_nodes(inst, routes, 0, 2).tolist() == [0, 1, 2, 3, 4]  # remaining 8 >= 5
@@ -165,6 +168,7 @@ def oracle_labels(inst, routes, vehicle, rule="unserved") -> tuple[int, ...]:
 
 @pytest.mark.parametrize("problem", ["tsptw", "pctsp", "pctsptw", "cvrp"])
 def test_exact_labels_equal_brute_force_enumeration(problem):
+    """Exact labels equal those of enumerating every completion, on 8 instances of each problem."""
     for seed in range(8):
         inst = generate(problem, 7, seed)
         sol = ROUTE_SOLVER.solve(inst)
@@ -174,6 +178,7 @@ def test_exact_labels_equal_brute_force_enumeration(problem):
 
 
 def test_exact_labels_under_the_reference_rule_equal_brute_force_enumeration():
+    """Under the reference CVRP rule, exact labels equal brute-force enumeration's."""
     for seed in range(8):
         inst = generate("cvrp", 7, seed)
         sol = ROUTE_SOLVER.solve(inst)
@@ -303,6 +308,7 @@ def test_fast_path_equals_per_step_for_exact(problem):
 
 @pytest.mark.parametrize("name", ["lkh", "ortools"])
 def test_heuristic_fast_path_equals_its_per_step_on_tsptw(name):
+    """A heuristic annotator's fast path labels as its per-step path does, with fewer solves."""
     for seed in range(4):
         inst = generate("tsptw", 15, seed)
         sol = ROUTE_SOLVER.solve(inst)
@@ -337,6 +343,7 @@ def test_pctsptw_heuristic_labels_with_warm_started_tsptw_solves_agree_with_exac
 
 
 def test_label_names_and_shapes():
+    """Labels have one class per edge of each vehicle route, named by the problem's classes."""
     inst = generate("cvrp", 10, 1)
     sol = ROUTE_SOLVER.solve(inst)
     labels = annotate(inst, sol, "lkh")
@@ -346,6 +353,7 @@ def test_label_names_and_shapes():
 
 
 def test_infeasible_or_malformed_solutions_are_refused():
+    """Malformed or infeasible routes, other problems and unknown annotators are refused by name."""
     inst = generate("tsptw", 6, 0)
     with pytest.raises(RouteError, match="must start and end at the depot"):
         annotate(inst, [(1, 2, 0)], "exact")
@@ -360,6 +368,7 @@ def test_infeasible_or_malformed_solutions_are_refused():
 
 
 def test_failed_solve_names_instance_vehicle_and_step():
+    """A compared problem that cannot be solved fails naming the instance, vehicle and step."""
     inst = generate("cvrp", 8, 0)
     sol = ROUTE_SOLVER.solve(inst)
     annotator = make_annotator("exact")
@@ -371,6 +380,7 @@ def test_failed_solve_names_instance_vehicle_and_step():
 
 
 def test_class_ratio_per_step():
+    """Class ratios per step count only the routes that reach that step."""
     ratio = class_ratio_per_step([(0, 1, 1), (1, 1), (0,)], 2)
     assert ratio.tolist() == [[2 / 3, 1 / 3], [0, 1], [0, 1]]
 

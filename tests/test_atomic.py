@@ -8,6 +8,7 @@ from rex.atomic import atomic_file, write_atomic
 
 
 def test_a_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
+    """A write replaces the file whole and leaves no temporary file."""
     target = tmp_path / "deep" / "table.md"
     write_atomic(target, "old\n")
     write_atomic(target, "new\n")
@@ -16,6 +17,7 @@ def test_a_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
 
 
 def test_a_failure_mid_write_keeps_the_old_file(tmp_path):
+    """An interrupted write keeps the old file."""
     target = tmp_path / "weights.bin"
     write_atomic(target, b"old")
     with pytest.raises(KeyboardInterrupt), atomic_file(target, "wb") as handle:
@@ -26,5 +28,6 @@ def test_a_failure_mid_write_keeps_the_old_file(tmp_path):
 
 
 def test_an_unknown_mode_is_named():
+    """A file mode other than write is refused by name."""
     with pytest.raises(ValueError, match="mode 'a'"), atomic_file("x", "a"):
         pass

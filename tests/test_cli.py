@@ -21,6 +21,7 @@ def run_cli(capsys, *args):
 
 
 def test_solve_prints_one_json_object(capsys):
+    """rex solve prints one JSON object with the routes and their objective."""
     code, out, _ = run_cli(
         capsys,
         "solve",
@@ -47,6 +48,7 @@ def test_solve_prints_one_json_object(capsys):
 
 
 def test_solve_with_prefix_and_exact_solver(capsys):
+    """rex solve --prefix keeps the given start and completes it exactly."""
     code, out, _ = run_cli(
         capsys,
         "solve",
@@ -64,6 +66,7 @@ def test_solve_with_prefix_and_exact_solver(capsys):
 
 
 def test_instance_file_and_evaluate(tmp_path, capsys):
+    """A saved instance solves from its file, and rex evaluate gives the route the same objective."""
     path = save_instance(generate("cvrp", 6, 2), tmp_path / "inst.npz")
     code, out, _ = run_cli(
         capsys, "solve", "--instance", str(path), "--solver", "ortools", "--solution-limit", "20"
@@ -95,12 +98,14 @@ def test_instance_file_and_evaluate(tmp_path, capsys):
     ],
 )
 def test_bad_input_is_one_line_with_status_2(capsys, args, message):
+    """Bad arguments get one line naming the value and exit status 2."""
     code, out, err = run_cli(capsys, *args)
     assert code == 2 and out == ""
     assert message in err and err.count("\n") == 1
 
 
 def test_usage_errors_exit_2_without_traceback():
+    """An unknown problem is a one-line usage error, with no traceback."""
     proc = subprocess.run(
         [sys.executable, "-m", "rex.cli", "solve", "--problem", "vrptw"],
         capture_output=True,
@@ -159,6 +164,7 @@ def test_annotate_pctsptw_compared_follows_the_reference_code(capsys):
 
 
 def test_annotate_and_whynot_commands(capsys):
+    """rex annotate labels every edge and rex whynot compares the route with a counterfactual."""
     code, out, _ = run_cli(
         capsys,
         "annotate",
@@ -254,6 +260,7 @@ def test_explain_on_a_terminal_is_plain_text_with_units_and_writes_no_file_unask
 
 
 def test_explain_json_on_a_generated_instance(capsys):
+    """rex explain --json answers the question asked, with the counterfactual's extra length."""
     code, out, _ = run_cli(
         capsys, "explain", "--problem", "cvrp", "--customers", "10", "--seed", "2",
         "--step", "1", "--node", "5", "--json", "--no-picture",
@@ -309,11 +316,13 @@ def test_explain_json_on_a_generated_instance(capsys):
     ],
 )
 def test_explain_bad_questions_exit_2_with_one_line(capsys, args, message):
+    """A question the route cannot take is one line and exit status 2."""
     code, _, err = run_cli(capsys, "explain", *args, "--no-picture")
     assert code == 2 and len(err.strip().splitlines()) == 1 and message in err
 
 
 def test_app_with_an_impossible_port_exits_2_with_one_line(capsys):
+    """rex app refuses a port outside 0..65535 in one line."""
     code, _, err = run_cli(capsys, "app", "--port", "99999")
     assert code == 2 and "--port 99999: expected 0..65535" in err
 
@@ -328,6 +337,7 @@ def test_app_with_an_impossible_port_exits_2_with_one_line(capsys):
     ],
 )
 def test_a_malformed_solution_file_is_one_line(capsys, tmp_path, content, message):
+    """A solution file with a bad node id or shape is one line saying what was expected."""
     path = tmp_path / "solution.json"
     path.write_text(content)
     code, _, err = run_cli(
@@ -348,6 +358,7 @@ def test_a_malformed_solution_file_is_one_line(capsys, tmp_path, content, messag
 
 
 def test_an_instance_too_large_for_memory_is_refused_up_front(capsys):
+    """An instance too large for memory is refused before anything is allocated."""
     code, _, err = run_cli(capsys, "solve", "--problem", "tsptw", "--customers", "100000")
     assert code == 2 and "at most 10000 customers are supported" in err and "GiB" in err
 

@@ -24,6 +24,7 @@ ROUTE_SOLVER = OrToolsSolver(time_limit=None, solution_limit=60)
 
 @pytest.mark.parametrize("problem", ["tsptw", "pctsp", "pctsptw", "cvrp"])
 def test_counterfactual_takes_prefix_and_alternative_and_holds_constraints(problem):
+    """A counterfactual keeps the prefix, takes the alternative next and stays feasible."""
     rng = np.random.default_rng(3)
     for seed in range(6):
         inst = generate(problem, 12, seed)
@@ -75,6 +76,7 @@ def test_skips_only_what_no_order_can_reach():
 
 
 def test_counterfactual_of_an_optimal_route_is_never_better():
+    """No counterfactual of an optimal route is better than it."""
     exact = ExactTSPTWSolver()
     for seed in range(10):
         inst = generate("tsptw", 7, seed)
@@ -88,6 +90,7 @@ def test_counterfactual_of_an_optimal_route_is_never_better():
 
 
 def test_cvrp_earlier_vehicles_are_kept():
+    """A CVRP counterfactual keeps the vehicles before the one asked about."""
     inst = generate("cvrp", 14, 2)
     sol = ROUTE_SOLVER.solve(inst)
     assert len(sol.routes) >= 2
@@ -109,6 +112,7 @@ def test_cvrp_earlier_vehicles_are_kept():
     ],
 )
 def test_bad_questions_say_which_rule_they_break(question, message):
+    """A question naming a vehicle, step or node that does not exist says which."""
     inst = generate("tsptw", 8, 1)
     sol = ROUTE_SOLVER.solve(inst)
     with pytest.raises(QuestionError, match=message):
@@ -116,6 +120,7 @@ def test_bad_questions_say_which_rule_they_break(question, message):
 
 
 def test_visited_late_and_overfull_alternatives_are_refused():
+    """Alternatives visited before, already next, too late or too heavy are refused with why."""
     inst, route = TSPTWInstance.generate(10, 1, max_window=1.0, with_tour=True)
     with pytest.raises(QuestionError, match="already visited before step 3"):
         counterfactual(inst, [route], WhyNotQuestion(0, 3, route[1]))
@@ -151,6 +156,7 @@ def test_visited_late_and_overfull_alternatives_are_refused():
 
 
 def test_sample_question_is_uniform_over_steps_with_alternatives():
+    """Sampled questions cover every step that has an alternative, about evenly."""
     inst = generate("tsptw", 10, 4)
     sol = ROUTE_SOLVER.solve(inst)
     rng = np.random.default_rng(0)

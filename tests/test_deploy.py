@@ -35,11 +35,13 @@ def run(*args):
 
 
 def test_dockerfile_passes_hadolint():
+    """The Dockerfile passes hadolint."""
     proc = run(tool("hadolint"), str(DOCKER / "Dockerfile"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 def test_dockerfile_copies_only_what_exists_and_runs_as_non_root():
+    """The Dockerfile copies only paths that exist and runs as a non-root user."""
     text = (DOCKER / "Dockerfile").read_text()
     for source in re.findall(r"^COPY (\S+)", text, re.M):
         assert (ROOT / source).exists(), source
@@ -47,6 +49,7 @@ def test_dockerfile_copies_only_what_exists_and_runs_as_non_root():
 
 
 def test_compose_file_validates_against_the_compose_spec():
+    """The compose file validates against the Compose specification's schema."""
     proc = run(
         tool("check-jsonschema"),
         "--schemafile",
@@ -57,12 +60,14 @@ def test_compose_file_validates_against_the_compose_spec():
 
 
 def test_compose_binds_every_port_to_loopback():
+    """Every port the compose file publishes is bound to 127.0.0.1."""
     services = yaml.safe_load((DOCKER / "compose.yaml").read_text())["services"]
     ports = [p for s in services.values() for p in s.get("ports", [])]
     assert ports and all(p.startswith("127.0.0.1:") for p in ports)
 
 
 def test_kubernetes_manifests_validate_strictly():
+    """The Kubernetes manifests validate strictly."""
     files = sorted(str(p) for p in (DOCKER / "k8s").glob("*.yaml"))
     proc = run(tool("kubernetes-validate"), "--strict", *files)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -95,6 +100,7 @@ def test_ray_resources_have_what_kuberay_requires():
 
 
 def test_every_job_and_config_a_manifest_names_exists():
+    """Every job and config a manifest names exists in the repository."""
     commands = []
     for doc in manifests():
         if doc["kind"] == "RayJob":

@@ -7,6 +7,7 @@ from rex.metrics import accuracy, macro_f1, per_class_f1
 
 
 def test_f1_by_hand():
+    """Per-class F1, macro-F1 and accuracy equal the hand-worked values."""
     truth, predicted = [0, 0, 1, 1, 1], [0, 1, 1, 1, 0]
     # class 0: tp 1, |truth| 2, |pred| 2 -> 0.5; class 1: tp 2, 3, 3 -> 2/3
     assert per_class_f1(truth, predicted, 2).tolist() == pytest.approx([0.5, 2 / 3])
@@ -15,6 +16,7 @@ def test_f1_by_hand():
 
 
 def test_absent_class_is_ignored_and_shapes_checked():
+    """A class absent from both sides is left out of macro-F1; shapes must match."""
     assert np.isnan(per_class_f1([0, 0], [0, 0], 3)[2])
     assert macro_f1([0, 0], [0, 0], 3) == 1.0
     with pytest.raises(ValueError, match="differ in shape"):

@@ -95,6 +95,7 @@ def oracle_labels(instance, route) -> list[int]:
 
 @pytest.mark.parametrize("seed", range(12))
 def test_tsptw_labels_match_enumeration_and_both_strategies(seed):
+    """On non-metric TSPTW instances exact labels match enumeration, fast and per-step alike."""
     inst = random_instance(seed)
     route = make_solver("exact_tsptw").solve(inst).route
     fast = annotate(inst, [route], "exact", strategy="fast").labels[0]
@@ -105,6 +106,7 @@ def test_tsptw_labels_match_enumeration_and_both_strategies(seed):
 
 @pytest.mark.parametrize("seed", range(8))
 def test_pctsptw_labels_match_enumeration_and_both_strategies(seed):
+    """On non-metric PCTSPTW instances exact labels match enumeration, fast and per-step alike."""
     inst = random_instance(100 + seed, prize_collecting=True)
     route = make_solver("ortools", time_limit=None, solution_limit=200).solve(inst).route
     fast = annotate(inst, [route], "exact", strategy="fast").labels[0]
@@ -126,6 +128,7 @@ def test_pyvrp_prize_model_is_optimal_on_road_like_matrices(seed):
 
 @pytest.mark.parametrize("solver", ["exact_tsptw", "ortools", "pyvrp"])
 def test_solvers_never_refuse_an_instance_feasible_by_construction(solver):
+    """Every TSPTW solver solves non-metric instances feasible by construction."""
     options = {"time_limit": None, "solution_limit": 100} if solver == "ortools" else {}
     chosen = make_solver(solver, **options)
     for seed in range(20):

@@ -9,6 +9,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def test_every_python_example_of_the_readme_runs(capsys):
+    """Every Python example of the README runs and prints what it says."""
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.DOTALL)
     assert len(blocks) >= 3
     namespace: dict = {}

@@ -24,6 +24,7 @@ def post(url, body):
 
 
 def test_generate_ask_accept_and_ask_again(app):
+    """Generate a tour, ask why, accept the counterfactual, and ask about the new tour."""
     status, state = post(f"{app}/api/generate", {})
     assert status == 200 and len(state["route"]["stops"]) == 10
     status, answer = post(f"{app}/api/ask", {"question": QUESTION})
@@ -43,6 +44,7 @@ def test_generate_ask_accept_and_ask_again(app):
 
 
 def test_bad_requests_answer_400_with_the_reason(app):
+    """Requests out of order or naming unknown destinations get 400 with the reason."""
     status, answer = post(f"{app}/api/ask", {"question": QUESTION})
     assert status == 400 and "generate a route first" in answer["error"]
     status, answer = post(f"{app}/api/generate", {"include": ["Tokyo Tower"]})

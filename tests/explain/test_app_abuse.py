@@ -30,6 +30,7 @@ def request(port, method, path, body=None, headers=None, raw=None):
 
 
 def test_a_failed_generate_changes_nothing(port):
+    """A refused /api/generate leaves the session's route as it was."""
     _, good, _ = request(port, "POST", "/api/generate", {})
     status, bad, _ = request(
         port, "POST", "/api/generate", {"windows": {"Kinkaku-ji Temple": ["15:00", "10:00"]}}
@@ -54,12 +55,14 @@ def test_a_failed_generate_changes_nothing(port):
     ],
 )
 def test_malformed_bodies_get_400_with_the_reason(port, raw, message):
+    """Malformed JSON bodies get 400 with what was expected, and the app goes on serving."""
     status, answer, _ = request(port, "POST", "/api/generate", raw=raw)
     assert status == 400 and message in answer["error"]
     assert request(port, "GET", "/api/state")[0] == 200  # the app still serves
 
 
 def test_foreign_pages_and_hosts_are_refused(port):
+    """Requests from a foreign origin or host get 403, and a non-JSON content type 415."""
     status, answer, _ = request(
         port, "POST", "/api/generate", {}, headers={"Origin": "http://evil.example"}
     )
@@ -75,11 +78,13 @@ def test_foreign_pages_and_hosts_are_refused(port):
 
 
 def test_an_oversized_body_is_refused_unread(port):
+    """A body over the size limit gets 413 naming the limit."""
     status, answer, _ = request(port, "POST", "/api/ask", raw=b" " * (MAX_BODY + 1))
     assert status == 413 and str(MAX_BODY) in answer["error"]
 
 
 def test_fifty_concurrent_questions_are_all_answered(port):
+    """Fifty questions at once are all answered, each with the same answer."""
     assert request(port, "POST", "/api/generate", {})[0] == 200
     with ThreadPoolExecutor(max_workers=50) as pool:
         answers = list(
@@ -95,6 +100,7 @@ def cookie_of(port) -> str:
 
 
 def test_two_browsers_do_not_see_each_other(port):
+    """Two sessions keep separate routes: one's tour is not the other's."""
     first, second = {"Cookie": cookie_of(port)}, {"Cookie": cookie_of(port)}
     assert first != second
     assert request(port, "POST", "/api/generate", {}, headers=first)[0] == 200
@@ -106,6 +112,7 @@ def test_two_browsers_do_not_see_each_other(port):
 
 
 def test_a_destination_left_out_is_named_as_not_in_the_tour(port):
+    """Asking about a destination left out of the tour says it is not in the tour."""
     _, state, _ = request(port, "GET", "/api/state")
     names = [d["name"] for d in state["destinations"][1:] if d["name"] != "Ryoanji Temple"]
     assert request(port, "POST", "/api/generate", {"include": names})[0] == 200
@@ -119,6 +126,7 @@ def test_a_destination_left_out_is_named_as_not_in_the_tour(port):
 
 
 def test_an_unreachable_window_is_explained_in_clock_times(port):
+    """A window that cannot be met is explained in the tour's words, not the solver's."""
     status, answer, _ = request(
         port, "POST", "/api/generate", {"windows": {"Kinkaku-ji Temple": ["07:00", "07:05"]}}
     )
@@ -205,6 +213,7 @@ def test_a_malformed_length_is_refused_before_the_body_is_read(port, length):
 
 
 def test_an_absent_length_is_411_not_an_empty_body(port):
+    """A POST without Content-Length gets 411, not an empty request."""
     got, answer = raw_exchange(port, post_head(port, "") + b"{}")
     assert got == 411 and "needs a Content-Length" in answer
 
@@ -307,5 +316,6 @@ def test_questions_the_route_cannot_take_are_refused_in_stop_names(port):
 
 
 def test_no_destination_chosen_is_said_in_tour_words(port):
+    """Choosing no destination is refused in one plain sentence."""
     status, answer, _ = request(port, "POST", "/api/generate", {"include": []})
     assert status == 400 and answer["error"] == "Choose at least one destination to visit."

@@ -39,6 +39,7 @@ def ask(page, question=QUESTION, expect="Geishinkan"):
 
 
 def test_a_phone_sees_the_whole_app_without_sideways_scrolling(app):
+    """On a 390 px phone screen the app fits its width, the chat included."""
     with headless_browser() as browser:
         page = page_with_route(browser, app, 390, 844)
         ask(page)
@@ -56,6 +57,7 @@ def test_a_phone_sees_the_whole_app_without_sideways_scrolling(app):
 
 
 def test_a_failed_generate_changes_nothing_on_the_page(app):
+    """A refused generate leaves the itinerary as it was, says why and marks the row."""
     with headless_browser() as browser:
         page = page_with_route(browser, app, 1366, 900)
         before = page.locator("#itinerary").inner_text()
@@ -80,6 +82,7 @@ def test_a_failed_generate_changes_nothing_on_the_page(app):
 
 
 def test_two_tabs_do_not_see_each_others_route(app):
+    """Two browser contexts keep their own routes."""
     with headless_browser() as browser:
         first, second = browser.new_context().new_page(), browser.new_context().new_page()
         first.goto(app)
@@ -98,6 +101,7 @@ def test_two_tabs_do_not_see_each_others_route(app):
 
 
 def test_markdown_is_rendered_and_names_are_never_markup():
+    """Answers render as markdown, while a destination name holding HTML stays text."""
     tour = kyoto_tour()
     hostile = "<img src=x onerror=alert(1)>"
     names = (tour.names[0], hostile, *tour.names[2:])

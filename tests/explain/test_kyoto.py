@@ -89,6 +89,7 @@ def write_tour(tmp_path, matrix_rows=None):
 
 
 def test_a_tour_of_your_own_from_csv_files(tmp_path, capsys):
+    """A tour of one's own from two CSV files loads with its times and is explained."""
     from rex.cli import main
     from rex.explain.kyoto import read_tour
 
@@ -106,6 +107,7 @@ def test_a_tour_of_your_own_from_csv_files(tmp_path, capsys):
 
 
 def test_malformed_tour_tables_are_one_line(tmp_path, capsys):
+    """A tour table with a cell that is not a number is one error line."""
     from rex.cli import main
 
     stops, times = write_tour(tmp_path, ["Depot,0,1,2,3", "A,1,0,x,3", "B,1,1,0,3", "C,1,1,1,0"])

@@ -108,6 +108,7 @@ def config(url, **kw):
 
 
 def test_normal_answer_is_used_and_the_prompt_is_structured(server, kyoto):
+    """The endpoint's answer is used, and the request carries the model, key and facts as JSON."""
     FakeChat.mode, FakeChat.requests = "ok", []
     written = llm_text(*kyoto, config(server))
     assert written.writer == "llm" and written.text.startswith("### Summary")
@@ -123,6 +124,7 @@ def test_normal_answer_is_used_and_the_prompt_is_structured(server, kyoto):
     ("mode", "reason"), [("malformed", "not JSON"), ("500", "HTTP 500"), ("slow", "no answer")]
 )
 def test_failures_fall_back_to_the_template_with_a_notice(server, kyoto, mode, reason):
+    """A malformed, failing or silent endpoint gives the template text, with a notice saying why."""
     FakeChat.mode = mode
     written = llm_text(*kyoto, config(server))
     assert written.writer == "template"
@@ -131,6 +133,7 @@ def test_failures_fall_back_to_the_template_with_a_notice(server, kyoto, mode, r
 
 
 def test_no_endpoint_configured_says_so(kyoto, monkeypatch):
+    """Without an endpoint the template text is used and the notice says no LLM is configured."""
     for name in ("REX_LLM_BASE_URL", "OPENAI_BASE_URL", "REX_LLM_MODEL", "OPENAI_MODEL"):
         monkeypatch.delenv(name, raising=False)
     written = llm_text(*kyoto, LLMConfig())
@@ -138,6 +141,7 @@ def test_no_endpoint_configured_says_so(kyoto, monkeypatch):
 
 
 def test_the_environment_configures_the_endpoint(server, kyoto, monkeypatch):
+    """REX_LLM_BASE_URL and REX_LLM_MODEL pick the endpoint and the model."""
     FakeChat.mode = "ok"
     monkeypatch.setenv("REX_LLM_BASE_URL", server)
     monkeypatch.setenv("REX_LLM_MODEL", "env-model")
@@ -149,6 +153,7 @@ ROUTE = (0, 3, 2, 6, 5, 7, 1, 4, 8, 0)
 
 
 def test_llm_reads_a_free_form_question_and_its_json_is_validated(server):
+    """A free-form question becomes stops of the tour; unknown names and non-JSON are refused."""
     from rex.explain.llm import llm_question
 
     names = kyoto_tour().names
@@ -175,6 +180,7 @@ def test_llm_reads_a_free_form_question_and_its_json_is_validated(server):
 
 
 def test_llm_question_falls_back_to_the_pattern_parser_when_the_endpoint_fails(server):
+    """A failing endpoint leaves the question to the pattern parser."""
     from rex.explain.llm import llm_question
 
     FakeChat.mode = "500"
@@ -185,6 +191,7 @@ def test_llm_question_falls_back_to_the_pattern_parser_when_the_endpoint_fails(s
 
 
 def test_a_trickling_endpoint_is_cut_off_at_one_overall_deadline(server, kyoto):
+    """An endpoint that trickles bytes is cut off at one deadline for the whole answer."""
     FakeChat.mode = "trickle"
     started = time.monotonic()
     written = llm_text(*kyoto, config(server))
@@ -204,6 +211,7 @@ def test_a_trickling_endpoint_is_cut_off_at_one_overall_deadline(server, kyoto):
     ],
 )
 def test_an_answer_about_another_question_is_rejected(server, kyoto, content, reason):
+    """An answer about another stop or step is rejected for the template text."""
     written = written_for(server, kyoto, content)
     assert written.writer == "template" and reason in written.notice
     assert "Kyoto Geishinkan" in written.text
@@ -306,6 +314,7 @@ def test_the_question_and_the_text_share_one_deadline(server, monkeypatch):
 
 @pytest.mark.parametrize("given", ["soon", "0", "-3", "inf"])
 def test_a_bad_llm_timeout_is_named(monkeypatch, given):
+    """A REX_LLM_TIMEOUT that is not a positive finite number is refused by value."""
     from rex.errors import RexError
 
     monkeypatch.setenv("REX_LLM_TIMEOUT", given)

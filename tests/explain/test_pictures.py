@@ -23,6 +23,7 @@ def explained():
 
 
 def test_png_and_svg_are_written(explained, tmp_path):
+    """An explanation draws to PNG and to SVG."""
     png = draw_explanation(explained, tmp_path / "e.png")
     svg = draw_explanation(explained, tmp_path / "e.svg")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -31,6 +32,7 @@ def test_png_and_svg_are_written(explained, tmp_path):
 
 
 def test_unknown_format_and_matrix_instances_are_refused(explained, tmp_path):
+    """Other image formats and instances without coordinates are refused."""
     with pytest.raises(ValueError, match=r"\.png or \.svg"):
         draw_explanation(explained, tmp_path / "e.jpg")
     matrix = TSPTWInstance(travel_time=np.ones((3, 3)) - np.eye(3), windows=np.array([[0, 9]] * 3))

@@ -99,6 +99,7 @@ def test_pctsp_prize_penalty_and_skipped_by_hand():
 
 
 def test_pctsptw_has_both_time_and_prize_values():
+    """A PCTSPTW route's values hold both its times and its prizes."""
     instance = PCTSPTWInstance(
         coords=LINE,
         prizes=np.array([0, 0.5, 0.3, 0.4]),
@@ -114,6 +115,7 @@ def test_pctsptw_has_both_time_and_prize_values():
 
 
 def test_cvrp_trips_loads_and_later_vehicles_count_as_reaching():
+    """A CVRP route's values count its trips and loads, later vehicles' customers as reached."""
     instance = CVRPInstance(coords=LINE, demands=np.array([0, 3, 2, 4]), capacity=6)
     routes = [(0, 1, 2, 0), (0, 3, 0)]
     labels = (

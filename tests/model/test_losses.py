@@ -39,6 +39,7 @@ def loss(name, **kw):
 
 
 def test_cross_entropy_is_the_mean_over_real_steps():
+    """Cross-entropy averages over real steps, not padding."""
     assert loss("ce") == pytest.approx((A0 + A1 + B0 + B1 + C0) / 5)
 
 
@@ -80,6 +81,7 @@ def test_padding_never_contributes():
 
 
 def test_unknown_loss_and_bad_beta_are_named():
+    """An unknown loss and a beta outside [0, 1) are refused by name."""
     with pytest.raises(LossConfigError, match="'focal'"):
         LossConfig("focal")
     with pytest.raises(LossConfigError, match="beta"):
@@ -99,6 +101,7 @@ def test_label_smoothing_matches_torch_cross_entropy_and_zero_is_the_plain_loss(
 
 
 def test_label_smoothing_outside_zero_to_one_is_named():
+    """Label smoothing outside [0, 1) is refused with its value."""
     with pytest.raises(LossConfigError, match=r"label_smoothing must lie in \[0, 1\), got 1\.0"):
         LossConfig("ce", label_smoothing=1.0)
 

@@ -15,6 +15,7 @@ from tests.conftest import feasible_route
     [("tsp", 2, 0), ("tsptw", 4, 1), ("pctsp", 4, 2), ("pctsptw", 6, 3), ("cvrp", 3, 1)],
 )
 def test_feature_shapes_and_dtype(problem, node_dim, state_dim, rng):
+    """Node and state features have each problem's width, a row per node and per edge, float32."""
     inst = generate(problem, 20, 4)
     route = feasible_route(inst, rng, 4)
     if inst.multi_vehicle:
@@ -25,6 +26,7 @@ def test_feature_shapes_and_dtype(problem, node_dim, state_dim, rng):
 
 
 def test_tsptw_windows_clamped_and_scaled_over_customers():
+    """TSPTW windows are clamped at 0 and scaled over the customers' range, the depot alike."""
     windows = [[0, 100], [-2, 4], [3, 8], [1, 6]]
     inst = TSPTWInstance(coords=[[0, 0], [0, 1], [1, 1], [1, 0]], windows=windows)
     features = inst.node_features()
@@ -34,6 +36,7 @@ def test_tsptw_windows_clamped_and_scaled_over_customers():
 
 
 def test_tsptw_state_is_scaled_service_start_of_the_edge_tail():
+    """A TSPTW edge's state is its tail's service start, scaled as the windows are."""
     inst, tour = TSPTWInstance.generate(20, 2, with_tour=True)
     states, _ = inst.walk(tour)
     customer = np.clip(inst.windows[1:], 0, None)
@@ -43,6 +46,7 @@ def test_tsptw_state_is_scaled_service_start_of_the_edge_tail():
 
 
 def test_pctsp_state_is_prize_so_far_and_penalty_still_open():
+    """A PCTSP edge's state is the prize collected so far and the penalty still open."""
     inst = PCTSPInstance.generate(20, 1)
     route = (0, 5, 9, 2, 0)
     features = inst.state_features(route)
@@ -52,6 +56,7 @@ def test_pctsp_state_is_prize_so_far_and_penalty_still_open():
 
 
 def test_pctsptw_node_features_are_prizes_then_scaled_windows():
+    """PCTSPTW node features are the prizes, then the windows scaled to [0, 1]."""
     inst = PCTSPTWInstance.generate(20, 1)
     features = inst.node_features()
     assert features[:, 2].tolist() == pytest.approx(inst.prizes.astype(np.float32).tolist())
@@ -59,12 +64,14 @@ def test_pctsptw_node_features_are_prizes_then_scaled_windows():
 
 
 def test_cvrp_features_are_demand_share_and_remaining_capacity():
+    """CVRP features are each demand's share of capacity and the capacity left per edge."""
     inst = CVRPInstance(coords=[[0, 0], [0, 1], [1, 1], [1, 0]], demands=[0, 4, 5, 3], capacity=10)
     assert inst.node_features()[:, 2].tolist() == pytest.approx([0, 0.4, 0.5, 0.3])
     assert inst.state_features((0, 1, 3, 0))[:, 0].tolist() == pytest.approx([1.0, 0.6, 0.3])
 
 
 def test_matrix_instance_has_no_coordinate_features():
+    """An instance without coordinates has no features, and says so."""
     inst = TSPTWInstance(travel_time=np.ones((3, 3)) - np.eye(3), windows=[[0, 9]] * 3)
     with pytest.raises(InstanceError, match="features need coords"):
         inst.node_features()

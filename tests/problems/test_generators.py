@@ -85,6 +85,7 @@ def test_tsptw_cappart_windows_have_gap_and_size():
 
 
 def test_tsptw_unknown_distribution_is_named():
+    """An unknown TSPTW window distribution is refused by name."""
     with pytest.raises(InstanceError, match="unknown TSPTW distribution 'nope'"):
         TSPTWInstance.generate(5, 0, distribution="nope")
 
@@ -131,21 +132,25 @@ def test_cvrp_demands_and_capacity(customers, capacity):
 
 
 def test_cvrp_capacity_override_gives_the_papers_value():
+    """A CVRP capacity given to the generator is used as given."""
     assert CVRPInstance.generate(20, 0, capacity=20).capacity == 20
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "3", True])
 def test_bad_seed_is_named(bad):
+    """A seed that is not a non-negative integer is refused."""
     with pytest.raises(InstanceError, match="seed must be a non-negative integer"):
         generate("tsp", 5, bad)
 
 
 @pytest.mark.parametrize("bad", [0, -3, 2.0])
 def test_bad_customer_count_is_named(bad):
+    """A customer count that is not a positive integer is refused."""
     with pytest.raises(InstanceError, match="customers must be a positive integer"):
         generate("cvrp", bad, 0)
 
 
 def test_unknown_problem_lists_the_known_ones():
+    """An unknown problem is refused, listing the known ones."""
     with pytest.raises(InstanceError, match=r"unknown problem 'vrptw'.*'tsptw'"):
         generate("vrptw", 5, 0)

@@ -22,6 +22,7 @@ SQUARE = [[0, 0], [0, 1], [1, 1], [1, 0]]
 
 @pytest.mark.parametrize("problem", PROBLEM_NAMES)
 def test_dict_round_trip_is_bit_exact(problem):
+    """An instance's dict gives back the same instance, array bytes included."""
     inst = generate(problem, 20, 3)
     back = instance_from_dict(inst.to_dict())
     assert back.same_as(inst)
@@ -33,6 +34,7 @@ def test_dict_round_trip_is_bit_exact(problem):
 @pytest.mark.parametrize("problem", PROBLEM_NAMES)
 @pytest.mark.parametrize("suffix", [".json", ".npz"])
 def test_file_round_trip_is_bit_exact(tmp_path, problem, suffix):
+    """An instance saved as JSON or npz loads back the same, written atomically."""
     inst = generate(problem, 13, 5)
     path = save_instance(inst, tmp_path / f"inst{suffix}")
     assert load_instance(path).same_as(inst)
@@ -40,6 +42,7 @@ def test_file_round_trip_is_bit_exact(tmp_path, problem, suffix):
 
 
 def test_matrix_instance_round_trips(tmp_path):
+    """An instance given by an asymmetric matrix and service times saves and loads."""
     matrix = np.array([[0, 5, 7], [6, 0, 3], [8, 2, 0]], dtype=float)
     inst = TSPTWInstance(
         travel_time=matrix, windows=[[0, 100], [0, 50], [10, 60]], service_time=[0, 4, 2]
@@ -49,6 +52,7 @@ def test_matrix_instance_round_trips(tmp_path):
 
 
 def test_unreadable_files_are_errors(tmp_path):
+    """Unreadable, missing or wrongly named instance files are errors saying which."""
     (tmp_path / "bad.json").write_text("{not json")
     (tmp_path / "bad.npz").write_bytes(b"garbage")
     for name in ("bad.json", "bad.npz"):
@@ -114,11 +118,13 @@ def test_unreadable_files_are_errors(tmp_path):
     ],
 )
 def test_validation_names_the_bad_value(build, message):
+    """An instance field of a wrong shape or value is refused naming the field and the value."""
     with pytest.raises(InstanceError, match=message):
         build()
 
 
 def test_from_dict_rejects_unknown_keys_and_wrong_problem():
+    """from_dict refuses unknown keys and another problem's instance."""
     data = generate("cvrp", 4, 0).to_dict()
     with pytest.raises(InstanceError, match=r"unknown cvrp instance keys \['colour'\]"):
         instance_from_dict({**data, "colour": 1})
@@ -127,6 +133,7 @@ def test_from_dict_rejects_unknown_keys_and_wrong_problem():
 
 
 def test_arrays_are_read_only_copies():
+    """An instance copies its arrays and keeps them read-only."""
     coords = np.array(SQUARE, dtype=float)
     inst = TSPInstance(coords=coords)
     coords[0, 0] = 9.0
@@ -136,6 +143,7 @@ def test_arrays_are_read_only_copies():
 
 
 def test_subset_renumbers_nodes_and_keeps_fields():
+    """subset renumbers the nodes it keeps, with their fields, and must start at the depot."""
     inst = generate("pctsptw", 10, 1)
     sub = inst.subset([0, 3, 7])
     assert sub.num_nodes == 3

@@ -25,17 +25,20 @@ SQUARE = [[0, 0], [0, 1], [1, 1], [1, 0]]
     ],
 )
 def test_bad_prefixes_name_the_offending_node(prefix, message):
+    """A prefix off the depot, repeating or naming a missing node says which node and where."""
     with pytest.raises(RouteError, match=message):
         TSPInstance(coords=SQUARE).check_prefix(prefix)
 
 
 def test_prefix_breaking_a_window_is_rejected():
+    """A prefix that misses a window is rejected with the arrival time."""
     inst = TSPTWInstance(coords=SQUARE, windows=[[0, 10], [0, 10], [0, 1.5], [0, 10]])
     with pytest.raises(RouteError, match="infeasible: node 2 is reached at 2"):
         inst.check_prefix((0, 1, 2))
 
 
 def test_prefix_breaking_capacity_is_rejected():
+    """A prefix that overloads a vehicle, or has an empty vehicle route, is rejected."""
     inst = CVRPInstance(coords=SQUARE, demands=[0, 4, 5, 3], capacity=8)
     with pytest.raises(RouteError, match="load 9 exceeds capacity 8 at node 2"):
         inst.check_prefix((0, 1, 2))
@@ -45,6 +48,7 @@ def test_prefix_breaking_capacity_is_rejected():
 
 
 def test_prefix_state_is_the_open_vehicles_state():
+    """The prefix's state is that of its last, open vehicle."""
     inst = CVRPInstance(coords=SQUARE, demands=[0, 4, 5, 3], capacity=8)
     assert inst.prefix_state((0, 1, 3, 0, 2)).remaining_capacity[-1] == 3
     assert inst.prefix_state((0, 1, 3, 0)).remaining_capacity[-1] == 8
@@ -84,6 +88,7 @@ def test_split_and_join_are_inverse(routes):
 
 
 def test_split_flat_route_needs_depot_ends():
+    """A flat route splits at the depot and must start and end there."""
     with pytest.raises(RouteError, match="must start and end at the depot"):
         split_flat_route((0, 1, 2))
     assert np.array_equal(split_flat_route((0, 0)), ((0, 0),))

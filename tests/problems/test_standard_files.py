@@ -65,6 +65,7 @@ def tsp_optimum() -> int:
 
 
 def test_a_vrplib_file_means_its_own_distances_and_depot(tmp_path):
+    """A VRPLIB file keeps its depot, rounded distances and capacity, and reaches its optimum."""
     write_vrp(tmp_path / "small.vrp")
     inst = load_instance(tmp_path / "small.vrp")
     assert isinstance(inst, CVRPInstance) and inst.capacity == CVRP_CAPACITY
@@ -75,6 +76,7 @@ def test_a_vrplib_file_means_its_own_distances_and_depot(tmp_path):
 
 
 def test_rex_solve_and_annotate_read_vrplib_instances_and_solutions(tmp_path, capsys):
+    """rex solve and annotate read VRPLIB instances and .sol files, and write them back."""
     write_vrp(tmp_path / "small.vrp")
     assert main(["solve", "--instance", str(tmp_path / "small.vrp"), "--solver", "pyvrp"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -99,6 +101,7 @@ def test_rex_solve_and_annotate_read_vrplib_instances_and_solutions(tmp_path, ca
 
 
 def test_a_tsplib_file_reaches_its_known_optimum(tmp_path):
+    """A TSPLIB file loads as a TSP and solves to its known optimum."""
     lines = ["NAME : eight", "TYPE : TSP", f"DIMENSION : {len(TSP_COORDS)}"]
     lines += ["EDGE_WEIGHT_TYPE : EUC_2D", "NODE_COORD_SECTION"]
     lines += [f"{i + 1} {x} {y}" for i, (x, y) in enumerate(TSP_COORDS)] + ["EOF"]
@@ -111,6 +114,7 @@ def test_a_tsplib_file_reaches_its_known_optimum(tmp_path):
 
 @pytest.mark.parametrize("problem", ["tsp", "cvrp"])
 def test_written_files_read_back_to_the_same_optimal_routes(tmp_path, problem):
+    """Instances written as TSPLIB or VRPLIB read back to the same routes."""
     inst = (TSPInstance if problem == "tsp" else CVRPInstance).generate(7, seed=4)
     path = save_instance(inst, tmp_path / f"x.{'tsp' if problem == 'tsp' else 'vrp'}")
     back = load_instance(path)
@@ -120,6 +124,7 @@ def test_written_files_read_back_to_the_same_optimal_routes(tmp_path, problem):
 
 
 def test_unsupported_and_broken_files_are_named(tmp_path):
+    """An unsupported VRPLIB type and a broken .sol file are errors naming the file or the fault."""
     (tmp_path / "a.vrp").write_text("NAME : a\nTYPE : VRPTW\nDIMENSION : 2\nEOF\n")
     with pytest.raises(InstanceError, match=r"a\.vrp"):
         load_instance(tmp_path / "a.vrp")
@@ -130,6 +135,7 @@ def test_unsupported_and_broken_files_are_named(tmp_path):
 
 
 def test_rex_explain_reads_vrplib_instance_and_solution(tmp_path, capsys):
+    """rex explain answers a question about a VRPLIB instance and its solution."""
     write_vrp(tmp_path / "small.vrp")
     inst = load_instance(tmp_path / "small.vrp")
     solution = make_solver("pyvrp", iterations=300).solve(inst)

@@ -11,6 +11,7 @@ from rex.solvers.chain import SolverChain
 
 
 def test_small_residuals_go_to_the_exact_solver_large_ones_on():
+    """A chain gives small residuals to the exact solver and larger ones to the next."""
     chain = SolverChain(
         [ExactTSPTWSolver(max_free=5), OrToolsSolver(time_limit=None, solution_limit=30)]
     )
@@ -41,6 +42,7 @@ def test_a_proven_infeasible_prefix_is_raised_not_passed_on():
 
 
 def test_a_chain_nobody_serves_says_why():
+    """A chain no solver of which serves the problem is refused, and so is an empty one."""
     chain = SolverChain([ExactTSPTWSolver()])
     with pytest.raises(UnsupportedError):
         chain.solve(generate("cvrp", 5, 1))

@@ -30,6 +30,7 @@ def all_tours_optimum(inst, prefix) -> int:
 
 @pytest.mark.parametrize("customers", [2, 4, 6, 8])
 def test_exact_equals_brute_force_on_small_instances(customers, rng):
+    """Each exact method equals the optimum over all tours, with and without a prefix."""
     for method_options in ({}, {"brute_force_max": 0}, {"brute_force_max": 0, "dp_max": 0}):
         solver = ExactSolver(**method_options)
         for seed in range(4):
@@ -43,6 +44,7 @@ def test_exact_equals_brute_force_on_small_instances(customers, rng):
 
 @pytest.mark.parametrize("free", [1, 5, 9, 11])
 def test_three_methods_agree(free):
+    """Held-Karp, CP-SAT and brute force find the same cost."""
     inst = generate("tsp", free + 2, free)
     cost = IntegerData(inst).cost
     nodes = np.arange(2, free + 3)
@@ -53,6 +55,7 @@ def test_three_methods_agree(free):
 
 
 def test_asymmetric_matrix_is_solved_exactly():
+    """An asymmetric matrix is solved to the optimum over all tours."""
     rng = np.random.default_rng(3)
     matrix = rng.uniform(1, 10, size=(8, 8))
     np.fill_diagonal(matrix, 0)
@@ -64,6 +67,7 @@ def test_asymmetric_matrix_is_solved_exactly():
 
 
 def test_optimal_value_includes_the_prefix():
+    """optimal_value counts the prefix's length, so a fixed prefix never costs less."""
     inst = generate("tsp", 7, 1)
     solver = ExactSolver()
     assert solver.optimal_value(inst, (0, 4, 2)) == all_tours_optimum(inst, (0, 4, 2))
@@ -71,6 +75,7 @@ def test_optimal_value_includes_the_prefix():
 
 
 def test_exact_is_never_worse_than_lkh_or_ortools_at_20(rng):
+    """At 20 customers the exact solver is never worse than LKH or OR-Tools."""
     exact = ExactSolver()
     ortools = OrToolsSolver(time_limit=None, solution_limit=100)
     with IsolatedSolver(LkhSolver()) as lkh:
@@ -83,10 +88,12 @@ def test_exact_is_never_worse_than_lkh_or_ortools_at_20(rng):
 
 
 def test_exact_serves_only_tsp():
+    """The exact TSP solver refuses other problems by name."""
     with pytest.raises(UnsupportedError, match="does not serve 'tsptw'"):
         ExactSolver().solve(generate("tsptw", 5, 0))
 
 
 def test_bad_exact_options_are_named():
+    """An exact option out of range is refused naming its range."""
     with pytest.raises(UnsupportedError, match=r"dp_max must be in 0\.\.20"):
         ExactSolver(dp_max=30)

@@ -25,6 +25,7 @@ def brute_force(inst, prefix):
 
 
 def test_equals_brute_force_with_tight_windows():
+    """The exact TSPTW solver equals brute force under tight windows, after prefixes."""
     solver, compared = ExactTSPTWSolver(), 0
     for seed in range(12):
         inst, tour = TSPTWInstance.generate(7, seed, max_window=3.0, with_tour=True)
@@ -39,6 +40,7 @@ def test_equals_brute_force_with_tight_windows():
 
 
 def test_infeasible_windows_are_a_solve_error():
+    """Windows no order can meet are a SolveError saying so."""
     square = [[0, 0], [0, 1], [1, 1], [1, 0]]
     # 1 and 3 both close at 1.2: whichever is second is late, though each is reachable alone
     inst = TSPTWInstance(coords=square, windows=[[0, 100], [0, 1.2], [0, 100], [0, 1.2]])
@@ -47,6 +49,7 @@ def test_infeasible_windows_are_a_solve_error():
 
 
 def test_large_residual_is_refused():
+    """More free customers than the exact solver takes are refused with the count."""
     inst = TSPTWInstance.generate(15, 0)
     with pytest.raises(UnsupportedError, match="at most 12 free customers, got 15"):
         ExactTSPTWSolver().solve(inst)

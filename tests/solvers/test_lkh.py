@@ -21,6 +21,7 @@ def lkh():
 
 
 def test_tsp_prefixes_are_fixed_edges(lkh, rng):
+    """LKH completes random TSP prefixes, keeping them as fixed edges."""
     for seed in range(6):
         inst = generate("tsp", 20, seed)
         for prefix in [
@@ -32,11 +33,13 @@ def test_tsp_prefixes_are_fixed_edges(lkh, rng):
 
 
 def test_lkh_is_deterministic(lkh):
+    """LKH gives the same route twice for the same instance and prefix."""
     inst = generate("tsp", 30, 3)
     assert lkh.solve(inst, (0, 4)).routes == lkh.solve(inst, (0, 4)).routes
 
 
 def test_cvrp_without_prefix(lkh):
+    """LKH solves a CVRP from scratch with at least the vehicles its demand needs."""
     inst = generate("cvrp", 12, 1)
     sol = lkh.solve(inst)
     assert_valid_completion(inst, (0,), sol)
@@ -44,11 +47,13 @@ def test_cvrp_without_prefix(lkh):
 
 
 def test_cvrp_prefix_is_refused_with_a_pointer(lkh):
+    """A CVRP prefix is refused, saying LKH cannot fix one."""
     with pytest.raises(UnsupportedError, match="LKH cannot fix a CVRP prefix"):
         lkh.solve(generate("cvrp", 8, 1), (0, 3))
 
 
 def test_asymmetric_and_time_window_problems_are_refused():
+    """LKH refuses asymmetric matrices and time windows by name."""
     matrix = np.array([[0, 1, 5], [2, 0, 1], [1, 9, 0]], dtype=float)
     with pytest.raises(UnsupportedError, match="does not serve 'tsp'"):
         LkhSolver().solve(TSPInstance(travel_time=matrix))
@@ -64,6 +69,7 @@ class _DyingSolver(LkhSolver):
 
 
 def test_a_dying_solver_costs_one_error_not_the_process():
+    """A solver child that dies is one SolveError; the next call starts a fresh child."""
     inst = generate("tsp", 6, 0)
     with IsolatedSolver(_DyingSolver()) as dying:
         with pytest.raises(SolveError, match="solver process died"):
@@ -75,6 +81,7 @@ def test_a_dying_solver_costs_one_error_not_the_process():
 
 @pytest.mark.parametrize("name", ["runs", "max_trials"])
 def test_bad_lkh_options_are_named(name):
+    """LKH runs and trials below 1 are refused by name."""
     with pytest.raises(UnsupportedError, match=f"LKH {name} must be a positive integer"):
         LkhSolver(**{name: 0})
 

@@ -19,6 +19,7 @@ FAST = {"time_limit": None, "solution_limit": 30}
 @pytest.mark.parametrize("mode", ["locks", "residual"])
 @pytest.mark.parametrize("problem", PROBLEM_NAMES)
 def test_random_prefixes_are_completed_feasibly(problem, mode, rng):
+    """OR-Tools completes random prefixes of every problem feasibly, in both prefix modes."""
     solver = OrToolsSolver(prefix_mode=mode, **FAST)
     for seed in range(4):
         inst = generate(problem, 12, seed)
@@ -47,6 +48,7 @@ def test_both_prefix_modes_reach_the_exact_optimum_on_small_tsp(mode, rng):
 
 
 def test_cvrp_closed_vehicles_in_prefix_stay_as_given():
+    """Vehicles the prefix closed stay as given; the open one goes on from its last node."""
     inst = generate("cvrp", 15, 2)
     for mode in ("locks", "residual"):
         sol = OrToolsSolver(prefix_mode=mode, **FAST).solve(inst, (0, 3, 4, 0, 5))
@@ -55,6 +57,7 @@ def test_cvrp_closed_vehicles_in_prefix_stay_as_given():
 
 
 def test_complete_prefix_is_returned_unchanged():
+    """A prefix that is already a whole tour comes back as it is."""
     inst, tour = TSPTWInstance.generate(10, 1, with_tour=True)
     assert OrToolsSolver(**FAST).solve(inst, tour).route == tour
 
@@ -76,6 +79,7 @@ def test_tight_windows_never_drop_a_node():
 
 
 def test_unreachable_customer_fails_before_solving():
+    """A prefix after which a customer's window can no longer be met fails before the search."""
     inst, tour = TSPTWInstance.generate(20, 5, with_tour=True)
     # jump straight to the customer the random tour visits last: earlier windows close meanwhile
     late_first = (0, tour[-2])
@@ -84,6 +88,7 @@ def test_unreachable_customer_fails_before_solving():
 
 
 def test_pc_min_prize_holds_after_a_prefix(rng):
+    """Completions of PCTSPTW prefixes still collect min_prize."""
     solver = OrToolsSolver(prefix_mode="residual", **FAST)
     for seed in range(4):
         inst = generate("pctsptw", 20, seed)
@@ -93,6 +98,7 @@ def test_pc_min_prize_holds_after_a_prefix(rng):
 
 
 def test_solution_limit_makes_runs_deterministic():
+    """With a solution limit, two runs give the same routes."""
     inst = generate("cvrp", 20, 1)
     first = OrToolsSolver(**FAST).solve(inst, (0, 7))
     assert OrToolsSolver(**FAST).solve(inst, (0, 7)).routes == first.routes
@@ -111,17 +117,20 @@ def test_solution_limit_makes_runs_deterministic():
     ],
 )
 def test_bad_options_are_named(options, message):
+    """Bad solver options are refused naming the option and what was expected."""
     with pytest.raises(UnsupportedError, match=message):
         OrToolsSolver(**options)
 
 
 def test_bad_prefix_is_rejected_before_solving():
+    """A prefix that visits a node twice is refused before solving."""
     inst = generate("tsp", 5, 0)
     with pytest.raises(RouteError, match="visits node 2 twice"):
         OrToolsSolver(**FAST).solve(inst, (0, 2, 2))
 
 
 def test_too_few_vehicles_for_the_prefix_is_named():
+    """A prefix with more vehicle routes than the solver has vehicles is refused by number."""
     inst = generate("cvrp", 10, 0)
     with pytest.raises(UnsupportedError, match="fewer than the 2 vehicle routes"):
         OrToolsSolver(vehicles=1, **FAST).solve(inst, (0, 1, 0, 2))

@@ -25,6 +25,7 @@ from tests.solvers.helpers import assert_valid_completion
 
 @pytest.mark.parametrize("problem", ["tsptw", "cvrp", "pctsp", "pctsptw"])
 def test_random_prefixes_are_completed_feasibly(problem, rng):
+    """PyVRP completes random prefixes of every problem it serves feasibly."""
     solver = PyVrpSolver(iterations=200)
     for seed in range(4):
         inst = generate(problem, 12, seed)
@@ -87,6 +88,7 @@ def test_cvrp_open_vehicle_still_drives_home_and_matches_locks():
 
 
 def test_same_seed_and_iterations_give_the_same_routes():
+    """The same seed and iterations give the same routes."""
     inst = CVRPInstance.generate(customers=20, seed=5)
     a = PyVrpSolver(iterations=150, seed=3).solve(inst)
     b = PyVrpSolver(iterations=150, seed=3).solve(inst)
@@ -164,6 +166,7 @@ def test_skipping_everything_still_pays_the_way_home():
 
 
 def test_tsp_is_refused_with_the_problems_it_serves():
+    """A plain TSP is refused, listing the problems PyVRP serves."""
     with pytest.raises(UnsupportedError, match="serves"):
         PyVrpSolver().solve(generate("tsp", 5, 0))
 
@@ -181,16 +184,19 @@ def test_tsp_is_refused_with_the_problems_it_serves():
     ],
 )
 def test_bad_options_name_the_option(option, message):
+    """PyVRP options out of range are refused by name."""
     with pytest.raises(UnsupportedError, match=message):
         PyVrpSolver(**option)
 
 
 def test_unknown_option_is_named_by_make_solver():
+    """make_solver names an option the solver does not have."""
     with pytest.raises(UnsupportedError, match="foo"):
         make_solver("pyvrp", foo=1)
 
 
 def test_bad_prefix_is_refused_before_solving():
+    """A prefix that visits a node twice is refused before solving."""
     with pytest.raises(RouteError):
         PyVrpSolver().solve(TSPTWInstance.generate(customers=6, seed=0), (0, 3, 3))
 

@@ -10,6 +10,7 @@ from rex.solvers import CAPABILITIES, concorde_available, make_solver, solvers_f
 
 
 def test_every_problem_has_ortools():
+    """The registry lists each problem's solvers, OR-Tools for every one."""
     for problem in PROBLEMS:
         assert "ortools" in solvers_for(problem)
     assert solvers_for("tsp") == ["concorde", "exact", "lkh", "ortools"]
@@ -19,6 +20,7 @@ def test_every_problem_has_ortools():
 
 
 def test_unknown_solver_and_option_are_named():
+    """An unknown solver lists the known ones; an unknown option names the solver."""
     with pytest.raises(UnsupportedError, match=r"unknown solver 'gurobi'.*'ortools'"):
         make_solver("gurobi")
     with pytest.raises(UnsupportedError, match="bad option for solver 'lkh'"):
@@ -27,6 +29,7 @@ def test_unknown_solver_and_option_are_named():
 
 @pytest.mark.skipif(concorde_available(), reason="pyconcorde is installed")
 def test_concorde_without_pyconcorde_names_the_extra():
+    """Concorde without pyconcorde names the extra to install."""
     with pytest.raises(UnsupportedError, match=r"pyconcorde.*rex\[concorde\]"):
         make_solver("concorde")
 
@@ -49,6 +52,7 @@ def test_chains_and_isolated_solvers_are_solvers_like_the_others():
 
 
 def test_best_effort_is_a_declared_capability():
+    """A solver without best-effort completion says it cannot visit as many as possible."""
     from rex.problems import TSPTWInstance
     from rex.solvers import PyVrpSolver
 

@@ -45,6 +45,7 @@ def test_the_shard_line_gives_the_eta_in_hours_or_minutes():
 
 
 def test_a_second_job_on_the_same_output_is_refused(tmp_path):
+    """A second job on an output another job is writing is refused."""
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
     with output_lock(tmp_path), pytest.raises(ConfigError, match="another job is writing"):
         make_dataset(config, use_ray=False)
@@ -52,6 +53,7 @@ def test_a_second_job_on_the_same_output_is_refused(tmp_path):
 
 @pytest.mark.parametrize("workers", [0, -3])
 def test_worker_count_must_be_positive(tmp_path, workers):
+    """A worker count below 1 is refused with its value."""
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
     with pytest.raises(ConfigError, match=f"workers={workers}"):
         make_dataset(config, workers=workers)
@@ -73,6 +75,7 @@ def test_a_bad_solver_option_fails_on_the_driver_in_one_line(tmp_path):
 
 
 def test_the_job_reports_label_agreement_and_passes_the_gate(tmp_path):
+    """The job prints the labels' agreement with the audit and passes its gate."""
     done = run_job(
         *SMALL,
         "annotator=lkh",
@@ -163,6 +166,7 @@ def test_a_full_disk_is_one_line_and_leaves_no_partial_shard(tmp_path):
 
 
 def test_an_output_that_cannot_be_written_is_one_line(tmp_path):
+    """An output that cannot be written is one line and exit 2, no traceback."""
     (tmp_path / "a-file").write_text("not a directory")
     done = run_job(*SMALL, f"output={tmp_path}/a-file/dataset", "--no-ray")
     assert done.returncode == 2 and "cannot be written" in done.stderr

@@ -48,6 +48,7 @@ def hashes(root):
 
 
 def test_one_or_two_workers_give_byte_identical_shards(tmp_path):
+    """One or two Ray workers make byte-identical shards, and a rerun makes none."""
     one = load_config(None, [*SMALL, f"output={tmp_path}/one"])
     two = load_config(None, [*SMALL, f"output={tmp_path}/two"])
     first = run_on_ray(one, workers=1)
@@ -84,6 +85,7 @@ def test_a_local_ray_runs_its_shard_workers_at_normal_priority(tmp_path):
 
 
 def test_niced_workers_are_named_with_the_setting_that_fixes_it():
+    """Workers running niced are reported with the setting that stops it."""
     from pipeline.dataset.make import niceness_hint
 
     assert niceness_hint([0, 0]) is None and niceness_hint([]) is None
@@ -101,6 +103,7 @@ def test_workers_niced_as_the_job_itself_is_are_not_warned_of():
 
 
 def test_the_default_is_one_worker_per_cluster_cpu(tmp_path):
+    """By default the job runs one shard worker per CPU of the cluster."""
     config = load_config(None, [*SMALL, f"output={tmp_path}/default"])
     log = io.StringIO()
     assert run_on_ray(config, progress=log).shards == 7
@@ -109,6 +112,7 @@ def test_the_default_is_one_worker_per_cluster_cpu(tmp_path):
 
 
 def test_an_actor_killed_mid_shard_is_restarted_and_its_shard_retried():
+    """A worker killed mid-shard is restarted and its shard made again, the same bytes."""
     config = load_config(
         None,
         [
@@ -221,6 +225,7 @@ def test_a_sigkilled_driver_leaves_no_ray_process_behind(tmp_path):
 
 
 def test_the_watchdog_never_targets_processes_that_are_not_rays():
+    """The Ray watchdog leaves processes that are not Ray's alone."""
     import subprocess
 
     from pipeline.ray_watchdog import watch

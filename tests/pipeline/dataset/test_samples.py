@@ -62,11 +62,13 @@ def test_shipped_configs_load(path):
     ],
 )
 def test_bad_config_names_the_key(overrides, message):
+    """A misspelt key or a bad value in a dataset config names the key and what was expected."""
     with pytest.raises(ConfigError, match=message):
         load_config(None, overrides)
 
 
 def test_seeds_are_contiguous_over_splits():
+    """Instance seeds run on from split to split, with no gap or overlap."""
     config = load_config(None, SMALL)
     assert instance_seeds(config, "train", 1) == [1237, 1238, 1239]
     assert instance_seeds(config, "val", 0) == [1240, 1241]
@@ -74,6 +76,7 @@ def test_seeds_are_contiguous_over_splits():
 
 
 def test_shards_are_pure_functions_of_config_and_index(tmp_path):
+    """Shards made in another order are the same bytes: each is a function of config and index."""
     config = load_config(None, [*SMALL, f"output={tmp_path}/a"])
     other = load_config(None, [*SMALL, f"output={tmp_path}/b"])
     for split, index in reversed(missing_shards(config)):  # a different order than `a`
@@ -91,6 +94,7 @@ def test_shards_are_pure_functions_of_config_and_index(tmp_path):
 
 @pytest.mark.slow
 def test_main_job_resumes_and_recomputes_only_missing_shards(tmp_path):
+    """A rerun of the dataset job makes only the missing shards, the same bytes as before."""
     out = tmp_path / "ds"
     command = [sys.executable, "jobs/make_dataset.py", "--no-ray", *SMALL, f"output={out}"]
     first = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
@@ -305,6 +309,7 @@ def test_reference_kept_rule_labels_records_and_cards_the_dataset(tmp_path):
 
 
 def test_audit_size_covers_one_percent_and_the_minimum_routes():
+    """Each shard audits its share of routes, and a split reaches the minimum routes in all."""
     from pipeline.dataset.samples import audit_size
 
     config = load_config(None, ["problem=tsptw", "splits.train=128000", "shard_size=250"])
@@ -354,6 +359,7 @@ def test_a_strided_audit_labels_only_its_shards_and_says_so_in_the_card(tmp_path
     ],
 )
 def test_bad_scale_options_name_the_key(overrides, message):
+    """Bad audit, counterfactual and solver options are refused naming the key."""
     with pytest.raises(ConfigError, match=message):
         load_config(None, ["problem=tsptw", *overrides])
 
@@ -369,6 +375,7 @@ def test_an_audit_goal_and_its_note_leave_the_config_hash_as_it_was():
 
 
 def test_an_output_holding_another_config_is_refused(tmp_path):
+    """An output folder with another config's shards is refused, naming its config hash."""
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
     save_shard(config, make_shard(config, "val", 0))
     other = load_config(None, [*SMALL, "seed=99", f"output={tmp_path}"])

@@ -42,6 +42,7 @@ def cvrp_samples():
 
 
 def test_round_trip_through_a_shard(tmp_path, cvrp_samples):
+    """Samples written to a shard read back equal, in order, with no temporary file left."""
     entry = write_shard(tmp_path, 0, cvrp_samples, "cfg1")
     assert entry.samples == 6 and (entry.first_seed, entry.last_seed) == (0, 5)
     back = list(iter_dataset(tmp_path))
@@ -75,6 +76,7 @@ def test_a_write_interrupted_midway_leaves_no_partial_shard(tmp_path, cvrp_sampl
 
 
 def test_same_samples_give_byte_identical_shards(tmp_path, cvrp_samples):
+    """The same samples make byte-identical shards."""
     first = write_shard(tmp_path / "a", 0, cvrp_samples, "cfg")
     again = write_shard(tmp_path / "b", 0, make_samples("cvrp", range(6)), "cfg")
     assert first.sha256 == again.sha256
@@ -84,6 +86,7 @@ def test_same_samples_give_byte_identical_shards(tmp_path, cvrp_samples):
 
 
 def test_webdataset_reads_the_shards(tmp_path, cvrp_samples):
+    """WebDataset itself reads the shards, keys and routes as written."""
     write_shard(tmp_path, 0, cvrp_samples, "cfg")
     dataset = wds.WebDataset(str(tmp_path / shard_name(0)), shardshuffle=False)
     rows = list(dataset)
@@ -92,6 +95,7 @@ def test_webdataset_reads_the_shards(tmp_path, cvrp_samples):
 
 
 def test_verify_names_truncated_altered_and_missing_shards(tmp_path, cvrp_samples):
+    """verify names each truncated, altered and missing shard."""
     for i in range(3):
         write_shard(tmp_path, i, cvrp_samples[2 * i : 2 * i + 2], "cfg")
     assert verify(tmp_path).ok and len(read_manifest(tmp_path)) == 3
@@ -111,6 +115,7 @@ def test_verify_names_truncated_altered_and_missing_shards(tmp_path, cvrp_sample
 
 
 def test_rex_data_commands(tmp_path, cvrp_samples, capsys):
+    """rex data verify and stats report a split, and a corrupted shard fails verify."""
     write_shard(tmp_path, 0, cvrp_samples, "cfg")
     assert main(["data", "verify", str(tmp_path)]) == 0
     assert json.loads(capsys.readouterr().out)["shards"] == {tmp_path.name: 1}
@@ -145,6 +150,7 @@ def test_a_quick_verify_checks_bytes_and_skips_decoding(tmp_path, cvrp_samples, 
 def test_rex_data_commands_take_a_dataset_root_and_check_every_split(
     tmp_path, cvrp_samples, capsys
 ):
+    """rex data verify and stats check each split of a dataset root; a non-dataset is exit 2."""
     for split in ("train", "test"):
         write_shard(tmp_path / split, 0, cvrp_samples, "cfg")
     assert main(["data", "verify", str(tmp_path)]) == 0
@@ -168,6 +174,7 @@ def test_rex_data_stats_refuses_an_altered_shard(tmp_path, cvrp_samples, capsys)
 
 
 def test_a_manifest_mixing_two_configs_fails_verification(tmp_path, cvrp_samples):
+    """Shards of two configs in one split fail verification."""
     write_shard(tmp_path, 0, cvrp_samples[:3], "config-a")
     write_shard(tmp_path, 1, cvrp_samples[3:], "config-b")
     report = verify(tmp_path)
@@ -175,6 +182,7 @@ def test_a_manifest_mixing_two_configs_fails_verification(tmp_path, cvrp_samples
 
 
 def test_corrupted_manifest_and_unreadable_shard_are_errors(tmp_path, cvrp_samples):
+    """A corrupted manifest and a shard of no samples are errors saying so."""
     write_shard(tmp_path, 0, cvrp_samples[:2], "cfg")
     (tmp_path / MANIFEST).write_text("{broken")
     with pytest.raises(ShardError, match=r"manifest .* is corrupted"):

@@ -19,6 +19,7 @@ pytestmark = pytest.mark.mlflow
 def test_a_training_run_lands_on_the_server_with_its_artifacts(
     mlflow_server, tiny_dataset, tmp_path
 ):
+    """A training logged to an MLflow server lands there with its artifacts."""
     url, root = mlflow_server
     config = load_train_config(
         "configs/model/ec_cbce.yaml",

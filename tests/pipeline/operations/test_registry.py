@@ -27,6 +27,7 @@ def registered(tiny_dataset, tmp_path_factory):
 
 
 def test_pyfunc_loads_the_registered_model_and_classifies_routes(registered, tiny_dataset):
+    """The registered pyfunc loads with a signature and labels routes as the classifier does."""
     import pandas as pd
 
     run, uri = registered
@@ -57,6 +58,7 @@ def test_pyfunc_loads_the_registered_model_and_classifies_routes(registered, tin
 
 
 def test_an_alias_uri_gives_the_plain_classifier(registered):
+    """A models:/ alias URI loads the classifier; a bad one is an error saying so."""
     run, uri = registered
     mlflow.set_tracking_uri(uri)
     MlflowClient(uri).set_registered_model_alias(
@@ -69,6 +71,7 @@ def test_an_alias_uri_gives_the_plain_classifier(registered):
 
 
 def test_rex_explain_takes_a_models_uri(registered, monkeypatch, capsys):
+    """rex explain classifies with a model given by its models:/ URI."""
     from rex.cli import main
 
     run, uri = registered

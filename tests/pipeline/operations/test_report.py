@@ -35,6 +35,7 @@ def report(tiny_dataset, tmp_path_factory):
 
 
 def test_the_page_holds_table_curves_figures_and_cards(report):
+    """The report page holds Table 1, each run's curves and confusion figure, and the card."""
     path, _ = report
     page = path.read_text()
     assert "<h2>Table 1" in page and "<td>ec_ce</td>" in page and "<td>exact</td>" in page
@@ -70,6 +71,7 @@ def test_the_card_is_rendered_not_printed(report):
 
 
 def test_table_one_says_what_each_row_is_compared_with(report):
+    """Table 1 in the report names its comparison, its sample counts and the runs it reads."""
     path, _ = report
     page = path.read_text()
     assert "paper, actual (%)" in page and "(n = " in page
@@ -79,6 +81,7 @@ def test_table_one_says_what_each_row_is_compared_with(report):
 
 
 def test_the_evaluation_run_links_the_training_runs_it_scored(report):
+    """The evaluation run records the ids of the training runs it scored."""
     from mlflow.tracking import MlflowClient
 
     _, uri = report
@@ -96,6 +99,7 @@ def test_the_evaluation_run_links_the_training_runs_it_scored(report):
 
 
 def test_an_unknown_experiment_names_the_known_ones(report):
+    """An unknown experiment is refused, listing the experiments the store has."""
     _, uri = report
     with pytest.raises(RexError, match=r"no MLflow experiment 'nope'.*report-test"):
         build_report("nope", "/tmp/unused-report", uri)
@@ -103,6 +107,7 @@ def test_an_unknown_experiment_names_the_known_ones(report):
 
 @pytest.mark.slow
 def test_the_report_renders_in_headless_chromium(report):
+    """The report renders in Chromium with every table row and image decoded."""
     path, _ = report
     with headless_page(1200, 900) as page:
         page.goto(path.as_uri())
@@ -116,6 +121,7 @@ def test_the_report_renders_in_headless_chromium(report):
 
 
 def test_a_report_without_a_store_fails_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    """rex report without an MLflow store is exit 2 and writes nothing."""
     from rex.cli import main
 
     monkeypatch.chdir(tmp_path)

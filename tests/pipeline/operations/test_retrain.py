@@ -46,6 +46,7 @@ def first_shards(root):
 
 
 def test_promote_then_nothing_new_then_reject(mlflow_server, tmp_path):
+    """Retraining promotes a first model, finds nothing new, then rejects one short of the margin."""
     url, _ = mlflow_server
     data = tmp_path / "data"
     first_shards(data)  # one config: its later shards arrive as the job goes on
@@ -72,6 +73,7 @@ def test_promote_then_nothing_new_then_reject(mlflow_server, tmp_path):
 
 
 def test_two_runs_at_once_cannot_both_proceed(tmp_path):
+    """A second retraining while one holds the lock is refused."""
     with _Lock(tmp_path / "retrain.lock"):
         with pytest.raises(RetrainBusy, match="another retraining holds"):
             with _Lock(tmp_path / "retrain.lock"):
@@ -79,6 +81,7 @@ def test_two_runs_at_once_cannot_both_proceed(tmp_path):
 
 
 def test_a_missing_dataset_is_an_error_not_nothing_new(tmp_path):
+    """A missing dataset is an error, not "nothing new"."""
     from rex.errors import RexError
 
     with pytest.raises(RexError, match="has no train split"):

@@ -57,6 +57,7 @@ def test_progress_says_each_row_started_before_its_result(evaluated):
 
 
 def test_rows_cover_every_method_on_both_splits(evaluated):
+    """The table has a row per method on the test and CF splits, with the routes each scored."""
     _, _, result = evaluated
     methods = ("ec_ce", "exact", "lkh", "concorde")
     main = {(r.method, r.split) for r in result.rows if r.split in ("test", "cf")}
@@ -127,6 +128,7 @@ def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
 
 
 def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
+    """An annotator not installed here is listed as unavailable, not left out."""
     _, _, result = evaluated
     concorde = [r for r in result.rows if r.method == "concorde"]
     assert concorde  # listed, not left out
@@ -135,6 +137,7 @@ def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
 
 
 def test_table_files_and_mlflow_run_are_written(evaluated):
+    """The table's CSV and markdown are written and logged to an MLflow run with its metrics."""
     tmp, uri, result = evaluated
     with open(tmp / "eval" / "table.csv") as f:
         rows = list(csv.DictReader(f))
@@ -146,6 +149,7 @@ def test_table_files_and_mlflow_run_are_written(evaluated):
 
 
 def test_markdown_puts_each_method_on_one_line():
+    """The markdown table puts each method's splits on one line, a dash where none was scored."""
     rows = [
         Row("ec", "classifier", "test", 0.9, 1.5, 10),
         Row("ec", "classifier", "cf", 0.8, 1.4, 10),
@@ -200,6 +204,7 @@ def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_datas
 
 
 def test_two_runs_of_one_variant_get_rows_of_their_own(evaluated):
+    """Two runs of one variant get rows named apart."""
     from pipeline.table1.evaluation import row_names
 
     tmp, _, _ = evaluated

@@ -19,6 +19,7 @@ pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 
 
 def test_rows_are_grouped_by_method_with_classifiers_first():
+    """Table rows group a method's splits, classifiers before annotators."""
     rows = [
         Row("lkh", "annotator", "test", 1.0, 60.0, 200),
         Row("ec_ce", "classifier", "test", 0.95, 1.0, 1000),
@@ -126,6 +127,7 @@ def trained_tiny(tiny_dataset, tmp_path_factory):
 
 
 def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained_tiny, tmp_path):
+    """jobs/table1.py scores a trained run and the annotators named, and writes the table."""
     result, uri = trained_tiny, trained_tiny.tracking_uri
     code = table1_main(
         ["--data", str(tiny_dataset), "--run", result.run_dir, "--out", str(tmp_path / "t1"),
@@ -182,6 +184,7 @@ def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, traine
 
 
 def test_validation_curves_have_one_point_per_epoch(trained_tiny):
+    """Validation curves have one point per epoch."""
     from pipeline.table1.table import validation_curves
 
     curve = validation_curves([trained_tiny])["ec_ce"]
@@ -190,6 +193,7 @@ def test_validation_curves_have_one_point_per_epoch(trained_tiny):
 
 
 def test_a_bad_override_is_named(capsys):
+    """A bad override to jobs/table1.py is named, exit 2."""
     assert table1_main(["--data", "x", "--out", "y", "baseline=3"]) == 2
     assert "bad override 'baseline=3'" in capsys.readouterr().err
 

@@ -30,12 +30,15 @@ def test_two_workers_read_every_sample_exactly_once(tiny_dataset):
 
 
 def test_limit_takes_the_first_samples_in_manifest_order(tiny_dataset):
+    """A limit takes the first samples in manifest order."""
     full = keys_of(RouteShards(tiny_dataset / "train"))
     assert keys_of(RouteShards(tiny_dataset / "train", limit=9)) == full[:9]
     assert len(RouteShards(tiny_dataset / "train", limit=9)) == 9
 
 
 def test_shuffle_repeats_per_epoch_and_changes_between_epochs(tiny_dataset):
+    """The shuffle is the same for an epoch each time and differs between epochs."""
+
     def epoch(e):
         data = RouteShards(tiny_dataset / "train", shuffle=True, seed=3, buffer=8)
         data.set_epoch(e)
@@ -77,6 +80,7 @@ def test_a_resumed_epoch_yields_the_batches_its_stopped_run_had_not_trained(tiny
 
 
 def test_dataset_problem_is_read_from_the_data(tiny_dataset):
+    """The problem and size are read from the shards themselves."""
     assert dataset_problem(tiny_dataset / "train") == ("tsptw", 8)
 
 
@@ -95,6 +99,7 @@ def test_a_corrupted_shard_is_a_clear_error_naming_it(tiny_dataset, tmp_path):
 
 
 def test_a_missing_split_is_named(tmp_path):
+    """A split with no shards is an error saying so."""
     with pytest.raises(ShardError, match="no shards"):
         RouteShards(tmp_path / "nothing")
 

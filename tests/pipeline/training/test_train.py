@@ -49,6 +49,7 @@ def trained(tiny_dataset, tmp_path_factory):
 
 
 def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
+    """A training leaves its record and a classifier that loads with its config and trained N."""
     _, result = trained
     assert result.problem == "tsptw" and result.customers == 8 and result.epochs == 2
     assert read_run(result.run_dir) == result
@@ -59,6 +60,7 @@ def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
 
 
 def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
+    """The MLflow run holds the params, per-epoch metrics in per cent, figures and the checkpoint."""
     _, result = trained
     client = MlflowClient(result.tracking_uri)
     run = client.get_run(result.run_id)
@@ -129,6 +131,7 @@ def test_the_run_keeps_where_its_epoch_is_for_the_status(trained):
 
 
 def test_best_checkpoint_is_the_best_validation_epoch(trained):
+    """The kept classifier is the epoch of best validation macro-F1."""
     _, result = trained
     history = macro_f1_history(MlflowClient(result.tracking_uri), result.run_id, "val")
     assert result.val_macro_f1 == pytest.approx(max(f1 for _, f1 in history))
@@ -174,6 +177,7 @@ def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained
     ],
 )
 def test_bad_training_configs_are_named(overrides, message):
+    """A misspelt key or bad value in a training config names the key and what was expected."""
     with pytest.raises(ConfigError, match=message):
         load_train_config(None, overrides)
 
@@ -226,6 +230,7 @@ def test_every_shipped_model_config_loads():
 
 
 def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
+    """jobs/train.py on a missing dataset is one error line and exit 2."""
     proc = subprocess.run(
         [sys.executable, "jobs/train.py", "--data", str(tmp_path / "none"), f"output={tmp_path}/r"],
         capture_output=True,
@@ -256,6 +261,7 @@ def test_the_train_job_says_one_line_per_epoch_and_no_third_party_notices(tiny_d
 
 
 def test_a_gpu_asked_for_on_a_machine_without_one_is_refused():
+    """Asking for a GPU where none is visible is refused before training."""
     config = load_train_config(None, ["trainer.accelerator=gpu"])
     if torch.cuda.is_available():
         pytest.skip("this machine has a GPU")

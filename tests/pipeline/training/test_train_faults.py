@@ -95,6 +95,7 @@ def uninterrupted(tiny_dataset, tmp_path_factory):
 def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     tiny_dataset, uninterrupted, tmp_path, sig
 ):
+    """A run killed, stopped or interrupted resumes to the same weights as one never cut."""
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     args = command(tiny_dataset, tmp_path / "cut", uri)
     stopped = start_and_stop_after_first_epoch(args, sig)
@@ -179,6 +180,7 @@ def test_ctrl_c_that_finds_the_tracking_store_locked_still_stops_cleanly(tiny_da
 
 
 def test_an_unreachable_tracking_server_fails_fast_naming_it(tiny_dataset, tmp_path):
+    """An MLflow server that does not answer fails the run at once, naming it."""
     config = load_train_config(
         None, [*TINY_MODEL, f"output={tmp_path}/run", "tracking.uri=http://127.0.0.1:9"]
     )
@@ -189,6 +191,7 @@ def test_an_unreachable_tracking_server_fails_fast_naming_it(tiny_dataset, tmp_p
 
 
 def test_an_unfinished_run_of_another_config_is_not_resumed(tiny_dataset, tmp_path):
+    """An unfinished run of another config in the output is not resumed, and says so."""
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     args = command(tiny_dataset, tmp_path / "cut", uri)
     start_and_stop_after_first_epoch(args, signal.SIGKILL)
