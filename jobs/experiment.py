@@ -4,7 +4,11 @@
     python jobs/experiment.py --config configs/experiments/table1-n20.yaml --status
 
 Under ``ray job submit -- python jobs/experiment.py ...`` it joins the cluster
-(``RAY_ADDRESS``); run plainly it starts an embedded local Ray. ``--status``
+(``RAY_ADDRESS``); run plainly it starts an embedded local Ray. With
+``--working-dir``, Ray runs the job in a temporary copy of the directory, so
+``--root DIR`` names where the experiment's relative paths (its configs, datasets,
+runs and tables) are read and written: the checkout, on storage that outlives the
+cluster's session (every node's, on a cluster of several). ``--status``
 prints every step's state as JSON (done, running with epoch, validation
 macro-F1 and ETA, stopped, waiting) from the files alone, without Ray.
 Overrides are OmegaConf dot-lists over the experiment config (``name=mine``).
@@ -15,7 +19,9 @@ exits 130, SIGTERM 143, and the same command resumes.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 from rex.stopping import run_job
 
@@ -28,8 +34,36 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--status", action="store_true", help="print every step's state as JSON and exit"
     )
+    parser.add_argument(
+        "--root",
+        help="the folder the experiment's relative paths are read and written under (default: "
+        "the current directory); needed under ray job submit --working-dir",
+    )
     args = parser.parse_intermixed_args(argv)
     return run_job("experiment", lambda: _run(args))
+
+
+def _enter_root(args) -> None:
+    """Move into ``--root`` (the config path as given from here, if it exists here), or refuse
+    to write into Ray's temporary copy of the job's directory."""
+    from pipeline.dataset.config import ConfigError
+    from pipeline.ray_workdir import ray_working_copy
+
+    if args.root is None:
+        copy = ray_working_copy()
+        if copy is not None:
+            raise ConfigError(
+                f"this job runs in Ray's temporary copy of its working directory ({copy}): "
+                "its datasets, runs and tables would be lost with the cluster's session; pass "
+                "--root with the checkout the job was submitted from (e.g. --root $PWD)"
+            )
+        return
+    root = Path(args.root)
+    if not root.is_dir():
+        raise ConfigError(f"--root {args.root}: not a directory")
+    if Path(args.config).is_file():
+        args.config = str(Path(args.config).resolve())
+    os.chdir(root)
 
 
 def _run(args) -> int:
@@ -38,6 +72,7 @@ def _run(args) -> int:
     from pipeline.experiment.spec import load_experiment
     from pipeline.experiment.status import status_json, status_line
 
+    _enter_root(args)
     plan = load_experiment(args.config, args.overrides)
     if args.status:
         print(status_json(plan))

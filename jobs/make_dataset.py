@@ -16,17 +16,19 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 from pipeline.dataset.audit_gate import AuditHopeless
 from pipeline.dataset.card import audit_failure, audit_summary, goal_shortfall, write_card
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
-from pipeline.dataset.config import load_config
+from pipeline.dataset.config import ConfigError, load_config
 from pipeline.dataset.make import ShardFailed, make_dataset
 from pipeline.dataset.progress import dataset_progress
 from pipeline.dataset.progress_line import ProgressLine
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.dataset.shards import verify
+from pipeline.ray_workdir import ray_working_copy
 from rex.errors import RexError
 from rex.stopping import run_job
 
@@ -70,6 +72,13 @@ def _run(args, known: SimpleNamespace) -> int:
     soon as they are known, for the line a stop prints."""
     defaults = [] if args.config else EMBEDDED_DEFAULTS
     config = known.config = load_config(args.config, defaults + args.overrides)
+    copy = ray_working_copy()
+    if copy is not None and not Path(config.output).is_absolute():
+        raise ConfigError(
+            f"output={config.output} would be written into Ray's temporary copy of the job's "
+            f"working directory ({copy}), lost with the cluster's session: give an absolute "
+            f"output (e.g. output=$PWD/{config.output})"
+        )
     todo = known.todo = missing_shards(config)
     total = sum(shard_count(config, s) for s in SPLITS)
     print(

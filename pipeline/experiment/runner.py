@@ -43,6 +43,7 @@ from pipeline.experiment.status import (
     status_line,
     write_driver,
 )
+from pipeline.ray_workdir import in_directory
 from pipeline.training.config import TrainConfig
 from rex.atomic import write_atomic
 
@@ -188,10 +189,18 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     failed: dict[str, str] = {}
     pending: dict = {}  # object ref -> step key
     if needed:
-        train_remote = ray.remote(max_retries=TASK_RETRIES)(_train_task)
-        table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_table_task)
-        size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(score_row)
-        ship_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(_ship_task)
+        # every task runs in the driver's directory, where the plan's relative paths point
+        root = os.getcwd()
+        train_remote = ray.remote(max_retries=TASK_RETRIES)(in_directory(root, _train_task))
+        table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
+            in_directory(root, _table_task)
+        )
+        size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
+            in_directory(root, score_row)
+        )
+        ship_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
+            in_directory(root, _ship_task)
+        )
 
     queued: list[TrainingStep] = []  # trainings whose dataset is complete, not submitted yet
     training_keys = {t.key for t in plan.trainings}
