@@ -63,6 +63,13 @@ def _enter_root(args) -> None:
         raise ConfigError(f"--root {args.root}: not a directory")
     if Path(args.config).is_file():
         args.config = str(Path(args.config).resolve())
+    import pipeline
+    from pipeline.dataset.provenance import checkout_commit
+
+    if ray_working_copy(Path(pipeline.__file__).parent) is not None:
+        # the code runs from Ray's copy, which has no .git: its commit is the root's, the
+        # checkout it was submitted from (records and manifests name it, and tasks get it)
+        os.environ.setdefault("REX_COMMIT", checkout_commit(root))
     os.chdir(root)
 
 

@@ -36,6 +36,10 @@ UNVERSIONED = 1
 _REPOSITORY = Path(__file__).resolve().parents[2]
 
 
+#: tracked folders a job writes its records into: changed, they leave the code as committed
+RECORD_FOLDERS = ("results", "models")
+
+
 @functools.cache
 def code_commit() -> str:
     """The commit of the code that runs, ``+dirty`` when tracked files differ from it.
@@ -46,17 +50,27 @@ def code_commit() -> str:
     given = os.environ.get("REX_COMMIT")
     if given:
         return given
+    return checkout_commit(_REPOSITORY)
+
+
+def checkout_commit(repository: str | os.PathLike) -> str:
+    """HEAD of the git checkout at ``repository``, ``+dirty`` when a tracked file outside
+    :data:`RECORD_FOLDERS` differs from it (a card or model an experiment published there is
+    a record, not code); ``unknown`` outside a checkout."""
+    records = [f":(exclude){folder}" for folder in RECORD_FOLDERS]
     try:
-        head = _git("rev-parse", "HEAD")
-        dirty = _git("status", "--porcelain", "--untracked-files=no")
+        head = _git(repository, "rev-parse", "HEAD")
+        dirty = _git(
+            repository, "status", "--porcelain", "--untracked-files=no", "--", ".", *records
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return f"{head}+dirty" if dirty else head
 
 
-def _git(*args: str) -> str:
+def _git(repository: str | os.PathLike, *args: str) -> str:
     done = subprocess.run(
-        ["git", "-C", str(_REPOSITORY), *args],
+        ["git", "-C", str(repository), *args],
         capture_output=True,
         text=True,
         timeout=10,

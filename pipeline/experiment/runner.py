@@ -33,6 +33,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from pipeline.dataset.config import ConfigError
+from pipeline.dataset.provenance import code_commit
 from pipeline.dataset.samples import missing_shards
 from pipeline.experiment.sizes import score_row, write_sizes
 from pipeline.experiment.spec import Plan, ShipStep, TableStep, TrainingStep
@@ -189,18 +190,17 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     failed: dict[str, str] = {}
     pending: dict = {}  # object ref -> step key
     if needed:
-        # every task runs in the driver's directory, where the plan's relative paths point
+        # every task runs in the driver's directory, where the plan's relative paths point,
+        # and records the driver's commit (a Ray copy of the code has no .git to read it from)
         root = os.getcwd()
-        train_remote = ray.remote(max_retries=TASK_RETRIES)(in_directory(root, _train_task))
-        table_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
-            in_directory(root, _table_task)
-        )
-        size_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
-            in_directory(root, score_row)
-        )
-        ship_remote = ray.remote(max_retries=TASK_RETRIES, num_cpus=1)(
-            in_directory(root, _ship_task)
-        )
+        task = {
+            "max_retries": TASK_RETRIES,
+            "runtime_env": {"env_vars": {"REX_COMMIT": code_commit()}},
+        }
+        train_remote = ray.remote(**task)(in_directory(root, _train_task))
+        table_remote = ray.remote(**task, num_cpus=1)(in_directory(root, _table_task))
+        size_remote = ray.remote(**task, num_cpus=1)(in_directory(root, score_row))
+        ship_remote = ray.remote(**task, num_cpus=1)(in_directory(root, _ship_task))
 
     queued: list[TrainingStep] = []  # trainings whose dataset is complete, not submitted yet
     training_keys = {t.key for t in plan.trainings}

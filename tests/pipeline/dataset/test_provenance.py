@@ -150,3 +150,29 @@ def test_card_shows_empty_splits_as_empty_and_a_relative_output(tmp_path):
     assert "output: '.../d'" in card
     assert "| train | 0 | 0 | 0 | 0 | — | — |" in card
     assert f"Made by data version {DATA_VERSION}" in card
+
+
+def test_a_checkout_is_dirty_for_changed_code_and_clean_for_changed_records(tmp_path):
+    """checkout_commit adds +dirty for a changed tracked file, not one under results/ or models/."""
+    import subprocess
+
+    from pipeline.dataset.provenance import checkout_commit
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    assert checkout_commit(tmp_path) == "unknown"  # not a checkout
+    git("init", "-q")
+    for name in ("code.py", "results/card.md", "models/model.json"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_text("first\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
+    head = checkout_commit(tmp_path)
+    assert len(head) == 40 and not head.endswith("+dirty")
+    (tmp_path / "results" / "card.md").write_text("a card published by a run\n")
+    (tmp_path / "models" / "model.json").write_text("{}\n")
+    (tmp_path / "notes.txt").write_text("untracked\n")
+    assert checkout_commit(tmp_path) == head
+    (tmp_path / "code.py").write_text("changed\n")
+    assert checkout_commit(tmp_path) == f"{head}+dirty"
