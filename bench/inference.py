@@ -244,6 +244,23 @@ def forward_flops(model: EdgeClassifier, examples) -> float:
     return counter.get_total_flops() / sum(len(e.tails) for e in sample)
 
 
+def linear_share(model: EdgeClassifier, examples, repeats: int = 3) -> float:
+    """Share of one fp32 forward's CPU time spent in the linear layers' products (``addmm``,
+    ``mm``), from torch's profiler over ``repeats`` forwards of up to 512 routes."""
+    from torch.profiler import ProfilerActivity, profile
+
+    batch = collate(examples[:512])
+    with torch.inference_mode():
+        model(batch)  # warm
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            for _ in range(repeats):
+                model(batch)
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    products = sum(e.self_cpu_time_total for e in events if e.key in ("aten::addmm", "aten::mm"))
+    return products / total if total else 0.0
+
+
 def roofline(
     model, examples, *, inputs: float, forward: float, lkh: float, goal: float, threads: int
 ) -> None:
@@ -261,6 +278,16 @@ def roofline(
         f"({inputs:.2f} s) at least {inputs + ceiling:.2f} s, {lkh / (inputs + ceiling):.0f}x "
         f"the LKH annotator at best in fp32 (goal 250x, {goal:.2f} s: "
         f"{'within' if inputs + ceiling <= goal else 'beyond'} this CPU's fp32 bound)"
+    )
+    # Amdahl: what the products' speed (int8, another GEMM) can buy at most
+    share = linear_share(model, examples)
+    rest = forward * (1 - share)
+    print(
+        f"outside the linear layers' products the forward spends {100 * (1 - share):.0f} % of "
+        f"its time (attention, copies, norms; torch profiler): were the products free, the "
+        f"forward would take {rest:.2f} s per 10K routes and end to end {inputs + rest:.2f} s, "
+        f"{lkh / (inputs + rest):.0f}x the LKH annotator at best (goal 250x, {goal:.2f} s: "
+        f"{'within' if inputs + rest <= goal else 'beyond'} reach of faster products alone)"
     )
 
 
