@@ -51,6 +51,9 @@ class TrainResult:
     wall_seconds: float | None = None
     data_version: int | None = None  # of the training data (pipeline/dataset/provenance.py)
     commit: str | None = None  # of the code that finished the run
+    # of the code that trained it, in order: a run resumed by other code has several
+    # ("unrecorded" first: it started before they were kept)
+    commits: list[str] | None = None
     data: str | None = None  # the dataset directory it trained on
     # trainer.average_top_k: the epochs averaged, both validation figures, the choice
     averaging: dict | None = None

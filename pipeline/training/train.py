@@ -79,6 +79,9 @@ class ResumePoint:
     run_id: str
     config: dict  # the config the run was last started with (fields added since: defaults)
     started_at: float | None = None  # time.time() of the run's first start (None: not kept)
+    # the commits of the code that trained it so far, in order ("unrecorded": a start before
+    # run_state.json kept them)
+    commits: tuple[str, ...] = ()
 
 
 def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
@@ -104,7 +107,8 @@ def resume_point(run_dir: Path, config: TrainConfig) -> ResumePoint | None:
             f"{run_dir} holds an unfinished run of another config; rerun it with that config "
             "(see its config.yaml) or choose another output"
         )
-    return ResumePoint(str(last), saved["run_id"], theirs, saved.get("started_at"))
+    commits = tuple(saved.get("commits", ["unrecorded"]))
+    return ResumePoint(str(last), saved["run_id"], theirs, saved.get("started_at"), commits)
 
 
 # settings a resumed run may change: when to stop, the threads the machine has now, how often
@@ -167,12 +171,16 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     run = replace(
         run, started_at=resume.started_at if resume and resume.started_at else time.time()
     )
+    commits = list(resume.commits) if resume else []
+    if not commits or commits[-1] != code_commit():  # a resume by other code: one more
+        commits.append(code_commit())
     _write_json(
         run.run_dir / RUN_STATE,
         {
             "run_id": logger.run_id,
             "config": OmegaConf.to_container(OmegaConf.structured(config)),
             "started_at": run.started_at,
+            "commits": commits,
         },
     )
     best, clock = _checkpoint(run.run_dir), EpochClock()
@@ -513,6 +521,7 @@ def _finish(
         wall_seconds=time.time() - run.started_at,
         data_version=dataset_version(run.data_dir),
         commit=code_commit(),
+        commits=json.loads((run_dir / RUN_STATE).read_text()).get("commits"),
         data=str(run.data_dir),
         averaging=asdict(averaging) if averaging is not None else None,
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sqlite3
 import subprocess
@@ -16,6 +17,7 @@ torch = pytest.importorskip("torch")
 
 from mlflow.tracking import MlflowClient  # noqa: E402
 
+from pipeline.dataset.provenance import code_commit  # noqa: E402
 from pipeline.training.config import load_train_config  # noqa: E402
 from pipeline.training.train import train  # noqa: E402
 from rex.errors import RexError  # noqa: E402
@@ -108,10 +110,14 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
         assert "Traceback" not in stopped.stderr, stopped.stderr[-4000:]
     run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
     assert not (tmp_path / "cut" / "run.json").exists()
-    resumed = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    other = "f" * 40  # the resume runs other code: the record keeps both commits, in order
+    resumed = subprocess.run(
+        args, capture_output=True, text=True, timeout=600, env={**os.environ, "REX_COMMIT": other}
+    )
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout)
     assert summary["run_id"] == run_id and summary["epochs"] == EPOCHS
+    assert summary["commits"] == [code_commit(), other] and summary["commit"] == other
     assert MlflowClient(uri).get_run(run_id).info.status == "FINISHED"
     ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
     assert all(torch.equal(ours[k], uninterrupted[k]) for k in ours)
