@@ -7,13 +7,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
-from rex.errors import RexError
+from rex.errors import RexError, SolveError
 from rex.problems import PROBLEMS, generate, parse_route_text, split_flat_route
 from rex.problems.base import RoutingInstance, route_ids
 from rex.problems.io import load_instance
-from rex.solvers import SOLVERS, make_solver
+from rex.solvers import CAPABILITIES, SOLVERS, make_solver
+
+#: who makes the route when neither --route, --solution nor --solver is given, and who next
+DEFAULT_ROUTE_SOLVER, FALLBACK_ROUTE_SOLVER = "ortools", "pyvrp"
 
 
 def instance_args(parser: argparse.ArgumentParser) -> None:
@@ -35,7 +39,12 @@ def route_args(parser: argparse.ArgumentParser) -> None:
         "--solution",
         help='JSON file ({"routes": [[0, ...], ...]} or a flat list) or a VRPLIB .sol file',
     )
-    parser.add_argument("--solver", default="ortools", choices=sorted(SOLVERS), help="route solver")
+    parser.add_argument(
+        "--solver",
+        choices=sorted(SOLVERS),
+        help=f"route solver (default: {DEFAULT_ROUTE_SOLVER}, then {FALLBACK_ROUTE_SOLVER} where it "
+        "finds no feasible route)",
+    )
 
 
 def routes_from_args(args, instance: RoutingInstance):
@@ -59,8 +68,26 @@ def routes_from_args(args, instance: RoutingInstance):
     if args.route:
         flat = parse_route_text(args.route)
         return split_flat_route(flat) if instance.multi_vehicle else (flat,)
-    options = {"time_limit": None, "solution_limit": 100} if args.solver == "ortools" else {}
-    return make_solver(args.solver, **options).solve(instance).routes
+    if args.solver is not None:
+        return _solve(args.solver, instance)
+    try:
+        return _solve(DEFAULT_ROUTE_SOLVER, instance)
+    except SolveError as exc:
+        # OR-Tools' first solution can miss tight windows (1 of 6 generated TSPTW-50
+        # instances); PyVRP, which makes the datasets' routes, finds them
+        if instance.problem not in CAPABILITIES[FALLBACK_ROUTE_SOLVER]:
+            raise
+        print(
+            f"rex: note: {exc}; solved with {FALLBACK_ROUTE_SOLVER} instead (--solver chooses)",
+            file=sys.stderr,
+        )
+        return _solve(FALLBACK_ROUTE_SOLVER, instance)
+
+
+def _solve(name: str, instance: RoutingInstance):
+    """The routes solver ``name`` finds for ``instance`` (OR-Tools stopped after 100 solutions)."""
+    options = {"time_limit": None, "solution_limit": 100} if name == "ortools" else {}
+    return make_solver(name, **options).solve(instance).routes
 
 
 def instance_from_args(args) -> RoutingInstance:

@@ -480,3 +480,20 @@ def test_an_unquoted_question_is_refused_by_explain_with_the_hint_to_quote_it(ca
     err = refused(capsys, "explain", "--demo", "kyoto", "Why?", "--alternative", "x")
     assert "rex explain: error: unrecognized arguments: --alternative x" in err
     assert "quotes" not in err
+
+
+def test_a_route_ortools_cannot_find_is_made_by_pyvrp_unless_a_solver_was_chosen(capsys):
+    """No --solver: where OR-Tools finds no feasible TSPTW-50 route, PyVRP makes it, said once."""
+    from argparse import Namespace
+
+    from rex.cli_args import routes_from_args
+    from rex.errors import SolveError
+
+    instance = generate("tsptw", 50, 1)  # OR-Tools' 100 solutions miss its windows
+    asked = Namespace(route=None, solution=None, solver="ortools")
+    with pytest.raises(SolveError, match="no feasible completion"):
+        routes_from_args(asked, instance)
+    routes = routes_from_args(Namespace(route=None, solution=None, solver=None), instance)
+    assert instance.evaluate(routes).feasible
+    (note,) = capsys.readouterr().err.strip().splitlines()
+    assert "solved with pyvrp instead (--solver chooses)" in note
