@@ -73,8 +73,8 @@ def routes_from_args(args, instance: RoutingInstance):
     try:
         return _solve(DEFAULT_ROUTE_SOLVER, instance)
     except SolveError as exc:
-        # OR-Tools' first solution can miss tight windows (1 of 6 generated TSPTW-50
-        # instances); PyVRP, which makes the datasets' routes, finds them
+        # OR-Tools' 100 solutions can miss tight windows (generated TSPTW-50, seed 1);
+        # PyVRP, which makes the datasets' routes, finds them
         if instance.problem not in CAPABILITIES[FALLBACK_ROUTE_SOLVER]:
             raise
         print(
