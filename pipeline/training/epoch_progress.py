@@ -38,21 +38,24 @@ class EpochProgress(Callback):
         self.path = Path(run_dir) / PROGRESS
         self.max_epochs = max_epochs
         self.seconds = seconds
-        self._first: tuple[float, int] | None = None  # (time, batches done) at this epoch's start
+        self._first: tuple[float, int] | None = None  # (time, batches done) at its first batch here
         self._written = 0.0
 
     def on_train_epoch_start(self, trainer, pl_module) -> None:
-        # a resumed epoch starts with the batches its checkpoint had done: the pace is
-        # measured from here, over the batches this process trains
-        self._first = (time.monotonic(), _batches_done(trainer))
+        # the pace is measured from this epoch's first batch in this process: at the epoch's
+        # start Lightning's batch count still holds the last epoch's (it is reset after this
+        # hook), and a resumed epoch starts with the batches its checkpoint had done
+        self._first = None
         self._written = 0.0
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         now = time.monotonic()
-        if now - self._written < self.seconds or self._first is None:
+        done = _batches_done(trainer)
+        if self._first is None:
+            self._first = (now, done)
+        if now - self._written < self.seconds:
             return
         self._written = now
-        done = _batches_done(trainer)
         started, done_then = self._first
         per_batch = (now - started) / (done - done_then) if done > done_then else None
         payload = {
