@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 from rex.stopping import run_job
@@ -31,17 +30,14 @@ def main(argv=None) -> int:
 
 def _run(args) -> int:
     """Rewrite the block, or compare it; the exit status."""
-    from pipeline.table1.glance import rewrite_readme
+    from pipeline.table1.glance import glance_readme, rewrite_readme
 
     if not args.check:
         changed = rewrite_readme(args.readme, args.results)
         print(f"{args.readme}: {'rewritten' if changed else 'already current'}", file=sys.stderr)
         return 0
-    with tempfile.TemporaryDirectory() as scratch:
-        copy = Path(scratch) / "README.md"
-        copy.write_text(Path(args.readme).read_text())
-        stale = rewrite_readme(copy, args.results)
-    if stale:
+    text = Path(args.readme).read_text()
+    if glance_readme(text, args.results, args.readme) != text:
         print(f"{args.readme}: stale; run python jobs/glance.py", file=sys.stderr)
         return 1
     return 0

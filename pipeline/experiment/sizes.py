@@ -21,6 +21,7 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from pipeline.markdown_section import replace_between
 from rex.atomic import write_atomic
 from rex.errors import RexError
 
@@ -251,16 +252,12 @@ def replace_section(path: Path, begin: str, body: str) -> None:
     """Put ``body`` between ``begin`` and :data:`END` in the markdown file ``path``
     (appending a section with both when the file has none); the rest is kept."""
     text = path.read_text() if path.exists() else ""
-    block = f"{begin}\n{body}{END}\n"
-    start = text.find(begin)
-    if start >= 0 and (stop := text.find(END, start)) >= 0:
-        rest = text[stop + len(END) :].lstrip("\n")
-        text = text[:start] + block + ("\n" + rest if rest else "")
-    else:
-        text = (
+    replaced = replace_between(text, begin, END, body)
+    if replaced is None:
+        replaced = (
             text.rstrip("\n")
             + ("\n\n" if text else "")
             + "## Routes larger than training\n\n"
-            + block
+            + f"{begin}\n{body}{END}\n"
         )
-    write_atomic(path, text)
+    write_atomic(path, replaced)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.markdown_section import replace_between
 from rex.atomic import write_atomic
 from rex.errors import RexError
 
@@ -96,26 +97,31 @@ def glance_block(results: str | Path, customers: int) -> list[str] | None:
     return lines
 
 
-def glance_text(results: str | Path) -> str:
-    """Every size's block, a blank line between them, between the markers."""
+def glance_body(results: str | Path) -> str:
+    """Every size's block, a blank line between them (what stands between the markers)."""
     blocks = [b for b in (glance_block(results, n) for n in SIZES) if b is not None]
-    body = "\n\n".join("\n".join(b) for b in blocks)
-    return f"{START}\n{body}\n{END}"
+    return "\n\n".join("\n".join(b) for b in blocks) + "\n"
 
 
-def rewrite_readme(readme: str | Path, results: str | Path) -> bool:
-    """Put :func:`glance_text` between the README's markers; whether the file changed.
+def glance_readme(text: str, results: str | Path, name: str = "README") -> str:
+    """``text`` (a README, called ``name`` in errors) with :func:`glance_body` between its
+    markers.
 
     Raises
     ------
     RexError
         When the README lacks either marker.
     """
+    new = replace_between(text, START, END, glance_body(results))
+    if new is None:
+        raise RexError(f"{name}: expected the markers {START!r} and {END!r}, in that order")
+    return new
+
+
+def rewrite_readme(readme: str | Path, results: str | Path) -> bool:
+    """Put :func:`glance_body` between the README's markers; whether the file changed."""
     text = Path(readme).read_text()
-    start, end = text.find(START), text.find(END)
-    if start < 0 or end < start:
-        raise RexError(f"{readme}: expected the markers {START!r} and {END!r}, in that order")
-    new = text[:start] + glance_text(results) + text[end + len(END) :]
+    new = glance_readme(text, results, str(readme))
     if new == text:
         return False
     write_atomic(readme, new)
