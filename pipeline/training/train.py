@@ -147,6 +147,7 @@ class _Run:
     problem: str
     customers: int
     started_at: float = 0.0
+    commits: tuple[str, ...] = ()  # of the code that trained it so far, this start's last
 
     @property
     def last_checkpoint(self) -> Path:
@@ -168,19 +169,21 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
     data = _data_module(config, run.data_dir)
     logger = _logger(run, resume)
     _log_start(logger, module, run, resume)
-    run = replace(
-        run, started_at=resume.started_at if resume and resume.started_at else time.time()
-    )
-    commits = list(resume.commits) if resume else []
+    commits = resume.commits if resume else ()
     if not commits or commits[-1] != code_commit():  # a resume by other code: one more
-        commits.append(code_commit())
+        commits = (*commits, code_commit())
+    run = replace(
+        run,
+        started_at=resume.started_at if resume and resume.started_at else time.time(),
+        commits=commits,
+    )
     _write_json(
         run.run_dir / RUN_STATE,
         {
             "run_id": logger.run_id,
             "config": OmegaConf.to_container(OmegaConf.structured(config)),
             "started_at": run.started_at,
-            "commits": commits,
+            "commits": list(run.commits),
         },
     )
     best, clock = _checkpoint(run.run_dir), EpochClock()
@@ -521,7 +524,7 @@ def _finish(
         wall_seconds=time.time() - run.started_at,
         data_version=dataset_version(run.data_dir),
         commit=code_commit(),
-        commits=json.loads((run_dir / RUN_STATE).read_text()).get("commits"),
+        commits=list(run.commits),
         data=str(run.data_dir),
         averaging=asdict(averaging) if averaging is not None else None,
     )
