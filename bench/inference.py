@@ -32,12 +32,17 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+# torch's profiler (the Amdahl line) otherwise prints two "USDT: profiler_start/stop" lines
+# into the figures; set before torch loads its profiler library
+os.environ.setdefault("KINETO_LOG_LEVEL", "99")
 import torch
 from roofline import matmul_rate  # bench/roofline.py (bench/ is this script's path)
 from torch.utils.flop_counter import FlopCounterMode
@@ -55,6 +60,23 @@ from rex.model import (
     load_classifier,
 )
 from rex.problems.tsptw import TSPTWInstance
+
+INPUT_REPEATS = 3  # one timing of a sub-second walk beside other jobs was off by up to 2x
+
+
+def best_of(repeats: int, rows, build):
+    """The fastest of ``repeats`` timings of ``build(instances)``, and its result.
+
+    Each repeat gets fresh copies of the instances: they cache their window scale,
+    and a later build would otherwise start from the earlier one's cache.
+    """
+    best, result = float("inf"), None
+    for _ in range(repeats):
+        instances = copy.deepcopy([i for i, _, _ in rows])
+        started = time.perf_counter()
+        result = build(instances)
+        best = min(best, time.perf_counter() - started)
+    return best, result
 
 
 def generated_routes(count: int, customers: int = 20):
@@ -359,14 +381,17 @@ def main() -> None:
     else:
         torch.manual_seed(0)
         model = EdgeClassifier(ClassifierConfig("tsptw")).eval()
-    # each builder on fresh copies: instances cache their window scale, and both would share it
-    fresh = [copy.deepcopy([i for i, _, _ in rows]) for _ in range(2)]
-    started = time.perf_counter()
-    per_route = [examples_from_routes(i, r) for i, (_, r, _) in zip(fresh[0], rows, strict=True)]
-    per_route_seconds = time.perf_counter() - started
-    started = time.perf_counter()
-    examples = examples_from_many(fresh[1], [r for _, r, _ in rows])
-    features = time.perf_counter() - started
+    route_lists = [r for _, r, _ in rows]
+    per_route_seconds, per_route = best_of(
+        INPUT_REPEATS,
+        rows,
+        lambda instances: [
+            examples_from_routes(i, r) for i, r in zip(instances, route_lists, strict=True)
+        ],
+    )
+    features, examples = best_of(
+        INPUT_REPEATS, rows, lambda instances: examples_from_many(instances, route_lists)
+    )
     same = all(
         np.array_equal(a.node_features, b.node_features)
         and all(np.array_equal(x, y) for x, y in zip(a.states, b.states, strict=True))
