@@ -54,14 +54,14 @@ def _cpu_flags() -> set[str]:
 
 
 def test_native_bf16_is_read_from_torch_in_agreement_with_the_cpu_flags():
-    """AMX BF16 means native bf16; a CPU without AVX-512 has none."""
+    """AMX or AVX-512 BF16 means native bf16; a CPU without AVX-512 has none."""
     flags, native = _cpu_flags(), cpu_has_native_bf16()
-    if "amx_bf16" in flags:
+    if {"amx_bf16", "avx512_bf16"} & flags:
         assert native is True
     elif not any(flag.startswith("avx512") for flag in flags):
         assert native is False
     else:
-        pytest.skip("AVX-512 without AMX: torch's answer depends on the AVX-512 subsets")
+        pytest.skip("AVX-512 without its bf16 instructions: torch's answer depends on the subsets")
 
 
 def test_check_hardware_warns_for_bf16_on_a_cpu_without_it(monkeypatch):
