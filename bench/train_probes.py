@@ -16,10 +16,12 @@ arithmetic says so.
 - ``batch``: batch sizes 128 / 512 / 1024 against 256 (per epoch of the same
   routes);
 - ``adam``: torch's multi-tensor (``foreach``) and fused Adam against the
-  per-parameter loop that ``torch.optim.Adam`` picks on the CPU.
+  per-parameter loop that ``torch.optim.Adam`` picks on the CPU;
+- ``bf16``: the step under bf16 autocast (what ``trainer.precision=bf16-mixed`` runs)
+  against fp32: whether this CPU's bf16 (AMX, AVX-512 BF16 or emulated) pays.
 
 Usage: ``python bench/train_probes.py [--data data/tsptw20/train] [--routes 2048]
-[--threads 1] [--probes qkv deterministic batch adam]``
+[--threads 1] [--probes qkv deterministic batch adam bf16]``
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from dataclasses import dataclass, field
 import torch
 
 import rex.model.classifier as classifier
+from pipeline.training.config import cpu_has_native_bf16
 from pipeline.training.data import RouteShards
 from rex.errors import RexError
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
@@ -58,6 +61,7 @@ class Side:
     setup: Callable[[], None]
     model: EdgeClassifier
     adam_options: dict[str, bool] = field(default_factory=dict)  # foreach= / fused=
+    bf16: bool = False  # forward and loss under bf16 autocast, as Lightning's bf16-mixed
     optimizer: torch.optim.Optimizer = field(init=False)
     seconds: list[float] = field(default_factory=list)  # per pass over its batches
     losses: list[float] = field(default_factory=list)
@@ -70,7 +74,8 @@ class Side:
         started = time.perf_counter()
         for batch in self.batches:
             self.optimizer.zero_grad()
-            loss = edge_loss(self.model(batch), batch.labels, loss_config)
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+                loss = edge_loss(self.model(batch), batch.labels, loss_config)
             loss.backward()
             self.optimizer.step()
             self.losses.append(loss.item())
@@ -125,7 +130,7 @@ def main() -> None:
         "--probes",
         nargs="+",
         default=["qkv", "deterministic", "batch", "adam"],
-        choices=["qkv", "deterministic", "batch", "adam"],
+        choices=["qkv", "deterministic", "batch", "adam", "bf16"],
     )
     args = parser.parse_args()
     try:
@@ -223,6 +228,17 @@ def main() -> None:
                     {"foreach": True},
                 ),
                 Side("fused", b256, default_mode, copy.deepcopy(base), {"fused": True}),
+            ],
+            routes,
+            args.passes,
+        )
+    if "bf16" in args.probes:
+        run_probe(
+            f"bf16 autocast (trainer.precision=bf16-mixed; native bf16 here: "
+            f"{cpu_has_native_bf16()})",
+            [
+                Side("fp32 (32-true)", b256, default_mode, copy.deepcopy(base)),
+                Side("bf16 autocast", b256, default_mode, copy.deepcopy(base), bf16=True),
             ],
             routes,
             args.passes,
