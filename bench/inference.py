@@ -7,7 +7,8 @@ autocast, and prints each time next to two baselines measured in the same run:
   sample with the graph encoded once per *step* (as the reference did), batch 256,
   timed on the first ``--plain-routes`` routes and scaled to 10K;
 - the fastest annotator (LKH, fast path) on a sample of the same routes, scaled
-  to 10K routes: the goal is at least 250x.
+  to 10K routes, timed before the classifier and again after it (beside other jobs
+  the two differ; the end-to-end ratio takes their mean): the goal is at least 250x.
 
 Without ``--run`` it also times the ablations' architectures (EC^-enc, EC^-dec) in fp32.
 With ONNX Runtime installed (``pip install onnxruntime``; not a dependency of rex) it
@@ -77,6 +78,14 @@ def best_of(repeats: int, rows, build):
         result = build(instances)
         best = min(best, time.perf_counter() - started)
     return best, result
+
+
+def annotator_seconds(sample, annotator) -> float:
+    """Seconds per 10K routes of ``annotator`` labelling every route of ``sample``."""
+    started = time.perf_counter()
+    for instance, route, _ in sample:
+        annotate(instance, route, annotator)
+    return (time.perf_counter() - started) * 10_000 / sum(len(r) for _, r, _ in sample)
 
 
 def generated_routes(count: int, customers: int = 20):
@@ -416,10 +425,7 @@ def main() -> None:
 
     annotator = make_annotator("lkh")
     sample = rows[: args.annotator_routes]
-    started = time.perf_counter()
-    for instance, route, _ in sample:
-        annotate(instance, route, annotator)
-    lkh = (time.perf_counter() - started) * 10_000 / sum(len(r) for _, r, _ in sample)
+    lkh = annotator_seconds(sample, annotator)
     print(f"LKH annotator (fast path, {len(sample)} routes): {lkh:.1f} s / 10K routes")
 
     print("\n| precision | batch | s / 10K routes | vs plain | vs LKH annotator |")
@@ -458,6 +464,15 @@ def main() -> None:
             print(
                 f"macro-F1 {name}: {100 * macro_f1(truth, guess, model.config.num_classes):.2f} %"
             )
+    # the annotator once more, after the classifier's timings: beside other jobs the two
+    # measurements differ, and the end-to-end ratio takes their mean
+    lkh_after = annotator_seconds(sample, annotator)
+    lkh_before, lkh = lkh, (lkh + lkh_after) / 2
+    print(
+        f"LKH annotator again, after the classifier's timings: {lkh_after:.1f} s / 10K routes "
+        f"(before: {lkh_before:.1f} s; the table's ratios use the first, the lines below "
+        f"their mean, {lkh:.1f} s)"
+    )
     print("\nbest " + ", best ".join(f"{k} {v:.2f} s" for k, v in best.items()) + " per 10K routes")
     # int8 changes labels (agreement printed above): the end-to-end figure leaves it out
     forward = min(v for k, v in best.items() if "int8" not in k)
