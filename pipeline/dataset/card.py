@@ -14,6 +14,7 @@ from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.config import AuditConfig, DataConfig
 from pipeline.dataset.provenance import DATA_VERSION
 from pipeline.dataset.samples import label_rules, read_timings
+from pipeline.dataset.shard_sums import SUMS, format_sums, shard_sums
 from pipeline.dataset.shards import iter_dataset, read_manifest
 from pipeline.table1.paper import paper_class_ratio, paper_size, task_difference
 from rex.annotate import class_ratio_per_step
@@ -23,7 +24,7 @@ from rex.wall_time import wall_time
 
 #: the files of a dataset's card, beside its shards: what goes on record without them
 CARD, SUMMARY, FIGURE = "README.md", "manifest_summary.json", "class_ratio_train.png"
-CARD_FILES = (CARD, SUMMARY, FIGURE)
+CARD_FILES = (CARD, SUMMARY, FIGURE, SUMS)
 #: what the card was written from (config as given, every split file's size and time), beside it
 CARD_STAMP = ".card-inputs.json"
 
@@ -218,10 +219,13 @@ def write_manifest_summary(
 
 
 def write_card(config: DataConfig) -> Path:
-    """Write ``<output>/README.md`` (atomically), ``class_ratio_train.png`` and the manifest summary."""
+    """Write ``<output>/README.md`` (atomically), ``class_ratio_train.png``, the manifest
+    summary and ``SHA256SUMS`` (every shard's sha256, :mod:`pipeline.dataset.shard_sums`)."""
     root = Path(config.output)
     summaries = {split: split_summary(config, split) for split in SPLITS}
     write_manifest_summary(config, summaries)
+    # every shard's sha256, so that a remade dataset can be checked against this one
+    write_atomic(root / SUMS, format_sums(shard_sums(root)))
     names = CLASS_NAMES[config.problem]
     lines = [
         f"# {config.problem}-{config.customers} dataset",
@@ -232,6 +236,10 @@ def write_card(config: DataConfig) -> Path:
         f"Made by data version {_versions(summaries)} of the sample-making code; commits: "
         + ", ".join(f"`{c}`" for c in _commits(summaries))
         + ".",
+        "",
+        f"Every shard's sha256 is in `{SUMS}`: a copy made again from this config is checked "
+        f"against it, shard by shard, with `rex data verify DIR --against {SUMS}` (or "
+        f"`sha256sum -c {SUMS}` in its root).",
         "",
         "```yaml",
         OmegaConf.to_yaml(OmegaConf.structured(_as_given(config))).rstrip(),

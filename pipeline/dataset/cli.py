@@ -30,6 +30,13 @@ def register(subparsers) -> None:
         help="sizes and sha256 only, without decoding every sample (seconds instead of "
         "minutes for a paper-size N = 50 dataset)",
     )
+    check.add_argument(
+        "--against",
+        metavar="SHA256SUMS",
+        help="also compare every shard's sha256 with a published dataset's SHA256SUMS "
+        "(results/datasets/<name>/SHA256SUMS): is this remade copy the same data, shard by "
+        "shard? Shards not made yet are counted, not failed",
+    )
     check.set_defaults(handler=_verify)
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
     stats.add_argument("directory")
@@ -75,12 +82,60 @@ def _verify(args: argparse.Namespace) -> dict:
             f"{args.directory} mixes data versions {sorted(versions)} across its splits "
             "(made by different sample-making code)"
         )
-    return {
+    result = {
         "directory": args.directory,
         "ok": True,
         "shards": checked,
         "data_version": next(iter(versions), None),
         "checked": "sizes, sha256 and samples" if decode else "sizes and sha256 (--quick)",
+    }
+    if getattr(args, "against", None):
+        result["against"] = _against(args.directory, args.against)
+    return result
+
+
+def _against(directory: str, published: str) -> dict:
+    """The verified dataset's shard hashes against a published ``SHA256SUMS`` (raises on a
+    shard that differs or is not published, naming the first few and their seeds)."""
+    from pipeline.dataset.shard_sums import compare_sums, read_sums, shard_sums
+
+    comparison = compare_sums(shard_sums(directory), read_sums(published))
+    if not comparison.ok:
+        seeds = _seed_ranges(directory)
+        named = [f"{name} (seeds {seeds.get(name, '?')})" for name in comparison.differing[:5]]
+        problems = []
+        if comparison.differing:
+            problems.append(
+                f"{len(comparison.differing)} shard(s) differ from {published}: "
+                + ", ".join(named)
+                + (", ..." if len(comparison.differing) > 5 else "")
+            )
+        if comparison.not_published:
+            problems.append(
+                f"{len(comparison.not_published)} shard(s) that {published} does not list: "
+                + ", ".join(comparison.not_published[:5])
+                + (", ..." if len(comparison.not_published) > 5 else "")
+            )
+        raise RexError(
+            f"{directory} is not the published dataset ({comparison.matched} shard(s) match): "
+            + "; ".join(problems)
+        )
+    return {
+        "published": published,
+        "matched": comparison.matched,
+        "not_made": comparison.not_made,
+    }
+
+
+def _seed_ranges(directory: str) -> dict[str, str]:
+    """``{"<split>/<shard>": "first-last"}`` of the dataset's shards (for naming a differing one)."""
+    root = Path(directory)
+    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLITS]
+    return {
+        f"{split.name}/{entry.name}": f"{entry.first_seed}-{entry.last_seed}"
+        for split in splits
+        if (split / MANIFEST).exists()
+        for entry in read_manifest(split).values()
     }
 
 

@@ -108,7 +108,7 @@ def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
     status = json.loads(run_job(config, "--status").stdout)
     assert status["counts"] == {"done": 7}
     for name in ("tsptw8", "tsptw12"):  # each card went on record, as written beside its shards
-        for file in ("README.md", "manifest_summary.json"):
+        for file in ("README.md", "manifest_summary.json", "SHA256SUMS"):
             card = tmp_path / "cards" / name / file
             assert card.read_bytes() == (tmp_path / "data" / name / file).read_bytes()
     assert (tmp_path / "cards" / "tsptw8" / "class_ratio_train.png").is_file()
