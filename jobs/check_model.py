@@ -49,12 +49,20 @@ def _check(args) -> int:
                 "macro_f1": {
                     key: {"recorded": a, "recomputed": b} for key, (a, b) in result.compared.items()
                 },
+                "data_differs": list(result.data_differs),
             }
         )
     )
     if not result.ok:
         print(
             f"check_model: {result.name} does not reproduce its recorded figures", file=sys.stderr
+        )
+    if result.data_differs:
+        print(
+            f"check_model: test shard(s) {', '.join(result.data_differs)} regenerated here differ "
+            f"from the bytes {result.name} was scored on: this machine makes other data from the "
+            "same config (solver arithmetic), so differing figures there say nothing of the model",
+            file=sys.stderr,
         )
     return 0 if result.ok else 1
 

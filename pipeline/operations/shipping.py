@@ -4,18 +4,20 @@
 in half precision when that keeps its test macro-F1 within
 :data:`FP16_TOLERANCE` (float32 otherwise), with ``model.json`` (the dataset
 config it was trained and scored on, its data version, the training recipe,
-its Table-1 figure and the macro-F1 of each of the first test shards) and a
-model card. :func:`check` regenerates the test split, or its first ``k``
+its Table-1 figure and the macro-F1 and sha256 of each of the first test shards) and
+a model card. :func:`check` regenerates the test split, or its first ``k``
 shards (datasets are pure functions of config, split and index), scores the
 shipped classifier and compares: each shard's macro-F1 equal to the recorded
-one, the whole split's within :data:`FULL_TOLERANCE` of the row.
+one, the whole split's within :data:`FULL_TOLERANCE` of the row. A regenerated
+shard whose sha256 is not the recorded one is named: there the machine made other
+data from the same config, and a figure that differs says nothing of the model.
 """
 
 from __future__ import annotations
 
 import json
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
@@ -23,7 +25,7 @@ from omegaconf import OmegaConf
 
 from pipeline.dataset.config import DataConfig
 from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_count
-from pipeline.dataset.shards import iter_dataset, shard_name
+from pipeline.dataset.shards import iter_dataset, read_manifest, shard_name
 from pipeline.operations.shipped import MODEL_JSON
 from pipeline.table1.evaluation import classifier_macro_f1
 from pipeline.training.run_record import read_run
@@ -53,6 +55,9 @@ class ShippedModel:
     train_routes: int | None
     epochs: int
     recipe: dict  # the resolved training config
+    # the first test shards' sha256, by shard name: a check tells data that regenerates
+    # differently on its machine from a model that scores differently (empty: not recorded)
+    shard_sha256: dict = field(default_factory=dict)
 
 
 def _half(path: Path, out: Path, trained_customers: int) -> None:
@@ -97,10 +102,12 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         save_classifier(full, out / "classifier.pt", trained_customers=run.customers)
         weights, shipped_f1 = "float32", reference
     model = load_classifier(out / "classifier.pt")
-    per_shard = {}
+    per_shard, hashes = {}, {}
+    manifest = read_manifest(test_dir)
     for index in range(min(shards, shard_count(data_config, "test"))):
         part = list(iter_dataset_shard(test_dir, index))
         per_shard[shard_name(index)] = classifier_macro_f1(model, part)
+        hashes[shard_name(index)] = manifest[shard_name(index)].sha256
     dataset = OmegaConf.to_container(OmegaConf.structured(data_config))
     dataset.pop("output")
     from pipeline.dataset.shards import dataset_version
@@ -119,6 +126,7 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         train_routes=run.train_routes,
         epochs=run.epochs,
         recipe=OmegaConf.to_container(OmegaConf.load(recipe_path)) if recipe_path.exists() else {},
+        shard_sha256=hashes,
     )
     # model.json last: its presence (with the run id) is what says the model is shipped
     write_atomic(out / "README.md", model_card(record))
@@ -179,6 +187,9 @@ class CheckResult:
     name: str
     compared: dict  # shard name (or "test") -> (recorded, recomputed)
     ok: bool
+    # regenerated test shards whose bytes differ from those the model was scored on: where
+    # their figures differ, the data made on this machine differs, not the model
+    data_differs: tuple[str, ...] = ()
 
 
 def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) -> CheckResult:
@@ -210,6 +221,7 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
         tools = None
         compared = {}
         parts = []
+        differs = []
         for index in range(count):
             if not (output / "test" / shard_name(index)).exists():
                 tools = tools or ShardTools.for_config(config)
@@ -217,6 +229,9 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
             part = list(iter_dataset_shard(output / "test", index))
             parts += part
             key = shard_name(index)
+            recorded_sha = record.shard_sha256.get(key)
+            if recorded_sha and read_manifest(output / "test")[key].sha256 != recorded_sha:
+                differs.append(key)
             if key in record.shard_macro_f1:
                 compared[key] = (record.shard_macro_f1[key], classifier_macro_f1(model, part))
             if progress is not None:
@@ -229,4 +244,4 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
     )
     if not compared:
         raise RexError(f"{record.name} records no figure for the first {count} test shard(s)")
-    return CheckResult(record.name, compared, ok)
+    return CheckResult(record.name, compared, ok, tuple(differs))

@@ -37,6 +37,8 @@ def test_a_shipped_model_loads_by_name_and_records_its_figures(shipped, monkeypa
     assert model.config.problem == "tsptw" and model.trained_customers == 8
     assert load_classifier("tsptw8").config == model.config  # a bare table name means ec_ce
     assert set(record.shard_macro_f1) == {"shard-000000.tar"}  # TINY's test split: 1 shard
+    manifest = json.loads((shipped[2] / "test" / "manifest.json").read_text())["shards"]
+    assert record.shard_sha256 == {"shard-000000.tar": manifest[0]["sha256"]}
     assert record.weights in ("float16", "float32")
     card = (models / "tsptw8" / "ec_ce" / "README.md").read_text()
     assert 'load_classifier("tsptw8/ec_ce")' in card and "data version 2" in card
@@ -56,6 +58,7 @@ def test_the_check_regenerates_the_test_split_and_reproduces_the_figures(shipped
     monkeypatch.setenv("REX_MODELS", str(models))
     result = check("tsptw8/ec_ce", shards=1)
     assert result.ok
+    assert result.data_differs == ()  # made again here, byte for byte as it was scored
     recorded, recomputed = result.compared["shard-000000.tar"]
     assert recorded == pytest.approx(recomputed, abs=1e-12)
     assert result.compared["test"][0] == record.test_macro_f1  # one shard is the whole split
@@ -79,3 +82,21 @@ def test_the_check_command_fails_on_an_altered_figure(shipped, tmp_path):
     assert report["ok"] is False
     figures = report["macro_f1"]["shard-000000.tar"]
     assert figures["recorded"] == pytest.approx(figures["recomputed"] + 0.01)
+
+
+def test_a_regenerated_shard_of_other_bytes_is_named_as_the_data_not_the_model(shipped, tmp_path):
+    """A recorded sha256 the regenerated shard does not have: the check names that shard."""
+    models, _, _ = shipped
+    altered = tmp_path / "models"
+    shutil.copytree(models, altered)
+    path = altered / "tsptw8" / "ec_ce" / "model.json"
+    data = json.loads(path.read_text())
+    data["shard_sha256"]["shard-000000.tar"] = "0" * 64
+    path.write_text(json.dumps(data))
+    done = subprocess.run(
+        [sys.executable, "jobs/check_model.py", "--model", "tsptw8/ec_ce", "--shards", "1"],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "REX_MODELS": str(altered)},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr  # the figures still agree: same model, same samples
+    assert json.loads(done.stdout)["data_differs"] == ["shard-000000.tar"]
+    assert "shard-000000.tar regenerated here differ" in done.stderr
