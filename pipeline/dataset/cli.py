@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     data = subparsers.add_parser("data", help="verify or summarise a dataset directory")
     commands = data.add_subparsers(dest="data_command", required=True, parser_class=type(data))
     check = commands.add_parser("verify", help="recompute hashes and counts against the manifest")
-    check.add_argument("directory")
+    check.add_argument("directory", help="a dataset root (every split) or one split directory")
     check.add_argument(
         "--quick",
         action="store_true",
@@ -39,7 +39,7 @@ def register(subparsers) -> None:
     )
     check.set_defaults(handler=_verify)
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
-    stats.add_argument("directory")
+    stats.add_argument("directory", help="a dataset root (every split) or one split directory")
     stats.set_defaults(handler=_stats)
     progress = commands.add_parser(
         "progress", help="shards made so far and the worker-hours left, of a dataset config"
