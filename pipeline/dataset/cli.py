@@ -96,47 +96,38 @@ def _verify(args: argparse.Namespace) -> dict:
 
 def _against(directory: str, published: str) -> dict:
     """The verified dataset's shard hashes against a published ``SHA256SUMS`` (raises on a
-    shard that differs or is not published, naming the first few and their seeds)."""
-    from pipeline.dataset.shard_sums import compare_sums, read_sums, shard_sums
+    shard that differs or is not published, naming the first few, with their seeds)."""
+    from pipeline.dataset.shard_sums import compare_sums, read_sums, shard_entries
 
-    comparison = compare_sums(shard_sums(directory), read_sums(published))
+    entries = shard_entries(directory)
+    comparison = compare_sums(
+        {name: entry.sha256 for name, entry in entries.items()}, read_sums(published)
+    )
     if not comparison.ok:
-        seeds = _seed_ranges(directory)
-        named = [f"{name} (seeds {seeds.get(name, '?')})" for name in comparison.differing[:5]]
         problems = []
         if comparison.differing:
             problems.append(
                 f"{len(comparison.differing)} shard(s) differ from {published}: "
-                + ", ".join(named)
-                + (", ..." if len(comparison.differing) > 5 else "")
+                + _first_few(
+                    f"{name} (seeds {entries[name].first_seed}-{entries[name].last_seed})"
+                    for name in comparison.differing
+                )
             )
         if comparison.not_published:
             problems.append(
                 f"{len(comparison.not_published)} shard(s) that {published} does not list: "
-                + ", ".join(comparison.not_published[:5])
-                + (", ..." if len(comparison.not_published) > 5 else "")
+                + _first_few(comparison.not_published)
             )
         raise RexError(
             f"{directory} is not the published dataset ({comparison.matched} shard(s) match): "
             + "; ".join(problems)
         )
-    return {
-        "published": published,
-        "matched": comparison.matched,
-        "not_made": comparison.not_made,
-    }
+    return {"published": published, "matched": comparison.matched, "not_made": comparison.not_made}
 
 
-def _seed_ranges(directory: str) -> dict[str, str]:
-    """``{"<split>/<shard>": "first-last"}`` of the dataset's shards (for naming a differing one)."""
-    root = Path(directory)
-    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLITS]
-    return {
-        f"{split.name}/{entry.name}": f"{entry.first_seed}-{entry.last_seed}"
-        for split in splits
-        if (split / MANIFEST).exists()
-        for entry in read_manifest(split).values()
-    }
+def _first_few(names, few: int = 5) -> str:
+    names = list(names)
+    return ", ".join(names[:few]) + (", ..." if len(names) > few else "")
 
 
 def _stats(args: argparse.Namespace) -> dict:

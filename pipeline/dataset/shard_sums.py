@@ -22,8 +22,8 @@ SUMS = "SHA256SUMS"
 _LINE = re.compile(r"^([0-9a-f]{64}) [ *](\S+)$")
 
 
-def shard_sums(root: str | Path) -> dict[str, str]:
-    """``{"<split>/<shard>": sha256}`` of every shard the manifests of dataset ``root`` list.
+def shard_entries(root: str | Path) -> dict:
+    """``{"<split>/<shard>": ShardEntry}`` of every shard the manifests of dataset ``root`` list.
 
     ``root`` may also be one split directory; its shards are then still named
     ``<split>/<shard>``, so that they match the dataset's published file.
@@ -35,10 +35,15 @@ def shard_sums(root: str | Path) -> dict[str, str]:
         else [root / split for split in SPLIT_NAMES if (root / split / MANIFEST).exists()]
     )
     return {
-        f"{split.name}/{entry.name}": entry.sha256
+        f"{split.name}/{entry.name}": entry
         for split in splits
         for entry in sorted(read_manifest(split).values(), key=lambda e: e.name)
     }
+
+
+def shard_sums(root: str | Path) -> dict[str, str]:
+    """``{"<split>/<shard>": sha256}`` of dataset (or split) ``root``, from its manifests."""
+    return {name: entry.sha256 for name, entry in shard_entries(root).items()}
 
 
 def format_sums(sums: dict[str, str]) -> str:
