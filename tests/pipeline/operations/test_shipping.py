@@ -64,19 +64,28 @@ def test_the_check_regenerates_the_test_split_and_reproduces_the_figures(shipped
     assert result.compared["test"][0] == record.test_macro_f1  # one shard is the whole split
 
 
-def test_the_check_command_fails_on_an_altered_figure(shipped, tmp_path):
-    """A recorded figure the model does not reproduce: exit 1, both figures printed."""
+def _check_altered(shipped, tmp_path, alter):
+    """``jobs/check_model.py`` on a copy of the shipped model whose model.json ``alter`` edits."""
     models, _, _ = shipped
     altered = tmp_path / "models"
     shutil.copytree(models, altered)
     path = altered / "tsptw8" / "ec_ce" / "model.json"
     data = json.loads(path.read_text())
-    data["shard_macro_f1"]["shard-000000.tar"] += 0.01
+    alter(data)
     path.write_text(json.dumps(data))
-    done = subprocess.run(
+    return subprocess.run(
         [sys.executable, "jobs/check_model.py", "--model", "tsptw8/ec_ce", "--shards", "1"],
         capture_output=True, text=True, timeout=300, env={**os.environ, "REX_MODELS": str(altered)},
     )  # fmt: skip
+
+
+def test_the_check_command_fails_on_an_altered_figure(shipped, tmp_path):
+    """A recorded figure the model does not reproduce: exit 1, both figures printed."""
+
+    def raise_figure(data):
+        data["shard_macro_f1"]["shard-000000.tar"] += 0.01
+
+    done = _check_altered(shipped, tmp_path, raise_figure)
     assert done.returncode == 1, done.stderr
     report = json.loads(done.stdout)
     assert report["ok"] is False
@@ -86,17 +95,11 @@ def test_the_check_command_fails_on_an_altered_figure(shipped, tmp_path):
 
 def test_a_regenerated_shard_of_other_bytes_is_named_as_the_data_not_the_model(shipped, tmp_path):
     """A recorded sha256 the regenerated shard does not have: the check names that shard."""
-    models, _, _ = shipped
-    altered = tmp_path / "models"
-    shutil.copytree(models, altered)
-    path = altered / "tsptw8" / "ec_ce" / "model.json"
-    data = json.loads(path.read_text())
-    data["shard_sha256"]["shard-000000.tar"] = "0" * 64
-    path.write_text(json.dumps(data))
-    done = subprocess.run(
-        [sys.executable, "jobs/check_model.py", "--model", "tsptw8/ec_ce", "--shards", "1"],
-        capture_output=True, text=True, timeout=300, env={**os.environ, "REX_MODELS": str(altered)},
-    )  # fmt: skip
+
+    def change_hash(data):
+        data["shard_sha256"]["shard-000000.tar"] = "0" * 64
+
+    done = _check_altered(shipped, tmp_path, change_hash)
     assert done.returncode == 0, done.stderr  # the figures still agree: same model, same samples
     assert json.loads(done.stdout)["data_differs"] == ["shard-000000.tar"]
     assert "shard-000000.tar regenerated here differ" in done.stderr
