@@ -100,6 +100,7 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     """A run killed, stopped or interrupted resumes to the same weights as one never cut."""
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     args = command(tiny_dataset, tmp_path / "cut", uri)
+    first = code_commit()  # the code the run starts with (read now: a commit may land meanwhile)
     stopped = start_and_stop_after_first_epoch(args, sig)
     if sig == signal.SIGKILL:
         assert stopped.returncode == -signal.SIGKILL
@@ -117,7 +118,7 @@ def test_an_interrupted_run_resumes_to_the_weights_of_an_uninterrupted_one(
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout)
     assert summary["run_id"] == run_id and summary["epochs"] == EPOCHS
-    assert summary["commits"] == [code_commit(), other] and summary["commit"] == other
+    assert summary["commits"] == [first, other] and summary["commit"] == other
     assert MlflowClient(uri).get_run(run_id).info.status == "FINISHED"
     ours = load_classifier(tmp_path / "cut" / "classifier.pt").state_dict()
     assert all(torch.equal(ours[k], uninterrupted[k]) for k in ours)
