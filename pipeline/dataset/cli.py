@@ -14,7 +14,13 @@ import numpy as np
 
 from pipeline.dataset.config import SPLIT_NAMES as SPLITS
 from pipeline.dataset.progress_line import ProgressLine
-from pipeline.dataset.shards import MANIFEST, check_dataset, iter_dataset, read_manifest, verify
+from pipeline.dataset.shards import (
+    check_dataset,
+    iter_dataset,
+    read_manifest,
+    split_dirs,
+    verify,
+)
 from rex.errors import RexError
 
 
@@ -55,9 +61,7 @@ def split_directories(directory: str) -> list[Path]:
     """A split directory itself, or every split of a dataset root (what ``--data`` takes)."""
     root = Path(directory)
     check_dataset(root)  # one root (or split), one config and data version, for every command
-    if (root / MANIFEST).exists():
-        return [root]
-    splits = [root / s for s in SPLITS if (root / s / MANIFEST).exists()]
+    splits = split_dirs(root)
     if not splits:
         raise RexError(
             f"{directory} has no manifest.json and no split directories with one "

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.dataset.config import SPLIT_NAMES
-from pipeline.dataset.shards import MANIFEST, read_manifest
+from pipeline.dataset.shards import read_manifest, split_dirs
 from rex.errors import RexError
 
 SUMS = "SHA256SUMS"
@@ -28,15 +28,9 @@ def shard_entries(root: str | Path) -> dict:
     ``root`` may also be one split directory; its shards are then still named
     ``<split>/<shard>``, so that they match the dataset's published file.
     """
-    root = Path(root)
-    splits = (
-        [root]
-        if (root / MANIFEST).exists()
-        else [root / split for split in SPLIT_NAMES if (root / split / MANIFEST).exists()]
-    )
     return {
         f"{split.name}/{entry.name}": entry
-        for split in splits
+        for split in split_dirs(root)
         for entry in sorted(read_manifest(split).values(), key=lambda e: e.name)
     }
 

@@ -214,6 +214,17 @@ def _write_shard(directory, name, tmp, samples, config_hash, audit, provenance) 
     return entry
 
 
+def split_dirs(directory: str | os.PathLike) -> list[Path]:
+    """``[directory]`` when it is one split (it has a manifest), else those of its splits
+    (train, val, test, cf, in that order) that have one; empty when neither."""
+    from pipeline.dataset.config import SPLIT_NAMES
+
+    root = Path(directory)
+    if (root / MANIFEST).exists():
+        return [root]
+    return [root / s for s in SPLIT_NAMES if (root / s / MANIFEST).exists()]
+
+
 def read_manifest(directory: str | os.PathLike) -> dict[str, ShardEntry]:
     """The manifest's entries by shard name (empty when there is no manifest yet)."""
     path = Path(directory) / MANIFEST
@@ -385,12 +396,9 @@ def check_dataset(directory: str | os.PathLike) -> None:
         Naming the splits and the config hashes (or data versions) that differ.
     """
     root = Path(directory)
-    from pipeline.dataset.config import SPLIT_NAMES
-
-    splits = [root] if (root / MANIFEST).exists() else [root / s for s in SPLIT_NAMES]
     hashes: dict[str, set[str]] = {}
     versions: dict[int, set[str]] = {}
-    for split in splits:
+    for split in split_dirs(root):
         for entry in read_manifest(split).values():
             hashes.setdefault(entry.config_hash, set()).add(split.name)
             versions.setdefault(entry.version, set()).add(split.name)
