@@ -221,7 +221,6 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
         tools = None
         compared = {}
         parts = []
-        differs = []
         for index in range(count):
             if not (output / "test" / shard_name(index)).exists():
                 tools = tools or ShardTools.for_config(config)
@@ -229,19 +228,22 @@ def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) ->
             part = list(iter_dataset_shard(output / "test", index))
             parts += part
             key = shard_name(index)
-            recorded_sha = record.shard_sha256.get(key)
-            if recorded_sha and read_manifest(output / "test")[key].sha256 != recorded_sha:
-                differs.append(key)
             if key in record.shard_macro_f1:
                 compared[key] = (record.shard_macro_f1[key], classifier_macro_f1(model, part))
             if progress is not None:
                 print(f"  test shard {index + 1}/{count} ready", file=progress, flush=True)
         if count == total:
             compared["test"] = (record.test_macro_f1, classifier_macro_f1(model, parts))
+        made = read_manifest(output / "test")  # once, every regenerated shard in it
+        differs = tuple(
+            key
+            for key in map(shard_name, range(count))
+            if record.shard_sha256.get(key) and made[key].sha256 != record.shard_sha256[key]
+        )
     ok = all(
         abs(a - b) <= (FULL_TOLERANCE if key == "test" else SHARD_TOLERANCE)
         for key, (a, b) in compared.items()
     )
     if not compared:
         raise RexError(f"{record.name} records no figure for the first {count} test shard(s)")
-    return CheckResult(record.name, compared, ok, tuple(differs))
+    return CheckResult(record.name, compared, ok, differs)
