@@ -50,6 +50,7 @@ class Choice:
     bf16: bool
     kernel: SDPBackend | None = None  # None: torch's pick (flash on CPU)
     attention: Callable | None = None  # None: the shipped ``_attention``
+    shipped: bool = False  # what the classifier runs at this precision
 
 
 def one_pass(model, batches, choice: Choice) -> tuple[float, torch.Tensor]:
@@ -71,9 +72,9 @@ def one_pass(model, batches, choice: Choice) -> tuple[float, torch.Tensor]:
 
 
 CHOICES = (
-    Choice("fp32, flash kernel (shipped)", bf16=False),
+    Choice("fp32, flash kernel (shipped)", bf16=False, shipped=True),
     Choice("fp32, math kernel", bf16=False, kernel=SDPBackend.MATH),
-    Choice("bf16, flash kernel, attention in fp32 (shipped)", bf16=True),
+    Choice("bf16, flash kernel, attention in fp32 (shipped)", bf16=True, shipped=True),
     Choice("bf16, math kernel, attention in fp32", bf16=True, kernel=SDPBackend.MATH),
     Choice("bf16, flash kernel, attention in bf16", bf16=True, attention=_bf16_attention),
 )
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                 seconds, logits[choice] = one_pass(model, batches, choice)
                 best[choice] = min(best[choice], seconds)
         for choice in CHOICES:
-            shipped = CHOICES[2] if choice.bf16 else CHOICES[0]
+            shipped = next(c for c in CHOICES if c.shipped and c.bf16 == choice.bf16)
             per_10k = best[choice] * 10_000 / len(examples)
             ratio = best[shipped] / best[choice]
             outputs = "" if choice is shipped else _difference(logits[shipped], logits[choice])
