@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from pipeline.dataset.config import ConfigError
@@ -43,3 +45,33 @@ def test_a_record_without_weights_waits_to_ship_and_says_how_to_retrain(n20):
     state = ship_state(ship, set())
     assert state["state"] == "waiting"
     assert "retrain=[tsptw20/ec_ce]" in state["reason"]
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p) for p in Path("configs/experiments").glob("*.yaml")),
+    ids=lambda p: Path(p).stem,
+)
+def test_every_shipped_experiment_file_loads_with_its_datasets_and_trainings_checked(path):
+    """Each file in configs/experiments plans at least one table, every training on a dataset."""
+    plan = load_experiment(path, ["tracking.uri=off"])
+    assert plan.tables
+    names = {d.name for d in plan.datasets}
+    assert all(t.data in {str(d.config.output) for d in plan.datasets} for t in plan.trainings)
+    assert all(t.dataset.name in names for t in plan.tables)
+
+
+def test_each_bf16_pair_differs_from_its_fp32_twin_in_precision_alone():
+    """bf16-pairs.yaml: same seed, data and recipe on both sides of a pair; only precision moves."""
+    plan = load_experiment("configs/experiments/bf16-pairs.yaml", ["tracking.uri=off"])
+    by_variant = {t.variant: t.config for t in plan.trainings}
+    seeds = set()
+    for variant, fp32 in by_variant.items():
+        if "+bf16" in variant:
+            continue
+        bf16 = by_variant[variant.replace("+seed", "+bf16+seed")]
+        assert (fp32.trainer.precision, bf16.trainer.precision) == ("32-true", "bf16-mixed")
+        assert fp32.seed == bf16.seed and fp32.data == bf16.data and fp32.loss == bf16.loss
+        assert fp32.model == bf16.model and fp32.optim == bf16.optim
+        seeds.add(fp32.seed)
+    assert len(seeds) == 2 and 1234 not in seeds  # new seeds beside the committed pair's
