@@ -1,4 +1,4 @@
-"""``rex data verify|stats DIR`` and ``rex data progress --config C``, in the ``rex`` command.
+"""``rex data verify|stats|progress DIR`` (or ``progress --config C``), in the ``rex`` command.
 
 The library never imports the pipeline (docs/architecture.md); the ``rex`` command finds
 this module through the ``rex.commands`` entry point instead.
@@ -48,12 +48,20 @@ def register(subparsers) -> None:
     stats.add_argument("directory", help="a dataset root (every split) or one split directory")
     stats.set_defaults(handler=_stats)
     progress = commands.add_parser(
-        "progress", help="shards made so far and the worker-hours left, of a dataset config"
+        "progress",
+        help="shards made so far and the worker-hours left, of a dataset directory or config",
     )
     progress.add_argument(
-        "--config", required=True, help="dataset config YAML (as given to jobs/make_dataset.py)"
+        "--config",
+        help="dataset config YAML (as given to jobs/make_dataset.py); without it, the one "
+        "argument is the dataset directory, whose job recorded its config there",
     )
-    progress.add_argument("overrides", nargs="*", help="the same dot-list overrides")
+    progress.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="DIR | OVERRIDE",
+        help="the dataset directory, or with --config the same overrides",
+    )
     progress.set_defaults(handler=_progress)
 
 
@@ -164,8 +172,16 @@ def _split_stats(directory: Path) -> dict:
 
 
 def _progress(args: argparse.Namespace) -> dict:
-    from pipeline.dataset.config import load_config
+    from pipeline.dataset.config import load_config, saved_config
     from pipeline.dataset.progress import dataset_progress
 
-    config = load_config(args.config, args.overrides)
+    if args.config:
+        config = load_config(args.config, args.overrides)
+    elif len(args.overrides) == 1 and "=" not in args.overrides[0]:
+        config = saved_config(args.overrides[0])
+    else:
+        raise RexError(
+            "rex data progress takes a dataset directory (rex data progress data/tsptw50) or "
+            f"--config C [overrides]; got {' '.join(args.overrides) or 'neither'}"
+        )
     return {"output": config.output, **dataset_progress(config).as_dict()}

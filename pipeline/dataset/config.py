@@ -264,3 +264,39 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     """Load a dataset config (embedded defaults when ``path`` is None) and apply dot-list overrides."""
     config: DataConfig = load_structured(DataConfig, path, overrides, "dataset")
     return config.check()
+
+
+#: the config a dataset job was given, kept in its output directory from the job's first start
+SAVED_CONFIG = "config.yaml"
+
+
+def save_config(config: DataConfig) -> Path:
+    """Write ``config`` to ``<output>/config.yaml`` (atomically), so that the directory alone
+    says what it is being made of (``rex data progress DIR``)."""
+    from rex.atomic import atomic_file
+
+    path = Path(config.output) / SAVED_CONFIG
+    with atomic_file(path) as handle:
+        handle.write(OmegaConf.to_yaml(OmegaConf.structured(config)))
+    return path
+
+
+def saved_config(directory: str | Path) -> DataConfig:
+    """The config a dataset directory is made of (:func:`save_config`), its output set to
+    ``directory`` (the folder may have moved since).
+
+    Raises
+    ------
+    ConfigError
+        ``directory`` holds no ``config.yaml`` (not a dataset, or one whose job started
+        before jobs recorded their config), or one that no longer loads.
+    """
+    path = Path(directory) / SAVED_CONFIG
+    if not path.is_file():
+        what = "is not a directory" if not Path(directory).is_dir() else f"has no {SAVED_CONFIG}"
+        raise ConfigError(
+            f"{str(directory)!r} {what}: expected a dataset directory, where the dataset job "
+            f"writes its config ({SAVED_CONFIG}) at every start (one made by an older job has "
+            "none: give --config C and the job's overrides instead)"
+        )
+    return load_config(path, [f"output={directory}"])

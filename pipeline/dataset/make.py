@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.dataset.audit_gate import AuditGate, AuditHopeless
-from pipeline.dataset.config import ConfigError, DataConfig
+from pipeline.dataset.config import ConfigError, DataConfig, save_config
 from pipeline.dataset.samples import (
     ShardResult,
     ShardTools,
@@ -384,6 +384,7 @@ def make_dataset(
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
     tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
     with output_lock(config.output):
+        save_config(config)
         todo = missing_shards(config)
         started = time.perf_counter()
         if use_ray and todo:

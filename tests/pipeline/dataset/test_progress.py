@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import io
 import json
+import shutil
 
 import pytest
 
-from pipeline.dataset.config import load_config
+from pipeline.dataset.config import load_config, saved_config
+from pipeline.dataset.make import make_dataset
 from pipeline.dataset.progress import dataset_progress
 from pipeline.dataset.samples import make_shard, read_timings, save_shard
 from pipeline.dataset.shards import shard_name
@@ -77,3 +80,35 @@ def test_rex_data_progress_names_a_bad_override(tmp_path, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "nope" in err and err.count("\n") == 1
+
+
+def test_a_dataset_job_records_its_config_and_progress_reads_the_directory_alone(tmp_path, capsys):
+    """The job writes config.yaml into its output; ``rex data progress DIR`` needs nothing else,
+    and a moved directory is read where it now is."""
+    config = load_config(None, [*SMALL, f"output={tmp_path / 'made'}"])
+    make_dataset(config, use_ray=False, progress=io.StringIO())
+    assert saved_config(config.output) == config
+    moved = tmp_path / "moved"
+    shutil.move(config.output, moved)
+    assert main(["data", "progress", str(moved)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["output"] == str(moved)
+    assert (out["shards_made"], out["shards"]) == (5, 5)
+    assert out["worker_hours_left"] == 0
+
+
+def test_rex_data_progress_of_a_directory_without_a_saved_config_says_what_to_give(
+    tmp_path, capsys
+):
+    """A folder no job recorded a config in is one line naming it, config.yaml and --config."""
+    assert main(["data", "progress", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path) in err and "config.yaml" in err and "--config" in err
+    assert err.count("\n") == 1
+
+
+def test_rex_data_progress_without_a_directory_or_config_says_what_it_takes(capsys):
+    """Overrides without --config are not a directory: one line saying both forms."""
+    assert main(["data", "progress", "splits.train=3"]) == 2
+    err = capsys.readouterr().err
+    assert "splits.train=3" in err and "--config" in err and err.count("\n") == 1
