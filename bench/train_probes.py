@@ -1,4 +1,4 @@
-"""Training-step probes toward issue 12's 2,000 routes/s: each against the current step, same batches.
+"""Training-step probes toward the goal of 2,000 routes/s: each against the current step, same batches.
 
 Every probe trains copies of the same EC (H = 128, fp32, Adam 1e-3) from the
 same initial weights on the same TSPTW-20 routes, steps interleaved (A, B, A,

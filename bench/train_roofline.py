@@ -34,7 +34,7 @@ from rex.errors import RexError
 from rex.model import ClassifierConfig, EdgeClassifier, LossConfig, edge_loss
 from rex.model.inputs import collate
 
-GOAL = 2000  # routes per second, fp32 (issue 12)
+GOAL = 2000  # routes per second, fp32: the training-speed goal
 
 
 def train_step(model, optimizer, loss_config, batch) -> None:

@@ -1,7 +1,7 @@
 # cvrp with 20 customers, labelled by the reference code's CVRP kept set (cvrp_kept: reference:
 # the customers other vehicles served stay in the compared TSP when they fit the load), to compare
 # with the paper's CVRP task; rex's own rule is configs/data/cvrp20.yaml. 32K training instances
-# (issue 12's size for the variants); seed 97234 = 1234 + 96000 makes val and test the very
+# (the size Table 1's variants train on); seed 97234 = 1234 + 96000 makes val and test the very
 # instances (and routes) of cvrp20.yaml's val and test, so the two label rules are scored on
 # the same routes; training instances are cvrp20's last 32K. Routes and labels as cvrp20.yaml.
 problem: cvrp

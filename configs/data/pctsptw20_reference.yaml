@@ -1,7 +1,7 @@
 # pctsptw with 20 customers, labelled by the reference code's rule (pctsptw_compared: pctsp: after
 # the TSP, a PCTSP over the time-reachable nodes with the windows removed), to compare
 # with the paper's PCTSPTW figures, which that code made; rex's own rule (the paper's text: TSPTW)
-# is configs/data/pctsptw20.yaml. 32K training instances (issue 12's size for the variants); seed
+# is configs/data/pctsptw20.yaml. 32K training instances (the size Table 1's variants train on); seed
 # 97234 = 1234 + 96000 makes val and test the very instances (and routes) of pctsptw20.yaml's, so
 # the two rules are scored on the same routes; training instances are pctsptw20's last 32K. Routes
 # as pctsptw20.yaml; labels by LKH (TSP) and PyVRP (PCTSP, 200 iterations, the minimum prize

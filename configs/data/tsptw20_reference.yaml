@@ -1,6 +1,6 @@
 # The reference code's TSPTW-20: 20 nodes in all, i.e. 19 customers and the depot (its
 # num_nodes counts the depot for TSPTW only), where rex's tsptw20.yaml has 20 customers.
-# 32K training instances (issue 12's size for the variants), to measure what the one customer
+# 32K training instances (the size Table 1's variants train on), to measure what the one customer
 # more is worth: EC_cbce on it against EC_cbce on tsptw20's first 32K. Routes, labels and audit
 # as tsptw20.yaml.
 problem: tsptw
