@@ -497,3 +497,25 @@ def test_a_route_ortools_cannot_find_is_made_by_pyvrp_unless_a_solver_was_chosen
     assert instance.evaluate(routes).feasible
     (note,) = capsys.readouterr().err.strip().splitlines()
     assert "solved with pyvrp instead (--solver chooses)" in note
+
+
+@pytest.mark.parametrize(
+    ("given", "message"),
+    [
+        ("tsptw99", "no shipped classifier 'tsptw99/ec_ce'"),
+        ("missing.pt", "--classifier missing.pt: no such file"),
+    ],
+)
+def test_a_classifier_that_is_not_there_is_refused_before_torch_is_imported(given, message):
+    """An unknown shipped name or a missing file is one line, before torch's import is paid."""
+    probe = (
+        "import sys; from rex.cli import main; "
+        f"code = main(['explain', '--demo', 'kyoto', '--classifier', {given!r}, "
+        "'--step', '1', '--node', '3', '--no-picture']); "
+        "print('exit', code, 'torch' in sys.modules)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.stdout.split() == ["exit", "2", "False"], done.stderr
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1

@@ -103,9 +103,16 @@ def run_app(args) -> None:
 def _classifier(path: str | None):
     if path is None:
         return None
+    target = Path(path)
+    if not path.startswith("models:/") and not target.exists():
+        # a name, or a file that is not there: said before torch's import (seconds) is paid
+        if path.endswith(".pt"):
+            raise RexError(f"--classifier {path}: no such file")
+        from rex.model.shipped import shipped_dir
+
+        shipped_dir(path)
     from rex.model import load_classifier
 
-    target = Path(path)
     if path.startswith("models:/"):
         # the registry is the pipeline's (MLflow): it lends its loader through an entry point
         from importlib.metadata import entry_points
@@ -124,6 +131,7 @@ def run(args) -> dict | None:
     from rex.explain.questions import parse_question
     from rex.explain.text import Units, plain_text, template_text
 
+    classifier = _classifier(args.classifier)  # a bad name fails before any solve
     solver = default_solver()
     names, units, deadline = None, Units(), None
     tour = _tour(args)
@@ -156,7 +164,7 @@ def run(args) -> dict | None:
         routes,
         question,
         solver=solver,
-        classifier=_classifier(args.classifier),
+        classifier=classifier,
         annotator=args.annotator,
         names=names,
         clock=tour.clock if tour is not None else None,
