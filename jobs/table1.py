@@ -69,6 +69,9 @@ def main(argv=None) -> int:
 
 def _table(args) -> int:
     from pipeline.dataset.config import key_values, split_key_values
+    from pipeline.dataset.shards import require_splits
+
+    require_splits(args.data, ("test",))  # before torch's import (seconds)
     from pipeline.table1.table import build_table
     from pipeline.training.data import first_sample, sample_problem
 

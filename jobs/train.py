@@ -30,10 +30,13 @@ def main(argv=None) -> int:
     args = parser.parse_intermixed_args(argv)
 
     def work() -> int:
+        from pipeline.dataset.shards import require_splits
         from pipeline.training.config import load_train_config
-        from pipeline.training.train import train
 
         config = load_train_config(args.model, args.overrides)
+        require_splits(args.data, ("train", "val", "test"))  # before torch's import (seconds)
+        from pipeline.training.train import train
+
         # Lightning's progress bar writes to stdout; keep stdout for the JSON summary
         with contextlib.redirect_stdout(sys.stderr):
             result = train(config, args.data)

@@ -225,6 +225,22 @@ def split_dirs(directory: str | os.PathLike) -> list[Path]:
     return [root / s for s in SPLIT_NAMES if (root / s / MANIFEST).exists()]
 
 
+def require_splits(directory: str | os.PathLike, splits: tuple[str, ...]) -> None:
+    """Refuse a dataset that lacks one of ``splits`` (or holds more than one config), in the
+    job's first second: the jobs that read it import torch and Lightning after this.
+
+    Raises
+    ------
+    ShardError
+        Naming the first split directory with no shards.
+    """
+    root = Path(directory)
+    check_dataset(root)
+    for split in splits:
+        if not read_manifest(root / split):
+            raise ShardError(f"{root / split}: no shards (no or empty manifest.json)")
+
+
 def read_manifest(directory: str | os.PathLike) -> dict[str, ShardEntry]:
     """The manifest's entries by shard name (empty when there is no manifest yet)."""
     path = Path(directory) / MANIFEST

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 import webdataset as wds
@@ -13,6 +15,7 @@ from pipeline.dataset.shards import (
     ShardError,
     iter_dataset,
     read_manifest,
+    require_splits,
     shard_name,
     verify,
     write_shard,
@@ -189,3 +192,37 @@ def test_corrupted_manifest_and_unreadable_shard_are_errors(tmp_path, cvrp_sampl
         read_manifest(tmp_path)
     with pytest.raises(ShardError, match="would be empty"):
         write_shard(tmp_path, 1, [], "cfg")
+
+
+def test_require_splits_names_the_first_split_without_shards(tmp_path, cvrp_samples):
+    """train made, val missing: the check names val; with every split asked for there, none."""
+    write_shard(tmp_path / "train", 0, cvrp_samples, "cfg")
+    require_splits(tmp_path, ("train",))
+    with pytest.raises(ShardError, match=rf"{tmp_path / 'val'}: no shards"):
+        require_splits(tmp_path, ("train", "val", "test"))
+
+
+@pytest.mark.parametrize(
+    ("job", "args", "split"),
+    [
+        ("train.py", ["--model", "configs/model/ec_ce.yaml"], "train"),
+        ("table1.py", ["--out", "table"], "test"),
+    ],
+    ids=["train", "table1"],
+)
+def test_a_job_given_a_missing_dataset_says_so_before_importing_torch(tmp_path, job, args, split):
+    """jobs/train.py and jobs/table1.py refuse a missing dataset in one line, torch unloaded."""
+    argv = [f"jobs/{job}", "--data", str(tmp_path / "none"), *args]
+    probe = f"""import runpy, sys
+sys.argv = {argv!r}
+try:
+    runpy.run_path(sys.argv[0], run_name="__main__")
+except SystemExit as stop:
+    print("exit", stop.code, "torch" in sys.modules)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.stdout.split() == ["exit", "2", "False"], done.stderr
+    assert f"{tmp_path / 'none' / split}: no shards" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
