@@ -33,10 +33,13 @@ def main(argv=None) -> int:
 
 
 def _check(args) -> int:
-    from pipeline.operations.shipping import check
+    from rex.model.shipped import shipped_dir
 
     if not args.all and args.shards < 1:
         raise RexError(f"--shards {args.shards}: expected at least 1")
+    shipped_dir(args.model)  # an unknown name is said before torch's import (seconds)
+    from pipeline.operations.shipping import check
+
     result = check(
         args.model, shards=None if args.all else args.shards, data_dir=args.data,
         progress=sys.stderr,

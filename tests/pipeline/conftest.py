@@ -151,3 +151,20 @@ SMALL_TSPTW8 = [
     "shard_size=2",
     "route_solver.options.solution_limit=30",
 ]
+
+
+def run_job_watching_torch(argv: list[str]) -> tuple[int | None, bool, str]:
+    """Run ``jobs/<job>.py`` (``argv[0]``) in a fresh interpreter: its exit status, whether it
+    had imported torch by then, and its stderr (for checks that bad input fails fast)."""
+    probe = f"""import runpy, sys
+sys.argv = {argv!r}
+try:
+    runpy.run_path(sys.argv[0], run_name="__main__")
+except SystemExit as stop:
+    print("exit", stop.code, "torch" in sys.modules)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
+    )
+    _, code, torch_loaded = done.stdout.split()
+    return int(code), torch_loaded == "True", done.stderr

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 import webdataset as wds
@@ -24,6 +22,7 @@ from rex.annotate import annotate
 from rex.cli import main
 from rex.problems import generate
 from rex.solvers import OrToolsSolver
+from tests.pipeline.conftest import run_job_watching_torch
 
 SOLVER = OrToolsSolver(time_limit=None, solution_limit=30)
 
@@ -213,16 +212,6 @@ def test_require_splits_names_the_first_split_without_shards(tmp_path, cvrp_samp
 def test_a_job_given_a_missing_dataset_says_so_before_importing_torch(tmp_path, job, args, split):
     """jobs/train.py and jobs/table1.py refuse a missing dataset in one line, torch unloaded."""
     argv = [f"jobs/{job}", "--data", str(tmp_path / "none"), *args]
-    probe = f"""import runpy, sys
-sys.argv = {argv!r}
-try:
-    runpy.run_path(sys.argv[0], run_name="__main__")
-except SystemExit as stop:
-    print("exit", stop.code, "torch" in sys.modules)
-"""
-    done = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
-    )
-    assert done.stdout.split() == ["exit", "2", "False"], done.stderr
-    assert f"{tmp_path / 'none' / split}: no shards" in done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1
+    code, torch_loaded, err = run_job_watching_torch(argv)
+    assert (code, torch_loaded) == (2, False), err
+    assert f"{tmp_path / 'none' / split}: no shards" in err and len(err.strip().splitlines()) == 1

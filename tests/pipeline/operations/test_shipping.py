@@ -14,7 +14,7 @@ from pipeline.dataset.config import load_config
 from pipeline.operations.shipping import check, ship
 from rex.errors import RexError
 from rex.model import load_classifier
-from tests.pipeline.conftest import TINY, train_tiny
+from tests.pipeline.conftest import TINY, run_job_watching_torch, train_tiny
 
 pytestmark = pytest.mark.training
 
@@ -50,6 +50,17 @@ def test_an_unknown_model_name_lists_the_shipped_ones(shipped, monkeypatch):
     monkeypatch.setenv("REX_MODELS", str(models))
     with pytest.raises(RexError, match=r"no shipped classifier 'tsptw8/ec_magic'.*tsptw8/ec_ce"):
         load_classifier("tsptw8/ec_magic")
+
+
+def test_the_check_command_refuses_an_unknown_name_before_importing_torch(shipped, monkeypatch):
+    """``jobs/check_model.py --model tsptw8/ec_magic``: one line naming the shipped ones, exit 2."""
+    monkeypatch.setenv("REX_MODELS", str(shipped[0]))
+    code, torch_loaded, err = run_job_watching_torch(
+        ["jobs/check_model.py", "--model", "tsptw8/ec_magic"]
+    )
+    assert (code, torch_loaded) == (2, False), err
+    assert "no shipped classifier 'tsptw8/ec_magic'" in err and "tsptw8/ec_ce" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_the_check_regenerates_the_test_split_and_reproduces_the_figures(shipped, monkeypatch):
