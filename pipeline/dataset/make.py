@@ -384,8 +384,8 @@ def make_dataset(
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
     tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
     with output_lock(config.output):
+        todo = missing_shards(config)  # refuses another config's output: keep its config.yaml
         save_config(config)
-        todo = missing_shards(config)
         started = time.perf_counter()
         if use_ray and todo:
             start_ray()

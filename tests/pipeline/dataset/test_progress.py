@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from pipeline.dataset.config import load_config, saved_config
+from pipeline.dataset.config import ConfigError, load_config, saved_config
 from pipeline.dataset.make import make_dataset
 from pipeline.dataset.progress import dataset_progress
 from pipeline.dataset.samples import make_shard, read_timings, save_shard
@@ -112,3 +112,13 @@ def test_rex_data_progress_without_a_directory_or_config_says_what_it_takes(caps
     assert main(["data", "progress", "splits.train=3"]) == 2
     err = capsys.readouterr().err
     assert "splits.train=3" in err and "--config" in err and err.count("\n") == 1
+
+
+def test_a_job_refused_for_another_config_leaves_the_recorded_config_as_it_was(tmp_path):
+    """A second job with another seed into the same output is refused; config.yaml keeps the first."""
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    make_dataset(config, use_ray=False, progress=io.StringIO())
+    other = load_config(None, [*SMALL, "seed=99", f"output={tmp_path}"])
+    with pytest.raises(ConfigError, match="holds shards of config hash"):
+        make_dataset(other, use_ray=False, progress=io.StringIO())
+    assert saved_config(tmp_path).seed == config.seed
