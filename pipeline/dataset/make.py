@@ -111,9 +111,22 @@ def _sigterm_kept():
             signal.signal(signal.SIGTERM, own)
 
 
+class OutputBusy(ConfigError):
+    """Another job holds the dataset's output lock; ``pid`` is its process where recorded."""
+
+    def __init__(self, message: str, pid: int | None) -> None:
+        super().__init__(message)
+        self.pid = pid
+
+
 @contextmanager
-def output_lock(output: str | os.PathLike):
-    """Hold ``<output>/.lock`` while a job writes the dataset; a second job is refused."""
+def output_lock(output: str | os.PathLike, *, wait: float | None = None, progress=None):
+    """Hold ``<output>/.lock`` while a job writes the dataset.
+
+    A second job is refused (:class:`OutputBusy`), or with ``wait`` (seconds between tries)
+    waits for the first to let go, saying so once on ``progress``: two experiments that
+    declare the same dataset make it once, the second using what the first made.
+    """
     root = Path(output)
     path = root / ".lock"
     try:
@@ -124,13 +137,31 @@ def output_lock(output: str | os.PathLike):
             f"output={str(root)!r} cannot be written: {exc.strerror or exc}"
         ) from None
     try:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise ConfigError(
-                f"another job is writing the dataset {str(root)!r} (lock {str(path)!r}); "
-                "wait for it to finish or choose another output"
-            ) from None
+        said = False
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip()
+                pid = int(holder) if holder.isdigit() else None
+                if wait is None:
+                    raise OutputBusy(
+                        f"another job{f' (pid {pid})' if pid else ''} is writing the dataset "
+                        f"{str(root)!r} (lock {str(path)!r}); wait for it to finish or choose "
+                        "another output",
+                        pid,
+                    ) from None
+                if not said and progress is not None:
+                    print(
+                        f"{root}: being made by another job{f' (pid {pid})' if pid else ''}; "
+                        "waiting for it to finish",
+                        file=progress,
+                        flush=True,
+                    )
+                said = True
+                time.sleep(wait)
         handle.seek(0)
         handle.truncate()
         handle.write(f"{os.getpid()}\n")
@@ -351,7 +382,12 @@ def cluster_workers() -> int:
 
 
 def make_dataset(
-    config: DataConfig, *, workers: int | None = None, use_ray: bool = True, progress=sys.stderr
+    config: DataConfig,
+    *,
+    workers: int | None = None,
+    use_ray: bool = True,
+    progress=sys.stderr,
+    wait: float | None = None,
 ) -> RunSummary:
     """Make every shard the manifests of ``config.output`` lack.
 
@@ -365,12 +401,15 @@ def make_dataset(
         work once it runs. Ignored without Ray.
     use_ray : bool
         Make shards on Ray actors (joining ``RAY_ADDRESS`` or a local Ray), or here.
+    wait : float, optional
+        When another job is writing the output: seconds between tries to take it over once
+        that job lets go (then only what it left is made). Default: refuse at once.
 
     Raises
     ------
     ConfigError
-        Bad worker count, another job holding the output, or an output that
-        holds shards of another config.
+        Bad worker count, another job holding the output (:class:`OutputBusy`, unless
+        ``wait``), or an output that holds shards of another config.
     UnsupportedError
         A solver or annotator option the config names does not exist (raised
         here, before any worker starts).
@@ -383,7 +422,7 @@ def make_dataset(
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
     tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
-    with output_lock(config.output):
+    with output_lock(config.output, wait=wait, progress=progress):
         todo = missing_shards(config)  # refuses another config's output: keep its config.yaml
         save_config(config)
         started = time.perf_counter()

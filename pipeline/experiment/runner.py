@@ -49,6 +49,8 @@ from pipeline.training.config import TrainConfig
 from rex.atomic import write_atomic
 
 PROGRESS_SECONDS = 60.0
+#: seconds between tries for a dataset another job (another experiment) is writing
+DATASET_WAIT_SECONDS = 30.0
 #: Ray retries a training or evaluation task whose worker died this often (each retry
 #: resumes the training from its last checkpoint)
 TASK_RETRIES = 3
@@ -355,7 +357,11 @@ def _make_dataset_step(
     try:
         if missing_shards(step.config):
             say.flight([step.key, *training])
-            make_dataset(step.config, workers=step.workers, progress=progress)
+            # another experiment making the same dataset: wait for it, then use (and finish)
+            # what it made, instead of failing this one
+            make_dataset(
+                step.config, workers=step.workers, progress=progress, wait=DATASET_WAIT_SECONDS
+            )
     except (AuditHopeless, ShardFailed) as exc:
         _write_card(step, say, cards)
         return str(exc)

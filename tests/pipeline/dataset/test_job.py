@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -15,7 +17,8 @@ import pytest
 from pipeline.dataset import make as ray_driver
 from pipeline.dataset.card import audit_failure
 from pipeline.dataset.config import ConfigError, load_config
-from pipeline.dataset.make import make_dataset, output_lock
+from pipeline.dataset.make import OutputBusy, make_dataset, output_lock
+from pipeline.dataset.samples import make_shard, missing_shards, save_shard
 from pipeline.dataset.shards import read_manifest, verify
 from tests.pipeline.conftest import SMALL_TSPTW8, default_sigint, pid_alive
 
@@ -45,10 +48,39 @@ def test_the_shard_line_gives_the_eta_in_hours_or_minutes():
 
 
 def test_a_second_job_on_the_same_output_is_refused(tmp_path):
-    """A second job on an output another job is writing is refused."""
+    """A second job on an output another job is writing is refused, naming that job's pid."""
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
-    with output_lock(tmp_path), pytest.raises(ConfigError, match="another job is writing"):
+    with (
+        output_lock(tmp_path),
+        pytest.raises(OutputBusy, match=r"another job .* is writing") as busy,
+    ):
         make_dataset(config, use_ray=False)
+    assert busy.value.pid == os.getpid() and f"(pid {os.getpid()})" in str(busy.value)
+
+
+def test_a_job_told_to_wait_takes_over_what_the_other_job_made(tmp_path):
+    """With ``wait``, a second job waits while the first holds the output (saying so once), then
+    finds the dataset made and makes nothing: two experiments share a dataset."""
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    holding, release = threading.Event(), threading.Event()
+
+    def first_job():
+        with output_lock(tmp_path):
+            holding.set()
+            for split, index in missing_shards(config):
+                save_shard(config, make_shard(config, split, index))
+            release.wait(timeout=60)
+
+    first = threading.Thread(target=first_job)
+    first.start()
+    holding.wait(timeout=60)
+    said = io.StringIO()
+    threading.Timer(0.5, release.set).start()
+    summary = make_dataset(config, use_ray=False, wait=0.05, progress=said)
+    first.join()
+    assert said.getvalue().count(f"being made by another job (pid {os.getpid()})") == 1
+    assert (summary.shards, summary.instances) == (0, 0)
+    assert not missing_shards(config)
 
 
 @pytest.mark.parametrize("workers", [0, -3])
