@@ -50,7 +50,7 @@ from rex.atomic import write_atomic
 
 PROGRESS_SECONDS = 60.0
 #: seconds between tries for a dataset another job (another experiment) is writing
-DATASET_WAIT_SECONDS = 30.0
+DATASET_WAIT_SECONDS = 10.0
 #: Ray retries a training or evaluation task whose worker died this often (each retry
 #: resumes the training from its last checkpoint)
 TASK_RETRIES = 3

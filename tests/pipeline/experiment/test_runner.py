@@ -402,3 +402,55 @@ def test_a_resumed_experiment_keeps_a_current_card_and_rewrites_a_stale_one(tmp_
     _write_card(step, say, str(tmp_path / "cards"))
     assert card.stat().st_mtime_ns > written
     assert (tmp_path / "cards" / "tsptw20" / "README.md").read_bytes() == card.read_bytes()
+
+
+@pytest.mark.slow
+def test_a_dataset_another_job_is_writing_is_waited_for_then_made(tmp_path):
+    """Another job holds the dataset's output: the experiment says so once, naming its pid,
+    waits, and makes the dataset once that job lets go (it used to exit 2)."""
+    config = tiny_config(tmp_path)
+    data = yaml.safe_load(config.read_text())
+    data["datasets"] = {"tsptw8": data["datasets"]["tsptw8"]}
+    del data["sizes"]
+    data["tables"] = {
+        "tsptw8": {
+            "dataset": "tsptw8",
+            "variants": [],
+            "baselines": ["exact"],
+            "baseline_limit": 2,
+            "out": str(tmp_path / "table1" / "tsptw8"),
+        }
+    }
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
+    # the other job holds the output until this one has reached the dataset (its driver says
+    # data/tsptw8 is in flight), and 2 s more
+    driver = tmp_path / "runs" / "tiny" / "driver.json"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_UNTIL_IN_FLIGHT, str(tmp_path / "data" / "tsptw8"), str(driver)],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        done = run_job(config)
+    finally:
+        holder.wait(timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    said = f"being made by another job (pid {holder.pid}); waiting for it to finish"
+    assert done.stderr.count(said) == 1
+    assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
+    assert (tmp_path / "data" / "tsptw8" / "README.md").exists()  # made here, after the wait
+
+
+HOLD_UNTIL_IN_FLIGHT = """import json, sys, time
+from pathlib import Path
+from pipeline.dataset.make import output_lock
+output, driver = sys.argv[1], Path(sys.argv[2])
+with output_lock(output):
+    print("held", flush=True)
+    deadline = time.time() + 100
+    while time.time() < deadline:
+        if driver.exists() and "data/tsptw8" in json.loads(driver.read_text())["in_flight"]:
+            break
+        time.sleep(0.2)
+    time.sleep(2)
+"""
