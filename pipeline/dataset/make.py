@@ -146,17 +146,16 @@ def output_lock(output: str | os.PathLike, *, wait: float | None = None, progres
                 handle.seek(0)
                 holder = handle.read().strip()
                 pid = int(holder) if holder.isdigit() else None
+                job = f"another job (pid {pid})" if pid else "another job"
                 if wait is None:
                     raise OutputBusy(
-                        f"another job{f' (pid {pid})' if pid else ''} is writing the dataset "
-                        f"{str(root)!r} (lock {str(path)!r}); wait for it to finish or choose "
-                        "another output",
+                        f"{job} is writing the dataset {str(root)!r} (lock {str(path)!r}); wait "
+                        "for it to finish or choose another output",
                         pid,
                     ) from None
                 if not said and progress is not None:
                     print(
-                        f"{root}: being made by another job{f' (pid {pid})' if pid else ''}; "
-                        "waiting for it to finish",
+                        f"{root}: being made by {job}; waiting for it to finish",
                         file=progress,
                         flush=True,
                     )

@@ -105,12 +105,12 @@ def _classifier(path: str | None):
         return None
     target = Path(path)
     if not path.startswith("models:/") and not target.exists():
-        # a name, or a file that is not there: said before torch's import (seconds) is paid
+        # a name, or a file that is not there: resolved (or refused) before torch's import
         if path.endswith(".pt"):
             raise RexError(f"--classifier {path}: no such file")
         from rex.model.shipped import shipped_dir
 
-        shipped_dir(path)
+        target = shipped_dir(path)
     from rex.model import load_classifier
 
     if path.startswith("models:/"):
