@@ -71,12 +71,13 @@ def _table(args) -> int:
     from pipeline.dataset.config import key_values, split_key_values
     from pipeline.dataset.shards import require_splits
 
-    require_splits(args.data, ("test",))  # before torch's import (seconds)
+    # the cheap checks of what was typed come first, then the data, then torch (seconds)
+    args.annotators, swallowed = split_key_values(args.annotators)
+    options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
+    require_splits(args.data, ("test",))
     from pipeline.table1.table import build_table
     from pipeline.training.data import first_sample, sample_problem
 
-    args.annotators, swallowed = split_key_values(args.annotators)
-    options = key_values(args.overrides + swallowed, ("baseline_limit", "limit", "tracking"))
     first = first_sample(Path(args.data) / "test")
     problem, customers = sample_problem(first)
     table, missing = build_table(
