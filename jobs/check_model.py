@@ -37,11 +37,11 @@ def _check(args) -> int:
 
     if not args.all and args.shards < 1:
         raise RexError(f"--shards {args.shards}: expected at least 1")
-    shipped_dir(args.model)  # an unknown name is said before torch's import (seconds)
+    folder = shipped_dir(args.model)  # an unknown name is said before torch's import (seconds)
     from pipeline.operations.shipping import check
 
     result = check(
-        args.model, shards=None if args.all else args.shards, data_dir=args.data,
+        folder, shards=None if args.all else args.shards, data_dir=args.data,
         progress=sys.stderr,
     )  # fmt: skip
     print(

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import textwrap
 
 # The suite's models are tiny: a second torch intra-op thread only spins against the suite's
 # own subprocesses, Ray workers and servers on 2 cores (the training-fault tests took 1.4x as
@@ -24,6 +27,23 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if any(item.get_closest_marker(name) for name in HEAVY):
             item.add_marker(pytest.mark.slow)
+
+
+def run_watching_torch(statements: str) -> tuple[int | None, bool, str]:
+    """Run ``statements`` (which set ``code``, or raise SystemExit) in a fresh interpreter: the
+    exit status, whether torch had been imported by then, and stderr (bad input fails fast)."""
+    probe = f"""import sys
+try:
+{textwrap.indent(statements, "    ")}
+except SystemExit as stop:
+    code = stop.code
+print("exit", code, "torch" in sys.modules)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
+    )
+    _, code, torch_loaded = done.stdout.split()
+    return int(code), torch_loaded == "True", done.stderr
 
 
 def feasible_route(instance: RoutingInstance, rng: np.random.Generator, seed: int) -> tuple:

@@ -12,6 +12,7 @@ import pytest
 from rex.cli import main
 from rex.problems import generate
 from rex.problems.io import save_instance
+from tests.conftest import run_watching_torch
 
 
 def run_cli(capsys, *args):
@@ -508,14 +509,10 @@ def test_a_route_ortools_cannot_find_is_made_by_pyvrp_unless_a_solver_was_chosen
 )
 def test_a_classifier_that_is_not_there_is_refused_before_torch_is_imported(given, message):
     """An unknown shipped name or a missing file is one line, before torch's import is paid."""
-    probe = (
-        "import sys; from rex.cli import main; "
+    code, torch_loaded, stderr = run_watching_torch(
+        "from rex.cli import main\n"
         f"code = main(['explain', '--demo', 'kyoto', '--classifier', {given!r}, "
-        "'--step', '1', '--node', '3', '--no-picture']); "
-        "print('exit', code, 'torch' in sys.modules)"
+        "'--step', '1', '--node', '3', '--no-picture'])"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
-    )
-    assert done.stdout.split() == ["exit", "2", "False"], done.stderr
-    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert (code, torch_loaded) == (2, False), stderr
+    assert message in stderr and len(stderr.strip().splitlines()) == 1

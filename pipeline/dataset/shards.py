@@ -237,8 +237,21 @@ def require_splits(directory: str | os.PathLike, splits: tuple[str, ...]) -> Non
     root = Path(directory)
     check_dataset(root)
     for split in splits:
-        if not read_manifest(root / split):
-            raise ShardError(f"{root / split}: no shards (no or empty manifest.json)")
+        require_manifest(root / split)
+
+
+def require_manifest(directory: str | os.PathLike) -> dict[str, ShardEntry]:
+    """The manifest's entries, refusing a split that has none.
+
+    Raises
+    ------
+    ShardError
+        When ``directory`` has no manifest or an empty one.
+    """
+    manifest = read_manifest(directory)
+    if not manifest:
+        raise ShardError(f"{directory}: no shards (no or empty manifest.json)")
+    return manifest
 
 
 def read_manifest(directory: str | os.PathLike) -> dict[str, ShardEntry]:

@@ -192,15 +192,18 @@ class CheckResult:
     data_differs: tuple[str, ...] = ()
 
 
-def check(name: str, *, shards: int | None = 2, data_dir=None, progress=None) -> CheckResult:
+def check(
+    model: str | Path, *, shards: int | None = 2, data_dir=None, progress=None
+) -> CheckResult:
     """Regenerate the shipped model's test split (its first ``shards``; None: all), score, compare.
 
+    ``model``: a shipped name (``tsptw20/ec_ce``) or the folder it already resolved to.
     ``data_dir``: where the regenerated shards go (a temporary folder by default; an
     existing dataset of the same config there is read, not remade).
     """
     from rex.model.shipped import shipped_dir
 
-    folder = shipped_dir(name)
+    folder = model if isinstance(model, Path) else shipped_dir(model)
     record = ShippedModel(**json.loads((folder / MODEL_JSON).read_text()))
     from pipeline.dataset.provenance import DATA_VERSION
 

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
-from pipeline.dataset.shards import ShardError, iter_checked_shard, read_manifest
+from pipeline.dataset.shards import iter_checked_shard, require_manifest
 from rex.model.augment import augment_dihedral
 from rex.model.inputs import RouteExample, collate, examples_from_routes
 
@@ -36,9 +36,7 @@ class ShardSlice:
 def shard_slices(directory: str | Path, limit: int | None = None) -> list[ShardSlice]:
     """The shards of a split in manifest order, cut after ``limit`` samples."""
     directory = Path(directory)
-    manifest = read_manifest(directory)
-    if not manifest:
-        raise ShardError(f"{directory}: no shards (no or empty manifest.json)")
+    manifest = require_manifest(directory)
     slices, remaining = [], limit
     for name in sorted(manifest):
         entry = manifest[name]

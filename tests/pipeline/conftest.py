@@ -16,6 +16,7 @@ import pytest
 from pipeline.dataset.card import write_card
 from pipeline.dataset.config import load_config
 from pipeline.dataset.samples import ShardTools, make_shard, missing_shards, save_shard
+from tests.conftest import run_watching_torch
 
 TINY = [
     "problem=tsptw",
@@ -156,15 +157,6 @@ SMALL_TSPTW8 = [
 def run_job_watching_torch(argv: list[str]) -> tuple[int | None, bool, str]:
     """Run ``jobs/<job>.py`` (``argv[0]``) in a fresh interpreter: its exit status, whether it
     had imported torch by then, and its stderr (for checks that bad input fails fast)."""
-    probe = f"""import runpy, sys
-sys.argv = {argv!r}
-try:
-    runpy.run_path(sys.argv[0], run_name="__main__")
-except SystemExit as stop:
-    print("exit", stop.code, "torch" in sys.modules)
-"""
-    done = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False
+    return run_watching_torch(
+        f"import runpy\nsys.argv = {argv!r}\nrunpy.run_path(sys.argv[0], run_name='__main__')"
     )
-    _, code, torch_loaded = done.stdout.split()
-    return int(code), torch_loaded == "True", done.stderr
