@@ -170,6 +170,27 @@ def output_lock(output: str | os.PathLike, *, wait: float | None = None, progres
         handle.close()
 
 
+def lock_holder(output: str | os.PathLike) -> int | None:
+    """The pid of the job holding ``<output>/.lock`` now, else None (also where unknown).
+
+    Read from the kernel's lock table (``/proc/locks``), never by taking the lock: a probe
+    that held it for an instant could refuse the very job it asks about. The pid written
+    in the file alone does not say it: it stays there after the job lets go.
+    """
+    try:
+        info = (Path(output) / ".lock").stat()
+        table = Path("/proc/locks").read_text()
+    except OSError:
+        return None
+    device = f"{os.major(info.st_dev):02x}:{os.minor(info.st_dev):02x}:{info.st_ino}"
+    for line in table.splitlines():
+        fields = line.split()
+        # "1: FLOCK  ADVISORY  WRITE 4711 fe:00:5589079 0 EOF" (blocked waiters have "->")
+        if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5] == device:
+            return int(fields[4]) if fields[4].isdigit() else None
+    return None
+
+
 # --------------------------------------------------------------------------- makers
 
 

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from pipeline.dataset.config import ConfigError
+from pipeline.dataset.make import lock_holder
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
 from pipeline.experiment.spec import Plan, ShipStep, TableStep, TrainingStep
@@ -108,10 +109,16 @@ def experiment_status(plan: Plan) -> dict:
             datasets[step.name] = {"state": "refused", "reason": str(exc)}
             continue
         state = "done" if left == 0 else ("running" if step.key in in_flight else "waiting")
-        if state == "waiting" and step.name not in needed:
+        # another experiment (or a dataset job) that declares the same dataset may be making it
+        holder = lock_holder(step.config.output) if state == "waiting" else None
+        if holder is not None and holder != driver.get("pid"):
+            state = "running"
+        elif state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
-        since = driver.get("started")
+        if state == "running" and holder is not None:
+            datasets[step.name]["by"] = f"another job (pid {holder})"
+        since = driver.get("started") if holder is None else None
         if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):
@@ -241,6 +248,7 @@ def status_line(status: dict) -> str:
             running.append(
                 f"{name} {entry['shards']}/{entry['of']} shards"
                 + (f" ETA {wall_time(eta)}" if eta is not None else "")
+                + (f" (by {entry['by']})" if "by" in entry else "")
             )
     for key, entry in status["trainings"].items():
         if entry["state"] != "running" or not ("epoch" in entry or "in_epoch" in entry):

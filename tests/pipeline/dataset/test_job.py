@@ -83,6 +83,18 @@ def test_a_job_told_to_wait_takes_over_what_the_other_job_made(tmp_path):
     assert not missing_shards(config)
 
 
+def test_the_lock_holder_is_read_from_the_kernel_not_from_the_file(tmp_path):
+    """The pid holding the output's lock while it is held; None once let go, though the
+    file still holds that pid."""
+    from pipeline.dataset.make import lock_holder
+
+    assert lock_holder(tmp_path) is None  # no lock file yet
+    with output_lock(tmp_path):
+        assert lock_holder(tmp_path) == os.getpid()
+    assert (tmp_path / ".lock").read_text().strip() == str(os.getpid())
+    assert lock_holder(tmp_path) is None
+
+
 @pytest.mark.parametrize("workers", [0, -3])
 def test_worker_count_must_be_positive(tmp_path, workers):
     """A worker count below 1 is refused with its value."""

@@ -31,6 +31,33 @@ def test_a_dataset_in_flight_is_running_and_its_table_of_the_same_name_waits(tmp
     assert status["tables"]["tsptw8"]["state"] == "waiting"
 
 
+def test_a_dataset_another_job_is_making_is_running_by_that_job(tmp_path):
+    """A dataset whose lock another process holds is running, by that pid, in the status and
+    its line; it is waiting again once that job lets go."""
+    import subprocess
+    import sys
+
+    plan = load_experiment(tiny_config(tmp_path))
+    output = plan.datasets[0].config.output
+    hold = (
+        "import sys\nfrom pipeline.dataset.make import output_lock\n"
+        f"with output_lock({str(output)!r}):\n"
+        "    print('held', flush=True)\n    sys.stdin.readline()\n"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", hold], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        entry = experiment_status(plan)["datasets"]["tsptw8"]
+        line = status_line(experiment_status(plan))
+    finally:
+        holder.communicate("\n", timeout=60)
+    assert entry["state"] == "running" and entry["by"] == f"another job (pid {holder.pid})"
+    assert f"tsptw8 0/{entry['of']} shards (by another job (pid {holder.pid}))" in line
+    assert experiment_status(plan)["datasets"]["tsptw8"]["state"] == "waiting"
+
+
 def test_a_step_on_a_made_dataset_waits_for_a_cpu_and_one_on_a_failed_dataset_says_so():
     """A made dataset is no reason to wait; a failed or refused one is named as such."""
     from pipeline.experiment.status import _dataset_reason
