@@ -110,15 +110,17 @@ def experiment_status(plan: Plan) -> dict:
             continue
         state = "done" if left == 0 else ("running" if step.key in in_flight else "waiting")
         # another experiment (or a dataset job) that declares the same dataset may be making it
-        holder = lock_holder(step.config.output) if state == "waiting" else None
-        if holder is not None and holder != driver.get("pid"):
+        other = lock_holder(step.config.output) if state == "waiting" else None
+        if other == driver.get("pid"):
+            other = None
+        if other is not None:
             state = "running"
         elif state == "waiting" and step.name not in needed:
             state = "not needed"  # every step that reads it is done
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
-        if state == "running" and holder is not None:
-            datasets[step.name]["by"] = f"another job (pid {holder})"
-        since = driver.get("started") if holder is None else None
+        if other is not None:
+            datasets[step.name]["by"] = f"another job (pid {other})"
+        since = driver.get("started") if other is None else None  # its pace is not ours
         if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):
