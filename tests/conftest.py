@@ -29,6 +29,12 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.slow)
 
 
+def trains(test):
+    """Mark a test that trains a run or scores one (MLflow included): slow, out of the fast loop,
+    where a module's other tests (wording, refusals, small pure functions) stay in it."""
+    return pytest.mark.training(pytest.mark.mlflow(test))
+
+
 def run_watching_torch(statements: str) -> tuple[int | None, bool, str]:
     """Run ``statements`` (which set ``code``, or raise SystemExit) in a fresh interpreter: the
     exit status, whether torch had been imported by then, and stderr (bad input fails fast)."""

@@ -13,9 +13,9 @@ from pipeline.dataset.config import load_config
 from pipeline.dataset.samples import make_shard, missing_shards, save_shard
 from pipeline.operations.retrain import RetrainBusy, _Lock, retrain
 from pipeline.training.config import load_train_config
+from tests.conftest import trains
 from tests.pipeline.conftest import TINY, TINY_MODEL
 
-pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 NAME = "ec-retrain-test"
 
 
@@ -45,6 +45,7 @@ def first_shards(root):
             save_shard(config, make_shard(config, split, index))
 
 
+@trains
 def test_promote_then_nothing_new_then_reject(mlflow_server, tmp_path):
     """Retraining promotes a first model, finds nothing new, then rejects one short of the margin."""
     url, _ = mlflow_server
@@ -80,6 +81,7 @@ def test_two_runs_at_once_cannot_both_proceed(tmp_path):
                 pass
 
 
+@pytest.mark.mlflow  # it opens a real store first (seconds of migrations)
 def test_a_missing_dataset_is_an_error_not_nothing_new(tmp_path):
     """A missing dataset is an error, not "nothing new"."""
     from rex.errors import RexError

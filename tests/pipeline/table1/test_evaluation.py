@@ -13,9 +13,8 @@ from mlflow.tracking import MlflowClient  # noqa: E402
 
 from jobs.evaluate import main as evaluate_main  # noqa: E402
 from pipeline.table1.evaluation import SPLIT_WIDTH, Row, evaluate, markdown_table  # noqa: E402
+from tests.conftest import trains  # noqa: E402
 from tests.pipeline.conftest import train_tiny  # noqa: E402
-
-pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +36,7 @@ def evaluated(tiny_dataset, tmp_path_factory):
     return tmp, uri, result
 
 
+@trains
 def test_progress_says_each_row_started_before_its_result(evaluated):
     """A slow annotator row is announced with its route count before it is scored."""
     lines = (evaluated[0] / "progress.txt").read_text().splitlines()
@@ -56,6 +56,7 @@ def test_progress_says_each_row_started_before_its_result(evaluated):
     assert {line.index(line.split()[1], SPLIT_WIDTH) for line in lines if line} == {SPLIT_WIDTH + 1}
 
 
+@trains
 def test_rows_cover_every_method_on_both_splits(evaluated):
     """The table has a row per method on the test and CF splits, with the routes each scored."""
     _, _, result = evaluated
@@ -67,6 +68,7 @@ def test_rows_cover_every_method_on_both_splits(evaluated):
     assert ec.get("cf_skips", 0) + ec.get("cf_visits_all", 4 - ec.get("cf_skips", 0)) == 4
 
 
+@trains
 def test_classifier_times_come_from_a_thousand_warm_routes(evaluated):
     """A 4-route split is timed on >= 1,000 warm routes, fp32 and bf16 both, n stated."""
     import re
@@ -106,6 +108,7 @@ def test_a_bf16_time_says_when_this_cpu_emulates_bf16(tiny_dataset, monkeypatch,
     assert (evaluation.EMULATED in row.note) is said
 
 
+@trains
 def test_the_table_explains_emulated_bf16_times_exactly_when_it_has_them(evaluated):
     """This machine's rows carry the mark iff torch says its CPU lacks bf16; so does the table."""
     from pipeline.table1.evaluation import BF16_REMARK, EMULATED
@@ -117,6 +120,7 @@ def test_the_table_explains_emulated_bf16_times_exactly_when_it_has_them(evaluat
     assert (BF16_REMARK in result.table_markdown) is bool(marked)
 
 
+@trains
 def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     """The dataset was labelled by the exact annotator: exact scores 100 %, on 3 routes."""
     _, _, result = evaluated
@@ -127,6 +131,7 @@ def test_the_ground_truth_annotator_agrees_with_itself(evaluated):
     assert all(r.seconds_per_10k > 0 for r in exact)
 
 
+@trains
 def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
     """An annotator not installed here is listed as unavailable, not left out."""
     _, _, result = evaluated
@@ -136,6 +141,7 @@ def test_an_annotator_missing_here_is_listed_as_unavailable(evaluated):
     assert "| concorde | — | — | — | — |" in result.table_markdown
 
 
+@trains
 def test_table_files_and_mlflow_run_are_written(evaluated):
     """The table's CSV and markdown are written and logged to an MLflow run with its metrics."""
     tmp, uri, result = evaluated
@@ -184,6 +190,7 @@ def test_cf_column_scores_skipping_and_complete_counterfactuals_apart(tmp_path):
     assert f"{skipping} of 12 counterfactual routes" in result.table_markdown
 
 
+@trains
 def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_dataset, tmp_path):
     """The copy's own classifier.pt is scored (not the original's): garbage is an error."""
     import shutil
@@ -203,6 +210,7 @@ def test_a_copied_run_with_a_damaged_classifier_is_refused(evaluated, tiny_datas
         classifier_row(copy, samples, "test")
 
 
+@trains
 def test_two_runs_of_one_variant_get_rows_of_their_own(evaluated):
     """Two runs of one variant get rows named apart."""
     from pipeline.table1.evaluation import row_names
@@ -212,6 +220,7 @@ def test_two_runs_of_one_variant_get_rows_of_their_own(evaluated):
     assert row_names([tmp / "run", tmp / "run"]) == ["ec_ce (run)", "ec_ce (run)"]
 
 
+@trains
 def test_a_variant_named_with_a_plus_gets_mlflow_safe_metric_names(tmp_path):
     """'ec_ce+dihedral' cannot be part of an MLflow metric name; its safe form can, and is logged."""
     from mlflow.tracking import MlflowClient
@@ -226,6 +235,7 @@ def test_a_variant_named_with_a_plus_gets_mlflow_safe_metric_names(tmp_path):
     assert client.get_run(run.info.run_id).data.metrics == {"macro_f1.ec_ce-dihedral.test": 0.9}
 
 
+@trains
 def test_the_job_takes_overrides_after_the_annotator_names(evaluated, tiny_dataset, capsys):
     """``--annotators lkh output=DIR baseline_limit=2``: two overrides, not annotators."""
     tmp, uri, _ = evaluated
@@ -239,6 +249,7 @@ def test_the_job_takes_overrides_after_the_annotator_names(evaluated, tiny_datas
     assert {r["method"] for r in rows} == {"lkh"}
 
 
+@trains
 def test_ctrl_c_during_the_job_writes_nothing(
     evaluated, tiny_dataset, tmp_path, capsys, ctrl_c_after
 ):

@@ -13,9 +13,8 @@ pytest.importorskip("torch")
 from jobs.table1 import main as table1_main
 from pipeline.table1.evaluation import Row
 from pipeline.table1.table import method_lines, table1_markdown
+from tests.conftest import trains
 from tests.pipeline.conftest import train_tiny
-
-pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 
 
 def test_rows_are_grouped_by_method_with_classifiers_first():
@@ -126,6 +125,7 @@ def trained_tiny(tiny_dataset, tmp_path_factory):
     return train_tiny(tiny_dataset, tmp_path_factory.mktemp("table1"), epochs=2, name="ec_ce")
 
 
+@trains
 def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained_tiny, tmp_path):
     """jobs/table1.py scores a trained run and the annotators named, and writes the table."""
     result, uri = trained_tiny, trained_tiny.tracking_uri
@@ -146,6 +146,7 @@ def test_the_job_evaluates_a_real_run_and_writes_its_table(tiny_dataset, trained
     assert (tmp_path / "t1" / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@trains
 def test_ctrl_c_leaves_the_table_as_it_was(
     tiny_dataset, trained_tiny, tmp_path, capsys, ctrl_c_after
 ):
@@ -165,6 +166,7 @@ def test_ctrl_c_leaves_the_table_as_it_was(
     assert (tmp_path / "t" / "table1.md").read_bytes() == before
 
 
+@trains
 def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, trained_tiny, tmp_path):
     """Baselines first (no run), classifiers later: one table with both, LKH not relabelled."""
     uri = trained_tiny.tracking_uri
@@ -183,6 +185,7 @@ def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, traine
     assert {r["kind"] for r in fresh} == {"classifier"}
 
 
+@trains
 def test_validation_curves_have_one_point_per_epoch(trained_tiny):
     """Validation curves have one point per epoch."""
     from pipeline.table1.table import validation_curves
@@ -222,6 +225,7 @@ def train_other(tiny_dataset, tmp_path, uri: str):
     return train(config, tiny_dataset)
 
 
+@trains
 def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     tiny_dataset, trained_tiny, tmp_path
 ):
@@ -253,6 +257,7 @@ def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     assert again["feature_seconds_per_10k"] == feature > 0
 
 
+@trains
 def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     tiny_dataset, trained_tiny, tmp_path, capsys
 ):

@@ -21,9 +21,8 @@ from pipeline.training.config import load_train_config  # noqa: E402
 from pipeline.training.run_record import read_run  # noqa: E402
 from pipeline.training.train import train  # noqa: E402
 from rex.model import load_classifier  # noqa: E402
+from tests.conftest import trains  # noqa: E402
 from tests.pipeline.conftest import TINY_MODEL  # noqa: E402
-
-pytestmark = [pytest.mark.training, pytest.mark.mlflow]
 
 
 def tiny_config(tmp_path, name="run", *extra):
@@ -48,6 +47,7 @@ def trained(tiny_dataset, tmp_path_factory):
     return tmp_path, train(tiny_config(tmp_path), tiny_dataset)
 
 
+@trains
 def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
     """A training leaves its record and a classifier that loads with its config and trained N."""
     _, result = trained
@@ -59,6 +59,7 @@ def test_a_run_leaves_checkpoint_weights_and_its_record(trained):
     assert 0.0 <= result.val_macro_f1 <= 1.0 and result.train_routes_per_second > 0
 
 
+@trains
 def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     """The MLflow run holds the params, per-epoch metrics in per cent, figures and the checkpoint."""
     _, result = trained
@@ -93,6 +94,7 @@ def test_mlflow_holds_params_epoch_metrics_figures_and_the_checkpoint(trained):
     assert version.run_id == result.run_id and result.registered_model == "ec-tsptw8"
 
 
+@trains
 def test_each_split_read_is_an_mlflow_dataset_input_with_its_manifest_digest(trained, tiny_dataset):
     """The run's Datasets: train, val and test, each named, with its context and digest."""
     _, result = trained
@@ -109,6 +111,7 @@ def test_each_split_read_is_an_mlflow_dataset_input_with_its_manifest_digest(tra
     assert found[f"{name}/train"][1] != found[f"{name}/val"][1]
 
 
+@trains
 def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset):
     """run.json: training size, precision, hardware and the wall time of its epochs."""
     _, result = trained
@@ -119,6 +122,7 @@ def test_the_record_says_what_trained_on_what_and_how_long(trained, tiny_dataset
     assert result.train_seconds > 0
 
 
+@trains
 def test_the_run_keeps_where_its_epoch_is_for_the_status(trained):
     """progress.json names the epoch being trained and its batches (the last epoch here)."""
     from pipeline.training.run_record import read_progress
@@ -130,6 +134,7 @@ def test_the_run_keeps_where_its_epoch_is_for_the_status(trained):
     assert 1 <= progress["batches"] <= progress["of"]
 
 
+@trains
 def test_best_checkpoint_is_the_best_validation_epoch(trained):
     """The kept classifier is the epoch of best validation macro-F1."""
     _, result = trained
@@ -137,6 +142,7 @@ def test_best_checkpoint_is_the_best_validation_epoch(trained):
     assert result.val_macro_f1 == pytest.approx(max(f1 for _, f1 in history))
 
 
+@trains
 def test_same_seed_same_weights_and_a_new_registry_version(tiny_dataset, trained):
     """Seeded and deterministic: a second run reproduces the weights; it registers version 2."""
     store, first_run = trained
@@ -182,6 +188,7 @@ def test_bad_training_configs_are_named(overrides, message):
         load_train_config(None, overrides)
 
 
+@trains
 def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, tmp_path):
     """Patience 1 with an unreachable min_delta: epoch 2 cannot improve, so epoch 3 never runs."""
     config = tiny_config(
@@ -199,6 +206,7 @@ def test_early_stopping_ends_a_run_whose_validation_score_is_flat(tiny_dataset, 
     assert len(history) == 2
 
 
+@trains
 def test_a_plateau_schedule_lowers_the_learning_rate_when_validation_is_flat(
     tiny_dataset, tmp_path
 ):
@@ -242,6 +250,7 @@ def test_train_job_reports_a_missing_dataset_in_one_line(tmp_path):
     assert "no shards" in proc.stderr
 
 
+@trains
 def test_the_train_job_says_one_line_per_epoch_and_no_third_party_notices(tiny_dataset, tmp_path):
     """No progress bars, tips or warnings about uses rex does not make: the epochs and the result."""
     proc = subprocess.run(
