@@ -37,7 +37,9 @@ def experiment_dir(plan: Plan) -> Path:
 
 def training_state(step: TrainingStep) -> dict:
     """What one training has done: ``state`` (done / started / waiting), epoch, validation
-    macro-F1 and, when started, an ETA from its mean epoch time (to max_epochs)."""
+    macro-F1 and, when started, an ETA from its mean epoch time: to max_epochs
+    (``eta_seconds``) and, with early stopping, to the soonest epoch it can stop at
+    (``eta_min_seconds``)."""
     finished = step.finished_dir()
     if finished is not None:
         run = json.loads((finished / "run.json").read_text())
@@ -55,17 +57,44 @@ def training_state(step: TrainingStep) -> dict:
     else:
         rows = history["epochs"]
         seconds = [r["seconds"] for r in rows if r.get("seconds")]
+        per_epoch = sum(seconds) / len(seconds) if seconds else None
         left = max(0, int(history.get("max_epochs", len(rows))) - len(rows))
         state = {
             "state": "started",
             "epoch": rows[-1]["epoch"],
             "max_epochs": history.get("max_epochs"),
             "val_macro_f1": rows[-1].get("val_macro_f1"),
-            "eta_seconds": round(left * sum(seconds) / len(seconds)) if seconds else None,
+            "eta_seconds": round(left * per_epoch) if per_epoch else None,
         }
+        trainer = step.config.trainer
+        if per_epoch and trainer.early_stop_patience is not None:
+            scores = [r.get("val_macro_f1") for r in rows]
+            soonest = epochs_before_early_stop(
+                scores, trainer.early_stop_patience, trainer.early_stop_min_delta
+            )
+            if soonest is not None:
+                state["eta_min_seconds"] = round(min(left, soonest) * per_epoch)
     if in_epoch := _in_epoch(step.run_dir, history):
         state["in_epoch"] = in_epoch
     return state
+
+
+def epochs_before_early_stop(
+    val_macro_f1: list[float | None], patience: int, min_delta: float
+) -> int | None:
+    """The fewest further epochs before early stopping can end a run whose validation
+    macro-F1 per epoch so far is ``val_macro_f1``: none of them improving, the rule's count
+    reaches ``patience``. Lightning's rule, replayed: an epoch improves when it beats the best
+    so far by more than ``min_delta``. None when an epoch has no score on file."""
+    best, waited = float("-inf"), 0
+    for score in val_macro_f1:
+        if score is None:
+            return None
+        if score - min_delta > best:
+            best, waited = score, 0
+        else:
+            waited += 1
+    return max(0, patience - waited)
 
 
 def _in_epoch(run_dir: Path, history: dict | None) -> dict | None:
@@ -259,10 +288,17 @@ def status_line(status: dict) -> str:
         if "epoch" in entry:
             f1 = entry.get("val_macro_f1")
             eta = entry.get("eta_seconds")
+            soonest = entry.get("eta_min_seconds")
+            if eta is None:
+                until = ""
+            elif soonest is not None and soonest < eta:  # early stopping may end it sooner
+                until = f" ETA {wall_time(soonest)} to {wall_time(eta)}"
+            else:
+                until = f" ETA <= {wall_time(eta)}"
             parts.append(
                 f"epoch {entry['epoch']}/{entry.get('max_epochs')}"
                 + (f" val macro-F1 {100 * f1:.1f} %" if f1 is not None else "")
-                + (f" ETA <= {wall_time(eta)}" if eta is not None else "")
+                + until
             )
         if now_epoch := entry.get("in_epoch"):
             eta = now_epoch.get("eta_seconds")

@@ -206,3 +206,57 @@ def test_the_status_command_reads_an_experiment_without_importing_torch(tmp_path
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
     )
     assert done.stdout.strip() == "[]", done.stdout + done.stderr
+
+
+def test_the_soonest_early_stop_counts_the_epochs_since_the_last_real_improvement():
+    """Patience 3, min_delta 0.001: epochs 3 (+0.0005) and 4 do not improve, one epoch is left."""
+    from pipeline.experiment.status import epochs_before_early_stop
+
+    assert epochs_before_early_stop([0.5, 0.6, 0.6005], 3, 0.001) == 2
+    assert epochs_before_early_stop([0.5, 0.6, 0.6005, 0.59], 3, 0.001) == 1
+    assert epochs_before_early_stop([0.5, 0.6, 0.6005, 0.59, 0.62], 3, 0.001) == 3
+    assert epochs_before_early_stop([0.5, None], 3, 0.001) is None
+
+
+def test_the_replayed_early_stop_rule_is_lightnings():
+    """On random curves the replay stops at the epoch Lightning's EarlyStopping stops at."""
+    import numpy as np
+    import torch
+    from lightning.pytorch.callbacks import EarlyStopping
+
+    from pipeline.experiment.status import epochs_before_early_stop
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        patience, min_delta = int(rng.integers(1, 5)), float(rng.choice([0.0, 0.001, 0.01]))
+        scores = list(np.round(0.8 + np.cumsum(rng.normal(0.001, 0.004, 30)), 4))
+        rule = EarlyStopping(monitor="val_macro_f1", mode="max", patience=patience,
+                             min_delta=min_delta)  # fmt: skip
+        stopped_at = next(
+            (i + 1 for i, s in enumerate(scores)
+             if rule._evaluate_stopping_criteria(torch.tensor(s, dtype=torch.float64))[0]),
+            None,
+        )  # fmt: skip
+        if stopped_at is None:
+            continue
+        # one epoch before Lightning stops, the replay says exactly one epoch is left
+        assert epochs_before_early_stop(scores[: stopped_at - 1], patience, min_delta) == 1
+        assert epochs_before_early_stop(scores[:stopped_at], patience, min_delta) == 0
+
+
+def test_the_status_line_gives_a_trainings_soonest_and_latest_end():
+    """With early stopping the line says when the run can end at the soonest and at the latest."""
+    status = {
+        "experiment": "x",
+        "counts": {"running": 1},
+        "datasets": {},
+        "trainings": {
+            "t/ec_ce": {"state": "running", "epoch": 18, "max_epochs": 100,
+                        "val_macro_f1": 0.9255, "eta_seconds": 33162, "eta_min_seconds": 1618}
+        },
+    }  # fmt: skip
+    line = status_line(status)
+    assert (
+        line
+        == "experiment x: 1 running | t/ec_ce epoch 18/100 val macro-F1 92.5 % ETA 27 min to 9.2 h"
+    )
