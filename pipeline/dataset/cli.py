@@ -49,7 +49,8 @@ def register(subparsers) -> None:
     stats.set_defaults(handler=_stats)
     progress = commands.add_parser(
         "progress",
-        help="shards made so far and the worker-hours left, of a dataset directory or config",
+        help="shards made so far, the worker-hours left and the pid of the job making it now "
+        "(being_made_by, null when none is), of a dataset directory or config",
     )
     progress.add_argument(
         "--config",
@@ -173,6 +174,7 @@ def _split_stats(directory: Path) -> dict:
 
 def _progress(args: argparse.Namespace) -> dict:
     from pipeline.dataset.config import load_config, saved_config
+    from pipeline.dataset.make import lock_holder
     from pipeline.dataset.progress import dataset_progress
 
     if args.config:
@@ -184,4 +186,6 @@ def _progress(args: argparse.Namespace) -> dict:
             "rex data progress takes a dataset directory (rex data progress data/tsptw50) or "
             f"--config C [overrides]; got {' '.join(args.overrides) or 'neither'}"
         )
-    return {"output": config.output, **dataset_progress(config).as_dict()}
+    # whether a job is making it now: shards that stopped coming mean a stopped job, or a slow one
+    made_by = lock_holder(config.output)
+    return {"output": config.output, "being_made_by": made_by, **dataset_progress(config).as_dict()}

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import shutil
 
 import pytest
 
-from pipeline.dataset.config import ConfigError, load_config, saved_config
+from pipeline.dataset.config import ConfigError, load_config, save_config, saved_config
 from pipeline.dataset.make import make_dataset
 from pipeline.dataset.progress import dataset_progress
 from pipeline.dataset.samples import make_shard, read_timings, save_shard
@@ -95,6 +96,21 @@ def test_a_dataset_job_records_its_config_and_progress_reads_the_directory_alone
     assert out["output"] == str(moved)
     assert (out["shards_made"], out["shards"]) == (5, 5)
     assert out["worker_hours_left"] == 0
+    assert out["being_made_by"] is None  # the job has ended
+
+
+def test_rex_data_progress_names_the_job_making_the_dataset_now(tmp_path, capsys):
+    """While a job holds the output, progress gives its pid; once it lets go, null."""
+    from pipeline.dataset.make import output_lock
+
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    with output_lock(tmp_path):
+        save_config(config)
+        assert main(["data", "progress", str(tmp_path)]) == 0
+        held = json.loads(capsys.readouterr().out)
+    assert held["being_made_by"] == os.getpid()
+    assert main(["data", "progress", str(tmp_path)]) == 0
+    assert json.loads(capsys.readouterr().out)["being_made_by"] is None
 
 
 def test_rex_data_progress_of_a_directory_without_a_saved_config_says_what_to_give(
