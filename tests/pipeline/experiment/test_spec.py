@@ -41,10 +41,16 @@ def test_retrain_of_a_training_the_experiment_does_not_have_is_refused():
 
 def test_a_record_without_weights_waits_to_ship_and_says_how_to_retrain(n20):
     """A shipped row whose committed record keeps no weights names the retrain override."""
-    ship = next(s for s in n20.ships if s.training.key == "tsptw20/ec_ce")
+    ship = next(s for s in n20.ships if s.training.key == "tsptw20/ec_scbce")
     state = ship_state(ship, set())
     assert state["state"] == "waiting"
-    assert "retrain=[tsptw20/ec_ce]" in state["reason"]
+    assert "retrain=[tsptw20/ec_scbce]" in state["reason"]
+
+
+def test_a_committed_model_of_its_rows_committed_run_is_shipped(n20):
+    """models/tsptw20/ec_ce holds the weights of the run its row's record names: done."""
+    ship = next(s for s in n20.ships if s.training.key == "tsptw20/ec_ce")
+    assert ship_state(ship, set()) == {"state": "done", "out": "models/tsptw20/ec_ce"}
 
 
 @pytest.mark.parametrize(
