@@ -170,6 +170,7 @@ def model_card(record: ShippedModel) -> str:
             "",
             "```python",
             "from rex.model import load_classifier",
+            "",
             f'model = load_classifier("{record.name}")',
             "```",
             "",
