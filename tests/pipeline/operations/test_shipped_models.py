@@ -3,53 +3,47 @@
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-MODELS = Path("models")
-SHIPPED = sorted(p.parent for p in MODELS.glob("*/*/model.json"))
+from pipeline.table1.glance import table_figures
+from rex.model.shipped import shipped_dir, shipped_names
 
-
-def _name(folder: Path) -> str:
-    return f"{folder.parent.name}/{folder.name}"
+SHIPPED = shipped_names()
 
 
 def test_at_least_one_classifier_is_shipped():
     """The repository ships weights, not only folders saying why there are none."""
-    assert SHIPPED, "no models/<table>/<variant>/model.json"
+    assert SHIPPED, "no models/<table>/<variant>/classifier.pt"
 
 
-@pytest.mark.parametrize("folder", SHIPPED, ids=_name)
-def test_a_shipped_classifier_loads_by_name_and_is_its_rows_run(folder):
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_classifier_loads_by_name_and_is_its_rows_run(name):
     """``load_classifier(name)`` works; model.json's run and test figure are its Table-1 row's."""
     from rex.model import load_classifier
 
-    name = _name(folder)
-    record = json.loads((folder / "model.json").read_text())
+    table_name, variant = name.split("/")
+    record = json.loads((shipped_dir(name) / "model.json").read_text())
     assert record["name"] == name
     model = load_classifier(name)
     assert model.trained_customers == record["customers"]
-    table = Path("results/table1") / folder.parent.name
-    run = json.loads((table / "runs" / folder.name / "run.json").read_text())
+    table = Path("results/table1") / table_name
+    run = json.loads((table / "runs" / variant / "run.json").read_text())
     assert run["run_id"] == record["run_id"]
-    row = re.search(
-        rf"^\| {re.escape(folder.name)} \| ([0-9.]+) \|", (table / "table1.md").read_text(), re.M
-    )
-    assert row, f"no row {folder.name} in {table / 'table1.md'}"
-    assert float(row.group(1)) == round(100 * record["test_macro_f1"], 1)
+    actual, _ = table_figures(table / "table1.md")[variant]
+    assert float(actual) == round(100 * record["test_macro_f1"], 1)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("folder", SHIPPED, ids=_name)
-def test_a_shipped_classifier_passes_its_check_on_its_first_test_shard(folder, tmp_path):
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_classifier_passes_its_check_on_its_first_test_shard(name, tmp_path):
     """``jobs/check_model.py --shards 1`` regenerates shard 0 and scores its recorded figure
     (skipped, as the check says, on a machine whose solvers make other bytes of it)."""
     done = subprocess.run(
-        [sys.executable, "jobs/check_model.py", "--model", _name(folder), "--shards", "1",
+        [sys.executable, "jobs/check_model.py", "--model", name, "--shards", "1",
          "--data", str(tmp_path / "data")],
         capture_output=True, text=True, timeout=900, check=False,
     )  # fmt: skip
