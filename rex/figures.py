@@ -95,3 +95,57 @@ def plot_learning_curves(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_fit_curves(
+    histories: dict[str, list[tuple[int, float | None, float]]],
+    path: str | Path,
+    *,
+    title: str = "training against validation macro-F1",
+) -> Path:
+    """Training (dashed) and validation (solid) macro-F1 per epoch of several runs.
+
+    Parameters
+    ----------
+    histories
+        Run name -> ``(epoch, training macro-F1 or None, validation macro-F1)`` points,
+        macro-F1 in [0, 1].
+    path
+        Output file (PNG or SVG by suffix).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    for i, (name, points) in enumerate(histories.items()):
+        color = f"C{i % 10}"
+        points = sorted(points)
+        ax.plot(
+            [e for e, _, _ in points],
+            [100 * v for _, _, v in points],
+            marker=".",
+            color=color,
+            label=f"{name} (validation)",
+        )
+        trained = [(e, t) for e, t, _ in points if t is not None]
+        if trained:
+            ax.plot(
+                [e for e, _ in trained],
+                [100 * t for _, t in trained],
+                linestyle="--",
+                linewidth=0.9,
+                color=color,
+                label=f"{name} (training)",
+            )
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("macro-F1 (%)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

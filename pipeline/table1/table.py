@@ -4,7 +4,8 @@
 evaluation's ``results.json`` (macro-F1 and time per 10K routes on the actual
 and counterfactual splits), every training run's ``run.json`` (training
 instances, epochs, precision, hardware, wall time) and the paper's Table 1
-(:data:`pipeline.table1.paper.PAPER`). Nothing is recomputed here.
+(:data:`pipeline.table1.paper.PAPER`), with each run's training against validation
+figures from its ``history.json`` (:mod:`pipeline.table1.fit`). Nothing is recomputed here.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from pathlib import Path
 
 from pipeline.operations.tracking import macro_f1_history
 from pipeline.table1.evaluation import BF16_REMARK, EMULATED, Row
+from pipeline.table1.fit import fit_markdown, fit_of, fit_points
 from pipeline.table1.paper import paper_f1, paper_size, task_difference
-from pipeline.training.run_record import TrainResult, read_run
+from pipeline.training.run_record import TrainResult, read_history, read_run
 from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.wall_time import wall_time
@@ -273,6 +275,14 @@ def table1_markdown(
         lines += ["", "Notes on the actual-route rows:", "", *notes]
     if any(EMULATED in note for note in notes):
         lines += ["", BF16_REMARK.strip()]
+    names = row_names(run_dirs)
+    fits = {name: fit_of(name, read_history(d)) for d, name in zip(run_dirs, names, strict=True)}
+    fit_lines = fit_markdown(
+        [fit for fit in fits.values() if fit is not None],
+        [name for name, fit in fits.items() if fit is None],
+    )
+    if fit_lines:
+        lines += ["", *fit_lines]
     return "\n".join(lines) + "\n"
 
 
@@ -381,8 +391,10 @@ def write_table(
 ) -> tuple[str, list[str]]:
     """Write ``OUT/table1.md`` from ``OUT/evaluation`` and the run records; nothing is scored.
 
-    Also ``OUT/runs/<run>/`` for every run (its record) and ``OUT/learning_curves.png``
-    (``learning_curves_partial.png`` when some runs have no curve on record). A
+    Also ``OUT/runs/<run>/`` for every run (its record), ``OUT/learning_curves.png``
+    (``learning_curves_partial.png`` when some runs have no curve on record) and
+    ``OUT/fit_curves.png`` (training against validation macro-F1 of the runs whose record
+    keeps an epoch history). A
     ``<!-- -->`` note at the top of an existing table is kept. The rows follow
     ``run_dirs``' order.
 
@@ -393,7 +405,7 @@ def write_table(
     """
     from pipeline.table1.evaluation import row_names
     from pipeline.table1.paper import paper_f1
-    from rex.figures import plot_learning_curves
+    from rex.figures import plot_fit_curves, plot_learning_curves
 
     out = Path(out)
     reused = [reuse_annotators] if reuse_annotators else []
@@ -425,5 +437,16 @@ def write_table(
             figure,
             reference=reference,
             title=f"{problem.upper()}-{customers}: validation macro-F1",
+        )
+    histories = {
+        name: points
+        for d, name in zip(run_dirs, names, strict=True)
+        if (points := fit_points(read_history(d)))
+    }
+    if histories:
+        plot_fit_curves(
+            histories,
+            out / "fit_curves.png",
+            title=f"{problem.upper()}-{customers}: training (dashed) against validation macro-F1",
         )
     return table, missing
