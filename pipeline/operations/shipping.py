@@ -5,8 +5,8 @@ in half precision when that keeps its test macro-F1 within
 :data:`FP16_TOLERANCE` (float32 otherwise), with ``model.json`` (the dataset
 config it was trained and scored on, its data version, the training recipe,
 its Table-1 figure and the macro-F1 and sha256 of each of the first test shards) and
-a model card. :func:`check` regenerates the test split, or its first ``k``
-shards (datasets are pure functions of config, split and index), scores the
+a model card (:mod:`pipeline.operations.model_card`). :func:`check` regenerates the
+test split, or its first ``k`` shards (datasets are pure functions of config, split and index), scores the
 shipped classifier and compares: each shard's macro-F1 equal to the recorded
 one, the whole split's within :data:`FULL_TOLERANCE` of the row. A regenerated
 shard whose sha256 is not the recorded one is named: there the machine made other
@@ -26,6 +26,7 @@ from omegaconf import OmegaConf
 from pipeline.dataset.config import DataConfig
 from pipeline.dataset.samples import ShardTools, make_shard, save_shard, shard_count
 from pipeline.dataset.shards import iter_dataset, read_manifest, shard_name
+from pipeline.operations.model_card import model_card, training_summary
 from pipeline.operations.shipped import MODEL_JSON
 from pipeline.table1.evaluation import classifier_macro_f1
 from pipeline.training.run_record import read_run
@@ -58,6 +59,9 @@ class ShippedModel:
     # the first test shards' sha256, by shard name: a check tells data that regenerates
     # differently on its machine from a model that scores differently (empty: not recorded)
     shard_sha256: dict = field(default_factory=dict)
+    # what the run's record says of its training (precision, hardware, time, per-class F1,
+    # training against validation at the kept epoch): the card's figures beyond the recipe
+    training: dict = field(default_factory=dict)
 
 
 def _half(path: Path, out: Path, trained_customers: int) -> None:
@@ -127,6 +131,7 @@ def ship(run_dir, data_config: DataConfig, out, *, shards: int = 2, name: str | 
         epochs=run.epochs,
         recipe=OmegaConf.to_container(OmegaConf.load(recipe_path)) if recipe_path.exists() else {},
         shard_sha256=hashes,
+        training=training_summary(run_dir),
     )
     # model.json last: its presence (with the run id) is what says the model is shipped
     write_atomic(out / "README.md", model_card(record))
@@ -140,45 +145,6 @@ def iter_dataset_shard(split_dir: Path, index: int):
 
     entry = read_manifest(split_dir)[shard_name(index)]
     return iter_checked_shard(split_dir / shard_name(index), entry)
-
-
-def model_card(record: ShippedModel) -> str:
-    """The shipped model's README: what it is, how it was made, what it scores."""
-    data = record.dataset
-    rules = []
-    if data.get("cvrp_kept", "unserved") != "unserved":
-        rules.append(f"CVRP kept set {data['cvrp_kept']}")
-    if data.get("pctsptw_compared", "tsptw") != "tsptw":
-        rules.append(f"PCTSPTW compared with {data['pctsptw_compared']}")
-    model = record.recipe.get("model", {})
-    loss = record.recipe.get("loss", {})
-    shards = ", ".join(f"{k}: {100 * v:.2f} %" for k, v in record.shard_macro_f1.items())
-    return "\n".join(
-        [
-            f"# {record.name}",
-            "",
-            f"Edge classifier for {record.problem.upper()}-{record.customers} "
-            f"(label rule: {', '.join(rules) or 'rex default'}), {record.weights} weights.",
-            "",
-            f"- Training: {record.train_routes or '?'} instances, {record.epochs} epochs, loss "
-            f"`{loss.get('name', '?')}`, decoder `{model.get('decoder', '?')}` "
-            f"(causal: {model.get('decoder_causal', '?')}); run {record.run_id}.",
-            f"- Data: seed {data.get('seed')}, routes by {data.get('route_solver', {}).get('name')}, "
-            f"labels by {data.get('annotator')}; data version {record.data_version}.",
-            f"- Table 1: test macro-F1 {100 * record.test_macro_f1:.2f} % on the whole test split; "
-            f"first shards: {shards or 'none recorded'}.",
-            "",
-            "```python",
-            "from rex.model import load_classifier",
-            "",
-            f'model = load_classifier("{record.name}")',
-            "```",
-            "",
-            f"Check it against its row: `python jobs/check_model.py --model {record.name} "
-            "--shards 2` (regenerates the first test shards and compares).",
-            "",
-        ]
-    )
 
 
 @dataclass(frozen=True)

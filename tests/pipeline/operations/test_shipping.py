@@ -41,7 +41,9 @@ def test_a_shipped_model_loads_by_name_and_records_its_figures(shipped, monkeypa
     assert record.shard_sha256 == {"shard-000000.tar": manifest[0]["sha256"]}
     assert record.weights in ("float16", "float32")
     card = (models / "tsptw8" / "ec_ce" / "README.md").read_text()
-    assert 'load_classifier("tsptw8/ec_ce")' in card and "data version 2" in card
+    assert 'load_classifier("tsptw8/ec_ce")' in card and "Data version 2:" in card
+    assert record.training["train_macro_f1"] is not None  # from the run's history.json
+    assert f"Ran {record.epochs} epochs; the kept checkpoint (epoch " in card
 
 
 def test_an_unknown_model_name_lists_the_shipped_ones(shipped, monkeypatch):
