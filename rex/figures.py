@@ -7,6 +7,36 @@ from pathlib import Path
 import numpy as np
 
 
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend: figures are files, never windows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _epoch_axes(ax, title: str, legend_size: int) -> None:
+    """Labels, title, grid and legend of a macro-F1-per-epoch plot."""
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("macro-F1 (%)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=legend_size)
+
+
+def _save(fig, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (PNG or SVG by suffix) and free it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_sequential_confusion(
     matrix: np.ndarray, class_names: tuple[str, ...], path: str | Path
 ) -> Path:
@@ -21,11 +51,7 @@ def plot_sequential_confusion(
     path
         Output file.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     steps, c, _ = matrix.shape
     totals = matrix.sum(axis=2, keepdims=True)
     shares = np.divide(matrix, totals, out=np.zeros(matrix.shape), where=totals > 0)
@@ -45,11 +71,7 @@ def plot_sequential_confusion(
         "sequential confusion\n(truth -> prediction, share of the truth class)", fontsize=10
     )
     fig.colorbar(image, ax=ax, fraction=0.03)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_learning_curves(
@@ -70,11 +92,7 @@ def plot_learning_curves(
     reference
         Run name -> a reference macro-F1 in percent (e.g. the paper's), drawn dashed.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
     for i, (name, points) in enumerate(curves.items()):
         color = f"C{i % 10}"
@@ -83,18 +101,8 @@ def plot_learning_curves(
             ax.plot(epochs, [100 * s for s in scores], marker=".", color=color, label=name)
         if reference and name in reference:
             ax.axhline(reference[name], color=color, linestyle="--", linewidth=0.8)
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("macro-F1 (%)")
-    ax.set_title(
-        title + ("\n(dashed: the paper's test macro-F1)" if reference else ""), fontsize=10
-    )
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    _epoch_axes(ax, title + ("\n(dashed: the paper's test macro-F1)" if reference else ""), 8)
+    return _save(fig, path)
 
 
 def plot_fit_curves(
@@ -113,11 +121,7 @@ def plot_fit_curves(
     path
         Output file (PNG or SVG by suffix).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
     for i, (name, points) in enumerate(histories.items()):
         color = f"C{i % 10}"
@@ -139,13 +143,5 @@ def plot_fit_curves(
                 color=color,
                 label=f"{name} (training)",
             )
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("macro-F1 (%)")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    _epoch_axes(ax, title, 7)
+    return _save(fig, path)
