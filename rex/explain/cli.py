@@ -186,6 +186,7 @@ def run(args) -> dict | None:
             "comparison": _plain(asdict(explanation.comparison)),
             "intention_source": explanation.intention_source,
             "size_note": explanation.size_note,
+            "scale_note": explanation.scale_note,
             "text": text,
             "writer": written.writer if written else "template",
             "notice": written.notice if written else None,

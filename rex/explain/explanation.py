@@ -11,6 +11,7 @@ from rex.errors import RouteError
 from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, route_values
 from rex.problems.base import Routes, RoutingInstance
 from rex.problems.compared import CLASS_NAMES
+from rex.problems.coords_scale import in_unit_square
 from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver, Solution, Solver
 from rex.solvers.chain import SolverChain
 
@@ -35,6 +36,9 @@ class Explanation:
         Node names (e.g. the Kyoto destinations), else None.
     size_note : str or None
         Said when the classifier reads a route larger than the routes it was trained on.
+    scale_note : str or None
+        Said when the classifier reads coordinates moved and scaled into the unit square
+        it was trained on (:mod:`rex.problems.coords_scale`).
     """
 
     instance: RoutingInstance
@@ -48,6 +52,7 @@ class Explanation:
     intention_source: str
     names: tuple[str, ...] | None = None
     size_note: str | None = None
+    scale_note: str | None = None
 
     def name(self, node: int) -> str:
         """Display name of ``node``."""
@@ -170,6 +175,7 @@ def explain(
         intention_source=source,
         names=tuple(names) if names is not None else None,
         size_note=size_note(classifier, instance),
+        scale_note=None if classifier is None else scale_note(instance),
     )
 
 
@@ -186,4 +192,18 @@ def size_note(classifier, instance: RoutingInstance) -> str | None:
     return (
         f"The classifier was trained on routes of {trained} customers; this instance has "
         f"{instance.customers}, so its intentions are read past the size it was trained on."
+    )
+
+
+def scale_note(instance: RoutingInstance) -> str | None:
+    """The note for coordinates outside the unit square the classifier was trained on, which
+    it reads moved and scaled into it; None when it reads them unchanged (or has none)."""
+    coords = instance.coords
+    if coords is None or in_unit_square(coords):
+        return None
+    width, height = coords.max(axis=0) - coords.min(axis=0)
+    return (
+        "The classifier was trained on coordinates in the unit square; this instance's span "
+        f"{width:.4g} by {height:.4g}, so it read them moved and scaled into it (one factor "
+        "for both axes, shapes kept)."
     )

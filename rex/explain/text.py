@@ -161,8 +161,7 @@ def template_text(explanation: Explanation, units: Units | None = None) -> str:
         f"- Intentions of the later edges: actual {_ratio(e.actual.class_ratio)}; "
         f"counterfactual {_ratio(e.cf.class_ratio)}.",
     ]
-    if e.size_note:
-        lines.append(f"- {e.size_note}")
+    lines += [f"- {note}" for note in (e.size_note, e.scale_note) if note]
     return "\n".join(lines) + "\n"
 
 

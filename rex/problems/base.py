@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from rex.errors import InstanceError, RouteError
+from rex.problems.coords_scale import unit_square
 from rex.problems.timing import earliest_transit, reachable_after, window_feature_scale
 from rex.problems.validation import FEASIBILITY_TOLERANCE as FEASIBILITY_TOLERANCE  # re-exported
 from rex.problems.validation import Violation, as_array
@@ -654,8 +655,9 @@ class RoutingInstance:
         return nodes, states
 
     def _coords_for_features(self) -> np.ndarray:
+        """The coordinates the classifier reads (:func:`rex.problems.coords_scale.unit_square`)."""
         if self.coords is None:
             raise InstanceError(
                 f"{self.problem} classifier features need coords; this instance has only a matrix"
             )
-        return self.coords
+        return unit_square(self.coords)

@@ -111,6 +111,6 @@ class PCTSPInstance(RoutingInstance):
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
         prize_nodes, prize_steps = prize_features_many(instances, routes)
-        coords = np.stack([instance.coords for instance in instances])
+        coords = np.stack([instance._coords_for_features() for instance in instances])
         nodes = np.concatenate([coords, prize_nodes], axis=2)
         return nodes.astype(np.float32), prize_steps.astype(np.float32)

@@ -151,7 +151,7 @@ class PCTSPTWInstance(RoutingInstance):
             return super().features_of_many(instances, routes)
         prize_nodes, prize_steps = prize_features_many(instances, routes)
         windows, times = time_features_many(instances, routes)
-        coords = np.stack([instance.coords for instance in instances])
+        coords = np.stack([instance._coords_for_features() for instance in instances])
         nodes = np.concatenate([coords, prize_nodes, windows], axis=2)
         states = np.concatenate([prize_steps, times[:, :, None]], axis=2)
         return nodes.astype(np.float32), states.astype(np.float32)

@@ -175,6 +175,6 @@ class TSPTWInstance(RoutingInstance):
         if any(instance.coords is None for instance in instances):
             return super().features_of_many(instances, routes)
         windows, times = time_features_many(instances, routes)
-        coords = np.stack([instance.coords for instance in instances])
+        coords = np.stack([instance._coords_for_features() for instance in instances])
         nodes = np.concatenate([coords, windows], axis=2).astype(np.float32)
         return nodes, times.astype(np.float32)[:, :, None]

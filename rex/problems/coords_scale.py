@@ -1,0 +1,32 @@
+"""Coordinates as the classifier reads them: in the unit square it was trained on.
+
+Every generated instance lies in the unit square, and so did every route a classifier was
+trained on; an instance from elsewhere (a VRPLIB file with coordinates up to 1,000, a tour
+in longitude and latitude) would put its node features far outside anything the classifier
+has seen, and it then answers one class with full confidence. Such coordinates are moved
+and scaled, by one factor for both axes so that shapes and relative distances hold, into
+the unit square, as neural routing models are usually evaluated on files of other scales.
+Coordinates already inside it are read unchanged, so the classifier's training features,
+and every shipped classifier's figures, do not move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def in_unit_square(coords: np.ndarray) -> bool:
+    """Whether every coordinate lies in [0, 1] (what the classifier reads unchanged)."""
+    return bool(coords.size == 0 or (coords.min() >= 0.0 and coords.max() <= 1.0))
+
+
+def unit_square(coords: np.ndarray) -> np.ndarray:
+    """``coords`` unchanged inside the unit square, else moved to the origin and divided by
+    their larger extent (x or y), so they span [0, 1] on that axis."""
+    if in_unit_square(coords):
+        return coords
+    low = coords.min(axis=0)
+    extent = float((coords.max(axis=0) - low).max())
+    if extent == 0.0:  # every node at one point
+        return np.zeros_like(coords, dtype=float)
+    return (coords - low) / extent
