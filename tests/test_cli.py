@@ -183,40 +183,12 @@ def test_annotate_and_whynot_commands(capsys):
     route = report["routes"][0]
     assert len(report["labels"][0]) == len(route) - 1
     text = ",".join(map(str, route))
-    code, out, _ = run_cli(
-        capsys,
-        "whynot",
-        "--problem",
-        "tsptw",
-        "--customers",
-        "10",
-        "--seed",
-        "3",
-        "--route",
-        text,
-        "--step",
-        "2",
-        "--node",
-        str(route[3]),
-    )
+    whynot = ["whynot", "--problem", "tsptw", "--customers", "10", "--seed", "3", "--route", text,
+              "--step", "2", "--node"]  # fmt: skip
+    code, out, _ = run_cli(capsys, *whynot, str(route[3]))
     answer = json.loads(out)
     assert code == 0 and answer["counterfactual"]["routes"][0][:3] == [*route[:2], route[3]]
-    code, _, err = run_cli(
-        capsys,
-        "whynot",
-        "--problem",
-        "tsptw",
-        "--customers",
-        "10",
-        "--seed",
-        "3",
-        "--route",
-        text,
-        "--step",
-        "2",
-        "--node",
-        str(route[1]),
-    )
+    code, _, err = run_cli(capsys, *whynot, str(route[1]))
     assert code == 2 and "already visited before step 2" in err
 
 
