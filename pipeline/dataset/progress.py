@@ -41,11 +41,39 @@ class SplitProgress:
         return self.instances - self.instances_made
 
 
+#: shards the recent pace is measured over: enough to span both workers' shards, few enough
+#: to follow a change of what runs beside the job
+RECENT_SHARDS = 20
+
+
+def recent_pace(entries) -> float | None:
+    """Instances per wall-clock second over the last :data:`RECENT_SHARDS` shards made.
+
+    From their manifest entries: their samples over the time from the first one's start
+    to the last one's end, so shards made side by side count once each. None with fewer
+    than two timed shards.
+    """
+    spans = sorted(
+        ((e.making_span, e.samples) for e in entries if e.making_span is not None),
+        key=lambda item: item[0][1],
+    )[-RECENT_SHARDS:]
+    if len(spans) < 2:
+        return None
+    start = min(span[0] for span, _ in spans)
+    seconds = spans[-1][0][1] - start
+    return sum(samples for _, samples in spans) / seconds if seconds > 0 else None
+
+
 @dataclass(frozen=True)
 class DatasetProgress:
-    """Every split of one dataset config (:func:`dataset_progress`)."""
+    """Every split of one dataset config (:func:`dataset_progress`).
+
+    ``pace``: instances per wall-clock second over the last shards made, in any split
+    (:func:`recent_pace`); None before two shards are timed.
+    """
 
     splits: tuple[SplitProgress, ...]
+    pace: float | None = None
 
     @property
     def shards_made(self) -> int:
@@ -81,6 +109,14 @@ class DatasetProgress:
         )
         return seconds / 3600
 
+    @property
+    def wall_hours_left(self) -> float | None:
+        """Wall-clock hours the missing instances take at the recent :attr:`pace` (what the
+        job's workers made together lately; splits that audit more cost more than that)."""
+        if not self.pace:
+            return None
+        return sum(s.instances_left for s in self.splits) / self.pace / 3600
+
     def line(self) -> str:
         """One line for the job's start: what is made and the work left."""
         made = f"{self.shards_made} of {self.shards} shards made"
@@ -101,6 +137,8 @@ class DatasetProgress:
             "shards": self.shards,
             "seconds_per_instance": _rounded(self.seconds_per_instance, 4),
             "worker_hours_left": _rounded(hours, 2),
+            "recent_instances_per_second": _rounded(self.pace, 3),
+            "wall_hours_left_at_recent_pace": _rounded(self.wall_hours_left, 2),
             "splits": {
                 s.split: {
                     "shards_made": s.shards_made,
@@ -124,13 +162,14 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
     Only shards the manifest lists count, and only their timing sidecars: a
     sidecar whose shard was interrupted before it was listed is left out.
     """
-    splits = []
+    splits, entries = [], []
     for split, instances in split_sizes(config).items():
         total = shard_count(config, split)
         if not total:
             continue
         directory = Path(config.output) / split
         made = read_manifest(directory)
+        entries.extend(made.values())
         splits.append(
             SplitProgress(
                 split,
@@ -141,7 +180,7 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
                 _seconds_per_instance(directory, made),
             )
         )
-    return DatasetProgress(tuple(splits))
+    return DatasetProgress(tuple(splits), recent_pace(entries))
 
 
 def _seconds_per_instance(directory: Path, made: dict) -> float | None:
