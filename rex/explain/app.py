@@ -203,7 +203,13 @@ def create_app(sessions: Sessions) -> Starlette:
     return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_allowed})
 
 
-def serve(port: int = 8501, use_llm: bool = False, tour: Tour | None = None) -> AppServer:
-    """A server on 127.0.0.1:``port`` (0: any free port); call ``serve_forever`` on it."""
-    sessions = Sessions(tour or kyoto_tour(), use_llm=use_llm)
+def serve(
+    port: int = 8501, use_llm: bool = False, tour: Tour | None = None, classifier=None
+) -> AppServer:
+    """A server on 127.0.0.1:``port`` (0: any free port); call ``serve_forever`` on it.
+
+    ``classifier``: a loaded edge classifier that labels the explanations' intentions
+    (default: the exact annotator, instant on a tour's few stops).
+    """
+    sessions = Sessions(tour or kyoto_tour(), use_llm=use_llm, classifier=classifier)
     return AppServer(create_app(sessions), port)

@@ -57,6 +57,11 @@ def register(sub) -> None:
     app.add_argument(
         "--llm", action="store_true", help="write explanations with the configured LLM"
     )
+    app.add_argument(
+        "--classifier",
+        help="label intentions with this classifier (as rex explain takes it: a shipped name "
+        "such as tsptw20, a run directory, classifier.pt or models:/ URI); default: exact",
+    )
     _tour_args(app)
     app.set_defaults(handler=run_app)
 
@@ -89,7 +94,8 @@ def run_app(args) -> None:
 
     if not 0 <= args.port <= 65535:
         raise RexError(f"--port {args.port}: expected 0..65535 (0: any free port)")
-    server = serve(args.port, use_llm=args.llm, tour=_tour(args))
+    tour = _tour(args)
+    server = serve(args.port, use_llm=args.llm, tour=tour, classifier=_classifier(args.classifier))
     host, port = server.server_address[:2]
     print(f"rex app on http://{host}:{port}/ (Ctrl-C stops it)", flush=True)
     try:

@@ -35,6 +35,7 @@ class Session:
 
     tour: Tour
     use_llm: bool = False
+    classifier: object | None = None  # labels the intentions; None: the exact annotator
     include: list[int] = field(default_factory=list)  # nodes of the full tour, depot first
     windows: np.ndarray | None = None
     routes: tuple | None = None
@@ -150,7 +151,14 @@ class Session:
         deadline = answer_deadline() if self.use_llm else None
         parsed = self._parse_question(question, tour, routes, deadline)
         units = Units(tour.clock, tour.remarks)
-        e = explain(tour.instance, routes, parsed, names=tour.names, clock=tour.clock)
+        e = explain(
+            tour.instance,
+            routes,
+            parsed,
+            names=tour.names,
+            clock=tour.clock,
+            classifier=self.classifier,
+        )
         written = llm_text(e, units, deadline=deadline) if self.use_llm else None
         with self.lock:
             if version != self.version:
@@ -261,11 +269,14 @@ class Session:
 class Sessions:
     """One :class:`Session` per browser (a cookie); cookie-less API clients share one."""
 
-    def __init__(self, tour: Tour, use_llm: bool) -> None:
-        self.tour, self.use_llm = tour, use_llm
+    def __init__(self, tour: Tour, use_llm: bool, classifier=None) -> None:
+        self.tour, self.use_llm, self.classifier = tour, use_llm, classifier
         self.lock = threading.Lock()
         self.by_token: dict[str, Session] = {}
-        self.shared = Session(tour, use_llm=use_llm)
+        self.shared = self._session()
+
+    def _session(self) -> Session:
+        return Session(self.tour, use_llm=self.use_llm, classifier=self.classifier)
 
     def known(self, token: str | None) -> bool:
         """Whether ``token`` names a live session."""
@@ -290,5 +301,5 @@ class Sessions:
             while len(self.by_token) >= MAX_SESSIONS:  # forget the oldest browser
                 self.by_token.pop(next(iter(self.by_token)))
             token = secrets.token_urlsafe(18)
-            self.by_token[token] = Session(self.tour, use_llm=self.use_llm)
+            self.by_token[token] = self._session()
             return token, self.by_token[token]

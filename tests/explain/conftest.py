@@ -13,9 +13,9 @@ QUESTION = "Why do we visit Ginkaku-ji Temple after Fushimi-Inari Shrine, instea
 
 
 @contextlib.contextmanager
-def running_app(tour=None):
+def running_app(tour=None, classifier=None):
     """``(port, url)`` of an app serving ``tour`` (Kyoto by default); stopped on exit."""
-    server = serve(0, tour=tour)
+    server = serve(0, tour=tour, classifier=classifier)
     threading.Thread(target=server.serve_forever, daemon=True).start()
     port = server.server_address[1]
     try:

@@ -43,6 +43,29 @@ def test_generate_ask_accept_and_ask_again(app):
     assert status == 200 and again["explained_step"] == 3
 
 
+def test_an_app_given_a_classifier_labels_the_intentions_with_it():
+    """``serve(classifier=...)``: the answer's intentions come from the shipped classifier,
+    which reads the tour's longitude and latitude rescaled, and says so."""
+    pytest.importorskip("torch")
+    from rex.model import load_classifier
+    from tests.explain.conftest import running_app
+
+    with running_app(classifier=load_classifier("tsptw20")) as (_, url):
+        post(f"{url}/api/generate", {})
+        status, answer = post(f"{url}/api/ask", {"question": QUESTION})
+    assert status == 200 and "intentions from the classifier" in answer["text"]
+    assert "trained on coordinates in the unit square" in answer["text"]
+    assert answer["missed"] == ["Kyoto Geishinkan"]
+
+
+def test_rex_app_refuses_an_unknown_classifier_before_serving(capsys):
+    """``rex app --classifier nosuch``: exit 2 naming the shipped ones, no server started."""
+    from rex.cli import main
+
+    assert main(["app", "--port", "0", "--classifier", "nosuch"]) == 2
+    assert "no shipped classifier 'nosuch/ec_ce'" in capsys.readouterr().err
+
+
 def test_bad_requests_answer_400_with_the_reason(app):
     """Requests out of order or naming unknown destinations get 400 with the reason."""
     status, answer = post(f"{app}/api/ask", {"question": QUESTION})
