@@ -21,6 +21,7 @@ import dataclasses
 
 import numpy as np
 
+from rex.errors import RexError
 from rex.model import classify, examples_from_routes, load_classifier
 from rex.model.shipped import shipped_names
 from rex.problems import generate
@@ -59,8 +60,12 @@ def main(argv=None) -> None:
     parser.add_argument("--instances", type=int, default=40)
     parser.add_argument("--seed", type=int, default=9_000_000, help="first instance seed")
     args = parser.parse_args(argv)
-    for name in args.models or shipped_names():
-        model = load_classifier(name)
+    names = args.models or shipped_names()
+    try:  # a name that is not shipped: one line naming the shipped ones, before any work
+        models = {name: load_classifier(name) for name in names}
+    except RexError as exc:
+        raise SystemExit(f"classifier_scale: {exc}") from None
+    for name, model in models.items():
         problem, customers = model.config.problem, model.trained_customers
         solver = make_solver("pyvrp", iterations=100)
         cases = []
