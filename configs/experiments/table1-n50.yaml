@@ -203,6 +203,9 @@ sizes:
       classifier: shipped:tsptw20/ec_ce
       dataset: tsptw50
       beside: tsptw50/ec_ce
+    tsptw20_on_100:  # five times the size it was trained on, beside tsptw50_on_100
+      classifier: shipped:tsptw20/ec_ce
+      dataset: tsptw100_test
     pctsp50_on_100:
       classifier: pctsp50/ec_ce
       dataset: pctsp100_test

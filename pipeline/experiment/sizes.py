@@ -174,7 +174,7 @@ def score_row(step: SizeStep, paths: list[str]) -> str:
         scored.append(
             ScoredClassifier(
                 ref.text,
-                str(path),
+                _as_given(Path(path)),
                 file_digest(Path(path)),
                 getattr(model, "trained_customers", None),
                 classifier_macro_f1(model, samples),
@@ -194,6 +194,15 @@ def score_row(step: SizeStep, paths: list[str]) -> str:
     }
     write_atomic(step.record_path, json.dumps(record, indent=1) + "\n")
     return str(step.record_path)
+
+
+def _as_given(path: Path) -> str:
+    """``path`` relative to the working directory (the experiment's root) when inside it: a
+    committed record names no machine's folders."""
+    try:
+        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def _percent(value: float) -> str:
