@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -69,10 +70,22 @@ def test_a_batch_moves_only_coordinates_of_real_nodes_and_repeats_with_its_seed(
     assert torch.equal(first.tails, batch.tails) and torch.equal(first.states, batch.states)
 
 
-def test_coordinates_outside_the_unit_square_are_refused_by_value():
-    """An instance scaled to 0..100 would leave the data's range: a clear error, not silence."""
+def test_an_instance_at_another_scale_is_augmented_inside_the_unit_square():
+    """Coordinates 0..100 are read scaled into the unit square, so its symmetries keep them there."""
     inst = generate("tsptw", 4, 1)
-    far = TSPTWInstance(coords=inst.coords * 100, windows=inst.windows)
+    far = TSPTWInstance(coords=inst.coords * 100, windows=inst.windows * 100)
     batch = collate([examples_from_routes(far, [(0, 1, 2, 3, 4, 0)])])
+    moved = augment_dihedral(batch, torch.Generator().manual_seed(0)).graphs[..., :2]
+    real = moved[batch.node_mask]
+    assert real.min() >= 0 and real.max() <= 1
+
+
+def test_coordinate_features_outside_the_unit_square_are_refused_by_value():
+    """Features built by hand at 0..100 would leave the data's range: a clear error naming it."""
+    inst = generate("tsptw", 4, 1)
+    example = examples_from_routes(inst, [(0, 1, 2, 3, 4, 0)])
+    nodes = example.node_features.copy()
+    nodes[:, :2] *= 100
+    batch = collate([dataclasses.replace(example, node_features=nodes)])
     with pytest.raises(RexError, match=r"unit square .* node at .*\.\. 9\d\.\d+"):
         augment_dihedral(batch, torch.Generator().manual_seed(0))
