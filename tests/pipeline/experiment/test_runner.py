@@ -143,7 +143,6 @@ def check_size_rows(tmp_path: Path, config: Path) -> None:
     model = load_classifier(tmp_path / "runs/tiny/tsptw8/ec_ce/classifier.pt")
     assert record["classifier"]["macro_f1"] == classifier_macro_f1(model, samples)
     assert record["classifier"]["trained_customers"] == 8 and record["customers"] == 12
-    assert record["classifier"]["file"] == "runs/tiny/tsptw8/ec_ce/classifier.pt"  # as given
     own = 100 * record["classifier"]["macro_f1"]
     table = (tmp_path / "sizes" / "sizes.md").read_text()
     assert f"| TSPTW | tsptw8/ec_ce | 8 | 12 | 6 | {own:.1f} | — | — |" in table

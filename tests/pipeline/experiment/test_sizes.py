@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import yaml
 
 from pipeline.experiment.sizes import BEGIN, END, replace_section, sizes_markdown
@@ -48,3 +50,13 @@ def test_a_shipped_classifier_that_is_not_there_waits_and_needs_no_dataset(tmp_p
     (step,) = plan.sizes
     assert step.waiting_reason() == "waiting for tsptw20/ec_ce to be shipped (models/)"
     assert "tsptw12" not in needed_datasets(plan)
+
+
+def test_a_record_names_a_classifier_under_the_root_relative_to_it(tmp_path, monkeypatch):
+    """Under the working directory (the experiment's root) a path is relative; else as given."""
+    from pipeline.experiment.sizes import _as_given
+
+    (tmp_path / "models").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert _as_given(tmp_path / "models" / "classifier.pt") == "models/classifier.pt"
+    assert _as_given(Path("/elsewhere/classifier.pt")) == "/elsewhere/classifier.pt"

@@ -43,6 +43,11 @@ def write_run_json(run: Path, name: str, **record) -> Path:
     return run
 
 
+def scores_of(table: str) -> str:
+    """The scores part of a table1.md, without the training-against-validation rows under it."""
+    return table.split("Training against validation")[0]
+
+
 def table_of_one_run(tmp_path, name: str, note: str, **record) -> tuple[list[str], str]:
     """(cells of its row, whole table) for one TSPTW-20 classifier at 95.0 % with ``record``."""
     evaluation = tmp_path / "evaluation"
@@ -180,7 +185,8 @@ def test_annotator_rows_of_an_earlier_evaluation_are_reused(tiny_dataset, traine
          "--reuse-annotators", str(base / "evaluation"), f"tracking={uri}"]
     ) == 0  # fmt: skip
     table = (tmp_path / "t" / "table1.md").read_text()
-    assert table.count("| lkh |") == 1 and table.count("| ec_ce |") == 1
+    scores = scores_of(table)
+    assert scores.count("| lkh |") == 1 and scores.count("| ec_ce |") == 1
     fresh = json.loads((tmp_path / "t" / "evaluation" / "results.json").read_text())["rows"]
     assert {r["kind"] for r in fresh} == {"classifier"}
 
@@ -248,7 +254,7 @@ def test_runs_scored_before_keep_their_rows_and_new_runs_are_scored(
     assert {r["split"] for r in after if r["method"] == "ec_cbce"} == {r["split"] for r in before}
     assert not (out / "evaluation.new").exists()
     table = (out / "table1.md").read_text()
-    assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
+    assert scores_of(table).count("| ec_ce |") == 1 and scores_of(table).count("| ec_cbce |") == 1
     # a third call scores nothing: the rows and the input-building cost measured before stay
     feature = json.loads(results.read_text())["feature_seconds_per_10k"]
     assert table1_main([*common, *runs, "--reuse-classifiers"]) == 0
@@ -287,7 +293,7 @@ def test_a_table_grows_from_committed_run_records_once_the_runs_are_gone(
     rows = json.loads((later / "evaluation" / "results.json").read_text())["rows"]
     assert json.dumps([r for r in rows if r["method"] == "ec_ce"]) == json.dumps(before)
     table = (later / "table1.md").read_text()
-    assert table.count("| ec_ce |") == 1 and table.count("| ec_cbce |") == 1
+    assert scores_of(table).count("| ec_ce |") == 1 and scores_of(table).count("| ec_cbce |") == 1
     assert (later / "runs" / Path(other.run_dir).name / "curve.json").exists()
     assert table.startswith("<!-- made by hand: the command and the data it ran on -->\n### ")
     figure = (later / "learning_curves.png").read_bytes()
