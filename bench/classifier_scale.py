@@ -25,23 +25,13 @@ from rex.errors import RexError
 from rex.model import classify, examples_from_routes, load_classifier
 from rex.model.shipped import shipped_names
 from rex.problems import generate
+from rex.problems.coords_scale import in_other_frame
 from rex.solvers import make_solver
 
 FRAMES = {  # name -> (factor, shift): a VRPLIB-like frame and a longitude / latitude one
     "x1000 (VRPLIB-like)": (1000.0, (0.0, 0.0)),
     "x0.08 at (135.7, 34.95) (longitude, latitude)": (0.08, (135.7, 34.95)),
 }
-
-
-def moved(instance, factor: float, shift: tuple[float, float]):
-    """``instance`` with coordinates ``coords * factor + shift``, windows times ``factor``."""
-    changes = {"coords": instance.coords * factor + np.asarray(shift)}
-    if getattr(instance, "windows", None) is not None:
-        changes["windows"] = instance.windows * factor
-    fields = {f.name for f in dataclasses.fields(instance) if f.init}
-    kept = {name: getattr(instance, name) for name in fields if name not in changes}
-    kept.pop("travel_time", None)  # recomputed from the moved coordinates
-    return type(instance)(**kept, **changes)
 
 
 def labels_of(model, instance, routes, raw: bool = False) -> np.ndarray:
@@ -79,7 +69,9 @@ def main(argv=None) -> None:
             for reading, raw in (("rescaled (rex)", False), ("raw (baseline)", True)):
                 same = one_class = 0
                 for instance, routes, reference in cases:
-                    labels = labels_of(model, moved(instance, factor, shift), routes, raw=raw)
+                    labels = labels_of(
+                        model, in_other_frame(instance, factor, shift), routes, raw=raw
+                    )
                     same += int((labels == reference).sum())
                     one_class += int(np.unique(labels).size == 1)
                 print(

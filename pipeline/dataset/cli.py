@@ -49,9 +49,9 @@ def register(subparsers) -> None:
     stats.set_defaults(handler=_stats)
     progress = commands.add_parser(
         "progress",
-        help="shards made so far, the worker-hours left, the wall hours left at the last "
-        "shards' pace and the pid of the job making it now (being_made_by, null when none "
-        "is), of a dataset directory or config",
+        help="shards made so far, the worker-hours left, the pace of the last half hour's "
+        "shards and the wall time left at it, and the pid of the job making it now "
+        "(being_made_by, null when none is), of a dataset directory or config",
     )
     progress.add_argument(
         "--config",

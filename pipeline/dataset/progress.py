@@ -9,6 +9,7 @@ its own rate: counterfactual samples cost other work than actual ones).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,39 +42,43 @@ class SplitProgress:
         return self.instances - self.instances_made
 
 
-#: shards the recent pace is measured over: enough to span both workers' shards, few enough
-#: to follow a change of what runs beside the job
-RECENT_SHARDS = 20
+#: a running dataset's pace is read from the shards it wrote in this window, and only from
+#: those its current driver wrote: a window reaching back past a restart would count the
+#: hours nothing ran (an ETA of days for a job hours from done)
+RATE_WINDOW_SECONDS = 1800.0
 
 
-def recent_pace(entries) -> float | None:
-    """Instances per wall-clock second over the last :data:`RECENT_SHARDS` shards made.
-
-    From their manifest entries: their samples over the time from the first one's start
-    to the last one's end, so shards made side by side count once each. None with fewer
-    than two timed shards.
-    """
-    spans = sorted(
-        ((e.making_span, e.samples) for e in entries if e.making_span is not None),
-        key=lambda item: item[0][1],
-    )[-RECENT_SHARDS:]
-    if len(spans) < 2:
+def dataset_eta(
+    output: str | Path, left: int, now: float | None = None, since: float | None = None
+) -> dict | None:
+    """A running dataset's pace from the shards written in the last
+    :data:`RATE_WINDOW_SECONDS` (their files' times) and after ``since`` (the driver's start,
+    when known): ``shards_per_hour`` and ``eta_seconds`` for the ``left`` shards; None with
+    fewer than three such shards."""
+    now = time.time() if now is None else now
+    start = now - RATE_WINDOW_SECONDS
+    if isinstance(since, (int, float)):
+        start = max(start, since)
+    times = sorted(
+        t for path in Path(output).glob("*/shard-*.tar") if (t := path.stat().st_mtime) >= start
+    )
+    if len(times) < 3 or times[-1] <= times[0]:
         return None
-    start = min(span[0] for span, _ in spans)
-    seconds = spans[-1][0][1] - start
-    return sum(samples for _, samples in spans) / seconds if seconds > 0 else None
+    per_second = (len(times) - 1) / (times[-1] - times[0])
+    return {"shards_per_hour": round(3600 * per_second, 1), "eta_seconds": round(left / per_second)}
 
 
 @dataclass(frozen=True)
 class DatasetProgress:
     """Every split of one dataset config (:func:`dataset_progress`).
 
-    ``pace``: instances per wall-clock second over the last shards made, in any split
-    (:func:`recent_pace`); None before two shards are timed.
+    ``eta``: the pace of the shards written lately and the wall time left at it
+    (:func:`dataset_eta`: ``shards_per_hour``, ``eta_seconds``); None when too few shards
+    came lately (no job running, or one just started).
     """
 
     splits: tuple[SplitProgress, ...]
-    pace: float | None = None
+    eta: dict | None = None
 
     @property
     def shards_made(self) -> int:
@@ -109,14 +114,6 @@ class DatasetProgress:
         )
         return seconds / 3600
 
-    @property
-    def wall_hours_left(self) -> float | None:
-        """Wall-clock hours the missing instances take at the recent :attr:`pace` (what the
-        job's workers made together lately; splits that audit more cost more than that)."""
-        if not self.pace:
-            return None
-        return sum(s.instances_left for s in self.splits) / self.pace / 3600
-
     def line(self) -> str:
         """One line for the job's start: what is made and the work left."""
         made = f"{self.shards_made} of {self.shards} shards made"
@@ -137,8 +134,8 @@ class DatasetProgress:
             "shards": self.shards,
             "seconds_per_instance": _rounded(self.seconds_per_instance, 4),
             "worker_hours_left": _rounded(hours, 2),
-            "recent_instances_per_second": _rounded(self.pace, 3),
-            "wall_hours_left_at_recent_pace": _rounded(self.wall_hours_left, 2),
+            "shards_per_hour": self.eta["shards_per_hour"] if self.eta else None,
+            "eta_seconds": self.eta["eta_seconds"] if self.eta else None,
             "splits": {
                 s.split: {
                     "shards_made": s.shards_made,
@@ -162,14 +159,13 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
     Only shards the manifest lists count, and only their timing sidecars: a
     sidecar whose shard was interrupted before it was listed is left out.
     """
-    splits, entries = [], []
+    splits = []
     for split, instances in split_sizes(config).items():
         total = shard_count(config, split)
         if not total:
             continue
         directory = Path(config.output) / split
         made = read_manifest(directory)
-        entries.extend(made.values())
         splits.append(
             SplitProgress(
                 split,
@@ -180,7 +176,8 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
                 _seconds_per_instance(directory, made),
             )
         )
-    return DatasetProgress(tuple(splits), recent_pace(entries))
+    left = sum(s.shards - s.shards_made for s in splits)
+    return DatasetProgress(tuple(splits), dataset_eta(config.output, left))
 
 
 def _seconds_per_instance(directory: Path, made: dict) -> float | None:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from pipeline.dataset.config import ConfigError
 from pipeline.dataset.make import lock_holder
+from pipeline.dataset.progress import dataset_eta
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
 from pipeline.experiment.spec import Plan, ShipStep, TableStep, TrainingStep
@@ -24,10 +25,6 @@ from rex.atomic import write_atomic
 from rex.wall_time import wall_time
 
 DRIVER = "driver.json"  # what the running driver last said: pid, in-flight steps, time
-#: a running dataset's pace is read from the shards it wrote in this window, and only from
-#: those its current driver wrote: a window reaching back past a restart would count the
-#: hours nothing ran (an ETA of days for a job hours from done)
-RATE_WINDOW_SECONDS = 1800.0
 
 
 def experiment_dir(plan: Plan) -> Path:
@@ -212,26 +209,6 @@ def _table_reason(table: TableStep, datasets: dict, trainings: dict) -> str:
     if left:
         return f"waiting for {len(left)} of {len(table.trainings)} trainings ({', '.join(left)})"
     return _dataset_reason(table.dataset.name, datasets[table.dataset.name]) or "waiting its turn"
-
-
-def dataset_eta(
-    output: str | Path, left: int, now: float | None = None, since: float | None = None
-) -> dict | None:
-    """A running dataset's pace from the shards written in the last
-    :data:`RATE_WINDOW_SECONDS` (their files' times) and after ``since`` (the driver's start,
-    when known): ``shards_per_hour`` and ``eta_seconds`` for the ``left`` shards; None with
-    fewer than three such shards."""
-    now = time.time() if now is None else now
-    start = now - RATE_WINDOW_SECONDS
-    if isinstance(since, (int, float)):
-        start = max(start, since)
-    times = sorted(
-        t for path in Path(output).glob("*/shard-*.tar") if (t := path.stat().st_mtime) >= start
-    )
-    if len(times) < 3 or times[-1] <= times[0]:
-        return None
-    per_second = (len(times) - 1) / (times[-1] - times[0])
-    return {"shards_per_hour": round(3600 * per_second, 1), "eta_seconds": round(left / per_second)}
 
 
 def ship_state(step: ShipStep, in_flight: set[str]) -> dict:

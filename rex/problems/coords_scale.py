@@ -30,3 +30,27 @@ def unit_square(coords: np.ndarray) -> np.ndarray:
     if extent == 0.0:  # every node at one point
         return np.zeros_like(coords, dtype=float)
     return (coords - low) / extent
+
+
+def in_other_frame(instance, factor: float, shift: tuple[float, float] = (0.0, 0.0)):
+    """``instance`` in another frame: coordinates ``coords * factor + shift``, time windows
+    times ``factor`` (travel times, from the coordinates, scale with them), every other field
+    as it was. The same problem, its routes and labels the same: what a file of another scale
+    holds.
+
+    Raises
+    ------
+    ValueError
+        When ``instance`` has no coordinates (a travel-time matrix has no frame to move).
+    """
+    import dataclasses
+
+    if instance.coords is None:
+        raise ValueError("an instance without coordinates has no frame to move")
+    changes = {"coords": instance.coords * factor + np.asarray(shift, dtype=float)}
+    if getattr(instance, "windows", None) is not None:
+        changes["windows"] = instance.windows * factor
+    fields = {f.name for f in dataclasses.fields(instance) if f.init}
+    kept = {name: getattr(instance, name) for name in fields if name not in changes}
+    kept.pop("travel_time", None)  # recomputed from the moved coordinates
+    return type(instance)(**kept, **changes)

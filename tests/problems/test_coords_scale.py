@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from rex.problems import generate
-from rex.problems.coords_scale import in_unit_square, unit_square
+from rex.problems.coords_scale import in_other_frame, in_unit_square, unit_square
 from tests.conftest import feasible_route
 
 
@@ -31,17 +29,6 @@ def test_every_node_at_one_point_reads_as_the_origin():
     assert unit_square(np.full((4, 2), 7.0)).tolist() == [[0.0, 0.0]] * 4
 
 
-def scaled(instance, factor):
-    """``instance`` with coordinates, and the windows their travel times meet, times ``factor``."""
-    changes = {"coords": instance.coords * factor}
-    if getattr(instance, "windows", None) is not None:
-        changes["windows"] = instance.windows * factor
-    fields = {f.name for f in dataclasses.fields(instance) if f.init}
-    kept = {name: getattr(instance, name) for name in fields if name not in changes}
-    kept.pop("travel_time", None)  # recomputed from the scaled coordinates
-    return type(instance)(**kept, **changes)
-
-
 @pytest.mark.parametrize("problem", ["tsptw", "pctsp", "pctsptw", "cvrp"])
 def test_the_classifier_reads_the_same_coordinates_at_any_scale_outside_the_square(problem):
     """x10 and x1000 give the same coordinate features, one route or many at once."""
@@ -52,7 +39,7 @@ def test_the_classifier_reads_the_same_coordinates_at_any_scale_outside_the_squa
         route = route[: route.index(0, 1) + 1]
     features = {}
     for factor in (10.0, 1000.0):
-        big = scaled(instance, factor)
+        big = in_other_frame(instance, factor)
         nodes, _ = type(big).features_of_many([big], np.array([route]))
         np.testing.assert_allclose(nodes[0], big.node_features(), rtol=1e-6)
         features[factor] = big.node_features()[:, :2]
@@ -60,3 +47,12 @@ def test_the_classifier_reads_the_same_coordinates_at_any_scale_outside_the_squa
     low = instance.coords.min(axis=0)  # moved to the origin, divided by the larger extent
     extent = (instance.coords.max(axis=0) - low).max()
     np.testing.assert_allclose(features[10.0], (instance.coords - low) / extent, rtol=1e-5)
+
+
+def test_an_instance_in_another_frame_has_the_same_routes_costs_scaled():
+    """x1000 and shifted: every route's length is 1000 times, its feasibility the same."""
+    instance = generate("tsptw", 8, 2)
+    route = feasible_route(instance, np.random.default_rng(1), 2)
+    moved = in_other_frame(instance, 1000.0, (135.0, 35.0))
+    np.testing.assert_allclose(moved.distances, 1000 * instance.distances, rtol=1e-9)
+    assert moved.evaluate([route]).feasible == instance.evaluate([route]).feasible

@@ -11,9 +11,9 @@ import pytest
 
 from pipeline.dataset.config import ConfigError, load_config, save_config, saved_config
 from pipeline.dataset.make import make_dataset
-from pipeline.dataset.progress import RECENT_SHARDS, dataset_progress, recent_pace
+from pipeline.dataset.progress import dataset_progress
 from pipeline.dataset.samples import make_shard, read_timings, save_shard
-from pipeline.dataset.shards import ShardEntry, shard_name
+from pipeline.dataset.shards import shard_name
 from rex.cli import main
 from tests.pipeline.conftest import SMALL_TSPTW8
 
@@ -63,38 +63,20 @@ def test_a_shard_that_records_its_making_time_prices_the_rest_by_it(tmp_path):
     assert progress.worker_hours_left == pytest.approx(8 * 6.0 / 3600)
 
 
-def entry(index, made_at, seconds, samples=100):
-    """A manifest entry of a shard of ``samples`` made in ``seconds`` up to ``made_at``."""
-    return ShardEntry(shard_name(index), samples, 1, "h", 0, 0, "c", made_at=made_at,
-                      seconds=seconds)  # fmt: skip
-
-
-def test_the_recent_pace_counts_shards_made_side_by_side_once():
-    """Two workers, each a shard of 100 in 40 s, four rounds: 800 instances in 160 s."""
-    entries = [entry(2 * r + w, 1000.0 + 40 * (r + 1), 40.0) for r in range(4) for w in range(2)]
-    assert recent_pace(entries) == pytest.approx(800 / 160)
-
-
-def test_the_recent_pace_follows_the_last_shards_only():
-    """A slow start (200 s a shard) is forgotten once RECENT_SHARDS fast shards follow it."""
-    slow = [entry(i, 200.0 * (i + 1), 200.0) for i in range(10)]
-    fast = [entry(10 + i, 2000.0 + 20.0 * (i + 1), 20.0) for i in range(RECENT_SHARDS)]
-    assert recent_pace(slow + fast) == pytest.approx(100 / 20)
-    assert recent_pace(fast[:1]) is None and recent_pace([entry(0, 5.0, None)]) is None
-
-
-def test_the_wall_hours_left_are_the_instances_left_at_the_recent_pace(tmp_path):
-    """Two of five shards made: the 6 instances left at the measured pace; none before."""
+def test_shards_written_lately_give_the_pace_and_the_wall_time_left(tmp_path):
+    """Three of five shards just written: the experiment status's own pace and ETA for the
+    two left; a new output, none."""
     config = load_config(None, [*SMALL, f"output={tmp_path}"])
     for index in range(2):
-        save_shard(config, make_shard(config, "train", index), seconds=10.0)
+        save_shard(config, make_shard(config, "train", index), seconds=1.0)
+    save_shard(config, make_shard(config, "val", 0), seconds=1.0)
     progress = dataset_progress(config)
-    assert progress.pace is not None and progress.pace > 0
-    assert progress.wall_hours_left == pytest.approx(6 / progress.pace / 3600)
-    assert (
-        dataset_progress(load_config(None, [*SMALL, f"output={tmp_path / 'new'}"])).wall_hours_left
-        is None
-    )
+    assert progress.eta is not None and progress.eta["shards_per_hour"] > 0
+    hours = 2 / progress.eta["shards_per_hour"]  # the two shards left at that pace
+    assert progress.eta["eta_seconds"] == pytest.approx(3600 * hours, rel=0.05, abs=1)
+    summary = progress.as_dict()
+    assert summary["eta_seconds"] == progress.eta["eta_seconds"]
+    assert dataset_progress(load_config(None, [*SMALL, f"output={tmp_path / 'new'}"])).eta is None
 
 
 def test_rex_data_progress_prints_the_summary_of_a_config(one_shard_made, capsys):

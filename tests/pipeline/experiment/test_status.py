@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.dataset.progress import dataset_eta
 from pipeline.experiment.spec import load_experiment
-from pipeline.experiment.status import dataset_eta, experiment_status, status_line, write_driver
+from pipeline.experiment.status import experiment_status, status_line, write_driver
 from tests.pipeline.experiment.test_runner import tiny_config
 
 
