@@ -64,6 +64,11 @@ def register(subparsers) -> None:
         metavar="DIR | OVERRIDE",
         help="the dataset directory, or with --config the same overrides",
     )
+    progress.add_argument(
+        "--line",
+        action="store_true",
+        help="one line of text (made, left, ETA, the job) instead of the JSON summary",
+    )
     progress.set_defaults(handler=_progress)
 
 
@@ -173,7 +178,7 @@ def _split_stats(directory: Path) -> dict:
     }
 
 
-def _progress(args: argparse.Namespace) -> dict:
+def _progress(args: argparse.Namespace) -> dict | None:
     from pipeline.dataset.config import load_config, saved_config
     from pipeline.dataset.make import lock_holder
     from pipeline.dataset.progress import dataset_progress
@@ -189,4 +194,9 @@ def _progress(args: argparse.Namespace) -> dict:
         )
     # whether a job is making it now: shards that stopped coming mean a stopped job, or a slow one
     made_by = lock_holder(config.output)
-    return {"output": config.output, "being_made_by": made_by, **dataset_progress(config).as_dict()}
+    progress = dataset_progress(config)
+    if args.line:
+        by = f"being made by pid {made_by}" if made_by is not None else "no job is making it"
+        print(f"{config.output}: {progress.line()}; {by}", flush=True)
+        return None
+    return {"output": config.output, "being_made_by": made_by, **progress.as_dict()}

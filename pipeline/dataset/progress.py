@@ -16,6 +16,7 @@ from pathlib import Path
 from pipeline.dataset.config import DataConfig
 from pipeline.dataset.samples import read_timings, shard_count, split_sizes
 from pipeline.dataset.shards import read_manifest
+from rex.wall_time import wall_time
 
 
 @dataclass(frozen=True)
@@ -115,16 +116,23 @@ class DatasetProgress:
         return seconds / 3600
 
     def line(self) -> str:
-        """One line for the job's start: what is made and the work left."""
+        """One line: what is made and the work left, and the wall time left at the recent
+        pace while shards keep coming (the job's start line, ``rex data progress --line``)."""
         made = f"{self.shards_made} of {self.shards} shards made"
         hours, rate = self.worker_hours_left, self.seconds_per_instance
         if hours is None:
             return f"{made}; no rate measured yet"
         left = sum(s.instances_left for s in self.splits)
-        return (
+        line = (
             f"{made}; {left:,} instances left, about {hours:.1f} worker-hours at the "
             f"{rate:.3f} s per instance measured so far"
         )
+        if self.eta is not None:
+            line += (
+                f"; {self.eta['shards_per_hour']:g} shards/h lately: ETA "
+                f"{wall_time(self.eta['eta_seconds'])}"
+            )
+        return line
 
     def as_dict(self) -> dict:
         """JSON-ready summary (``rex data progress``)."""

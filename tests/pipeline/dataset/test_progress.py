@@ -91,6 +91,23 @@ def test_rex_data_progress_prints_the_summary_of_a_config(one_shard_made, capsys
     assert out["worker_hours_left"] is not None
 
 
+def test_rex_data_progress_line_gives_the_eta_and_who_makes_it(tmp_path, capsys):
+    """--line: one line with the shards made, the ETA at the recent pace, and no job holding
+    the lock; before three shards came lately there is no ETA to give."""
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    save_shard(config, make_shard(config, "train", 0), seconds=1.0)
+    args = ["data", "progress", "--line", "--config", "configs/data/tsptw20.yaml", *SMALL,
+            f"output={tmp_path}"]  # fmt: skip
+    assert main(args) == 0
+    first = capsys.readouterr().out.strip()
+    assert first.startswith(f"{tmp_path}: 1 of 5 shards made; 8 instances left, about ")
+    assert "ETA" not in first and first.endswith("; no job is making it")
+    save_shard(config, make_shard(config, "train", 1), seconds=1.0)
+    save_shard(config, make_shard(config, "val", 0), seconds=1.0)
+    assert main(args) == 0
+    assert " shards/h lately: ETA " in capsys.readouterr().out
+
+
 def test_rex_data_progress_names_a_bad_override(tmp_path, capsys):
     """A key the dataset config does not have is an error in one line."""
     args = ["data", "progress", "--config", "configs/data/tsptw20.yaml", "splits.nope=3"]
