@@ -118,8 +118,8 @@ def model_card(record) -> str:
         "",
         f"RouteExplainer's edge classifier (`{variant}`) for {record.problem.upper()} with "
         f"{record.customers} customers: it labels every edge of a route with the intention "
-        f"behind it, as the annotator that made its training labels would. {record.weights} "
-        "weights.",
+        f"behind it, as the annotator that made its training labels would. Weights in "
+        f"{record.weights}.",
         "",
         "## Use",
         "",
