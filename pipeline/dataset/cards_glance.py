@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pipeline.dataset.card import CARD
 from pipeline.dataset.config import DataConfig
-from pipeline.markdown_section import replace_between
+from pipeline.markdown_section import replace_block
 from rex.errors import RexError
 
 START = "<!-- datasets: written by jobs/glance.py from results/datasets/*/README.md -->"
@@ -135,7 +135,4 @@ def datasets_readme(
     RexError
         When the README lacks either marker.
     """
-    new = replace_between(text, START, END, datasets_body(datasets, cards))
-    if new is None:
-        raise RexError(f"{name}: expected the markers {START!r} and {END!r}, in that order")
-    return new
+    return replace_block(text, START, END, datasets_body(datasets, cards), name)

@@ -6,9 +6,9 @@ in half precision when that keeps its test macro-F1 within
 config it was trained and scored on, its data version, the training recipe,
 its Table-1 figure and the macro-F1 and sha256 of each of the first test shards) and
 a model card (:mod:`pipeline.operations.model_card`). :func:`check` regenerates the
-test split, or its first ``k`` shards (datasets are pure functions of config, split and index), scores the
-shipped classifier and compares: each shard's macro-F1 equal to the recorded
-one, the whole split's within :data:`FULL_TOLERANCE` of the row. A regenerated
+test split, or its first ``k`` shards (datasets are pure functions of config, split and
+index), scores the shipped classifier and compares: each shard's macro-F1 equal to the
+recorded one, the whole split's within :data:`FULL_TOLERANCE` of the row. A regenerated
 shard whose sha256 is not the recorded one is named: there the machine made other
 data from the same config, and a figure that differs says nothing of the model.
 """

@@ -66,10 +66,7 @@ def fit_of(name: str, history: dict | None) -> Fit | None:
         ``{"max_epochs": ..., "epochs": [{"epoch", "train_loss", "val_loss",
         "train_macro_f1", "val_macro_f1", ...}, ...]}`` as the training writes it.
     """
-    rows = sorted(
-        (r for r in (history or {}).get("epochs", []) if r.get("val_macro_f1") is not None),
-        key=lambda r: r["epoch"],
-    )
+    rows = _validated(history)
     if not rows:
         return None
     kept = max(rows, key=lambda r: (r["val_macro_f1"], -r["epoch"]))
@@ -92,10 +89,18 @@ def fit_of(name: str, history: dict | None) -> Fit | None:
 
 def fit_points(history: dict | None) -> list[tuple[int, float | None, float]]:
     """``(epoch, training macro-F1 or None, validation macro-F1)`` of every validated epoch."""
-    return sorted(
+    return [
         (int(r["epoch"]), r.get("train_macro_f1"), float(r["val_macro_f1"]))
-        for r in (history or {}).get("epochs", [])
-        if r.get("val_macro_f1") is not None
+        for r in _validated(history)
+    ]
+
+
+def _validated(history: dict | None) -> list[dict]:
+    """The history's rows with a validation figure, by epoch (a resumed epoch's row may have
+    been appended after later ones)."""
+    return sorted(
+        (r for r in (history or {}).get("epochs", []) if r.get("val_macro_f1") is not None),
+        key=lambda r: r["epoch"],
     )
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.markdown_section import replace_between
+from pipeline.markdown_section import replace_block
 from rex.atomic import write_atomic
 from rex.errors import RexError
 
@@ -112,10 +112,7 @@ def glance_readme(text: str, results: str | Path, name: str = "README") -> str:
     RexError
         When the README lacks either marker.
     """
-    new = replace_between(text, START, END, glance_body(results))
-    if new is None:
-        raise RexError(f"{name}: expected the markers {START!r} and {END!r}, in that order")
-    return new
+    return replace_block(text, START, END, glance_body(results), name)
 
 
 def rewrite_readme(readme: str | Path, results: str | Path) -> bool:

@@ -221,7 +221,8 @@ def table1_markdown(
     from pipeline.table1.evaluation import row_names
 
     rows = [row for d in evaluation_dirs for row in read_rows(d)]
-    runs = {name: read_run(d) for d, name in zip(run_dirs, row_names(run_dirs), strict=True)}
+    names = row_names(run_dirs)
+    runs = {name: read_run(d) for d, name in zip(run_dirs, names, strict=True)}
     size = paper_size(problem, customers)
     difference = task_difference(problem, customers, cvrp_kept, pctsptw_compared)
     lines = [
@@ -275,7 +276,6 @@ def table1_markdown(
         lines += ["", "Notes on the actual-route rows:", "", *notes]
     if any(EMULATED in note for note in notes):
         lines += ["", BF16_REMARK.strip()]
-    names = row_names(run_dirs)
     fits = {name: fit_of(name, read_history(d)) for d, name in zip(run_dirs, names, strict=True)}
     fit_lines = fit_markdown(
         [fit for fit in fits.values() if fit is not None],

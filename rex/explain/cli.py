@@ -94,8 +94,9 @@ def run_app(args) -> None:
 
     if not 0 <= args.port <= 65535:
         raise RexError(f"--port {args.port}: expected 0..65535 (0: any free port)")
-    tour = _tour(args)
-    server = serve(args.port, use_llm=args.llm, tour=tour, classifier=_classifier(args.classifier))
+    server = serve(
+        args.port, use_llm=args.llm, tour=_tour(args), classifier=_classifier(args.classifier)
+    )
     host, port = server.server_address[:2]
     print(f"rex app on http://{host}:{port}/ (Ctrl-C stops it)", flush=True)
     try:
