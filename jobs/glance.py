@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from rex.errors import RexError
 from rex.stopping import run_job
 
 
@@ -32,7 +33,8 @@ def main(argv=None) -> int:
         "--check", action="store_true", help="change nothing; exit 1 when the README is stale"
     )
     args = parser.parse_args(argv)
-    return run_job("glance", lambda: _run(args))
+    # a README that is not there (or not readable) is the user's to fix: one line, exit 2
+    return run_job("glance", lambda: _run(args), errors=(RexError, OSError))
 
 
 def readme_blocks(text: str, args) -> str:

@@ -64,3 +64,14 @@ def test_a_rewrite_keeps_what_stands_outside_the_markers_and_a_missing_marker_is
     readme.write_text("# no markers\n")
     with pytest.raises(RexError, match="expected the markers"):
         rewrite_readme(readme, "results/table1")
+
+
+def test_a_readme_that_is_not_there_is_named_in_one_line(tmp_path):
+    """jobs/glance.py --readme on a missing file: exit 2 and one line naming it, no traceback."""
+    absent = tmp_path / "README.md"
+    done = subprocess.run(
+        [sys.executable, "jobs/glance.py", "--readme", str(absent)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and str(absent) in done.stderr
