@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.markdown_section import replace_block
-from rex.atomic import write_atomic
 from rex.errors import RexError
 
 START = "<!-- glance: written by jobs/glance.py from results/table1/*/table1.md -->"
@@ -113,16 +112,6 @@ def glance_readme(text: str, results: str | Path, name: str = "README") -> str:
         When the README lacks either marker.
     """
     return replace_block(text, START, END, glance_body(results), name)
-
-
-def rewrite_readme(readme: str | Path, results: str | Path) -> bool:
-    """Put :func:`glance_body` between the README's markers; whether the file changed."""
-    text = Path(readme).read_text()
-    new = glance_readme(text, results, str(readme))
-    if new == text:
-        return False
-    write_atomic(readme, new)
-    return True
 
 
 def _cell(row: GlanceRow, figures: tuple[str, str] | None) -> str:

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from pipeline.table1.glance import END, START, glance_block, rewrite_readme, table_figures
+from pipeline.table1.glance import END, START, glance_block, glance_readme, table_figures
 from rex.errors import RexError
 
 
@@ -51,19 +51,14 @@ def test_a_size_appears_with_its_first_table_and_missing_cells_are_dashes(tmp_pa
     )
 
 
-def test_a_rewrite_keeps_what_stands_outside_the_markers_and_a_missing_marker_is_named(tmp_path):
-    """rewrite_readme changes only the block between the markers; without them it says which."""
-    readme = tmp_path / "README.md"
-    readme.write_text(f"# kept\n\n{START}\nold table\n{END}\n\nkept too\n")
-    assert rewrite_readme(readme, "results/table1")
-    text = readme.read_text()
-    assert text.startswith(f"# kept\n\n{START}\n| N = 20 |") and text.endswith(
-        f"{END}\n\nkept too\n"
-    )
-    assert not rewrite_readme(readme, "results/table1")  # current: unchanged
-    readme.write_text("# no markers\n")
+def test_the_glance_keeps_what_stands_outside_the_markers_and_a_missing_marker_is_named():
+    """glance_readme changes only the block between the markers; without them it says which."""
+    text = f"# kept\n\n{START}\nold table\n{END}\n\nkept too\n"
+    new = glance_readme(text, "results/table1")
+    assert new.startswith(f"# kept\n\n{START}\n| N = 20 |") and new.endswith(f"{END}\n\nkept too\n")
+    assert glance_readme(new, "results/table1") == new  # current: unchanged
     with pytest.raises(RexError, match="expected the markers"):
-        rewrite_readme(readme, "results/table1")
+        glance_readme("# no markers\n", "results/table1")
 
 
 def test_a_readme_that_is_not_there_is_named_in_one_line(tmp_path):
