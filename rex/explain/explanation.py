@@ -12,6 +12,7 @@ from rex.explain.values import Comparison, EdgeIntention, RouteValues, compare, 
 from rex.problems.base import Routes, RoutingInstance
 from rex.problems.compared import CLASS_NAMES
 from rex.problems.coords_scale import in_unit_square
+from rex.problems.prizes import prize_frame
 from rex.solvers import ExactTSPTWSolver, OrToolsSolver, PyVrpSolver, Solution, Solver
 from rex.solvers.chain import SolverChain
 
@@ -197,13 +198,21 @@ def size_note(classifier, instance: RoutingInstance) -> str | None:
 
 def scale_note(instance: RoutingInstance) -> str | None:
     """The note for coordinates outside the unit square the classifier was trained on, which
-    it reads moved and scaled into it; None when it reads them unchanged (or has none)."""
+    it reads moved and scaled into it, and for prizes in other units than its training's
+    (:func:`rex.problems.prizes.prize_frame`); None when it reads everything unchanged."""
+    notes = []
     coords = instance.coords
-    if coords is None or in_unit_square(coords):
-        return None
-    width, height = coords.max(axis=0) - coords.min(axis=0)
-    return (
-        "The classifier was trained on coordinates in the unit square; this instance's span "
-        f"{width:.4g} by {height:.4g}, so it read them moved and scaled into it (one factor "
-        "for both axes, shapes kept)."
-    )
+    if coords is not None and not in_unit_square(coords):
+        width, height = coords.max(axis=0) - coords.min(axis=0)
+        paid = " and its penalties by the same factor" if instance.has_prizes else ""
+        notes.append(
+            "The classifier was trained on coordinates in the unit square; this instance's "
+            f"span {width:.4g} by {height:.4g}, so it read them moved and scaled into it (one "
+            f"factor for both axes, shapes kept){paid}."
+        )
+    if instance.has_prizes and (prize := prize_frame(instance)[0]) != 1.0:
+        notes.append(
+            "The classifier was trained on a min_prize of at most 1; this instance asks for "
+            f"{prize:.6g}, so it read every prize relative to it."
+        )
+    return " ".join(notes) or None

@@ -20,23 +20,41 @@ def in_unit_square(coords: np.ndarray) -> bool:
     return bool(coords.size == 0 or (coords.min() >= 0.0 and coords.max() <= 1.0))
 
 
+def unit_square_extent(coords: np.ndarray) -> float:
+    """What :func:`unit_square` divides by: 1.0 inside the unit square, else the larger extent
+    (x or y) of ``coords`` (1.0 when every node stands at one point).
+
+    Travel costs shrink by the same factor, so values in their units (PCTSP's penalties) are
+    read divided by it too.
+    """
+    if in_unit_square(coords):
+        return 1.0
+    extent = float((coords.max(axis=0) - coords.min(axis=0)).max())
+    return extent if extent > 0.0 else 1.0
+
+
 def unit_square(coords: np.ndarray) -> np.ndarray:
     """``coords`` unchanged inside the unit square, else moved to the origin and divided by
     their larger extent (x or y), so they span [0, 1] on that axis."""
     if in_unit_square(coords):
         return coords
     low = coords.min(axis=0)
-    extent = float((coords.max(axis=0) - low).max())
-    if extent == 0.0:  # every node at one point
+    if float((coords.max(axis=0) - low).max()) == 0.0:  # every node at one point
         return np.zeros_like(coords, dtype=float)
-    return (coords - low) / extent
+    return (coords - low) / unit_square_extent(coords)
 
 
-def in_other_frame(instance, factor: float, shift: tuple[float, float] = (0.0, 0.0)):
-    """``instance`` in another frame: coordinates ``coords * factor + shift``, time windows
-    times ``factor`` (travel times, from the coordinates, scale with them), every other field
-    as it was. The same problem, its routes and labels the same: what a file of another scale
-    holds.
+def in_other_frame(
+    instance,
+    factor: float,
+    shift: tuple[float, float] = (0.0, 0.0),
+    *,
+    prize_factor: float = 1.0,
+):
+    """``instance`` in another frame: coordinates ``coords * factor + shift``; time windows
+    and penalties times ``factor`` (travel times and costs, from the coordinates, scale with
+    them); prizes and ``min_prize`` times ``prize_factor``; every other field as it was. The
+    same problem, its routes and labels the same: what a file of another scale holds.
 
     Raises
     ------
@@ -50,6 +68,10 @@ def in_other_frame(instance, factor: float, shift: tuple[float, float] = (0.0, 0
     changes = {"coords": instance.coords * factor + np.asarray(shift, dtype=float)}
     if getattr(instance, "windows", None) is not None:
         changes["windows"] = instance.windows * factor
+    if getattr(instance, "has_prizes", False):
+        changes["penalties"] = instance.penalties * factor
+        changes["prizes"] = instance.prizes * prize_factor
+        changes["min_prize"] = instance.min_prize * prize_factor
     fields = {f.name for f in dataclasses.fields(instance) if f.init}
     kept = {name: getattr(instance, name) for name in fields if name not in changes}
     kept.pop("travel_time", None)  # recomputed from the moved coordinates

@@ -20,7 +20,9 @@ from rex.problems.prizes import (
     cap_min_prize,
     draw_prizes,
     prize_features_many,
+    prize_node_columns,
     prize_objective,
+    prize_state_columns,
     prize_states,
     validate_prize_fields,
 )
@@ -93,15 +95,16 @@ class PCTSPInstance(RoutingInstance):
         return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)
 
     def node_features(self) -> np.ndarray:
-        """``[x, y, ρ, β]`` per node, unscaled."""
-        return np.column_stack([self._coords_for_features(), self.prizes, self.penalties]).astype(
+        """``[x, y, ρ, β]`` per node, unscaled in the training frame
+        (:func:`~rex.problems.prizes.prize_frame`)."""
+        return np.column_stack([self._coords_for_features(), *prize_node_columns(self)]).astype(
             np.float32
         )
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:
         """``[P_t, B_t]`` per edge: prize collected and penalty still open at the edge's tail."""
         states, _ = self.walk(route)
-        return np.column_stack([states.prize[:-1], states.penalty[:-1]]).astype(np.float32)
+        return prize_state_columns(self, states.prize, states.penalty).astype(np.float32)
 
     @classmethod
     def features_of_many(

@@ -21,7 +21,9 @@ from rex.problems.prizes import (
     cap_min_prize,
     draw_prizes,
     prize_features_many,
+    prize_node_columns,
     prize_objective,
+    prize_state_columns,
     prize_states,
     validate_prize_fields,
 )
@@ -127,20 +129,19 @@ class PCTSPTWInstance(RoutingInstance):
         return prize_objective(length, unvisited, self.prizes, self.penalties, self.min_prize)
 
     def node_features(self) -> np.ndarray:
-        """``[x, y, ρ, β, e', l']``: prizes raw, windows as for TSPTW."""
+        """``[x, y, ρ, β, e', l']``: prizes as for PCTSP, windows as for TSPTW."""
         low, high = self.window_scale
         scaled = (np.clip(self.windows, 0.0, None) - low) / (high - low)
         return np.column_stack(
-            [self._coords_for_features(), self.prizes, self.penalties, scaled]
+            [self._coords_for_features(), *prize_node_columns(self), scaled]
         ).astype(np.float32)
 
     def state_features(self, route: Sequence[int]) -> np.ndarray:
         """``[P_t, B_t, τ']`` per edge."""
         low, high = self.window_scale
         states, _ = self.walk(route)
-        return np.column_stack(
-            [states.prize[:-1], states.penalty[:-1], (states.time[:-1] - low) / (high - low)]
-        ).astype(np.float32)
+        prizes = prize_state_columns(self, states.prize, states.penalty)
+        return np.column_stack([prizes, (states.time[:-1] - low) / (high - low)]).astype(np.float32)
 
     @classmethod
     def features_of_many(

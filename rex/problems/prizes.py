@@ -14,6 +14,7 @@ import numpy as np
 
 from rex.errors import InstanceError
 from rex.problems.base import FEASIBILITY_TOLERANCE, Violation, as_array, interpolate_table
+from rex.problems.coords_scale import unit_square_extent
 
 # The reference code's tables, interpolated for other N.
 MAX_LENGTH_BY_SIZE = {20: 2.0, 50: 3.0, 100: 4.0}
@@ -96,16 +97,46 @@ def prize_states_many(
     return collected, remaining
 
 
+def prize_frame(instance) -> tuple[float, float]:
+    """What the classifier divides prizes and penalties by: ``(prize, penalty)`` divisors.
+
+    Every generated instance asks for a ``min_prize`` of at most 1 in the unit square, and
+    so did every route a classifier was trained on; both divisors are then 1.0 and its
+    features do not move. An instance in other units is read in those: prizes relative to a
+    ``min_prize`` above 1 (which then reads as 1), penalties, which are paid in travel
+    cost, divided by what its coordinates are
+    (:func:`rex.problems.coords_scale.unit_square_extent`).
+    """
+    prize = instance.min_prize if instance.min_prize > 1.0 else 1.0
+    penalty = 1.0 if instance.coords is None else unit_square_extent(instance.coords)
+    return prize, penalty
+
+
+def prize_node_columns(instance) -> tuple[np.ndarray, np.ndarray]:
+    """Prizes and penalties per node as the classifier reads them (:func:`prize_frame`)."""
+    prize, penalty = prize_frame(instance)
+    return instance.prizes / prize, instance.penalties / penalty
+
+
+def prize_state_columns(instance, collected: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+    """``[P_t, B_t]`` per edge from the walk's prize states, read as :func:`prize_frame` says."""
+    prize, penalty = prize_frame(instance)
+    return np.column_stack([collected[:-1] / prize, remaining[:-1] / penalty])
+
+
 def prize_features_many(instances: Sequence, routes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Prizes and penalties per node ``(B, n, 2)`` and ``[P_t, B_t]`` per step ``(B, T, 2)``.
 
-    The node and state columns PCTSP and PCTSPTW share, for instances of one size.
+    The node and state columns PCTSP and PCTSPTW share, for instances of one size, read as
+    :func:`prize_frame` says (the same values as the one-route columns).
     """
     prizes = np.stack([instance.prizes for instance in instances])
     penalties = np.stack([instance.penalties for instance in instances])
     collected, remaining = prize_states_many(routes, prizes, penalties)
-    nodes = np.stack([prizes, penalties], axis=2)
-    return nodes, np.stack([collected[:, :-1], remaining[:, :-1]], axis=2)
+    frames = np.array([prize_frame(instance) for instance in instances])
+    prize, penalty = frames[:, 0, None], frames[:, 1, None]
+    nodes = np.stack([prizes / prize, penalties / penalty], axis=2)
+    return nodes, np.stack([collected[:, :-1] / prize, remaining[:, :-1] / penalty], axis=2)
 
 
 def prize_objective(

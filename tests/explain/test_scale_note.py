@@ -63,3 +63,17 @@ def test_no_note_without_a_classifier_or_inside_the_unit_square(shipped, kyoto_q
 
     generated = explain(instance, routes, WhyNotQuestion(0, 1, routes[0][2]), classifier=shipped)
     assert generated.scale_note is None
+
+
+def test_the_note_names_penalties_and_prizes_read_in_the_training_frame():
+    """A PCTSP instance x100 with prizes x40: both notes; the generated original: none."""
+    from rex.explain.explanation import scale_note
+    from rex.problems import generate
+    from rex.problems.coords_scale import in_other_frame
+
+    instance = generate("pctsp", 10, 3)
+    assert scale_note(instance) is None
+    note = scale_note(in_other_frame(instance, 100.0, prize_factor=40.0))
+    assert "and its penalties by the same factor" in note
+    assert f"asks for {40.0 * instance.min_prize:.6g}, so it read every prize relative" in note
+    assert "penalties" not in scale_note(in_other_frame(generate("tsptw", 10, 3), 100.0))
