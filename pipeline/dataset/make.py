@@ -191,6 +191,21 @@ def lock_holder(output: str | os.PathLike) -> int | None:
     return None
 
 
+def lock_held_since(output: str | os.PathLike) -> float | None:
+    """When the job holding ``<output>/.lock`` now took it (Unix time), else None.
+
+    The holder writes its pid into the file as it takes the lock, so the file's time is the
+    job's start: a pace read from shards written since then leaves out the hours before a
+    restart, when nothing ran.
+    """
+    if lock_holder(output) is None:
+        return None
+    try:
+        return (Path(output) / ".lock").stat().st_mtime
+    except OSError:
+        return None
+
+
 # --------------------------------------------------------------------------- makers
 
 

@@ -185,7 +185,11 @@ def dataset_progress(config: DataConfig) -> DatasetProgress:
             )
         )
     left = sum(s.shards - s.shards_made for s in splits)
-    return DatasetProgress(tuple(splits), dataset_eta(config.output, left))
+    from pipeline.dataset.make import lock_held_since
+
+    # only the running job's shards: a pace reaching back past a restart counts hours of nothing
+    eta = dataset_eta(config.output, left, since=lock_held_since(config.output))
+    return DatasetProgress(tuple(splits), eta)
 
 
 def _seconds_per_instance(directory: Path, made: dict) -> float | None:

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from pipeline.dataset.config import ConfigError
-from pipeline.dataset.make import lock_holder
+from pipeline.dataset.make import lock_held_since, lock_holder
 from pipeline.dataset.progress import dataset_eta
 from pipeline.dataset.samples import missing_shards, shard_count
 from pipeline.experiment.sizes import SizeStep
@@ -146,7 +146,8 @@ def experiment_status(plan: Plan) -> dict:
         datasets[step.name] = {"state": state, "shards": total - left, "of": total}
         if other is not None:
             datasets[step.name]["by"] = f"another job (pid {other})"
-        since = driver.get("started") if other is None else None  # its pace is not ours
+        # another job's pace counts from when it took the dataset's lock, ours from our start
+        since = driver.get("started") if other is None else lock_held_since(step.config.output)
         if state == "running" and (eta := dataset_eta(step.config.output, left, since=since)):
             datasets[step.name].update(eta)
         if state != "running" and (reason := _audit_verdict(step.config, left)):

@@ -79,6 +79,31 @@ def test_shards_written_lately_give_the_pace_and_the_wall_time_left(tmp_path):
     assert dataset_progress(load_config(None, [*SMALL, f"output={tmp_path / 'new'}"])).eta is None
 
 
+def test_a_running_job_is_paced_by_its_own_shards_not_those_before_its_restart(tmp_path):
+    """Two shards ten minutes old, then a job takes the lock and writes three: the pace is
+    the new job's alone; without the lock, the ten idle minutes count."""
+    import time
+
+    from pipeline.dataset.make import lock_held_since, output_lock
+
+    config = load_config(None, [*SMALL, f"output={tmp_path}"])
+    for index, age in ((0, 600), (1, 590)):
+        save_shard(config, make_shard(config, "train", index), seconds=1.0)
+        written = time.time() - age
+        os.utime(tmp_path / "train" / shard_name(index), (written, written))
+    assert lock_held_since(tmp_path) is None
+    with output_lock(tmp_path):
+        started = lock_held_since(tmp_path)
+        assert started is not None and abs(started - time.time()) < 60
+        for split in ("val", "test", "cf"):
+            save_shard(config, make_shard(config, split, 0), seconds=1.0)
+        running = dataset_progress(config).eta
+    idle_counted = dataset_progress(config).eta  # the lock let go: every recent shard counts
+    assert running is not None and idle_counted is not None
+    assert idle_counted["shards_per_hour"] < 40  # 4 gaps over 600 s: 24 an hour
+    assert running["shards_per_hour"] > 10 * idle_counted["shards_per_hour"]
+
+
 def test_rex_data_progress_prints_the_summary_of_a_config(one_shard_made, capsys):
     """The command takes the job's config and overrides and prints JSON per split."""
     args = ["data", "progress", *SMALL, f"output={one_shard_made.output}"]
