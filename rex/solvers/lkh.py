@@ -136,6 +136,11 @@ class LkhOptions:
             raise UnsupportedError(
                 f"LKH exact_max_free must be an integer in 0..9, got {self.exact_max_free!r}"
             )
+        for name in ("cvrp_patching", "contract_prefix"):
+            if not isinstance(getattr(self, name), bool):
+                raise UnsupportedError(
+                    f"LKH {name} must be true or false, got {getattr(self, name)!r}"
+                )
         for name in ("patching_a", "patching_c", "seed"):
             _check_int(name, getattr(self, name), 0, "a non-negative integer")
         if self.candidate_set not in _CANDIDATE_SETS:

@@ -101,6 +101,8 @@ def test_bad_lkh_options_are_named(name):
         ("scale", 0),
         ("seed", 2**40),
         ("runs", True),
+        ("contract_prefix", "yes"),
+        ("cvrp_patching", 1),
     ],
 )
 def test_an_option_lkh_would_die_on_is_refused(name, value):
