@@ -47,15 +47,69 @@ def _memory_dir() -> str | None:
     return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
 
 
+#: a left-behind LKH directory is swept once it has been untouched this long (seconds): far
+#: longer than one call, whose files are written just before LKH reads them
+STALE_WORKDIR_SECONDS = 3600.0
+
+
 def _workdir() -> str:
-    """This process's LKH directory (created once, in memory when possible; removed at exit)."""
+    """This process's LKH directory (created once, in memory when possible; removed at exit).
+
+    A process that is killed (a Ray worker, a ``kill -9``) never runs its exit handler, so
+    its directory stays behind, in memory under ``/dev/shm``; the first LKH call of every
+    process sweeps those of processes that are gone and untouched for an hour
+    (:func:`sweep_stale_workdirs`). If its own directory was swept while it sat idle that
+    long, it is made again before the next call writes into it.
+    """
     pid = os.getpid()
     with _workdir_lock:
         if pid not in _workdirs:
+            sweep_stale_workdirs(_memory_dir() or tempfile.gettempdir())
             path = tempfile.mkdtemp(prefix=f"rex-lkh-{pid}-", dir=_memory_dir())
             _workdirs[pid] = path
             atexit.register(shutil.rmtree, path, True)
+        os.makedirs(_workdirs[pid], exist_ok=True)
         return _workdirs[pid]
+
+
+def sweep_stale_workdirs(parent: str, now: float | None = None) -> list[str]:
+    """Remove the ``rex-lkh-<pid>-*`` directories under ``parent`` whose process is gone and
+    whose files are all older than :data:`STALE_WORKDIR_SECONDS`; the removed paths.
+
+    Both tests must hold: a process of another pid namespace (a container sharing
+    ``/dev/shm``) may look gone from here, but a live one rewrites its files at every call.
+    """
+    import time
+
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        entries = [e for e in os.scandir(parent) if e.name.startswith("rex-lkh-") and e.is_dir()]
+    except OSError:
+        return removed
+    for entry in entries:
+        pid_text = entry.name.split("-")[2]
+        if not pid_text.isdigit() or _alive(int(pid_text)):
+            continue
+        try:
+            times = [entry.stat().st_mtime] + [f.stat().st_mtime for f in os.scandir(entry.path)]
+        except OSError:
+            continue
+        if now - max(times) > STALE_WORKDIR_SECONDS:
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(entry.path)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (as seen from this pid namespace)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
 
 
 @dataclass(frozen=True)

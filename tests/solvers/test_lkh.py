@@ -162,3 +162,29 @@ def test_a_prefix_lkh_breaks_is_completed_exactly():
     labels = annotate(instance, solution, annotator).labels
     assert annotator.solver.prefix_fallbacks >= 1
     assert labels == annotate(instance, solution, make_annotator("exact")).labels
+
+
+def test_left_behind_workdirs_of_gone_processes_are_swept_after_an_hour(tmp_path):
+    """A killed process's directory goes once an hour old; a fresh one, or a live pid's, stays."""
+    import subprocess
+    import time
+
+    from rex.solvers.lkh import STALE_WORKDIR_SECONDS, sweep_stale_workdirs
+
+    dead_pid = subprocess.Popen(["true"])  # its pid is free once it is reaped
+    dead_pid.wait()
+    old, fresh, live = (
+        tmp_path / f"rex-lkh-{dead_pid.pid}-old",
+        tmp_path / f"rex-lkh-{dead_pid.pid}-new",
+        tmp_path / f"rex-lkh-{os.getpid()}-mine",
+    )
+    for directory in (old, fresh, live):
+        directory.mkdir()
+        (directory / "problem.txt").write_text("x")
+    stale = time.time() - STALE_WORKDIR_SECONDS - 60
+    for directory in (old, live):
+        os.utime(directory / "problem.txt", (stale, stale))
+        os.utime(directory, (stale, stale))
+    (tmp_path / "someone-else").mkdir()
+    assert sweep_stale_workdirs(str(tmp_path)) == [str(old)]
+    assert not old.exists() and fresh.exists() and live.exists()
