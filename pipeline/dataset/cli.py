@@ -38,10 +38,11 @@ def register(subparsers) -> None:
     )
     check.add_argument(
         "--against",
-        metavar="SHA256SUMS",
-        help="also compare every shard's sha256 with a published dataset's SHA256SUMS "
-        "(results/datasets/<name>/SHA256SUMS): is this remade copy the same data, shard by "
-        "shard? Shards not made yet are counted, not failed",
+        metavar="PUBLISHED",
+        help="also compare with a published dataset: its SHA256SUMS (every shard's sha256) "
+        "or, for a card without one, its manifest_summary.json (each split's bytes, seeds "
+        "and audit); results/datasets/<name>/. Is this remade copy the same data? Shards "
+        "and splits not made yet are counted, not failed",
     )
     check.set_defaults(handler=_verify)
     stats = commands.add_parser("stats", help="counts and class ratios of a dataset")
@@ -115,8 +116,12 @@ def _verify(args: argparse.Namespace) -> dict:
 
 def _against(directory: str, published: str) -> dict:
     """The verified dataset's shard hashes against a published ``SHA256SUMS`` (raises on a
-    shard that differs or is not published, naming the first few, with their seeds)."""
+    shard that differs or is not published, naming the first few, with their seeds), or its
+    splits against a published ``manifest_summary.json`` (:func:`_against_summary`)."""
     from pipeline.dataset.shard_sums import compare_sums, read_sums, shard_entries
+
+    if published.endswith(".json"):
+        return _against_summary(directory, published)
 
     entries = shard_entries(directory)
     comparison = compare_sums(
@@ -142,6 +147,27 @@ def _against(directory: str, published: str) -> dict:
             + "; ".join(problems)
         )
     return {"published": published, "matched": comparison.matched, "not_made": comparison.not_made}
+
+
+def _against_summary(directory: str, published: str) -> dict:
+    """Each split against a published manifest summary; raises naming every split and field
+    that differs (a split made only in part is counted as incomplete)."""
+    from pipeline.dataset.summary_check import compare_summary
+
+    matches = compare_summary(directory, published)
+    differing = [m for m in matches if m.state == "differs"]
+    if differing:
+        raise RexError(
+            f"{directory} is not the published dataset ({published}): "
+            + "; ".join(f"{m.split}: " + ", ".join(m.differing) for m in differing)
+        )
+    return {
+        "published": published,
+        "splits": {m.split: m.state for m in matches},
+        "incomplete": {
+            m.split: f"{m.made} of {m.published} shards" for m in matches if m.state == "incomplete"
+        },
+    }
 
 
 def _first_few(names, few: int = 5) -> str:

@@ -1,0 +1,109 @@
+"""A remade dataset checked against a published ``manifest_summary.json``, split by split.
+
+Cards written before ``SHA256SUMS`` existed publish no shard hashes, but each publishes its
+manifest summary: per split, the shards, samples and bytes, the seeds, the config hash and
+data version, the rejections and the exact audit's confusion matrix. A remade split with the
+same figures holds the same instances, routes and labels to every practical purpose (its
+bytes add up the same and its audited labels meet the exact ones the same way). This is what
+``rex data verify DIR --against manifest_summary.json`` compares; ``SHA256SUMS``, where a card
+has it, compares every shard's bytes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from rex.errors import RexError
+
+#: the summary's fields that say which data a split holds (not when or by which commit)
+FINGERPRINT = (
+    "shards",
+    "samples",
+    "bytes",
+    "config_hashes",
+    "seeds",
+    "rejected",
+    "audited_routes",
+    "audit_confusion",
+    "data_versions",
+)
+
+
+@dataclass(frozen=True)
+class SplitMatch:
+    """One split of a remade dataset against its published summary.
+
+    Attributes
+    ----------
+    split : str
+        The split's name.
+    state : {"same", "differs", "incomplete"}
+        Every fingerprint field equal; some differ; or fewer shards made than published (not
+        compared yet).
+    differing : tuple of str
+        The fields that differ, each as ``field: made X, published Y``.
+    made, published : int
+        Shards of the split made here and in the published dataset.
+    """
+
+    split: str
+    state: str
+    differing: tuple[str, ...]
+    made: int
+    published: int
+
+
+def read_summary(path: str | Path) -> dict[str, dict]:
+    """A published ``manifest_summary.json``: its splits' summaries.
+
+    Raises
+    ------
+    RexError
+        When the file cannot be read, is not JSON, or holds no split summary.
+    """
+    try:
+        payload = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise RexError(f"cannot read the published summary {str(path)!r}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise RexError(f"{path} is not a manifest summary (not JSON: {exc})") from None
+    if (
+        not isinstance(payload, dict)
+        or not payload
+        or not all(isinstance(v, dict) and "shards" in v for v in payload.values())
+    ):
+        raise RexError(
+            f"{path} is not a manifest summary: expected a JSON object of splits, each with "
+            "its shards, samples, bytes, seeds and audit"
+        )
+    return payload
+
+
+def compare_summary(root: str | Path, published: str | Path) -> list[SplitMatch]:
+    """Each split of the dataset at ``root`` against the published summary, in its order.
+
+    A split made only in part is ``incomplete`` (its figures are not final yet), not a
+    failure, so a remake can be checked as its splits complete.
+    """
+    from pipeline.dataset.card import split_summary
+    from pipeline.dataset.config import saved_config
+
+    config = saved_config(root)
+    matches = []
+    for split, theirs in read_summary(published).items():
+        ours = json.loads(json.dumps(asdict(split_summary(config, split))))  # lists, as theirs
+        made, wanted = ours["shards"], theirs["shards"]
+        if made < wanted:
+            matches.append(SplitMatch(split, "incomplete", (), made, wanted))
+            continue
+        differing = tuple(
+            f"{field}: made {ours.get(field)}, published {theirs.get(field)}"
+            for field in FINGERPRINT
+            if field in theirs and ours.get(field) != theirs[field]
+        )
+        matches.append(
+            SplitMatch(split, "differs" if differing else "same", differing, made, wanted)
+        )
+    return matches
