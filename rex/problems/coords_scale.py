@@ -38,10 +38,8 @@ def unit_square(coords: np.ndarray) -> np.ndarray:
     their larger extent (x or y), so they span [0, 1] on that axis."""
     if in_unit_square(coords):
         return coords
-    low = coords.min(axis=0)
-    if float((coords.max(axis=0) - low).max()) == 0.0:  # every node at one point
-        return np.zeros_like(coords, dtype=float)
-    return (coords - low) / unit_square_extent(coords)
+    # every node at one point: the extent reads 1.0, so they all read as the origin
+    return (coords - coords.min(axis=0)) / unit_square_extent(coords)
 
 
 def in_other_frame(
