@@ -22,7 +22,7 @@ from tests.pipeline.conftest import SMALL_TSPTW8
 def test_the_committed_tsptw50_card_gives_its_figures():
     """Wall time, pace, agreement and class ratios as the card prints them."""
     figures = card_figures("results/datasets/tsptw50/README.md")
-    assert (figures.wall_time, figures.pace) == ("17.9 h", "2.43")
+    assert (figures.wall_time, figures.pace) == ("11.3 h", "3.88")
     assert (figures.agreement, figures.edges) == ("99.81", 94518)
     assert figures.ratios["train"] == ["36.8", "63.2"]
     assert figures.ratios["paper"] == ["35.0", "65.0"]
