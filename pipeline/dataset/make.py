@@ -120,12 +120,15 @@ class OutputBusy(ConfigError):
 
 
 @contextmanager
-def output_lock(output: str | os.PathLike, *, wait: float | None = None, progress=None):
+def output_lock(
+    output: str | os.PathLike, *, wait: float | None = None, progress=None, between=None
+):
     """Hold ``<output>/.lock`` while a job writes the dataset.
 
     A second job is refused (:class:`OutputBusy`), or with ``wait`` (seconds between tries)
     waits for the first to let go, saying so once on ``progress``: two experiments that
     declare the same dataset make it once, the second using what the first made.
+    ``between()``, when given, is called after every try (the caller's other work).
     """
     root = Path(output)
     path = root / ".lock"
@@ -161,6 +164,8 @@ def output_lock(output: str | os.PathLike, *, wait: float | None = None, progres
                     )
                 said = True
                 time.sleep(wait)
+                if between is not None:
+                    between()
         handle.seek(0)
         handle.truncate()
         handle.write(f"{os.getpid()}\n")
@@ -423,6 +428,7 @@ def make_dataset(
     use_ray: bool = True,
     progress=sys.stderr,
     wait: float | None = None,
+    between=None,
 ) -> RunSummary:
     """Make every shard the manifests of ``config.output`` lack.
 
@@ -439,6 +445,10 @@ def make_dataset(
     wait : float, optional
         When another job is writing the output: seconds between tries to take it over once
         that job lets go (then only what it left is made). Default: refuse at once.
+    between : callable, optional
+        Called with no argument after each finished shard and, on Ray, at least every
+        ``PROGRESS_SECONDS`` while shards are made (and after each try while waiting for
+        the output): the experiment submits its other steps there as they become ready.
 
     Raises
     ------
@@ -457,7 +467,7 @@ def make_dataset(
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers={workers!r}: expected a positive integer")
     tools = ShardTools.for_config(config)  # fails here, on the driver, for a bad option
-    with output_lock(config.output, wait=wait, progress=progress):
+    with output_lock(config.output, wait=wait, progress=progress, between=between):
         todo = missing_shards(config)  # refuses another config's output: keep its config.yaml
         save_config(config)
         started = time.perf_counter()
@@ -469,12 +479,12 @@ def make_dataset(
         else:
             makers = LocalMakers(config, tools, progress)
         try:
-            return _run(config, todo, makers, progress, started)
+            return _run(config, todo, makers, progress, started, between)
         finally:
             makers.close()
 
 
-def _run(config, todo, makers, progress, started) -> RunSummary:
+def _run(config, todo, makers, progress, started, between=None) -> RunSummary:
     gate = AuditGate.for_config(config)  # a resumed job that cannot pass stops at once
     if todo and (reason := gate.verdict()):
         raise AuditHopeless(reason)
@@ -489,6 +499,8 @@ def _run(config, todo, makers, progress, started) -> RunSummary:
             attempts[split, index] = attempts.get((split, index), 0) + 1
             makers.submit(split, index)
         finished = makers.wait()
+        if between is not None:
+            between()
         if not hinted and (hint := niceness_hint(makers.niceness.values(), os.nice(0))):
             print(hint, file=progress, flush=True)
             hinted = True

@@ -1,4 +1,4 @@
-"""Run an experiment's plan on Ray: each dataset, its trainings side by side, then tables.
+"""Run an experiment's plan on Ray: each dataset, its trainings side by side, its tables.
 
 :func:`run_experiment` makes every dataset that is missing or incomplete (the
 dataset job's own driver, resumed), in the order declared, and as soon as one is
@@ -8,7 +8,10 @@ side as the cluster has room for, never more; a dataset's workers wait for CPUs
 the trainings hold). A dataset that fails (its audit, a shard on every attempt)
 fails its tables and their trainings; the rest go on. It writes each table once all of
 its trainings are done (its evaluation as a Ray task when something is left to
-score; from the records alone when not). A step whose result exists is skipped,
+score; from the records alone when not), ships a model and scores a size row once
+its training is done, each as soon as it can: while a later dataset is still being
+made (the dataset job calls back into the driver as it runs). A step whose result
+exists is skipped,
 so rerunning the same command after a kill, a reboot or the next day continues:
 shards are made once, trainings go on from their last checkpoint (a killed Ray
 worker is retried by Ray and resumes the same way), tables are rewritten.
@@ -201,11 +204,18 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
         }
         train_remote = ray.remote(**task)(in_directory(root, _train_task))
         table_remote = ray.remote(**task, num_cpus=1)(in_directory(root, _table_task))
-        size_remote = ray.remote(**task, num_cpus=1)(in_directory(root, score_row))
-        ship_remote = ray.remote(**task, num_cpus=1)(in_directory(root, _ship_task))
+        # a size row or a model to ship scores at most 10K routes, a minute or two of one
+        # thread: they take no CPU of their own, so they run at once beside a dataset job's
+        # workers instead of waiting for its last shard
+        size_remote = ray.remote(**task, num_cpus=0)(in_directory(root, score_row))
+        ship_remote = ray.remote(**task, num_cpus=0)(in_directory(root, _ship_task))
 
     queued: list[TrainingStep] = []  # trainings whose dataset is complete, not submitted yet
     training_keys = {t.key for t in plan.trainings}
+    dataset_of = {t.name: t.dataset.name for t in plan.tables}
+    # datasets whose steps may run: made (or failed) in this run, or read by no unfinished step
+    settled_data = {s.name for s in plan.datasets if s.name not in needed}
+    tables_left, sizes_left, ships_left = list(plan.tables), list(plan.sizes), list(plan.ships)
 
     def release(limit: int | None) -> None:
         """Submit queued trainings while fewer than ``limit`` run (None: all of them)."""
@@ -224,39 +234,34 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             pending[ref] = step.key
             say.line(f"{step.key}: training submitted")
 
-    # each dataset's trainings start as soon as it is complete, while the next one is made
-    # (Ray gives them CPUs as they free up; trainings_beside_datasets caps how many run beside
-    # a dataset job); a failed dataset fails its tables and trainings
-    beside = plan.config.trainings_beside_datasets
-    for step in plan.datasets:
-        if step.name not in needed:
-            continue  # every step that reads it is done: the shards need not be here
-        release(beside)
-        in_flight = list(pending.values())
-        if reason := _make_dataset_step(step, say, progress, in_flight, plan.config.cards):
-            failed[step.key] = reason
-            say.line(f"{step.key}: FAILED: {reason}")
-        else:
-            tables = {t.name for t in plan.tables if t.dataset.name == step.name}
-            queued += [t for t in plan.trainings if t.table in tables and t.finished_dir() is None]
-    release(None)  # every dataset is made: the rest run as the cluster has room
-    say.flight(list(pending.values()))
-    # table -> its failed dataset: its tables and unfinished trainings fail with that reason
-    blocked = {t.name: t.dataset.name for t in plan.tables if t.dataset.key in failed}
-    for training in plan.trainings:
-        if training.table in blocked and training.finished_dir() is None:
-            failed[training.key] = f"its dataset {blocked[training.table]} failed"
-    for size in plan.sizes:
-        if size.dataset.key in failed:
-            failed[size.key] = f"its dataset {size.dataset.name} failed"
-    tracking = plan.config.tracking
-    tables_left = list(plan.tables)
-    sizes_left = [s for s in plan.sizes if s.key not in failed]
-    ships_left = list(plan.ships)
-    while True:
+    def settled(training: TrainingStep) -> bool:
+        """Whether the training is as it will stay in this run: its dataset was made (or
+        failed) and it is neither queued nor running."""
+        return (
+            dataset_of[training.table] in settled_data
+            and training.key not in pending.values()
+            and training.key not in {q.key for q in queued}
+        )
+
+    def fail_dataset(step, reason: str) -> None:
+        """Record a failed dataset and fail its unfinished trainings and its size rows."""
+        failed[step.key] = reason
+        say.line(f"{step.key}: FAILED: {reason}")
+        for table in plan.tables:
+            if table.dataset.name == step.name:
+                for training in table.trainings:
+                    if training.finished_dir() is None:
+                        failed[training.key] = f"its dataset {step.name} failed"
+        for size in plan.sizes:
+            if size.dataset.name == step.name:
+                failed[size.key] = f"its dataset {step.name} failed"
+
+    def advance() -> None:
+        """Submit every model to ship, size row and table whose inputs are settled (or write
+        the table from its records), once each; the others wait for a later call."""
         for ship in list(ships_left):
-            if ship.training.key in pending.values():
-                continue  # still training
+            if not settled(ship.training):
+                continue
             ships_left.remove(ship)
             if ship.training.key in failed:
                 failed[ship.key] = f"its training {ship.training.key} failed"
@@ -268,8 +273,12 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             elif not ship.is_current():
                 pending[ship_remote.remote(ship)] = ship.key
         for size in list(sizes_left):
-            if size.training_keys & set(pending.values()):
-                continue  # a classifier of it is still training
+            if size.key in failed:
+                sizes_left.remove(size)
+                continue
+            trainings = [r.training for r in size.refs if r.training is not None]
+            if size.dataset.name not in settled_data or not all(map(settled, trainings)):
+                continue  # its routes are not made yet, or a classifier of it still trains
             sizes_left.remove(size)
             if broken := sorted(size.training_keys & set(failed)):
                 failed[size.key] = f"its training {broken[0]} failed"
@@ -279,14 +288,13 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                 paths = [str(r.path()) for r in size.refs]
                 pending[size_remote.remote(size, paths)] = size.key
         for table in list(tables_left):
-            keys = {t.key for t in table.trainings}
-            if keys & set(pending.values()):
-                continue  # a training of it is still running
-            tables_left.remove(table)
-            if table.name in blocked:
-                failed[table.key] = f"its dataset {blocked[table.name]} failed"
+            if table.dataset.name not in settled_data or not all(map(settled, table.trainings)):
                 continue
-            if keys & set(failed):
+            tables_left.remove(table)
+            if table.dataset.key in failed:
+                failed[table.key] = f"its dataset {table.dataset.name} failed"
+                continue
+            if {t.key for t in table.trainings} & set(failed):
                 failed[table.key] = "a training of this table failed"
                 continue
             run_dirs = [str(t.finished_dir()) for t in table.trainings]
@@ -310,10 +318,14 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
                     pctsptw_compared=data.pctsptw_compared,
                 )
                 say.line(f"table {table.name}: rewritten from its records -> {entry.out}")
+
+    def collect(timeout: float) -> None:
+        """Record the steps that finished (waiting up to ``timeout`` seconds for the first)."""
         if not pending:
-            break
-        say.flight(list(pending.values()))
-        done, _ = ray.wait(list(pending), num_returns=1, timeout=progress_seconds)
+            return
+        done, _ = ray.wait(list(pending), num_returns=1, timeout=timeout)
+        if done:  # and every other one finished by now
+            done, _ = ray.wait(list(pending), num_returns=len(pending), timeout=0)
         for ref in done:
             key = pending.pop(ref)
             try:
@@ -322,12 +334,59 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             except Exception as exc:  # a step's own error: recorded, the others go on
                 failed[key] = _reason(exc)
                 say.line(f"{key}: FAILED: {failed[key]}")
-        say.tick()
-    say.flight([])
-    if plan.sizes:
+            if key.startswith("sizes/"):
+                write_sizes_table()
+
+    def write_sizes_table() -> None:
         sizes = plan.config.sizes
         where = write_sizes(list(plan.sizes), Path(sizes.out), sizes.readme)
         say.line(f"sizes: table -> {where}" + (f" and {sizes.readme}" if sizes.readme else ""))
+
+    tracking = plan.config.tracking
+    # each dataset's trainings start as soon as it is complete, while the next one is made
+    # (Ray gives them CPUs as they free up; trainings_beside_datasets caps how many run beside
+    # a dataset job). While a dataset is made, the driver keeps that cap as trainings finish,
+    # and ships, scores and tables what is ready, so no result waits for the last dataset;
+    # a failed dataset fails its tables, trainings and size rows
+    beside = plan.config.trainings_beside_datasets
+    flight: list[str] = []  # the dataset being made, then the steps in flight beside it
+
+    def between() -> None:
+        """Called by the dataset job as it runs: the other steps as they become ready."""
+        collect(0)
+        release(beside)
+        advance()
+        if [flight[0], *pending.values()] != flight:
+            flight[1:] = pending.values()
+            say.flight(list(flight))
+
+    for step in plan.datasets:
+        if step.name not in needed:
+            continue  # every step that reads it is done: the shards need not be here
+        collect(0)
+        release(beside)
+        advance()
+        flight[:] = [step.key, *pending.values()]
+        reason = _make_dataset_step(
+            step, say, progress, list(pending.values()), plan.config.cards, between
+        )
+        settled_data.add(step.name)
+        if reason:
+            fail_dataset(step, reason)
+        else:
+            tables = {t.name for t in plan.tables if t.dataset.name == step.name}
+            queued += [t for t in plan.trainings if t.table in tables and t.finished_dir() is None]
+    release(None)  # every dataset is made: the rest run as the cluster has room
+    while True:
+        advance()
+        if not pending:
+            break
+        say.flight(list(pending.values()))
+        collect(progress_seconds)
+        say.tick()
+    say.flight([])
+    if plan.sizes:
+        write_sizes_table()
     status = experiment_status(plan)
     say.line(status_line(status))
     if failed:
@@ -339,7 +398,7 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
 
 
 def _make_dataset_step(
-    step, say: _Reporter, progress, training: list[str], cards: str | None
+    step, say: _Reporter, progress, training: list[str], cards: str | None, between=None
 ) -> str | None:
     """Make (or finish) one dataset and write its card; why it failed, or None.
 
@@ -360,7 +419,11 @@ def _make_dataset_step(
             # another experiment making the same dataset: wait for it, then use (and finish)
             # what it made, instead of failing this one
             make_dataset(
-                step.config, workers=step.workers, progress=progress, wait=DATASET_WAIT_SECONDS
+                step.config,
+                workers=step.workers,
+                progress=progress,
+                wait=DATASET_WAIT_SECONDS,
+                between=between,
             )
     except (AuditHopeless, ShardFailed) as exc:
         _write_card(step, say, cards)

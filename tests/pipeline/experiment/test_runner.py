@@ -55,14 +55,15 @@ def run_job(config: Path, *args, timeout=900, **popen) -> subprocess.CompletedPr
 def test_tiny_experiment_runs_end_to_end_and_a_rerun_skips_every_step(tmp_path):
     """Datasets, two trainings, one table, a shipped model, a size row; complete records; a
     rerun redoes nothing. With one training allowed beside a dataset job, the second training
-    starts only once the second dataset is made."""
+    starts only once the first is done or the second dataset is made."""
     config = tiny_config(tmp_path, trainings_beside_datasets=1)
     done = run_job(config)
     assert done.returncode == 0, done.stderr[-3000:]
     log = done.stderr
     first, second = (log.index(f"tsptw8/{v}: training submitted") for v in ("ec_ce", "ec_scbce"))
+    first_done = log.index("tsptw8/ec_ce: done")
     last_shard = log.rindex("test shard 0")  # tsptw12's, made after tsptw8
-    assert first < last_shard < second
+    assert first < min(first_done, last_shard) < second
     table = (tmp_path / "table1" / "tsptw8" / "table1.md").read_text()
     for row in ("| ec_ce |", "| ec_scbce |", "| lkh |", "| exact |"):
         assert row in table
@@ -406,51 +407,51 @@ def test_a_resumed_experiment_keeps_a_current_card_and_rewrites_a_stale_one(tmp_
 
 @pytest.mark.slow
 def test_a_dataset_another_job_is_writing_is_waited_for_then_made(tmp_path):
-    """Another job holds the dataset's output: the experiment says so once, naming its pid,
-    waits, and makes the dataset once that job lets go (it used to exit 2)."""
+    """Another job holds the second dataset's output: the experiment says so once, naming its
+    pid, writes the first dataset's table meanwhile, and makes the second once it lets go."""
     config = tiny_config(tmp_path)
     data = yaml.safe_load(config.read_text())
-    data["datasets"] = {"tsptw8": data["datasets"]["tsptw8"]}
     del data["sizes"]
+    table = tmp_path / "table1" / "tsptw8" / "table1.md"
     data["tables"] = {
-        "tsptw8": {
-            "dataset": "tsptw8",
+        name: {
+            "dataset": name,
             "variants": [],
             "baselines": ["exact"],
             "baseline_limit": 2,
-            "out": str(tmp_path / "table1" / "tsptw8"),
+            "out": str(tmp_path / "table1" / name),
         }
+        for name in ("tsptw8", "tsptw12")
     }
     config.write_text(yaml.safe_dump(data, sort_keys=False))
-    # the other job holds the output until this one has reached the dataset (its driver says
-    # data/tsptw8 is in flight), and 2 s more
-    driver = tmp_path / "runs" / "tiny" / "driver.json"
+    # the other job holds tsptw12's output until tsptw8's table is written, and 2 s more
     holder = subprocess.Popen(
-        [sys.executable, "-c", HOLD_UNTIL_IN_FLIGHT, str(tmp_path / "data" / "tsptw8"), str(driver)],
+        [sys.executable, "-c", HOLD_UNTIL_FILE, str(tmp_path / "data" / "tsptw12"), str(table)],
         stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
         assert holder.stdout.readline().strip() == "held"
         done = run_job(config)
+        seen = holder.stdout.readline().strip()
     finally:
-        holder.wait(timeout=120)
+        holder.wait(timeout=400)
     assert done.returncode == 0, done.stderr[-3000:]
     said = f"being made by another job (pid {holder.pid}); waiting for it to finish"
     assert done.stderr.count(said) == 1
-    assert (tmp_path / "table1" / "tsptw8" / "table1.md").exists()
-    assert (tmp_path / "data" / "tsptw8" / "README.md").exists()  # made here, after the wait
+    assert seen == "seen", "the table was not written while the later dataset waited"
+    assert done.stderr.index("table/tsptw8: done") < done.stderr.index("data/tsptw12: card")
+    assert (tmp_path / "data" / "tsptw12" / "README.md").exists()  # made here, after the wait
 
 
-HOLD_UNTIL_IN_FLIGHT = """import json, sys, time
+HOLD_UNTIL_FILE = """import sys, time
 from pathlib import Path
 from pipeline.dataset.make import output_lock
-output, driver = sys.argv[1], Path(sys.argv[2])
+output, wanted = sys.argv[1], Path(sys.argv[2])
 with output_lock(output):
     print("held", flush=True)
-    deadline = time.time() + 100
-    while time.time() < deadline:
-        if driver.exists() and "data/tsptw8" in json.loads(driver.read_text())["in_flight"]:
-            break
+    deadline = time.time() + 300
+    while time.time() < deadline and not wanted.exists():
         time.sleep(0.2)
+    print("seen" if wanted.exists() else "not seen", flush=True)
     time.sleep(2)
 """
