@@ -332,14 +332,19 @@ def publish_card(config: DataConfig, to: str | Path) -> list[Path]:
     The shards stay where they are (they are never committed); these small files are the
     dataset's record (``results/datasets/<name>/`` in this repository). Each copy is
     atomic, so an interrupted copy leaves the previous card whole. Returns the files
-    written; a file the card does not have (no training split: no figure) is left out.
+    written: a file the card does not have (no training split: no figure) is left out, and
+    so is one already there with the same bytes (a resumed experiment leaves the
+    committed card untouched).
     """
     root, to = Path(config.output), Path(to)
     to.mkdir(parents=True, exist_ok=True)
     written = []
     for name in CARD_FILES:
-        if (root / name).is_file():
-            written.append(write_atomic(to / name, (root / name).read_bytes()))
+        if not (root / name).is_file():
+            continue
+        data = (root / name).read_bytes()
+        if not (to / name).is_file() or (to / name).read_bytes() != data:
+            written.append(write_atomic(to / name, data))
     return written
 
 

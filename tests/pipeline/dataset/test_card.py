@@ -100,7 +100,7 @@ def test_a_card_gives_the_wall_time_and_rate_its_shards_record(tmp_path):
 
 
 def test_a_published_card_is_the_card_its_figure_and_summary_byte_for_byte(tmp_path):
-    """publish_card copies the card, class-ratio figure and manifest summary, and no shard."""
+    """publish_card copies the card, class-ratio figure and manifest summary, no shard, and nothing unchanged."""
     from pipeline.dataset.card import CARD_FILES, publish_card
 
     config = make_all(["problem=tsptw", *TINY, "splits.train=4"], tmp_path / "d")
@@ -111,9 +111,12 @@ def test_a_published_card_is_the_card_its_figure_and_summary_byte_for_byte(tmp_p
     assert sorted(p.name for p in to.iterdir()) == sorted(CARD_FILES)  # no shard, no temp file
     for name in CARD_FILES:
         assert (to / name).read_bytes() == (tmp_path / "d" / name).read_bytes()
+    before = {p: p.stat().st_mtime_ns for p in to.iterdir()}
+    assert publish_card(config, to) == []  # the same card again: nothing rewritten
+    assert before == {p: p.stat().st_mtime_ns for p in to.iterdir()}
     (tmp_path / "d" / "class_ratio_train.png").unlink()  # a card without its figure
     (to / "README.md").write_text("an older card\n")
-    assert "class_ratio_train.png" not in [p.name for p in publish_card(config, to)]
+    assert [p.name for p in publish_card(config, to)] == ["README.md"]
     assert (to / "README.md").read_bytes() == (tmp_path / "d" / "README.md").read_bytes()
 
 
