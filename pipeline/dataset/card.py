@@ -85,14 +85,14 @@ def audit_summary(config: DataConfig, splits=SPLITS) -> AuditSummary | None:
     )
 
 
-def class_ratios(directory: Path, num_classes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Overall class shares and shares per step over every vehicle route of a split."""
+def class_counts(directory: Path, num_classes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Edge labels per class over every vehicle route of a split, and the shares per step."""
     sequences = [labels for sample in iter_dataset(directory) for labels in sample.labels]
     if not sequences:
-        return np.zeros(num_classes), np.zeros((0, num_classes))
+        return np.zeros(num_classes, dtype=np.int64), np.zeros((0, num_classes))
     flat = np.concatenate([np.asarray(s) for s in sequences])
-    overall = np.bincount(flat, minlength=num_classes) / flat.size
-    return overall, class_ratio_per_step(sequences, num_classes)
+    counts = np.bincount(flat, minlength=num_classes)
+    return counts, class_ratio_per_step(sequences, num_classes)
 
 
 def plot_ratios(per_step: np.ndarray, names: tuple[str, ...], path: Path) -> None:
@@ -139,6 +139,9 @@ class SplitSummary:
         Of the code that made the shards.
     wall_seconds, timed_shards : float, int
         Wall time the split was being made (:func:`making_time`) and the shards it covers.
+    labels : tuple of int
+        Edge labels per class over every route of the split (``()`` where not counted):
+        a remade copy whose bytes add up the same but whose labels differ shows here.
     """
 
     shards: int
@@ -153,6 +156,7 @@ class SplitSummary:
     commits: tuple[str, ...] = ()
     wall_seconds: float = 0.0  # the split's making time (:func:`making_time`)
     timed_shards: int = 0  # shards whose entries record it
+    labels: tuple[int, ...] = ()
 
 
 def read_rejections(directory: Path) -> list[dict]:
@@ -179,8 +183,9 @@ def making_time(entries) -> tuple[float, int]:
     return total, len(spans)
 
 
-def split_summary(config: DataConfig, split: str) -> SplitSummary:
-    """Summarise the manifest, audit and rejection records of one split of ``config``'s dataset."""
+def split_summary(config: DataConfig, split: str, labels: tuple[int, ...] = ()) -> SplitSummary:
+    """Summarise the manifest, audit and rejection records of one split of ``config``'s
+    dataset, with its ``labels`` per class where the caller counted them (:func:`class_counts`)."""
     directory = Path(config.output) / split
     entries = list(read_manifest(directory).values())
     audit = audit_summary(config, (split,))
@@ -200,6 +205,7 @@ def split_summary(config: DataConfig, split: str) -> SplitSummary:
         commits=tuple(sorted({e.commit for e in entries if e.commit})),
         wall_seconds=round(wall, 1),
         timed_shards=timed,
+        labels=tuple(int(n) for n in labels),
     )
 
 
@@ -222,11 +228,12 @@ def write_card(config: DataConfig) -> Path:
     """Write ``<output>/README.md`` (atomically), ``class_ratio_train.png``, the manifest
     summary and ``SHA256SUMS`` (every shard's sha256, :mod:`pipeline.dataset.shard_sums`)."""
     root = Path(config.output)
-    summaries = {split: split_summary(config, split) for split in SPLITS}
+    names = CLASS_NAMES[config.problem]
+    counted = {split: class_counts(root / split, len(names)) for split in SPLITS}
+    summaries = {split: split_summary(config, split, counted[split][0]) for split in SPLITS}
     write_manifest_summary(config, summaries)
     # every shard's sha256, so that a remade dataset can be checked against this one
     write_atomic(root / SUMS, format_sums(shard_sums(root)))
-    names = CLASS_NAMES[config.problem]
     lines = [
         f"# {config.problem}-{config.customers} dataset",
         "",
@@ -268,10 +275,11 @@ def write_card(config: DataConfig) -> Path:
     ]
     train_per_step = None
     for split in SPLITS:
-        overall, per_step = class_ratios(root / split, len(names))
+        counts, per_step = counted[split]
         if summaries[split].samples == 0:  # an empty split has no ratio, not 0 % of each class
             lines.append(f"| {split} | " + " | ".join("—" for _ in names) + " |")
             continue
+        overall = counts / max(1, counts.sum())
         lines.append(f"| {split} | " + " | ".join(f"{100 * v:.1f} %" for v in overall) + " |")
         if split == "train":
             train_per_step = per_step

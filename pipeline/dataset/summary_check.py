@@ -2,11 +2,13 @@
 
 Cards written before ``SHA256SUMS`` existed publish no shard hashes, but each publishes its
 manifest summary: per split, the shards, samples and bytes, the seeds, the config hash and
-data version, the rejections and the exact audit's confusion matrix. A remade split with the
-same figures holds the same instances, routes and labels to every practical purpose (its
-bytes add up the same and its audited labels meet the exact ones the same way). This is what
-``rex data verify DIR --against manifest_summary.json`` compares; ``SHA256SUMS``, where a card
-has it, compares every shard's bytes.
+data version, the rejections and the exact audit's confusion matrix, and in summaries written
+since it was added the edge labels per class. A remade split with the same figures holds the
+same instances (the seeds) in shards of the same sizes, with audited labels that meet the exact
+ones the same way; only the label counts see labels that differ outside the audit, and only a
+shard's hash sees every byte. This is what ``rex data verify DIR --against
+manifest_summary.json`` compares; ``SHA256SUMS``, where a card has it, compares every shard's
+bytes.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ FINGERPRINT = (
     "audited_routes",
     "audit_confusion",
     "data_versions",
+    "labels",  # counted from every sample, so only where the published summary has them
 )
 
 
@@ -87,21 +90,27 @@ def compare_summary(root: str | Path, published: str | Path) -> list[SplitMatch]
     A split made only in part is ``incomplete`` (its figures are not final yet), not a
     failure, so a remake can be checked as its splits complete.
     """
-    from pipeline.dataset.card import split_summary
+    from pipeline.dataset.card import class_counts, split_summary
     from pipeline.dataset.config import saved_config
+    from rex.problems.compared import CLASS_NAMES
 
     config = saved_config(root)
+    classes = len(CLASS_NAMES[config.problem])
     matches = []
     for split, theirs in read_summary(published).items():
-        ours = json.loads(json.dumps(asdict(split_summary(config, split))))  # lists, as theirs
+        ours = asdict(split_summary(config, split))
         made, wanted = ours["shards"], theirs["shards"]
         if made < wanted:
             matches.append(SplitMatch(split, "incomplete", (), made, wanted))
             continue
+        fields = [f for f in FINGERPRINT if f in theirs and (f != "labels" or theirs[f])]
+        if "labels" in fields:  # the one field that reads every sample
+            ours["labels"] = class_counts(Path(root) / split, classes)[0]
+        ours = json.loads(json.dumps(ours, default=lambda a: a.tolist()))  # lists, as theirs
         differing = tuple(
             f"{field}: made {ours.get(field)}, published {theirs.get(field)}"
-            for field in FINGERPRINT
-            if field in theirs and ours.get(field) != theirs[field]
+            for field in fields
+            if ours.get(field) != theirs[field]
         )
         matches.append(
             SplitMatch(split, "differs" if differing else "same", differing, made, wanted)

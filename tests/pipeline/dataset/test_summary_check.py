@@ -64,6 +64,36 @@ def test_a_split_of_other_bytes_or_labels_fails_naming_the_split_and_fields(
     assert "val:" not in error and "test:" not in error
 
 
+def test_labels_that_differ_outside_the_audit_fail_and_an_older_summary_skips_them(
+    remade, tiny_dataset, tmp_path
+):
+    """One train edge moved to another class: the split differs on its labels alone; the same
+    summary without label counts (as written before they were counted) matches."""
+    made = json.loads((tiny_dataset / SUMMARY).read_text())["train"]["labels"]
+    assert sum(made) > 0
+
+    def moved(payload):
+        payload["train"]["labels"][0] -= 1
+        payload["train"]["labels"][1] += 1
+
+    matches = {
+        m.split: m for m in compare_summary(remade, _published(tiny_dataset, tmp_path, moved))
+    }
+    assert matches["train"].state == "differs"
+    assert matches["train"].differing == (
+        f"labels: made {made}, published {[made[0] - 1, made[1] + 1, *made[2:]]}",
+    )
+    assert {m.state for s, m in matches.items() if s != "train"} == {"same"}
+
+    def older(payload):
+        for split in payload.values():
+            del split["labels"]
+
+    assert {
+        m.state for m in compare_summary(remade, _published(tiny_dataset, tmp_path, older))
+    } == {"same"}
+
+
 def test_a_split_made_in_part_is_counted_not_failed(remade, tiny_dataset, tmp_path):
     """A published split of more shards than made here is incomplete, not a difference."""
 
