@@ -276,17 +276,23 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
             if size.key in failed:
                 sizes_left.remove(size)
                 continue
-            trainings = [r.training for r in size.refs if r.training is not None]
-            if size.dataset.name not in settled_data or not all(map(settled, trainings)):
-                continue  # its routes are not made yet, or a classifier of it still trains
-            sizes_left.remove(size)
-            if broken := sorted(size.training_keys & set(failed)):
-                failed[size.key] = f"its training {broken[0]} failed"
+            own = size.classifier.training
+            if size.dataset.name not in settled_data or (own is not None and not settled(own)):
+                continue  # its routes are not made yet, or its classifier still trains
+            if size.key in pending.values():
+                continue  # being scored (alone, while the classifier beside it trains)
+            beside = size.beside.training if size.beside is not None else None
+            last = beside is None or settled(beside)  # the row's last scoring in this run
+            if own is not None and own.key in failed:
+                failed[size.key] = f"its training {own.key} failed"
+                last = True
             elif reason := size.waiting_reason():
                 say.line(f"{size.key}: not scored: {reason}")
-            elif not size.is_current():
-                paths = [str(r.path()) for r in size.refs]
-                pending[size_remote.remote(size, paths)] = size.key
+                last = True
+            elif not size.is_current():  # scored alone now, again once the one beside is there
+                pending[size_remote.remote(size, size.paths())] = size.key
+            if last:
+                sizes_left.remove(size)
         for table in list(tables_left):
             if table.dataset.name not in settled_data or not all(map(settled, table.trainings)):
                 continue

@@ -9,7 +9,9 @@ training of the experiment (``tsptw50/ec_ce``) or a shipped one
 no weights is taken from the shipped model of the same name.
 
 Each row's result is one JSON record (``<out>/<row>.json``) with the classifiers'
-file digests: a rerun scores a row again only when a classifier changed. The table
+file digests: a rerun scores a row again only when a classifier changed. A row whose own
+classifier is there is scored while the one beside it is still training (its record keeps
+no ``beside``), and scored again once that one is there. The table
 (``<out>/sizes.md``) is rewritten from the records, and so is its section of a
 README when the experiment names one.
 """
@@ -97,29 +99,38 @@ class SizeStep:
         return {r.training_key for r in self.refs if r.training_key is not None}
 
     def waiting_reason(self) -> str | None:
-        """Why the row cannot be scored now (a classifier missing), else None."""
-        for ref in self.refs:
-            if ref.path() is None:
-                return ref.waiting_reason()
+        """Why the row cannot be scored now (its own classifier missing), else None."""
+        if self.classifier.path() is None:
+            return self.classifier.waiting_reason()
         return None
 
+    def beside_waiting(self) -> str | None:
+        """Why the classifier beside it is not there yet (the row is scored without it),
+        else None."""
+        if self.beside is not None and self.beside.path() is None:
+            return self.beside.waiting_reason()
+        return None
+
+    def paths(self) -> list[str | None]:
+        """The classifier files to score, in :attr:`refs` order (None for one not there)."""
+        return [None if (path := r.path()) is None else str(path) for r in self.refs]
+
     def current_record(self) -> dict | None:
-        """Its record, when it was scored with the current classifier files, routes and limit
-        (so a rerun skips it); else None."""
+        """Its record, when it was scored with the classifier files there now (one beside it
+        that is not there yet left out), routes and limit, so a rerun skips it; else None."""
         record = read_record(self.record_path)
         if record is None or record.get("limit") != self.limit:
             return None
         if record.get("data") != str(Path(self.dataset.config.output) / "test"):
             return None
-        scored = [
-            record.get("classifier") or {},
-            *([record["beside"]] if record.get("beside") else []),
-        ]
-        if len(scored) != len(self.refs):
-            return None
+        scored = [record.get("classifier"), record.get("beside")][: len(self.refs)]
+        if len(self.refs) == 1 and record.get("beside"):
+            return None  # a row that lost its beside classifier in the experiment file
         for ref, entry in zip(self.refs, scored, strict=True):
             path = ref.path()
-            if path is None or entry.get("sha256") != file_digest(path):
+            if path is None and entry is None:
+                continue  # not there yet, and not scored
+            if path is None or entry is None or entry.get("sha256") != file_digest(path):
                 return None
         return record
 
@@ -152,9 +163,10 @@ def read_record(path: Path) -> dict | None:
         return None
 
 
-def score_row(step: SizeStep, paths: list[str]) -> str:
-    """Score the row's classifiers (files ``paths``, in :attr:`SizeStep.refs` order) on the
-    same routes and write its record atomically; the record's path.
+def score_row(step: SizeStep, paths: list[str | None]) -> str:
+    """Score the row's classifiers (files ``paths``, in :attr:`SizeStep.refs` order; None
+    for one beside it that is not there yet) on the same routes and write its record
+    atomically; the record's path.
 
     Raises
     ------
@@ -170,6 +182,9 @@ def score_row(step: SizeStep, paths: list[str]) -> str:
         raise RexError(f"size row {step.name}: the test split of {data} holds no routes")
     scored = []
     for ref, path in zip(step.refs, paths, strict=True):
+        if path is None:
+            scored.append(None)
+            continue
         model = load_classifier(path)
         scored.append(
             ScoredClassifier(
@@ -190,7 +205,7 @@ def score_row(step: SizeStep, paths: list[str]) -> str:
         "samples": len(samples),
         "routes": route_count(samples),
         "classifier": asdict(scored[0]),
-        "beside": asdict(scored[1]) if len(scored) > 1 else None,
+        "beside": asdict(scored[1]) if len(scored) > 1 and scored[1] is not None else None,
     }
     write_atomic(step.record_path, json.dumps(record, indent=1) + "\n")
     return str(step.record_path)
@@ -232,6 +247,8 @@ def sizes_markdown(steps: list[SizeStep]) -> str:
         if beside:
             at_size = f"{_percent(beside['macro_f1'])} ({beside['ref']})"
             difference = f"{100 * (own['macro_f1'] - beside['macro_f1']):+.1f}"
+        elif step.beside is not None:  # scored alone meanwhile
+            at_size = step.beside_waiting() or "not scored yet"
         lines.append(
             f"| {config.problem.upper()} | {own['ref']} | {trained} | {record['customers']} "
             f"| {record['routes']:,} | {_percent(own['macro_f1'])} | {at_size} | {difference} |"

@@ -230,10 +230,12 @@ def ship_state(step: ShipStep, in_flight: set[str]) -> dict:
 
 def size_state(step: SizeStep, in_flight: set[str]) -> dict:
     """A size row: done (scored with the current classifiers), running, or waiting (and why)."""
-    if step.is_current():
-        return {"state": "done", "record": str(step.record_path)}
     if step.key in in_flight:
         return {"state": "running"}
+    if step.is_current():
+        if beside := step.beside_waiting():  # scored alone so far
+            return {"state": "waiting", "reason": f"scored alone; beside it: {beside}"}
+        return {"state": "done", "record": str(step.record_path)}
     reason = step.waiting_reason()
     return {"state": "waiting", **({"reason": reason} if reason else {})}
 
