@@ -212,12 +212,23 @@ def score_row(step: SizeStep, paths: list[str | None]) -> str:
 
 
 def _as_given(path: Path) -> str:
-    """``path`` relative to the working directory (the experiment's root) when inside it: a
-    committed record names no machine's folders."""
-    try:
-        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return str(path)
+    """``path`` as a committed record names it, with no machine's folders: relative to the
+    working directory (the experiment's root) when inside it; a model in the package's own
+    ``models/`` as ``models/...`` (a Ray job reads them from its copy of the code, under
+    /tmp/ray); else as given."""
+    import os
+
+    from rex.model.shipped import models_dir
+
+    bases = [Path.cwd()]
+    if not os.environ.get("REX_MODELS"):  # the repository's models/, wherever the code runs
+        bases.append(models_dir().parent)
+    for base in bases:
+        try:
+            return path.resolve().relative_to(base.resolve()).as_posix()
+        except ValueError:
+            continue
+    return str(path)
 
 
 def _percent(value: float) -> str:

@@ -53,13 +53,18 @@ def test_a_shipped_classifier_that_is_not_there_waits_and_needs_no_dataset(tmp_p
 
 
 def test_a_record_names_a_classifier_under_the_root_relative_to_it(tmp_path, monkeypatch):
-    """Under the working directory (the experiment's root) a path is relative; else as given."""
+    """Under the working directory (the experiment's root) a path is relative; a shipped model
+    read from the code's own models/ (a Ray job's copy) is models/...; else as given."""
     from pipeline.experiment.sizes import _as_given
+    from rex.model.shipped import models_dir
 
+    monkeypatch.delenv("REX_MODELS", raising=False)
     (tmp_path / "models").mkdir()
     monkeypatch.chdir(tmp_path)
     assert _as_given(tmp_path / "models" / "classifier.pt") == "models/classifier.pt"
     assert _as_given(Path("/elsewhere/classifier.pt")) == "/elsewhere/classifier.pt"
+    shipped = models_dir() / "tsptw20" / "ec_ce" / "classifier.pt"
+    assert _as_given(shipped) == "models/tsptw20/ec_ce/classifier.pt"
 
 
 def test_a_row_is_scored_alone_while_the_classifier_beside_it_trains_then_again(tmp_path):
