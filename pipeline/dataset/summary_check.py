@@ -14,7 +14,7 @@ bytes.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from rex.errors import RexError
@@ -98,15 +98,16 @@ def compare_summary(root: str | Path, published: str | Path) -> list[SplitMatch]
     classes = len(CLASS_NAMES[config.problem])
     matches = []
     for split, theirs in read_summary(published).items():
-        ours = asdict(split_summary(config, split))
-        made, wanted = ours["shards"], theirs["shards"]
+        summary = split_summary(config, split)
+        made, wanted = summary.shards, theirs["shards"]
         if made < wanted:
             matches.append(SplitMatch(split, "incomplete", (), made, wanted))
             continue
         fields = [f for f in FINGERPRINT if f in theirs and (f != "labels" or theirs[f])]
         if "labels" in fields:  # the one field that reads every sample
-            ours["labels"] = class_counts(Path(root) / split, classes)[0]
-        ours = json.loads(json.dumps(ours, default=lambda a: a.tolist()))  # lists, as theirs
+            counts = class_counts(Path(root) / split, classes)[0]
+            summary = replace(summary, labels=tuple(int(n) for n in counts))
+        ours = json.loads(json.dumps(asdict(summary)))  # lists, as theirs
         differing = tuple(
             f"{field}: made {ours.get(field)}, published {theirs.get(field)}"
             for field in fields

@@ -369,13 +369,9 @@ def run_experiment(plan: Plan, *, progress=sys.stderr, progress_seconds=PROGRESS
     for step in plan.datasets:
         if step.name not in needed:
             continue  # every step that reads it is done: the shards need not be here
-        collect(0)
-        release(beside)
-        advance()
         flight[:] = [step.key, *pending.values()]
-        reason = _make_dataset_step(
-            step, say, progress, list(pending.values()), plan.config.cards, between
-        )
+        between()  # what became ready since the last dataset
+        reason = _make_dataset_step(step, say, progress, flight[1:], plan.config.cards, between)
         settled_data.add(step.name)
         if reason:
             fail_dataset(step, reason)

@@ -40,11 +40,6 @@ class ClassifierRef:
     training: object | None = None  # pipeline.experiment.spec.TrainingStep
     shipped: str | None = None
 
-    @property
-    def training_key(self) -> str | None:
-        """The training it waits for (``<table>/<variant>``), None for a shipped one."""
-        return self.training.key if self.training is not None else None
-
     def path(self) -> Path | None:
         """The classifier file, or None while there is none (not trained, not shipped)."""
         from rex.model.shipped import shipped_dir
@@ -92,11 +87,6 @@ class SizeStep:
     def refs(self) -> tuple[ClassifierRef, ...]:
         """The row's classifiers: its own, then the one beside it."""
         return (self.classifier,) if self.beside is None else (self.classifier, self.beside)
-
-    @property
-    def training_keys(self) -> set[str]:
-        """The experiment's trainings this row waits for."""
-        return {r.training_key for r in self.refs if r.training_key is not None}
 
     def waiting_reason(self) -> str | None:
         """Why the row cannot be scored now (its own classifier missing), else None."""
