@@ -4,7 +4,8 @@ Python ends a process on SIGTERM without running a ``finally``: a lock stays
 taken, a temporary file stays behind, the user reads nothing. Within
 :func:`sigterm_raises`, SIGTERM raises :class:`Stopped` in the main thread
 instead; every command catches it, prints one line and exits 143 (what a shell
-reports for a process ended by SIGTERM).
+reports for a process ended by SIGTERM). Work with safe points of its own (a training's
+batch ends) defers that stop to them within :func:`sigterm_noted`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 
 from rex.errors import RexError
 
@@ -43,6 +45,44 @@ def sigterm_raises() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@dataclass
+class SigtermNote:
+    """Whether SIGTERM arrived within :func:`sigterm_noted`; the code that holds it stops at
+    its next safe point."""
+
+    received: bool = False
+
+    def _note(self, signum, frame) -> None:
+        self.received = True
+
+
+@contextlib.contextmanager
+def sigterm_noted(note: SigtermNote) -> Iterator[SigtermNote]:
+    """Within :func:`sigterm_raises`, defer its stop: in the block SIGTERM only sets
+    ``note.received``; after it the raising handler comes back, and a SIGTERM noted but not
+    acted on raises :class:`Stopped` there.
+
+    For work that has safe points of its own (a training's batch ends): a signal raised
+    anywhere lands inside whatever library runs at that instant (a tracking store's SQL
+    fetch, say), which then logs its own traceback and may keep a lock. Where SIGTERM does
+    not raise (outside the main thread, or where a host such as a Ray worker handles it) it
+    changes nothing.
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not _raise_stopped
+    ):
+        yield note
+        return
+    previous = signal.signal(signal.SIGTERM, note._note)
+    try:
+        yield note
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if note.received:  # it came after the last safe point: the stop is not lost
+        raise Stopped
 
 
 class Interrupted(Exception):

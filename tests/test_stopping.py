@@ -88,3 +88,54 @@ def test_signal_behind_finds_the_stop_under_a_library_error_and_nothing_under_a_
     except OSError as exc:
         assert signal_behind(exc) is Stopped
     assert signal_behind(ValueError("a bug")) is None
+
+
+def _sigterm_self():
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def test_within_sigterm_noted_the_signal_waits_for_the_safe_point_then_still_stops():
+    """SIGTERM inside sigterm_noted lets the running step finish; unacted on, the block's end
+    raises Stopped, and the raising handler is back after it."""
+    from rex.stopping import SigtermNote, sigterm_noted, sigterm_raises
+
+    finished = []
+    with sigterm_raises():
+        with pytest.raises(Stopped):
+            with sigterm_noted(SigtermNote()) as note:
+                _sigterm_self()
+                finished.append("the step after the signal")
+        assert finished == ["the step after the signal"] and note.received
+        with pytest.raises(Stopped):
+            _sigterm_self()  # raise-anywhere again outside the block
+
+
+def test_a_noted_sigterm_acted_on_raises_nothing_more():
+    """Once the holder of the note has stopped for it (and cleared it), the block adds nothing."""
+    from rex.stopping import SigtermNote, sigterm_noted, sigterm_raises
+
+    with sigterm_raises():
+        with sigterm_noted(SigtermNote()) as note:
+            _sigterm_self()
+            acted_on, note.received = note.received, False
+    assert acted_on
+
+
+def test_sigterm_noted_leaves_a_handler_it_did_not_install_alone():
+    """Outside sigterm_raises (a host's own SIGTERM handling) it changes no handler."""
+    import signal
+
+    from rex.stopping import SigtermNote, sigterm_noted
+
+    def hosts_handler(signum, frame):
+        pass
+
+    previous = signal.signal(signal.SIGTERM, hosts_handler)
+    try:
+        with sigterm_noted(SigtermNote()):
+            assert signal.getsignal(signal.SIGTERM) is hosts_handler
+    finally:
+        signal.signal(signal.SIGTERM, previous)

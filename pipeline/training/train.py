@@ -50,11 +50,19 @@ from pipeline.training.interval_checkpoint import IntervalCheckpoint
 from pipeline.training.mlflow_logger import FailSafeMLFlowLogger
 from pipeline.training.module import EdgeClassifierModule
 from pipeline.training.run_record import HISTORY, TrainResult
+from pipeline.training.sigterm_stop import StopAtBatchEnd
 from rex.atomic import write_atomic
 from rex.errors import RexError
 from rex.figures import plot_sequential_confusion
 from rex.model import save_classifier
-from rex.stopping import Interrupted, Stopped, signal_behind, sigterm_raises
+from rex.stopping import (
+    Interrupted,
+    SigtermNote,
+    Stopped,
+    signal_behind,
+    sigterm_noted,
+    sigterm_raises,
+)
 
 RUN_STATE = "run_state.json"  # the MLflow run and config of a run in progress
 
@@ -186,12 +194,12 @@ def train(config: TrainConfig, data_dir: str | os.PathLike) -> TrainResult:
             "commits": list(run.commits),
         },
     )
-    best, clock = _checkpoint(run.run_dir), EpochClock()
+    best, clock, note = _checkpoint(run.run_dir), EpochClock(), SigtermNote()
     k = config.trainer.average_top_k
     top = top_checkpoints(run.run_dir, k) if k >= 2 else None
     callbacks = _callbacks(config, run.run_dir, best, clock) + ([top] if top else [])
-    trainer = _trainer(config, logger, callbacks)
-    fit_seconds = _fit(trainer, module, data, resume, run)
+    trainer = _trainer(config, logger, [*callbacks, StopAtBatchEnd(note)])
+    fit_seconds = _fit(trainer, module, data, resume, run, note)
     # the test, the files and the registration: SIGTERM here is one line and 143 as well
     # (Lightning's own handler only covers the epochs)
     try:
@@ -416,13 +424,19 @@ def _trainer(config: TrainConfig, logger, callbacks: list) -> L.Trainer:
     )
 
 
-def _fit(trainer: L.Trainer, module, data, resume, run: _Run) -> float:
-    """Fit (resuming the checkpoint if any); the seconds it took. A stop is resumable."""
+def _fit(trainer: L.Trainer, module, data, resume, run: _Run, note: SigtermNote) -> float:
+    """Fit (resuming the checkpoint if any); the seconds it took. A stop is resumable.
+
+    SIGTERM is only noted here (``note``) and acted on at the next batch end
+    (:class:`~pipeline.training.sigterm_stop.StopAtBatchEnd`).
+    """
     started = time.perf_counter()
     try:
-        trainer.fit(module, datamodule=data, ckpt_path=resume.checkpoint if resume else None)
-    except SIGTERMException:
-        # Lightning stops at the next batch and marks the MLflow run failed; checkpoints stay
+        with sigterm_noted(note):
+            trainer.fit(module, datamodule=data, ckpt_path=resume.checkpoint if resume else None)
+    except (SIGTERMException, Stopped):
+        # stopped at a batch end: Lightning marked the MLflow run failed (noted after the
+        # last one, the run stays RUNNING, which a rerun resumes alike); checkpoints stay
         raise TrainingInterrupted(
             "training stopped by SIGTERM; rerun the same command to resume from the last "
             f"checkpoint ({run.last_checkpoint})"

@@ -186,6 +186,44 @@ def test_ctrl_c_that_finds_the_tracking_store_locked_still_stops_cleanly(tiny_da
     assert json.loads(resumed.stdout)["run_id"] == run_id
 
 
+def test_sigterm_inside_an_epoch_lets_the_tracking_write_under_way_finish_then_stops(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    """SIGTERM that lands just before an MLflow write mid-epoch stops training at the batch
+    end, after the write (not inside it): 143, the write in the store, the rerun resumes."""
+    # (raised at once, the stop would land between the signal and the write: no metric)
+    from lightning.pytorch.callbacks import Callback
+
+    import pipeline.training.train as training
+    from rex.stopping import EXIT_SIGTERM, sigterm_raises
+
+    class SigtermThenWrite(Callback):
+        sent = False
+
+        def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx):
+            if trainer.current_epoch == 1 and batch_idx == 1 and not self.sent:  # a checkpoint
+                self.sent = True
+                os.kill(os.getpid(), signal.SIGTERM)
+                trainer.logger.log_metrics({"written_after_sigterm": 1.0}, step=0)
+
+    made = training._callbacks
+    monkeypatch.setattr(training, "_callbacks", lambda *a: [*made(*a), SigtermThenWrite()])
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    config = load_train_config(
+        None, [*TINY_MODEL, "trainer.max_epochs=3", f"output={tmp_path}/cut", f"tracking.uri={uri}"]
+    )
+    with sigterm_raises(), pytest.raises(training.TrainingInterrupted) as stopped:
+        train(config, tiny_dataset)
+    assert stopped.value.exit_code == EXIT_SIGTERM and "rerun the same command" in str(
+        stopped.value
+    )
+    run_id = json.loads((tmp_path / "cut" / "run_state.json").read_text())["run_id"]
+    written = MlflowClient(uri).get_metric_history(run_id, "written_after_sigterm")
+    assert [m.value for m in written] == [1.0]
+    monkeypatch.setattr(training, "_callbacks", made)
+    assert train(config, tiny_dataset).run_id == run_id
+
+
 def test_an_unreachable_tracking_server_fails_fast_naming_it(tiny_dataset, tmp_path):
     """An MLflow server that does not answer fails the run at once, naming it."""
     config = load_train_config(
