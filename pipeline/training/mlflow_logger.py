@@ -4,7 +4,9 @@ Lightning calls ``logger.finalize("failed")`` while it handles whatever stopped
 training (a crash, Ctrl-C). A Ctrl-C that lands inside an MLflow write can leave
 the SQLite store locked (MLflow rolls back on Exception, not on KeyboardInterrupt):
 MLflow then logs the lock error with a traceback and raises it, and that error
-would replace the one being handled.
+would replace the one being handled. The errors a stop caused inside the store's
+code (Ctrl-C, or SIGTERM after the epochs, where it still raises at once) are the
+job's to report in its one line, so their logged tracebacks are dropped.
 """
 
 from __future__ import annotations
@@ -15,34 +17,37 @@ import sys
 from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.exceptions import MlflowException
 
+from rex.stopping import Stopped
+
 # MLflow logs a failed SQLAlchemy write here, traceback included, before it raises
 STORE_LOG = "mlflow.store.db.utils"
 # SQLAlchemy logs the cursor it could not close after a write that Ctrl-C broke off
 SQL_LOG = "sqlalchemy"
 
 
-def caused_by_ctrl_c(exc: BaseException | None) -> bool:
-    """Whether a KeyboardInterrupt is ``exc`` or in its chain of causes and contexts."""
+def caused_by_a_stop(exc: BaseException | None) -> bool:
+    """Whether a KeyboardInterrupt or a SIGTERM's :class:`~rex.stopping.Stopped` is ``exc``
+    or in its chain of causes and contexts."""
     pending, seen = [exc], set()
     while pending:
         exc = pending.pop()
         if exc is None or id(exc) in seen:
             continue
-        if isinstance(exc, KeyboardInterrupt):
+        if isinstance(exc, KeyboardInterrupt | Stopped):
             return True
         seen.add(id(exc))
         pending += [exc.__cause__, exc.__context__]
     return False
 
 
-class CtrlCAftermath(logging.Filter):
-    """Drops log records of errors a Ctrl-C caused: the job reports the interrupt itself."""
+class StopAftermath(logging.Filter):
+    """Drops log records of errors a stop caused: the job reports the stop itself."""
 
     def filter(self, record: logging.LogRecord) -> bool:
-        return not (record.exc_info and caused_by_ctrl_c(record.exc_info[1]))
+        return not (record.exc_info and caused_by_a_stop(record.exc_info[1]))
 
 
-_AFTERMATH = CtrlCAftermath()
+_AFTERMATH = StopAftermath()
 
 
 class FailSafeMLFlowLogger(MLFlowLogger):
